@@ -430,6 +430,10 @@ impl Loader {
             colors,
             indices,
             material,
+            lightmap: prim.extras().as_ref().and_then(|raw| {
+                let v: serde_json::Value = serde_json::from_str(raw.get()).ok()?;
+                v.get("lightbake")?.get("lightmap")?.as_str().map(str::to_string)
+            }),
         }))
     }
 

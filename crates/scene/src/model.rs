@@ -53,6 +53,9 @@ pub struct Mesh {
     pub indices: Vec<u32>,
     /// Material of this primitive (the default material when the file names none).
     pub material: MaterialId,
+    /// URI of this primitive's baked light-map EXR (`extras.lightbake.lightmap`), relative to
+    /// the glTF file, when the file is a lightbake output.
+    pub lightmap: Option<String>,
 }
 
 impl Mesh {

@@ -34,12 +34,17 @@ pub struct LightmapPage {
     pub height: u32,
 }
 
-/// Where one instance's light map lives.
+/// Where one instance's light map lives. Light-map charts split vertices at their seams, so
+/// the instance gets its own vertex list: new vertex `i` copies source vertex `vertex_xref[i]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct InstanceLightmap {
     /// Index into [`BakedOutput::pages`].
     pub page: usize,
-    /// Per-vertex light-map UV, normalised to the page (glTF convention, v = 0 top row).
+    /// New vertex -> source mesh vertex.
+    pub vertex_xref: Vec<u32>,
+    /// Triangle list over the new vertices, in the instance's world winding.
+    pub indices: Vec<u32>,
+    /// Per new vertex, light-map UV normalised to the page (glTF convention, v = 0 top row).
     pub uv1: Vec<Vec2>,
 }
 
@@ -216,8 +221,8 @@ pub fn write_gltf(scene: &Scene, baked: Option<&BakedOutput>, path: &Path) -> Re
         let lm = count(baked.map(|b| &b.instances), ii);
         let vcol = baked.and_then(|b| b.vertex_colors.get(ii).cloned().flatten());
         if let Some(l) = &lm {
-            if l.uv1.len() != mesh.positions.len() {
-                return Err(werr(format!("instance {ii}: {} light-map UVs for {} vertices", l.uv1.len(), mesh.positions.len())));
+            if l.uv1.len() != l.vertex_xref.len() || l.vertex_xref.iter().any(|&v| v as usize >= mesh.positions.len()) || l.indices.iter().any(|&i| i as usize >= l.uv1.len()) {
+                return Err(werr(format!("instance {ii}: inconsistent light-map vertex data")));
             }
             if l.page >= baked.map_or(0, |b| b.pages.len()) {
                 return Err(werr(format!("instance {ii}: light-map page {} does not exist", l.page)));
@@ -227,32 +232,52 @@ pub fn write_gltf(scene: &Scene, baked: Option<&BakedOutput>, path: &Path) -> Re
         let mesh_index = if !own && shared_mesh.contains_key(&inst.mesh) {
             shared_mesh[&inst.mesh]
         } else {
-            let pos: Vec<[f32; 3]> = mesh.positions.iter().map(|p| p.to_array()).collect();
+            // Vertex order: the light map's split vertices, or the mesh's own.
+            let xref: Vec<usize> = match &lm {
+                Some(l) => l.vertex_xref.iter().map(|&v| v as usize).collect(),
+                None => (0..mesh.positions.len()).collect(),
+            };
+            let gather = |v: &[Vec3]| -> Vec<[f32; 3]> { xref.iter().map(|&i| v[i].to_array()).collect() };
+            let pos = gather(&mesh.positions);
             let mut attrs = serde_json::Map::new();
             attrs.insert("POSITION".into(), json!(bin.floats(&pos, true)));
-            let nrm: Vec<[f32; 3]> = mesh.normals.iter().map(|p| p.to_array()).collect();
+            let nrm = gather(&mesh.normals);
             attrs.insert("NORMAL".into(), json!(bin.floats(&nrm, false)));
             if let Some(t) = &mesh.tangents {
-                let t: Vec<[f32; 4]> = t.iter().map(|p| p.to_array()).collect();
+                let t: Vec<[f32; 4]> = xref.iter().map(|&i| t[i].to_array()).collect();
                 attrs.insert("TANGENT".into(), json!(bin.floats(&t, false)));
             }
             if let Some(uv) = &mesh.uv0 {
-                let uv: Vec<[f32; 2]> = uv.iter().map(|p| p.to_array()).collect();
+                let uv: Vec<[f32; 2]> = xref.iter().map(|&i| uv[i].to_array()).collect();
                 attrs.insert("TEXCOORD_0".into(), json!(bin.floats(&uv, false)));
             }
-            let uv1 = lm.as_ref().map(|l| &l.uv1).or(mesh.uv1.as_ref());
+            let uv1: Option<Vec<[f32; 2]>> = match &lm {
+                Some(l) => Some(l.uv1.iter().map(|p| p.to_array()).collect()),
+                None => mesh.uv1.as_ref().map(|u| u.iter().map(|p| p.to_array()).collect()),
+            };
             if let Some(uv) = uv1 {
-                let uv: Vec<[f32; 2]> = uv.iter().map(|p| p.to_array()).collect();
                 attrs.insert("TEXCOORD_1".into(), json!(bin.floats(&uv, false)));
             }
             let colors: Option<Vec<[f32; 4]>> = match &vcol {
-                Some(c) => Some(c.iter().map(|c| [c.x, c.y, c.z, 1.0]).collect()),
-                None => mesh.colors.as_ref().map(|c| c.iter().map(|c| c.to_array()).collect()),
+                Some(c) => Some(xref.iter().map(|&i| [c[i].x, c[i].y, c[i].z, 1.0]).collect()),
+                None => mesh.colors.as_ref().map(|c| xref.iter().map(|&i| c[i].to_array()).collect()),
             };
             if let Some(c) = colors {
                 attrs.insert("COLOR_0".into(), json!(bin.floats(&c, false)));
             }
-            let idx = bin.indices(&mesh.indices);
+            let idx = match &lm {
+                // The light map's indices follow the instance's world winding; the node's
+                // matrix mirrors again, so write them back in the mesh's local winding.
+                Some(l) if inst.flipped => {
+                    let mut v = l.indices.clone();
+                    for t in v.chunks_exact_mut(3) {
+                        t.swap(1, 2);
+                    }
+                    bin.indices(&v)
+                }
+                Some(l) => bin.indices(&l.indices),
+                None => bin.indices(&mesh.indices),
+            };
             let material = match &lm {
                 Some(l) => *lit_material.entry((mesh.material.0, l.page)).or_insert_with(|| {
                     let b = baked.unwrap();

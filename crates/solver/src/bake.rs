@@ -1,0 +1,293 @@
+//! A whole bake: light-map UVs, BVH, texels, the effect plan, the solve, dilation, and the
+//! output files (`baked.gltf`, `lightmaps/*.exr`, PNG previews, `report.json`).
+
+use crate::bvh::BvhQuality;
+use crate::integrator::{solve, Hooks, PageResult, RayCounts, SolveSettings, Solver};
+use crate::output::{write_exr, write_png, ToneMap};
+use crate::plan::{derive, EffectPlan};
+use crate::surface::{BakeScene, InstanceLayout};
+use crate::texels::rasterize;
+use crate::SolverError;
+use glam::{Vec2, Vec3};
+use lightbake_geometry::unwrap::{unwrap, Density, InstanceInput, MeshInput, UnwrapOptions, Unwrapped};
+use lightbake_scene::{BakedOutput, InstanceLightmap, LightmapPage, Scene};
+use serde_json::json;
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// Sample-count presets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Quality {
+    /// 16 samples per texel.
+    Draft,
+    /// 64 samples per texel (default).
+    #[default]
+    Medium,
+    /// 256 samples per texel.
+    High,
+    /// 1024 samples per texel.
+    Reference,
+}
+
+impl Quality {
+    /// Samples per texel of the preset.
+    pub fn samples(self) -> u32 {
+        match self {
+            Quality::Draft => 16,
+            Quality::Medium => 64,
+            Quality::High => 256,
+            Quality::Reference => 1024,
+        }
+    }
+}
+
+/// Options of a bake; every field has a default.
+#[derive(Clone, Debug)]
+pub struct BakeOptions {
+    /// Preset (default medium).
+    pub quality: Quality,
+    /// Samples per texel, overriding the preset.
+    pub samples: Option<u32>,
+    /// Texel density (default: a budget of 256Ki texels for the whole scene).
+    pub density: Density,
+    /// Largest page size, texels (default 1024).
+    pub max_atlas: u32,
+    /// Padding between charts, texels (default 2).
+    pub padding: u32,
+    /// Diffuse bounces; `None` follows the effect plan (default).
+    pub bounces: Option<u32>,
+    /// Solver (default path tracing).
+    pub solver: Solver,
+    /// Seed (default 0).
+    pub seed: u64,
+    /// Constant sky radiance, overriding the scene's `extras.sky_radiance`.
+    pub sky: Option<Vec3>,
+    /// BVH build quality.
+    pub bvh_quality: BvhQuality,
+    /// Energy fraction under which further bounces are not simulated (default 0.01).
+    pub tolerance: f32,
+}
+
+impl Default for BakeOptions {
+    fn default() -> Self {
+        BakeOptions {
+            quality: Quality::Medium,
+            samples: None,
+            density: Density::default(),
+            max_atlas: 1024,
+            padding: 2,
+            bounces: None,
+            solver: Solver::Path,
+            seed: 0,
+            sky: None,
+            bvh_quality: BvhQuality::Medium,
+            tolerance: 0.01,
+        }
+    }
+}
+
+/// Wall time of each stage, seconds.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct StageTimes {
+    /// UV charting and packing.
+    pub unwrap: f64,
+    /// BVH build.
+    pub bvh: f64,
+    /// Texel rasterisation.
+    pub texels: f64,
+    /// Effect plan.
+    pub plan: f64,
+    /// Direct light and bounces.
+    pub solve: f64,
+    /// Dilation.
+    pub dilate: f64,
+}
+
+/// The result of [`bake`], before it is written.
+pub struct BakeResult {
+    /// The UV layout.
+    pub layout: Unwrapped,
+    /// Per page, the solved values, already dilated.
+    pub pages: Vec<PageResult>,
+    /// The plan followed.
+    pub plan: EffectPlan,
+    /// Rays traced.
+    pub rays: RayCounts,
+    /// Bounces simulated.
+    pub bounces: u32,
+    /// Samples per texel.
+    pub samples: u32,
+    /// Stage times.
+    pub times: StageTimes,
+    /// Warnings (albedo clamping, tangent fallbacks, density reduction).
+    pub warnings: Vec<String>,
+}
+
+/// Unwraps the scene's instances into light-map UVs.
+pub fn layout(scene: &Scene, opts: &BakeOptions) -> Result<Unwrapped, SolverError> {
+    let meshes: Vec<MeshInput> = scene.meshes.iter().map(|m| MeshInput { positions: &m.positions, indices: &m.indices }).collect();
+    let insts: Vec<InstanceInput> = scene
+        .instances
+        .iter()
+        .map(|i| InstanceInput { mesh: i.mesh.0, world_positions: &i.positions, world_indices: &i.indices, scale: 1.0 })
+        .collect();
+    let uo = UnwrapOptions {
+        density: opts.density,
+        pack: lightbake_geometry::pack::PackOptions { padding: opts.padding, max_atlas_size: opts.max_atlas },
+        ..Default::default()
+    };
+    Ok(unwrap(&meshes, &insts, &uo)?)
+}
+
+/// Per-instance layout for [`BakeScene::new`] from an unwrap.
+pub fn instance_layouts(u: &Unwrapped) -> Vec<InstanceLayout> {
+    u.instances
+        .iter()
+        .map(|iu| {
+            let tris: Vec<[Vec2; 3]> = iu.indices.chunks_exact(3).map(|t| [0, 1, 2].map(|k| iu.uv_texels[t[k] as usize])).collect();
+            let tris = tris
+                .into_iter()
+                .zip(&iu.triangle_chart)
+                .map(|(uv, c)| if c.is_some() { uv } else { [Vec2::ZERO; 3] })
+                .collect();
+            Some((iu.page as u32, tris))
+        })
+        .collect()
+}
+
+/// Bakes a scene in memory.
+pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
+    let mut times = StageTimes::default();
+    let mut warnings = Vec::new();
+    for m in &scene.materials {
+        if m.base_color_factor.truncate().max_element() >= 1.0 {
+            warnings.push(format!("material {}: albedo {} clamped below 1 to conserve energy", m.name, m.base_color_factor.truncate()));
+        }
+    }
+    let t = Instant::now();
+    let layout = layout(scene, opts)?;
+    if layout.density_reduced {
+        warnings.push(format!("texel density lowered to {:.3} texels/m so the largest chart fits a page", layout.texels_per_unit));
+    }
+    times.unwrap = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let pages: Vec<(u32, u32)> = layout.pages.iter().map(|p| (p.x, p.y)).collect();
+    let bs = BakeScene::new(scene, &instance_layouts(&layout), pages, opts.bvh_quality)?;
+    if bs.tangent_fallbacks > 0 {
+        warnings.push(format!("{} vertices of normal-mapped meshes had degenerate UVs: tangent frame from the normal alone", bs.tangent_fallbacks));
+    }
+    times.bvh = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let texels = rasterize(&bs);
+    times.texels = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let plan = derive(&bs, opts.sky.or(scene.sky), opts.tolerance, 2048);
+    times.plan = t.elapsed().as_secs_f64();
+    let bounces = opts.bounces.unwrap_or(plan.bounces);
+    let samples = opts.samples.unwrap_or(opts.quality.samples()).max(1);
+    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance };
+    let t = Instant::now();
+    let (mut pages, rays, done) = solve(&bs, &plan, &texels, &st, bounces, hooks)?;
+    times.solve = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    for p in pages.iter_mut() {
+        p.value = crate::dilate::dilated(p, opts.padding.max(1));
+    }
+    times.dilate = t.elapsed().as_secs_f64();
+    Ok(BakeResult { layout, pages, plan, rays, bounces: done, samples, times, warnings })
+}
+
+/// A cancel flag that is never set, for callers that cannot be interrupted.
+pub fn no_cancel() -> &'static AtomicBool {
+    static NEVER: AtomicBool = AtomicBool::new(false);
+    &NEVER
+}
+
+impl BakeResult {
+    /// Total texels with samples, and the fraction of them that were invalid.
+    pub fn texel_stats(&self) -> (usize, f64) {
+        let covered: usize = self.pages.iter().map(|p| p.covered.iter().filter(|c| **c).count()).sum();
+        let invalid: usize = self.pages.iter().map(|p| p.invalid.iter().filter(|c| **c).count()).sum();
+        (covered, if covered > 0 { invalid as f64 / covered as f64 } else { 0.0 })
+    }
+
+    /// Per page, the RMS relative standard error of the covered texels (noise estimate).
+    pub fn page_noise(&self) -> Vec<f64> {
+        self.pages
+            .iter()
+            .map(|p| {
+                let (mut s, mut n) = (0.0, 0usize);
+                for i in 0..p.value.len() {
+                    if p.covered[i] && !p.invalid[i] {
+                        let l = (0.2126 * p.value[i].x + 0.7152 * p.value[i].y + 0.0722 * p.value[i].z) as f64;
+                        if l > 1e-8 {
+                            s += p.variance[i] as f64 / (l * l);
+                            n += 1;
+                        }
+                    }
+                }
+                if n > 0 { (s / n as f64).sqrt() } else { 0.0 }
+            })
+            .collect()
+    }
+
+    /// Writes `dir/baked.gltf` (+ `.bin`), `dir/lightmaps/page<N>.exr` and `.png`, and
+    /// `dir/report.json`. Every file is written under a temporary name and renamed; the glTF,
+    /// which references the rest, last.
+    pub fn write(&self, scene: &Scene, opts: &BakeOptions, dir: &Path, extra_report: serde_json::Value) -> Result<(), SolverError> {
+        let mut pages = Vec::new();
+        for (i, p) in self.pages.iter().enumerate() {
+            let exr = format!("lightmaps/page{i}.exr");
+            let png = format!("lightmaps/page{i}.png");
+            write_exr(&dir.join(&exr), p.width, p.height, &p.value)?;
+            // The PNG holds value / scale so the brightest texel is 1; MOZ_lightmap's intensity
+            // restores the scale.
+            let peak = p.value.iter().map(|v| v.max_element()).fold(0.0f32, f32::max).max(1e-6);
+            let scale = peak.max(1.0);
+            let scaled: Vec<Vec3> = p.value.iter().map(|v| *v / scale).collect();
+            write_png(&dir.join(&png), p.width, p.height, &scaled, &ToneMap::default())?;
+            pages.push(LightmapPage { exr_uri: exr, png_uri: png, png_intensity: scale, width: p.width, height: p.height });
+        }
+        let instances = self
+            .layout
+            .instances
+            .iter()
+            .map(|iu| Some(InstanceLightmap { page: iu.page, vertex_xref: iu.vertex_xref.clone(), indices: iu.indices.clone(), uv1: iu.uv.clone() }))
+            .collect();
+        let baked = BakedOutput { pages, instances, vertex_colors: vec![], asset_extras: None };
+        let (covered, invalid) = self.texel_stats();
+        let report = json!({
+            "lightbake_version": env!("CARGO_PKG_VERSION"),
+            "settings": {
+                "quality": opts.quality,
+                "samples_per_texel": self.samples,
+                "solver": opts.solver,
+                "bounces": self.bounces,
+                "seed": opts.seed,
+                "texels_per_unit": self.layout.texels_per_unit,
+                "max_atlas": opts.max_atlas,
+                "padding": opts.padding,
+                "tolerance": opts.tolerance,
+            },
+            "stage_seconds": self.times,
+            "rays": self.rays,
+            "rays_total": self.rays.total(),
+            "texels": {
+                "covered": covered,
+                "invalid_fraction": invalid,
+                "pages": self.pages.iter().map(|p| json!({"width": p.width, "height": p.height})).collect::<Vec<_>>(),
+            },
+            "page_noise_rel_stderr": self.page_noise(),
+            "plan": self.plan,
+            "charts": self.layout.chart_count,
+            "warnings": self.warnings,
+            "extra": extra_report,
+        });
+        let text = serde_json::to_string_pretty(&report).map_err(|e| SolverError::Output { path: dir.join("report.json"), message: e.to_string() })?;
+        lightbake_scene::write_atomic(&dir.join("report.json"), text.as_bytes())?;
+        lightbake_scene::write_gltf(scene, Some(&baked), &dir.join("baked.gltf"))?;
+        Ok(())
+    }
+}

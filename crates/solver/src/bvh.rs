@@ -1,0 +1,288 @@
+//! One BVH over every instance's world-space triangles, built with obvhs (a compressed wide
+//! BVH8, Ylitie, Karras and Laine, "Efficient Incoherent Ray Traversal on GPUs Through
+//! Compressed Wide BVHs", HPG 2017), with the pitfalls of obvhs 0.4 handled here:
+//!
+//! - obvhs's own triangle test is not watertight; [`intersect_watertight`] implements Woop,
+//!   Benthin and Wald, "Watertight Ray/Triangle Intersection" (JCGT 2013);
+//! - a direction component of `-0.0` makes the CWBVH traversal miss everything: every ray
+//!   direction goes through [`sanitize_direction`];
+//! - `hit.primitive_id` indexes `primitive_indices`; the closure here maps it to our triangle;
+//!   shadow rays use `ray_traverse_miss` (the first hit ends the traversal);
+//! - the traversal stack holds 32 entries: [`SceneBvh::build`] checks the depth and fails
+//!   rather than traverse a BVH that would overflow it.
+//!
+//! Ray origins are offset off surfaces with Waechter and Binder, "A Fast and Robust Method for
+//! Avoiding Self-Intersection" (Ray Tracing Gems, ch. 6), which scales with the magnitude of the
+//! coordinates instead of using a fixed epsilon: [`offset_ray_origin`].
+
+use crate::SolverError;
+use glam::{Vec3, Vec3A};
+use obvhs::cwbvh::CwBvh;
+use obvhs::ray::{Ray, RayHit};
+use obvhs::triangle::Triangle;
+use obvhs::BvhBuildParams;
+
+/// BVH build quality, mapped onto obvhs presets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum BvhQuality {
+    /// `fast_build`.
+    Fast,
+    /// `medium_build` (default).
+    #[default]
+    Medium,
+    /// `slow_build` (spatial pre-splits).
+    High,
+}
+
+/// A closest hit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Index into [`SceneBvh::triangles`].
+    pub triangle: u32,
+    /// Distance along the (unit) ray direction.
+    pub t: f32,
+    /// Barycentric coordinates of vertices 1 and 2.
+    pub uv: [f32; 2],
+}
+
+/// The scene's triangles and their BVH.
+pub struct SceneBvh {
+    bvh: CwBvh,
+    /// World-space triangles, in our order (primitive ids are mapped back to this).
+    pub triangles: Vec<[Vec3; 3]>,
+    /// Depth of the built BVH.
+    pub depth: u32,
+}
+
+/// Replaces `-0.0` components by `+0.0` (obvhs's CWBVH misses everything otherwise) and
+/// normalises.
+#[inline]
+pub fn sanitize_direction(d: Vec3) -> Vec3 {
+    let d = d.normalize_or(Vec3::Y);
+    Vec3::new(d.x + 0.0, d.y + 0.0, d.z + 0.0)
+}
+
+/// Offsets `p` along the geometric normal `n` (pointing to the side the ray leaves from) by a
+/// few ULPs of its coordinates, or by a small absolute amount near the origin (Waechter and
+/// Binder 2019).
+#[inline]
+pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
+    const ORIGIN: f32 = 1.0 / 32.0;
+    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+    const INT_SCALE: f32 = 256.0;
+    let of_i = (n * INT_SCALE).to_array().map(|c| c as i32);
+    let pa = p.to_array();
+    let na = n.to_array();
+    let mut out = [0.0f32; 3];
+    for k in 0..3 {
+        let bits = pa[k].to_bits() as i32;
+        let shifted = f32::from_bits((bits + if pa[k] < 0.0 { -of_i[k] } else { of_i[k] }) as u32);
+        out[k] = if pa[k].abs() < ORIGIN { pa[k] + FLOAT_SCALE * na[k] } else { shifted };
+    }
+    Vec3::from_array(out)
+}
+
+/// Woop, Benthin and Wald 2013: watertight ray/triangle intersection. Returns `(t, b1, b2)`
+/// for a hit with `tmin < t < tmax`, both faces.
+#[inline]
+pub fn intersect_watertight(org: Vec3, dir: Vec3, tri: &[Vec3; 3], tmin: f32, tmax: f32) -> Option<(f32, f32, f32)> {
+    // Permute so that the largest direction component is z.
+    let ad = dir.abs();
+    let kz = if ad.x > ad.y { if ad.x > ad.z { 0 } else { 2 } } else if ad.y > ad.z { 1 } else { 2 };
+    let mut kx = (kz + 1) % 3;
+    let mut ky = (kx + 1) % 3;
+    if dir[kz] < 0.0 {
+        std::mem::swap(&mut kx, &mut ky);
+    }
+    let sz = 1.0 / dir[kz];
+    let sx = dir[kx] * sz;
+    let sy = dir[ky] * sz;
+    let a = tri[0] - org;
+    let b = tri[1] - org;
+    let c = tri[2] - org;
+    let ax = a[kx] - sx * a[kz];
+    let ay = a[ky] - sy * a[kz];
+    let bx = b[kx] - sx * b[kz];
+    let by = b[ky] - sy * b[kz];
+    let cx = c[kx] - sx * c[kz];
+    let cy = c[ky] - sy * c[kz];
+    let mut u = cx * by - cy * bx;
+    let mut v = ax * cy - ay * cx;
+    let mut w = bx * ay - by * ax;
+    if u == 0.0 || v == 0.0 || w == 0.0 {
+        // Fall back to double precision on the edges, as the paper prescribes.
+        let (cxd, cyd, bxd, byd, axd, ayd) = (cx as f64, cy as f64, bx as f64, by as f64, ax as f64, ay as f64);
+        u = (cxd * byd - cyd * bxd) as f32;
+        v = (axd * cyd - ayd * cxd) as f32;
+        w = (bxd * ayd - byd * axd) as f32;
+    }
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        return None;
+    }
+    let det = u + v + w;
+    if det == 0.0 {
+        return None;
+    }
+    let az = sz * a[kz];
+    let bz = sz * b[kz];
+    let cz = sz * c[kz];
+    let t = u * az + v * bz + w * cz;
+    let inv = 1.0 / det;
+    let t = t * inv;
+    if !(t > tmin && t < tmax) {
+        return None;
+    }
+    Some((t, v * inv, w * inv))
+}
+
+impl SceneBvh {
+    /// Builds the BVH. Fails if the scene has no triangles or the BVH is too deep to traverse.
+    pub fn build(triangles: Vec<[Vec3; 3]>, quality: BvhQuality) -> Result<SceneBvh, SolverError> {
+        if triangles.is_empty() {
+            return Err(SolverError::EmptyScene);
+        }
+        let tris: Vec<Triangle> = triangles
+            .iter()
+            .map(|t| Triangle { v0: Vec3A::from(t[0]), v1: Vec3A::from(t[1]), v2: Vec3A::from(t[2]) })
+            .collect();
+        let params = match quality {
+            BvhQuality::Fast => BvhBuildParams::fast_build(),
+            BvhQuality::Medium => BvhBuildParams::medium_build(),
+            BvhQuality::High => BvhBuildParams::slow_build(),
+        };
+        let mut t = std::time::Duration::ZERO;
+        let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(&tris, params, &mut t);
+        let depth = depth(&bvh, 0, 0);
+        if depth + 1 >= 32 {
+            return Err(SolverError::BvhTooDeep(depth));
+        }
+        Ok(SceneBvh { bvh, triangles, depth })
+    }
+
+    /// The closest hit along `dir` (unit) from `org` within `(0, tmax)`, both faces;
+    /// `accept(triangle, b1, b2)` may reject a hit (alpha cut-outs).
+    pub fn closest(&self, org: Vec3, dir: Vec3, tmax: f32, mut accept: impl FnMut(u32, f32, f32) -> bool) -> Option<Hit> {
+        let dir = sanitize_direction(dir);
+        let ray = Ray::new(Vec3A::from(org), Vec3A::from(dir), 0.0, tmax);
+        let mut hit = RayHit::none();
+        let mut best: Option<Hit> = None;
+        let found = self.bvh.ray_traverse(ray, &mut hit, |r, id| {
+            let tri_id = self.bvh.primitive_indices[id];
+            let tri = &self.triangles[tri_id as usize];
+            match intersect_watertight(org, dir, tri, r.tmin, r.tmax) {
+                Some((t, b1, b2)) if accept(tri_id, b1, b2) => {
+                    best = Some(Hit { triangle: tri_id, t, uv: [b1, b2] });
+                    t
+                }
+                _ => f32::INFINITY,
+            }
+        });
+        if found { best } else { None }
+    }
+
+    /// Whether anything blocks the segment from `org` along `dir` (unit) up to `tmax`; `accept`
+    /// as in [`SceneBvh::closest`].
+    pub fn occluded(&self, org: Vec3, dir: Vec3, tmax: f32, mut accept: impl FnMut(u32, f32, f32) -> bool) -> bool {
+        let dir = sanitize_direction(dir);
+        let ray = Ray::new(Vec3A::from(org), Vec3A::from(dir), 0.0, tmax);
+        !self.bvh.ray_traverse_miss(ray, |r, id| {
+            let tri_id = self.bvh.primitive_indices[id];
+            let tri = &self.triangles[tri_id as usize];
+            match intersect_watertight(org, dir, tri, r.tmin, r.tmax) {
+                Some((t, b1, b2)) if accept(tri_id, b1, b2) => t,
+                _ => f32::INFINITY,
+            }
+        })
+    }
+}
+
+fn depth(bvh: &CwBvh, node: usize, d: u32) -> u32 {
+    if bvh.nodes.is_empty() {
+        return 0;
+    }
+    let n = &bvh.nodes[node];
+    let mut best = d;
+    for ch in 0..8 {
+        let meta = n.child_meta[ch];
+        if meta == 0 || (n.imask & (1 << ch)) == 0 {
+            continue;
+        }
+        let slot = (meta & 0b11111) as u32 - 24;
+        let rel = (n.imask as u32 & !(0xffff_ffffu32 << slot)).count_ones();
+        best = best.max(depth(bvh, n.child_base_idx as usize + rel as usize, d + 1));
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn terrain(n: usize) -> Vec<[Vec3; 3]> {
+        let h = |x: usize, z: usize| ((x * 7 + z * 13) % 5) as f32 * 0.1;
+        let mut t = Vec::new();
+        for z in 0..n {
+            for x in 0..n {
+                let p = |x: usize, z: usize| Vec3::new(x as f32, h(x, z), z as f32);
+                t.push([p(x, z), p(x, z + 1), p(x + 1, z)]);
+                t.push([p(x + 1, z), p(x, z + 1), p(x + 1, z + 1)]);
+            }
+        }
+        t
+    }
+
+    #[test]
+    fn watertight_no_ray_slips_through_shared_edges_and_vertices() {
+        let n = 16;
+        let bvh = SceneBvh::build(terrain(n), BvhQuality::Medium).unwrap();
+        let mut misses = 0;
+        // Rays aimed exactly at shared vertices and edge midpoints, from oblique directions.
+        for z in 1..n {
+            for x in 1..n {
+                for (dx, dz) in [(0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5)] {
+                    let target = Vec3::new(x as f32 + dx, 0.2, z as f32 + dz);
+                    let dir = Vec3::new(0.31, -1.0, 0.17).normalize();
+                    let org = target - dir * 10.0;
+                    if bvh.closest(org, dir, f32::INFINITY, |_, _, _| true).is_none() {
+                        misses += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(misses, 0);
+    }
+
+    #[test]
+    fn negative_zero_direction_still_hits() {
+        let bvh = SceneBvh::build(vec![[Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 1.0)]], BvhQuality::Medium).unwrap();
+        let dir = Vec3::new(-0.0, -1.0, -0.0);
+        assert!(bvh.closest(Vec3::new(0.0, 5.0, 0.0), dir, f32::INFINITY, |_, _, _| true).is_some());
+        assert!(bvh.occluded(Vec3::new(0.0, 5.0, 0.0), dir, 10.0, |_, _, _| true));
+    }
+
+    #[test]
+    fn primitive_ids_map_to_input_triangles() {
+        let tris = terrain(8);
+        let bvh = SceneBvh::build(tris.clone(), BvhQuality::High).unwrap();
+        for (i, t) in tris.iter().enumerate().step_by(7) {
+            let c = (t[0] + t[1] + t[2]) / 3.0;
+            let h = bvh.closest(c + Vec3::Y * 5.0, Vec3::NEG_Y, f32::INFINITY, |_, _, _| true).unwrap();
+            // The centroid is hit on this triangle (it is a height field, so nothing else is above).
+            assert_eq!(h.triangle as usize, i);
+        }
+        assert!(bvh.depth < 31);
+    }
+
+    #[test]
+    fn offset_origin_escapes_surface_at_every_scale() {
+        for scale in [1e-3f32, 1.0, 1e3, 1e5] {
+            let tri = [Vec3::new(-1.0, 0.0, -1.0) * scale + Vec3::splat(scale), Vec3::new(1.0, 0.0, -1.0) * scale + Vec3::splat(scale), Vec3::new(0.0, 0.0, 1.0) * scale + Vec3::splat(scale)];
+            let bvh = SceneBvh::build(vec![tri], BvhQuality::Medium).unwrap();
+            let p = (tri[0] + tri[1] + tri[2]) / 3.0;
+            let o = offset_ray_origin(p, Vec3::Y);
+            for d in [Vec3::new(1.0, 0.001, 0.0), Vec3::new(0.3, 1.0, 0.2)] {
+                assert!(!bvh.occluded(o, d.normalize(), f32::INFINITY, |_, _, _| true), "scale {scale}");
+            }
+        }
+    }
+}

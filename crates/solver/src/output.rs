@@ -1,0 +1,121 @@
+//! Light-map files: linear HDR EXR (32-bit float RGB) and tone-mapped sRGB PNG previews, both
+//! written to a temporary name and renamed so an interrupted bake never leaves a half file.
+
+use crate::SolverError;
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+
+fn tmp_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(format!(".{}.tmp", std::process::id()));
+    PathBuf::from(s)
+}
+
+fn io(path: &Path, e: impl std::fmt::Display) -> SolverError {
+    SolverError::Output { path: path.to_owned(), message: e.to_string() }
+}
+
+/// Writes linear RGB values (row-major, top row first) as a float EXR.
+pub fn write_exr(path: &Path, width: u32, height: u32, v: &[Vec3]) -> Result<(), SolverError> {
+    if width == 0 || height == 0 || v.len() != (width * height) as usize {
+        return Err(io(path, format!("bad image size {width}x{height} for {} values", v.len())));
+    }
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(|e| io(path, e))?;
+    }
+    // The exr crate picks the format from the extension: keep `.exr` last in the temp name.
+    let tmp = path.with_extension(format!("{}.tmp.exr", std::process::id()));
+    exr::prelude::write_rgb_file(&tmp, width as usize, height as usize, |x, y| {
+        let c = v[y * width as usize + x];
+        (c.x, c.y, c.z)
+    })
+    .map_err(|e| io(path, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| io(path, e))
+}
+
+/// Reads the first RGB(A) layer of an EXR as linear values.
+pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Vec3>), SolverError> {
+    let img = exr::prelude::read_first_rgba_layer_from_file(
+        path,
+        |res, _| (res.width(), res.height(), vec![Vec3::ZERO; res.width() * res.height()]),
+        |px: &mut (usize, usize, Vec<Vec3>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+            let w = px.0;
+            px.2[pos.y() * w + pos.x()] = Vec3::new(r, g, b);
+        },
+    )
+    .map_err(|e| io(path, e))?;
+    let (w, h, v) = img.layer_data.channel_data.pixels;
+    Ok((w as u32, h as u32, v))
+}
+
+/// sRGB transfer of one linear channel.
+pub fn linear_to_srgb(c: f32) -> f32 {
+    let c = c.clamp(0.0, 1.0);
+    if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
+}
+
+/// How linear values become display values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ToneMap {
+    /// Multiplier before the curve (2^EV).
+    pub exposure: f32,
+    /// Whether to apply Reinhard's `x / (1 + x)` per channel before the sRGB transfer (the
+    /// default clips instead, so that values below 1 are shown exactly).
+    pub reinhard: bool,
+}
+
+impl Default for ToneMap {
+    fn default() -> Self {
+        ToneMap { exposure: 1.0, reinhard: false }
+    }
+}
+
+impl ToneMap {
+    /// Linear to 8-bit sRGB.
+    pub fn apply(&self, c: Vec3) -> [u8; 3] {
+        let c = (c * self.exposure).max(Vec3::ZERO);
+        let c = if self.reinhard { c / (Vec3::ONE + c) } else { c };
+        let e = |x: f32| (linear_to_srgb(x) * 255.0 + 0.5) as u8;
+        [e(c.x), e(c.y), e(c.z)]
+    }
+}
+
+/// Writes a tone-mapped PNG.
+pub fn write_png(path: &Path, width: u32, height: u32, v: &[Vec3], tm: &ToneMap) -> Result<(), SolverError> {
+    let mut img = image::RgbImage::new(width, height);
+    for (i, p) in img.pixels_mut().enumerate() {
+        p.0 = tm.apply(v[i]);
+    }
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(|e| io(path, e))?;
+    }
+    let tmp = tmp_path(path);
+    img.save_with_format(&tmp, image::ImageFormat::Png).map_err(|e| io(path, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| io(path, e))
+}
+
+/// Writes linear values as EXR or tone-mapped PNG by extension.
+pub fn write_image(path: &Path, width: u32, height: u32, v: &[Vec3], tm: &ToneMap) -> Result<(), SolverError> {
+    match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
+        Some("exr") => write_exr(path, width, height, v),
+        Some("png") => write_png(path, width, height, v, tm),
+        _ => Err(io(path, "output must end in .exr or .png")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exr_round_trip_is_exact() {
+        let dir = std::env::temp_dir().join(format!("lb-exr-{}", std::process::id()));
+        let p = dir.join("a.exr");
+        let v: Vec<Vec3> = (0..12).map(|i| Vec3::new(i as f32 * 0.37, 1e-4 * i as f32, 1000.0 + i as f32)).collect();
+        write_exr(&p, 4, 3, &v).unwrap();
+        let (w, h, r) = read_exr(&p).unwrap();
+        assert_eq!((w, h), (4, 3));
+        assert_eq!(r, v);
+        std::fs::remove_dir_all(dir).ok();
+    }
+}

@@ -1,0 +1,138 @@
+//! The effect plan: what a scene calls for, decided before tracing and recorded with reasons,
+//! so that code paths for absent effects never run (no hemisphere rays in a direct-only bake of
+//! a scene lit only by punctual lights; no alpha callback in an all-opaque scene).
+
+use crate::bvh::offset_ray_origin;
+use crate::sampling::{cosine_hemisphere, Rng};
+use crate::surface::BakeScene;
+use glam::Vec3;
+use lightbake_scene::{AlphaMode, LightKind};
+
+/// What to simulate, and why.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct EffectPlan {
+    /// Point and spot lights.
+    pub punctual_lights: usize,
+    /// Directional lights.
+    pub sun_lights: usize,
+    /// Emissive triangles (sampled as area lights).
+    pub emissive_triangles: usize,
+    /// Sky radiance (zero: no sky).
+    pub sky_radiance: Vec3,
+    /// Whether any probe ray from a texel escaped the scene (false for a closed room).
+    pub sky_visible: bool,
+    /// Alpha-tested or transparent materials need a traversal callback.
+    pub alpha_test: bool,
+    /// Transmissive materials.
+    pub transmission: bool,
+    /// Normal-mapped materials.
+    pub normal_maps: bool,
+    /// Largest albedo of any material (after clamping below 1).
+    pub max_albedo: f32,
+    /// Bounces the albedos call for: the k at which max_albedo^k falls under the tolerance.
+    pub bounces: u32,
+    /// One line per decision.
+    pub reasons: Vec<String>,
+}
+
+impl EffectPlan {
+    /// Whether hemisphere rays must be traced for a bake with `bounces` bounces.
+    pub fn hemisphere_rays(&self, bounces: u32) -> bool {
+        bounces > 0 || (self.sky_visible && self.sky_radiance.max_element() > 0.0) || self.emissive_triangles > 0
+    }
+}
+
+/// Derives the plan. `tolerance` is the energy fraction below which a bounce is not worth
+/// simulating; `probe_rays` the number of rays cast to decide whether the sky is visible.
+pub fn derive(s: &BakeScene, sky: Option<Vec3>, tolerance: f32, probe_rays: u32) -> EffectPlan {
+    let sc = s.scene;
+    let mut reasons = Vec::new();
+    let punctual = sc.lights.iter().filter(|l| !matches!(l.kind, LightKind::Directional { .. })).count();
+    let sun = sc.lights.len() - punctual;
+    let emissive = s.tris.iter().enumerate().filter(|(t, d)| d.area > 0.0 && s.material(*t as u32).is_emissive()).count();
+    reasons.push(format!("{punctual} point/spot and {sun} directional lights: one shadow ray each per sample"));
+    reasons.push(if emissive > 0 {
+        format!("{emissive} emissive triangles: sampled by power with a solid-angle pdf")
+    } else {
+        "no emissive surfaces: no emitter sampling".into()
+    });
+    let sky_radiance = sky.unwrap_or(Vec3::ZERO).max(Vec3::ZERO);
+    let mut sky_visible = false;
+    if sky_radiance.max_element() > 0.0 {
+        // Probe from texel-like points spread over the triangles (by index, deterministic).
+        let mut rng = Rng::new(0x5eed, 1, 2, 3);
+        let n = s.tris.len().max(1);
+        for k in 0..probe_rays {
+            let t = ((k as u64 * 2654435761) % n as u64) as u32;
+            if s.tris[t as usize].area <= 0.0 {
+                continue;
+            }
+            let (b1, b2) = crate::sampling::uniform_triangle(rng.vec2());
+            let ng = s.tris[t as usize].ng;
+            let mut sides = vec![ng];
+            if s.material(t).double_sided {
+                sides.push(-ng);
+            }
+            for side in sides {
+                let sp = s.point(t, b1, b2, -side);
+                let dir = cosine_hemisphere(sp.ng, rng.vec2());
+                if s.bvh.closest(offset_ray_origin(sp.p, sp.ng), dir, f32::INFINITY, |_, _, _| true).is_none() {
+                    sky_visible = true;
+                }
+            }
+            if sky_visible {
+                break;
+            }
+        }
+        reasons.push(if sky_visible {
+            "sky radiance given and visible from the surfaces: hemisphere rays gather it".into()
+        } else {
+            format!("sky radiance given but none of {probe_rays} probe rays escaped: the scene is closed, no sky")
+        });
+    } else {
+        reasons.push("no sky".into());
+    }
+    let alpha = sc.materials.iter().any(|m| m.alpha_mode != AlphaMode::Opaque);
+    let transmission = sc.materials.iter().any(|m| m.transmission > 0.0);
+    reasons.push(if alpha || transmission {
+        "alpha-masked, blended or transmissive materials: traversal tests opacity at each hit".into()
+    } else {
+        "all opaque: traversal without an opacity callback".into()
+    });
+    let normal_maps = sc.materials.iter().any(|m| m.normal_texture.is_some());
+    reasons.push(if normal_maps { "normal maps: irradiance at the perturbed normal".into() } else { "no normal maps".into() });
+    let used: std::collections::HashSet<u32> = s.tris.iter().map(|d| d.material).collect();
+    let max_albedo = used
+        .iter()
+        .map(|&m| {
+            let mat = &sc.materials[m as usize];
+            let mut c = mat.base_color_factor.truncate();
+            if let Some(r) = mat.base_color_texture {
+                if let Some(t) = sc.textures.get(r.texture.0) {
+                    let mx = t.rgba8.iter().map(|p| p[0].max(p[1]).max(p[2])).max().unwrap_or(255);
+                    c *= lightbake_scene::srgb_to_linear(mx as f32 / 255.0);
+                }
+            }
+            c.max_element().clamp(0.0, 0.999)
+        })
+        .fold(0.0f32, f32::max);
+    let bounces = if max_albedo <= 0.0 {
+        0
+    } else {
+        ((tolerance.ln() / max_albedo.ln()).ceil().max(1.0) as u32).min(256)
+    };
+    reasons.push(format!("largest albedo {max_albedo:.3}: {bounces} bounces until {max_albedo:.3}^k < {tolerance}"));
+    EffectPlan {
+        punctual_lights: punctual,
+        sun_lights: sun,
+        emissive_triangles: emissive,
+        sky_radiance: if sky_visible { sky_radiance } else { Vec3::ZERO },
+        sky_visible,
+        alpha_test: alpha || transmission,
+        transmission,
+        normal_maps,
+        max_albedo,
+        bounces,
+        reasons,
+    }
+}

@@ -1,0 +1,143 @@
+//! A CPU camera render of a baked result over the BVH: each pixel is base colour (factor x
+//! texture) x light map (bilinear) + emission, averaged over jittered samples in the pixel (a
+//! box filter, like Mitsuba's `box` reconstruction filter). Rays that leave the scene see the
+//! sky radiance. This is how bakes are measured against Mitsuba.
+
+use crate::bvh::BvhQuality;
+use crate::integrator::bilinear;
+use crate::output::read_exr;
+use crate::sampling::Rng;
+use crate::surface::{BakeScene, InstanceLayout};
+use crate::SolverError;
+use glam::{Vec2, Vec3};
+use lightbake_scene::{Camera, Scene};
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Options of [`render`].
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Samples per pixel (jittered, box filter).
+    pub spp: u32,
+    /// Camera index in the scene.
+    pub camera: usize,
+    /// Radiance seen where rays escape (the sky), overriding the scene's.
+    pub sky: Option<Vec3>,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions { width: 256, height: 256, spp: 16, camera: 0, sky: None, seed: 0 }
+    }
+}
+
+/// Loaded light-map pages of a baked scene and the scene laid out on them.
+pub struct LitScene<'a> {
+    /// Scene prepared for tracing, with light-map UVs from `TEXCOORD_1`.
+    pub bake: BakeScene<'a>,
+    /// Page values (linear irradiance / pi).
+    pub pages: Vec<Vec<Vec3>>,
+}
+
+/// Reads the light maps named by a baked scene's primitives (`extras.lightbake.lightmap`).
+pub fn load_lit<'a>(scene: &'a Scene, base_dir: &Path) -> Result<LitScene<'a>, SolverError> {
+    let mut page_of: HashMap<String, u32> = HashMap::new();
+    let mut sizes = Vec::new();
+    let mut pages = Vec::new();
+    let mut layout: Vec<InstanceLayout> = Vec::new();
+    for inst in &scene.instances {
+        let mesh = &scene.meshes[inst.mesh.0];
+        let (Some(uri), Some(uv1)) = (&mesh.lightmap, &mesh.uv1) else {
+            layout.push(None);
+            continue;
+        };
+        let page = match page_of.get(uri) {
+            Some(p) => *p,
+            None => {
+                let (w, h, v) = read_exr(&base_dir.join(uri))?;
+                sizes.push((w, h));
+                pages.push(v);
+                page_of.insert(uri.clone(), (pages.len() - 1) as u32);
+                (pages.len() - 1) as u32
+            }
+        };
+        let (w, h) = sizes[page as usize];
+        let scale = Vec2::new(w as f32, h as f32);
+        let tris = inst.indices.chunks_exact(3).map(|t| [0, 1, 2].map(|k| uv1[t[k] as usize] * scale)).collect();
+        layout.push(Some((page, tris)));
+    }
+    let bake = BakeScene::new(scene, &layout, sizes, BvhQuality::Medium)?;
+    Ok(LitScene { bake, pages })
+}
+
+/// Camera ray direction (world, unit) through image point `(px, py)` in pixels.
+pub fn camera_ray(cam: &Camera, width: u32, height: u32, px: f32, py: f32) -> (Vec3, Vec3) {
+    let aspect = width as f32 / height as f32;
+    let th = (0.5 * cam.yfov).tan();
+    let x = (2.0 * px / width as f32 - 1.0) * th * aspect;
+    let y = (1.0 - 2.0 * py / height as f32) * th;
+    let d = cam.world_from_camera.transform_vector3(Vec3::new(x, y, -1.0)).normalize();
+    (cam.world_from_camera.transform_point3(Vec3::ZERO), d)
+}
+
+/// Renders the camera view of a lit scene; returns linear radiance, row-major.
+pub fn render(lit: &LitScene, opts: &RenderOptions) -> Result<Vec<Vec3>, SolverError> {
+    let s = &lit.bake;
+    let cam = s.scene.cameras.get(opts.camera).ok_or(SolverError::NoCamera(opts.camera))?;
+    let sky = opts.sky.or(s.scene.sky).unwrap_or(Vec3::ZERO);
+    let (w, h) = (opts.width.max(1), opts.height.max(1));
+    let img: Vec<Vec3> = (0..(w * h) as usize)
+        .into_par_iter()
+        .map(|i| {
+            let (x, y) = ((i as u32 % w) as f32, (i as u32 / w) as f32);
+            let mut rng = Rng::new(opts.seed, 0xCA3E, i as u64, 0);
+            let mut sum = Vec3::ZERO;
+            let n = opts.spp.max(1);
+            // Stratified jitter over an n_x x n_y grid.
+            let nx = (n as f32).sqrt().ceil() as u32;
+            for k in 0..n {
+                let j = rng.vec2();
+                let sx = ((k % nx) as f32 + j.x) / nx as f32;
+                let sy = ((k / nx) as f32 + j.y) / n.div_ceil(nx) as f32;
+                let (o, d) = camera_ray(cam, w, h, x + sx, y + sy.min(0.9999));
+                sum += radiance(lit, o, d, sky, &mut rng);
+            }
+            sum / n as f32
+        })
+        .collect();
+    Ok(img)
+}
+
+fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: Vec3, rng: &mut Rng) -> Vec3 {
+    let s = &lit.bake;
+    let u = rng.f32();
+    let hit = if s.alpha_test {
+        s.bvh.closest(o, d, f32::INFINITY, |t, b1, b2| s.opacity(t, b1, b2) > u)
+    } else {
+        s.bvh.closest(o, d, f32::INFINITY, |_, _, _| true)
+    };
+    let Some(h) = hit else { return sky };
+    let t = h.triangle;
+    let sp = s.point(t, h.uv[0], h.uv[1], d);
+    let mut l = Vec3::ZERO;
+    if sp.front {
+        l += s.emission(t, sp.uv0);
+    }
+    if s.lit_side(&sp) {
+        if let Some((page, uv)) = s.tris[t as usize].lm {
+            let b = [1.0 - h.uv[0] - h.uv[1], h.uv[0], h.uv[1]];
+            let luv = uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2];
+            let (pw, ph) = s.pages[page as usize];
+            let lm = bilinear(&lit.pages[page as usize], pw, ph, luv);
+            l += s.base_color(s.material(t), sp.uv0).truncate() * lm;
+        }
+    }
+    l
+}

@@ -1,0 +1,209 @@
+//! The solver's view of a scene: flat per-triangle arrays over all instances, and what a ray
+//! hit needs to know about the surface there (albedo, emission, alpha, normals, light-map UV).
+
+use crate::bvh::{BvhQuality, SceneBvh};
+use crate::SolverError;
+use glam::{Vec2, Vec3, Vec4};
+use lightbake_geometry::tangent::{compute_tangents, TangentMethod};
+use lightbake_scene::{AlphaMode, Material, Sampled, Scene};
+
+/// Per-triangle data, indexed like [`SceneBvh::triangles`].
+#[derive(Clone, Debug)]
+pub struct TriData {
+    /// Instance index.
+    pub instance: u32,
+    /// Material index.
+    pub material: u32,
+    /// Unit geometric normal (front side, counter-clockwise).
+    pub ng: Vec3,
+    /// Vertex shading normals (world, unit).
+    pub ns: [Vec3; 3],
+    /// Vertex tangents (world; w handedness) for normal mapping.
+    pub tangent: [Vec4; 3],
+    /// Vertex `TEXCOORD_0`.
+    pub uv0: [Vec2; 3],
+    /// Vertex light-map UV in page texels and the page, if the triangle has texels.
+    pub lm: Option<(u32, [Vec2; 3])>,
+    /// Area, m^2.
+    pub area: f32,
+}
+
+/// A point on a surface.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfacePoint {
+    /// World position.
+    pub p: Vec3,
+    /// Unit geometric normal on the side the query came from.
+    pub ng: Vec3,
+    /// Unit shading normal on that side (normal map applied).
+    pub ns: Vec3,
+    /// Material texture coordinate.
+    pub uv0: Vec2,
+    /// Whether the front face was hit.
+    pub front: bool,
+    /// Triangle index.
+    pub triangle: u32,
+}
+
+/// The scene prepared for tracing.
+pub struct BakeScene<'a> {
+    /// The source scene.
+    pub scene: &'a Scene,
+    /// The BVH over all triangles.
+    pub bvh: SceneBvh,
+    /// Per triangle.
+    pub tris: Vec<TriData>,
+    /// Light-map page sizes, texels.
+    pub pages: Vec<(u32, u32)>,
+    /// Whether any material needs an alpha test in traversal.
+    pub alpha_test: bool,
+    /// Vertices whose tangent frame fell back to the normal alone.
+    pub tangent_fallbacks: usize,
+}
+
+/// Per instance, the light-map layout the bake uses: for each of the instance's triangles (in
+/// `Instance::indices` order), the page and the three corner UVs in texels.
+pub type InstanceLayout = Option<(u32, Vec<[Vec2; 3]>)>;
+
+impl<'a> BakeScene<'a> {
+    /// Flattens `scene` with the given light-map layout (one entry per instance; `None` for
+    /// instances with no light map) and builds the BVH.
+    pub fn new(scene: &'a Scene, layout: &[InstanceLayout], pages: Vec<(u32, u32)>, quality: BvhQuality) -> Result<Self, SolverError> {
+        let mut tris = Vec::with_capacity(scene.triangle_count());
+        let mut world = Vec::with_capacity(scene.triangle_count());
+        let mut fallbacks = 0;
+        for (ii, inst) in scene.instances.iter().enumerate() {
+            let mesh = &scene.meshes[inst.mesh.0];
+            let mat = &scene.materials[mesh.material.0];
+            let uv0 = mesh.uv0.as_deref();
+            // Tangents: the file's, else Lengyel's from TEXCOORD_0 (only needed for normal maps).
+            let tangents: Vec<Vec4> = match (&inst.tangents, mat.normal_texture) {
+                (Some(t), _) => t.clone(),
+                (None, Some(_)) => {
+                    let f = compute_tangents(&inst.positions, &inst.normals, uv0, &inst.indices, TangentMethod::Lengyel);
+                    fallbacks += f.fallback_vertices;
+                    f.tangents
+                }
+                (None, None) => vec![Vec4::X; inst.positions.len()],
+            };
+            let lay = layout.get(ii).and_then(|l| l.as_ref());
+            for (t, c) in inst.indices.chunks_exact(3).enumerate() {
+                let v = [c[0] as usize, c[1] as usize, c[2] as usize];
+                let p = v.map(|k| inst.positions[k]);
+                let n = (p[1] - p[0]).cross(p[2] - p[0]);
+                let area = 0.5 * n.length();
+                let ng = n.normalize_or(inst.normals[v[0]]);
+                tris.push(TriData {
+                    instance: ii as u32,
+                    material: mesh.material.0 as u32,
+                    ng,
+                    ns: v.map(|k| inst.normals[k]),
+                    tangent: v.map(|k| tangents[k]),
+                    uv0: v.map(|k| uv0.map_or(Vec2::ZERO, |u| u[k])),
+                    lm: lay.map(|(page, uvs)| (*page, uvs[t])),
+                    area,
+                });
+                world.push(p);
+            }
+        }
+        let alpha_test = scene.materials.iter().any(|m| m.alpha_mode != AlphaMode::Opaque || m.transmission > 0.0);
+        let bvh = SceneBvh::build(world, quality)?;
+        Ok(BakeScene { scene, bvh, tris, pages, alpha_test, tangent_fallbacks: fallbacks })
+    }
+
+    /// The material of triangle `t`.
+    pub fn material(&self, t: u32) -> &Material {
+        &self.scene.materials[self.tris[t as usize].material as usize]
+    }
+
+    /// Base colour (linear RGBA) at `uv0` of material `m`.
+    pub fn base_color(&self, m: &Material, uv0: Vec2) -> Vec4 {
+        let mut c = m.base_color_factor;
+        if let Some(r) = m.base_color_texture {
+            if let Some(tex) = self.scene.textures.get(r.texture.0) {
+                c *= tex.sample(uv0, true);
+            }
+        }
+        c
+    }
+
+    /// Diffuse albedo at a point, each channel clamped below 1 so every bounce loses energy.
+    pub fn albedo(&self, t: u32, uv0: Vec2) -> Vec3 {
+        self.base_color(self.material(t), uv0).truncate().clamp(Vec3::ZERO, Vec3::splat(0.999))
+    }
+
+    /// Emitted radiance of the front face at `uv0`.
+    pub fn emission(&self, t: u32, uv0: Vec2) -> Vec3 {
+        let m = self.material(t);
+        let mut e = m.emission();
+        if e == Vec3::ZERO {
+            return e;
+        }
+        if let Some(r) = m.emissive_texture {
+            if let Some(tex) = self.scene.textures.get(r.texture.0) {
+                e *= tex.sample(uv0, true).truncate();
+            }
+        }
+        e
+    }
+
+    /// Interpolated `TEXCOORD_0`.
+    pub fn uv0_at(&self, t: u32, b1: f32, b2: f32) -> Vec2 {
+        let d = &self.tris[t as usize];
+        d.uv0[0] * (1.0 - b1 - b2) + d.uv0[1] * b1 + d.uv0[2] * b2
+    }
+
+    /// Probability that a ray stops at this hit: 1 for opaque surfaces, the alpha test for
+    /// `MASK`, alpha times (1 - transmission) for `BLEND` and transmissive surfaces (rays pass
+    /// a fraction of the time: an unbiased stochastic transmittance; colour tinting of the
+    /// transmitted light is not modelled).
+    pub fn opacity(&self, t: u32, b1: f32, b2: f32) -> f32 {
+        let m = self.material(t);
+        match m.alpha_mode {
+            AlphaMode::Opaque if m.transmission <= 0.0 => 1.0,
+            AlphaMode::Opaque => 1.0 - m.transmission.clamp(0.0, 1.0),
+            AlphaMode::Mask => {
+                let a = self.base_color(m, self.uv0_at(t, b1, b2)).w;
+                if a >= m.alpha_cutoff { 1.0 } else { 0.0 }
+            }
+            AlphaMode::Blend => self.base_color(m, self.uv0_at(t, b1, b2)).w.clamp(0.0, 1.0) * (1.0 - m.transmission.clamp(0.0, 1.0)),
+        }
+    }
+
+    /// The surface point of a hit at barycentrics `(b1, b2)` seen from direction `wo_dir`
+    /// (the ray direction, pointing into the surface).
+    pub fn point(&self, t: u32, b1: f32, b2: f32, ray_dir: Vec3) -> SurfacePoint {
+        let d = &self.tris[t as usize];
+        let tri = &self.bvh.triangles[t as usize];
+        let b0 = 1.0 - b1 - b2;
+        let p = tri[0] * b0 + tri[1] * b1 + tri[2] * b2;
+        let front = d.ng.dot(ray_dir) < 0.0;
+        let uv0 = d.uv0[0] * b0 + d.uv0[1] * b1 + d.uv0[2] * b2;
+        let mut ns = (d.ns[0] * b0 + d.ns[1] * b1 + d.ns[2] * b2).normalize_or(d.ng);
+        ns = self.apply_normal_map(t, ns, b0, b1, b2, uv0);
+        let (ng, ns) = if front { (d.ng, ns) } else { (-d.ng, -ns) };
+        SurfacePoint { p, ng, ns, uv0, front, triangle: t }
+    }
+
+    /// The shading normal perturbed by the material's normal map through the tangent frame.
+    pub fn apply_normal_map(&self, t: u32, ns: Vec3, b0: f32, b1: f32, b2: f32, uv0: Vec2) -> Vec3 {
+        let m = self.material(t);
+        let Some(r) = m.normal_texture else { return ns };
+        let Some(tex) = self.scene.textures.get(r.texture.0) else { return ns };
+        let d = &self.tris[t as usize];
+        let tg = d.tangent[0] * b0 + d.tangent[1] * b1 + d.tangent[2] * b2;
+        let tan = (tg.truncate() - ns * ns.dot(tg.truncate())).normalize_or(lightbake_geometry::tangent::orthonormal_basis(ns).0);
+        let w = if tg.w < 0.0 { -1.0 } else { 1.0 };
+        let bit = ns.cross(tan) * w;
+        let s = tex.sample(uv0, false);
+        let tn = Vec3::new((2.0 * s.x - 1.0) * m.normal_scale, (2.0 * s.y - 1.0) * m.normal_scale, 2.0 * s.z - 1.0);
+        (tan * tn.x + bit * tn.y + ns * tn.z).normalize_or(ns)
+    }
+
+    /// Whether the surface at a hit reflects light on the side that was hit: front faces
+    /// always, back faces only for double-sided materials (single-sided back faces are black,
+    /// as Mitsuba's one-sided diffuse BSDF).
+    pub fn lit_side(&self, sp: &SurfacePoint) -> bool {
+        sp.front || self.material(sp.triangle).double_sided
+    }
+}

@@ -1,0 +1,312 @@
+//! Closed-form checks of the solver: a point light over a plane, a sky over an open plane, a
+//! square emitter over a parallel plane (Lambert's polygon formula), a sun behind an occluder,
+//! a sealed box in sunlight (no leaks), the white furnace for both solvers, and determinism
+//! across thread counts.
+
+use glam::{Mat4, Vec2, Vec3, Vec4};
+use lightbake_geometry::unwrap::Density;
+use lightbake_scene::*;
+use lightbake_solver::bake::{bake, no_cancel, BakeOptions, BakeResult};
+use lightbake_solver::integrator::{Hooks, Solver};
+
+fn quad_mesh(name: &str, corners: [Vec3; 4], material: usize) -> Mesh {
+    let n = (corners[1] - corners[0]).cross(corners[2] - corners[0]).normalize();
+    Mesh {
+        name: name.into(),
+        gltf_mesh: 0,
+        gltf_primitive: 0,
+        positions: corners.to_vec(),
+        normals: vec![n; 4],
+        tangents: None,
+        uv0: Some(vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)]),
+        uv1: None,
+        colors: None,
+        indices: vec![0, 1, 2, 0, 2, 3],
+        material: MaterialId(material),
+        lightmap: None,
+    }
+}
+
+fn mat(albedo: f32, emission: Vec3) -> Material {
+    Material { base_color_factor: Vec4::new(albedo, albedo, albedo, 1.0), emissive_factor: emission, ..Default::default() }
+}
+
+struct Builder {
+    scene: Scene,
+}
+
+impl Builder {
+    fn new() -> Self {
+        Builder { scene: Scene::default() }
+    }
+    fn material(&mut self, m: Material) -> usize {
+        self.scene.materials.push(m);
+        self.scene.materials.len() - 1
+    }
+    /// A quad facing +Y (counter-clockwise from above) spanning [x0,x1] x [z0,z1] at height y.
+    fn floor(&mut self, x0: f32, x1: f32, z0: f32, z1: f32, y: f32, m: usize, up: bool) {
+        let c = [Vec3::new(x0, y, z0), Vec3::new(x0, y, z1), Vec3::new(x1, y, z1), Vec3::new(x1, y, z0)];
+        let c = if up { c } else { [c[0], c[3], c[2], c[1]] };
+        self.add(quad_mesh("quad", c, m), Mat4::IDENTITY);
+    }
+    fn add(&mut self, mesh: Mesh, world: Mat4) {
+        self.scene.meshes.push(mesh);
+        let id = MeshId(self.scene.meshes.len() - 1);
+        let inst = Instance::new(&self.scene.meshes[id.0], id, 0, "i".into(), world).unwrap();
+        self.scene.instances.push(inst);
+    }
+    /// An axis-aligned box with faces pointing inwards (`inward`) or outwards.
+    fn boxed(&mut self, lo: Vec3, hi: Vec3, m: usize, inward: bool) {
+        let p = |x: bool, y: bool, z: bool| Vec3::new(if x { hi.x } else { lo.x }, if y { hi.y } else { lo.y }, if z { hi.z } else { lo.z });
+        let faces = [
+            [p(false, false, false), p(true, false, false), p(true, false, true), p(false, false, true)], // -Y outward
+            [p(false, true, false), p(false, true, true), p(true, true, true), p(true, true, false)],     // +Y outward
+            [p(false, false, false), p(false, false, true), p(false, true, true), p(false, true, false)], // -X
+            [p(true, false, false), p(true, true, false), p(true, true, true), p(true, false, true)],     // +X
+            [p(false, false, false), p(false, true, false), p(true, true, false), p(true, false, false)], // -Z
+            [p(false, false, true), p(true, false, true), p(true, true, true), p(false, true, true)],     // +Z
+        ];
+        let c = (lo + hi) * 0.5;
+        for f in faces {
+            let n = (f[1] - f[0]).cross(f[2] - f[0]);
+            let out = n.dot((f[0] + f[2]) * 0.5 - c) > 0.0;
+            let f = if out != inward { f } else { [f[0], f[3], f[2], f[1]] };
+            self.add(quad_mesh("box", f, m), Mat4::IDENTITY);
+        }
+    }
+}
+
+fn run(scene: &Scene, opts: &BakeOptions) -> BakeResult {
+    let hooks = Hooks { progress: &|_| {}, cancel: no_cancel() };
+    bake(scene, opts, &hooks).expect("bake")
+}
+
+/// Light-map value (irradiance / pi) at world point `p` of instance `inst`, by the texel whose
+/// samples are nearest (the texel containing the point).
+fn value_at(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3) -> Vec3 {
+    let iu = &r.layout.instances[inst];
+    let pos = &scene.instances[inst].positions;
+    // Find the triangle containing p (in its plane) and interpolate its light-map UV.
+    for t in iu.indices.chunks_exact(3) {
+        let v = [0, 1, 2].map(|k| t[k] as usize);
+        let q = v.map(|k| pos[iu.vertex_xref[k] as usize]);
+        let n = (q[1] - q[0]).cross(q[2] - q[0]);
+        let a = n.length_squared();
+        let b1 = (p - q[0]).cross(q[2] - q[0]).dot(n) / a;
+        let b2 = (q[1] - q[0]).cross(p - q[0]).dot(n) / a;
+        if b1 >= -1e-4 && b2 >= -1e-4 && b1 + b2 <= 1.0 + 1e-4 {
+            let uv = iu.uv_texels[v[0]] * (1.0 - b1 - b2) + iu.uv_texels[v[1]] * b1 + iu.uv_texels[v[2]] * b2;
+            let page = &r.pages[iu.page];
+            let (x, y) = (uv.x.floor() as u32, uv.y.floor() as u32);
+            return page.value[(y * page.width + x) as usize];
+        }
+    }
+    panic!("point {p} not on instance {inst}");
+}
+
+#[test]
+fn point_light_over_plane_matches_inverse_square_cosine_law() {
+    let mut b = Builder::new();
+    let m = b.material(mat(0.0, Vec3::ZERO)); // black: no bounce light
+    b.floor(-4.0, 4.0, -4.0, 4.0, 0.0, m, true);
+    let (h, intensity) = (1.5f32, 10.0f32);
+    b.scene.lights.push(Light {
+        name: "p".into(),
+        kind: LightKind::Point,
+        color: Vec3::ONE,
+        intensity,
+        range: None,
+        position: Vec3::new(0.0, h, 0.0),
+        direction: Vec3::NEG_Y,
+        node: 0,
+    });
+    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(16.0), bounces: Some(0), ..Default::default() };
+    let r = run(&b.scene, &opts);
+    assert_eq!(r.rays.hemisphere, 0, "no sky, no emitters, no bounces: no hemisphere rays");
+    for x in [0.0f32, 0.7, 1.5, 2.9] {
+        let p = Vec3::new(x, 0.0, 0.3);
+        let got = value_at(&b.scene, &r, 0, p).x;
+        // Texel values average over the texel: compare with the mean of E over the texel
+        // footprint (1/16 m), approximated by the centre value with a 2% tolerance.
+        let d = Vec3::new(0.0, h, 0.0) - p;
+        let e = intensity * (d.y / d.length()) / d.length_squared();
+        let want = e / std::f32::consts::PI;
+        assert!((got - want).abs() / want < 0.03, "x={x}: got {got}, want {want}");
+    }
+}
+
+#[test]
+fn sky_over_open_plane_gives_pi_l() {
+    // E = pi L for an unoccluded plane under a constant sky, so the texel (E/pi) equals L.
+    let mut b = Builder::new();
+    let m = b.material(mat(0.5, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
+    let l = Vec3::new(0.8, 1.0, 1.3);
+    let opts = BakeOptions { samples: Some(256), density: Density::TexelsPerUnit(8.0), sky: Some(l), ..Default::default() };
+    let r = run(&b.scene, &opts);
+    assert!(r.plan.sky_visible);
+    let page = &r.pages[0];
+    let (mut sum, mut n) = (Vec3::ZERO, 0);
+    for (i, v) in page.value.iter().enumerate() {
+        if page.covered[i] {
+            sum += *v;
+            n += 1;
+            assert!((v.y - l.y).abs() < 0.2, "texel {i}: {v}");
+        }
+    }
+    let mean = sum / n as f32;
+    assert!((mean - l).abs().max_element() < 0.02 * l.max_element(), "mean {mean} vs {l}");
+}
+
+#[test]
+fn square_emitter_over_parallel_plane_matches_lambert_polygon_formula() {
+    // A 1x1 m emitter of radiance Le facing down at height h over the centre of a black plane.
+    let mut b = Builder::new();
+    let black = b.material(mat(0.0, Vec3::ZERO));
+    let le = 5.0;
+    let emit = b.material(mat(0.0, Vec3::splat(le)));
+    b.floor(-2.0, 2.0, -2.0, 2.0, 0.0, black, true);
+    let h = 1.0;
+    b.floor(-0.5, 0.5, -0.5, 0.5, h, emit, false);
+    // 32 texels per metre keeps the variation of E across one texel under 2%.
+    let opts = BakeOptions { samples: Some(256), density: Density::TexelsPerUnit(32.0), bounces: Some(0), ..Default::default() };
+    let r = run(&b.scene, &opts);
+    // Lambert's formula: E = Le/2 * sum_i Theta_i (n . (R_i x R_{i+1}) normalised).
+    let lambert = |p: Vec3| {
+        let c = [Vec3::new(-0.5, h, -0.5), Vec3::new(0.5, h, -0.5), Vec3::new(0.5, h, 0.5), Vec3::new(-0.5, h, 0.5)];
+        let mut e = 0.0;
+        for i in 0..4 {
+            let a = (c[i] - p).normalize();
+            let bb = (c[(i + 1) % 4] - p).normalize();
+            let theta = a.dot(bb).clamp(-1.0, 1.0).acos();
+            e += theta * a.cross(bb).normalize().dot(Vec3::Y);
+        }
+        0.5 * le * e.abs()
+    };
+    for x in [0.0f32, 0.6, 1.4] {
+        let p = Vec3::new(x, 0.0, 0.1);
+        let got = value_at(&b.scene, &r, 0, p).x;
+        let want = lambert(p) / std::f32::consts::PI;
+        assert!((got - want).abs() / want < 0.04, "x={x}: got {got}, want {want}");
+    }
+}
+
+#[test]
+fn sun_shadow_boundary_lands_where_the_geometry_puts_it() {
+    let mut b = Builder::new();
+    let m = b.material(mat(0.0, Vec3::ZERO));
+    b.floor(-2.0, 2.0, -2.0, 2.0, 0.0, m, true);
+    // An occluder covering x < 0 at height 1 (facing up; blocks from both sides).
+    b.floor(-3.0, 0.0, -3.0, 3.0, 1.0, m, true);
+    let dir = Vec3::new(1.0, -1.0, 0.0).normalize(); // light travels +x and down
+    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: dir, node: 0 });
+    let tpu = 16.0;
+    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(tpu), bounces: Some(0), ..Default::default() };
+    let r = run(&b.scene, &opts);
+    // The shadow edge on the floor is at x = 0 + 1 (height 1, 45 degrees).
+    let lit = 3.0 * dir.dot(Vec3::NEG_Y) / std::f32::consts::PI;
+    for x in [-1.0f32, 0.5, 0.9] {
+        assert!(value_at(&b.scene, &r, 0, Vec3::new(x, 0.0, 0.0)).x < 1e-6, "x={x} is in shadow");
+    }
+    for x in [1.1f32, 1.5] {
+        let v = value_at(&b.scene, &r, 0, Vec3::new(x, 0.0, 0.0)).x;
+        assert!((v - lit).abs() < 1e-3 * lit, "x={x} is lit: {v} vs {lit}");
+    }
+}
+
+#[test]
+fn sealed_box_in_sunlight_has_no_light_inside() {
+    let mut b = Builder::new();
+    let m = b.material(mat(0.8, Vec3::ZERO));
+    // A thin closed box (walls are single quads): inside faces point inwards; an outer shell
+    // faces out, 1 mm away, like a real wall with thickness.
+    b.boxed(Vec3::splat(-0.5), Vec3::splat(0.5), m, true);
+    b.boxed(Vec3::splat(-0.501), Vec3::splat(0.501), m, false);
+    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.01 }, color: Vec3::ONE, intensity: 10.0, range: None, position: Vec3::ZERO, direction: Vec3::new(0.3, -1.0, 0.2).normalize(), node: 0 });
+    let opts = BakeOptions { samples: Some(32), density: Density::TexelsPerUnit(24.0), sky: Some(Vec3::ONE), bounces: Some(3), ..Default::default() };
+    let r = run(&b.scene, &opts);
+    let mut inside_max = 0.0f32;
+    for inst in 0..6 {
+        let iu = &r.layout.instances[inst];
+        let page = &r.pages[iu.page];
+        for t in iu.indices.chunks_exact(3) {
+            let c = (iu.uv_texels[t[0] as usize] + iu.uv_texels[t[1] as usize] + iu.uv_texels[t[2] as usize]) / 3.0;
+            inside_max = inside_max.max(page.value[(c.y as u32 * page.width + c.x as u32) as usize].max_element());
+        }
+    }
+    // Check every covered texel of the inner instances.
+    for inst in 0..6 {
+        let iu = &r.layout.instances[inst];
+        let page = &r.pages[iu.page];
+        for t in iu.indices.chunks_exact(3) {
+            let uv: Vec<Vec2> = t.iter().map(|&k| iu.uv_texels[k as usize]).collect();
+            lightbake_geometry::metrics::touched_texels(&[uv[0], uv[1], uv[2]], page.width, page.height, |x, y| {
+                let i = (y * page.width + x) as usize;
+                if page.covered[i] {
+                    inside_max = inside_max.max(page.value[i].max_element());
+                }
+            });
+        }
+    }
+    assert_eq!(inside_max, 0.0, "light leaked into the sealed box");
+}
+
+fn furnace(rho: f32, solver: Solver) -> (f32, f32, f32) {
+    let mut b = Builder::new();
+    let le = 0.5;
+    let m = b.material(mat(rho, Vec3::splat(le)));
+    b.boxed(Vec3::splat(-1.0), Vec3::splat(1.0), m, true);
+    let opts = BakeOptions {
+        samples: Some(if solver == Solver::Path { 128 } else { 64 }),
+        density: Density::TexelsPerUnit(4.0),
+        solver,
+        tolerance: 1e-4,
+        ..Default::default()
+    };
+    let r = run(&b.scene, &opts);
+    let want = le / (1.0 - rho);
+    let (mut sum, mut sq, mut n, mut worst) = (0.0f64, 0.0f64, 0, 0.0f32);
+    for p in &r.pages {
+        for i in 0..p.value.len() {
+            if p.covered[i] {
+                let e = (p.value[i].x - want) / want;
+                sum += p.value[i].x as f64;
+                sq += (e * e) as f64;
+                n += 1;
+                worst = worst.max(e.abs());
+            }
+        }
+    }
+    (((sum / n as f64) as f32 - want).abs() / want, (sq / n as f64).sqrt() as f32, worst)
+}
+
+#[test]
+fn white_furnace_both_solvers() {
+    // A closed box of albedo rho emitting Le everywhere: L = Le / (1 - rho) on every texel.
+    for rho in [0.5f32, 0.8, 0.95] {
+        for solver in [Solver::Path, Solver::Radiosity] {
+            let (mean_err, rms, worst) = furnace(rho, solver);
+            eprintln!("furnace {solver:?} rho={rho}: mean error {mean_err:.4}, rms {rms:.4}, worst {worst:.4}");
+            // Mean within 2%, RMS texel error within 10%, no texel off by more than 50%.
+            assert!(mean_err < 0.02, "{solver:?} rho={rho}: mean error {mean_err}");
+            assert!(rms < 0.10, "{solver:?} rho={rho}: rms texel error {rms}");
+            assert!(worst < 0.5, "{solver:?} rho={rho}: worst texel error {worst}");
+        }
+    }
+}
+
+#[test]
+fn same_seed_gives_identical_light_maps_for_one_and_two_threads() {
+    let mut b = Builder::new();
+    let m = b.material(mat(0.7, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
+    b.boxed(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.6, 0.3), m, false);
+    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 4.0, range: None, position: Vec3::new(0.5, 1.5, 0.2), direction: Vec3::NEG_Y, node: 0 });
+    let opts = BakeOptions { samples: Some(8), density: Density::TexelsPerUnit(12.0), sky: Some(Vec3::splat(0.3)), bounces: Some(2), ..Default::default() };
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run(&b.scene, &opts));
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| run(&b.scene, &opts));
+    for (a, c) in one.pages.iter().zip(&two.pages) {
+        let bits = |v: &Vec<Vec3>| v.iter().flat_map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+        assert_eq!(bits(&a.value), bits(&c.value));
+    }
+}
