@@ -1,1 +1,408 @@
-fn main() {}
+//! The `lightbake` command line.
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use glam::Vec3;
+use indicatif::{ProgressBar, ProgressStyle};
+use lightbake_geometry::unwrap::Density;
+use lightbake_scene::{load, Scene};
+use lightbake_solver::bake::{bake, BakeOptions, Quality};
+use lightbake_solver::bvh::BvhQuality;
+use lightbake_solver::integrator::{Hooks, Solver};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+#[derive(Parser)]
+#[command(name = "lightbake", version, about = "Offline light-map baker: glTF in, per-texel global illumination out")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum QualityArg {
+    Draft,
+    Medium,
+    High,
+    Reference,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SolverArg {
+    Path,
+    Radiosity,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Summarise a scene: meshes, instances, triangles, materials, lights, cameras, bounds, warnings.
+    Info {
+        /// A .gltf or .glb file.
+        scene: PathBuf,
+    },
+    /// Print the effect plan: what the scene calls for and why.
+    Plan {
+        /// A .gltf or .glb file.
+        scene: PathBuf,
+        /// Constant sky radiance r,g,b (overrides the scene's).
+        #[arg(long, value_parser = parse_rgb)]
+        sky: Option<Vec3>,
+    },
+    /// Bake light maps.
+    Bake {
+        /// A .gltf or .glb file.
+        scene: PathBuf,
+        /// Output folder (baked.gltf, lightmaps/, report.json).
+        #[arg(long)]
+        out: PathBuf,
+        /// Sample-count preset: draft 16, medium 64, high 256, reference 1024 samples per texel.
+        #[arg(long, value_enum, default_value = "medium")]
+        quality: QualityArg,
+        /// Samples per texel (overrides --quality).
+        #[arg(long)]
+        samples: Option<u32>,
+        /// Texel density, texels per metre (default: derived from --texel-budget).
+        #[arg(long, conflicts_with = "texel_budget")]
+        texels_per_unit: Option<f32>,
+        /// Texels for the whole scene (default 262144); the density follows from the surface area.
+        #[arg(long)]
+        texel_budget: Option<u64>,
+        /// Largest atlas page, texels.
+        #[arg(long, default_value_t = 1024)]
+        max_atlas: u32,
+        /// Padding between charts, texels.
+        #[arg(long, default_value_t = 2)]
+        padding: u32,
+        /// Diffuse bounces: a number, or `auto` to follow the effect plan.
+        #[arg(long, default_value = "auto")]
+        bounces: String,
+        /// Global-illumination solver.
+        #[arg(long, value_enum, default_value = "path")]
+        solver: SolverArg,
+        /// Seed of every random stream.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Constant sky radiance r,g,b (overrides the scene's).
+        #[arg(long, value_parser = parse_rgb)]
+        sky: Option<Vec3>,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Render a baked glTF from its camera: base colour x light map + emission.
+    Render {
+        /// baked.gltf from `lightbake bake`.
+        baked: PathBuf,
+        /// Output .exr (linear radiance) or .png (sRGB).
+        #[arg(long)]
+        out: PathBuf,
+        /// Camera index.
+        #[arg(long, default_value_t = 0)]
+        camera: usize,
+        /// Width, pixels.
+        #[arg(long, default_value_t = 256)]
+        width: u32,
+        /// Height, pixels.
+        #[arg(long, default_value_t = 256)]
+        height: u32,
+        /// Samples per pixel.
+        #[arg(long, default_value_t = 16)]
+        spp: u32,
+        /// Sky radiance seen by escaping rays (overrides the scene's).
+        #[arg(long, value_parser = parse_rgb)]
+        sky: Option<Vec3>,
+    },
+    /// Write light-map UVs (TEXCOORD_1) into a copy of a scene.
+    Unwrap {
+        /// A .gltf or .glb file.
+        scene: PathBuf,
+        /// Output .glb or .gltf.
+        #[arg(long)]
+        out: PathBuf,
+        /// Texel density, texels per metre.
+        #[arg(long, conflicts_with = "resolution")]
+        texels_per_unit: Option<f32>,
+        /// Texel budget: about N x N texels for the scene.
+        #[arg(long)]
+        resolution: Option<u32>,
+        /// Padding between charts, texels.
+        #[arg(long, default_value_t = 2)]
+        padding: u32,
+        /// Largest atlas page, texels.
+        #[arg(long, default_value_t = 1024)]
+        max_atlas: u32,
+    },
+    /// Convert a height (bump) map PNG into a tangent-space normal map PNG.
+    Normalmap {
+        /// 8- or 16-bit grey PNG.
+        height: PathBuf,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
+        /// Height of a full 0..1 step, in texels.
+        #[arg(long, default_value_t = 1.0)]
+        strength: f32,
+        /// forward (the lecture's), central or sobel.
+        #[arg(long, default_value = "forward")]
+        derivative: String,
+        /// Clamp at the borders instead of wrapping.
+        #[arg(long)]
+        clamp: bool,
+    },
+}
+
+fn parse_rgb(s: &str) -> std::result::Result<Vec3, String> {
+    let v: Vec<f32> = s.split(',').map(|x| x.trim().parse::<f32>()).collect::<std::result::Result<_, _>>().map_err(|e| e.to_string())?;
+    match v.as_slice() {
+        [x] if x.is_finite() && *x >= 0.0 => Ok(Vec3::splat(*x)),
+        [r, g, b] if [r, g, b].iter().all(|c| c.is_finite() && **c >= 0.0) => Ok(Vec3::new(*r, *g, *b)),
+        _ => Err(format!("expected r,g,b (three finite non-negative numbers), got {s:?}")),
+    }
+}
+
+fn load_scene(path: &Path) -> Result<(Scene, Vec<lightbake_scene::Warning>)> {
+    let l = load(path)?;
+    Ok((l.scene, l.warnings))
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Info { scene } => info(&scene),
+        Command::Plan { scene, sky } => {
+            let (s, _) = load_scene(&scene)?;
+            let opts = BakeOptions { sky, ..Default::default() };
+            let layout = lightbake_solver::bake::layout(&s, &opts)?;
+            let pages = layout.pages.iter().map(|p| (p.x, p.y)).collect();
+            let bs = lightbake_solver::surface::BakeScene::new(&s, &lightbake_solver::bake::instance_layouts(&layout), pages, BvhQuality::Medium)?;
+            let plan = lightbake_solver::plan::derive(&bs, sky.or(s.sky), opts.tolerance, 2048);
+            println!("effect plan for {}", scene.display());
+            for r in &plan.reasons {
+                println!("  - {r}");
+            }
+            println!("{}", serde_json::to_string_pretty(&plan)?);
+            Ok(())
+        }
+        Command::Bake { scene, out, quality, samples, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, quiet } => {
+            if max_atlas < 16 {
+                bail!("--max-atlas {max_atlas} is too small: a light-map page needs at least 16x16 texels");
+            }
+            let bounces = match bounces.as_str() {
+                "auto" => None,
+                n => Some(n.parse::<u32>().with_context(|| format!("--bounces must be a number or `auto`, got {n:?}"))?),
+            };
+            let density = match (texels_per_unit, texel_budget) {
+                (Some(t), _) => {
+                    if !(t.is_finite() && t > 0.0) {
+                        bail!("--texels-per-unit must be a positive number, got {t}");
+                    }
+                    Density::TexelsPerUnit(t)
+                }
+                (None, Some(0)) => bail!("--texel-budget must be positive"),
+                (None, Some(b)) => Density::TexelBudget(b),
+                (None, None) => Density::default(),
+            };
+            let opts = BakeOptions {
+                quality: match quality {
+                    QualityArg::Draft => Quality::Draft,
+                    QualityArg::Medium => Quality::Medium,
+                    QualityArg::High => Quality::High,
+                    QualityArg::Reference => Quality::Reference,
+                },
+                samples,
+                density,
+                max_atlas,
+                padding,
+                bounces,
+                solver: match solver {
+                    SolverArg::Path => Solver::Path,
+                    SolverArg::Radiosity => Solver::Radiosity,
+                },
+                seed,
+                sky,
+                ..Default::default()
+            };
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
+            pool.install(|| bake_cmd(&scene, &out, &opts, quiet))
+        }
+        Command::Render { baked, out, camera, width, height, spp, sky } => {
+            let (s, _) = load_scene(&baked)?;
+            let base = baked.parent().unwrap_or(Path::new("."));
+            let lit = lightbake_solver::render::load_lit(&s, base)?;
+            let opts = lightbake_solver::render::RenderOptions { width, height, spp, camera, sky, seed: 0 };
+            let img = lightbake_solver::render::render(&lit, &opts)?;
+            lightbake_solver::output::write_image(&out, width, height, &img, &Default::default())?;
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+        Command::Unwrap { scene, out, texels_per_unit, resolution, padding, max_atlas } => {
+            let (s, _) = load_scene(&scene)?;
+            let density = match (texels_per_unit, resolution) {
+                (Some(t), _) => Density::TexelsPerUnit(t),
+                (None, Some(r)) => Density::TexelBudget(r as u64 * r as u64),
+                _ => Density::default(),
+            };
+            let opts = BakeOptions { density, padding, max_atlas, ..Default::default() };
+            let u = lightbake_solver::bake::layout(&s, &opts)?;
+            let baked = lightbake_scene::BakedOutput {
+                pages: vec![],
+                instances: vec![],
+                vertex_colors: vec![],
+                asset_extras: Some(serde_json::json!({"uv2_atlas": {"width": u.pages.first().map_or(0, |p| p.x), "height": u.pages.first().map_or(0, |p| p.y), "pages": u.pages.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>()}})),
+            };
+            // Write the UVs as the meshes' own TEXCOORD_1 (split vertices per instance).
+            let mut s2 = s.clone();
+            let mut meshes = Vec::new();
+            for (ii, iu) in u.instances.iter().enumerate() {
+                let inst = &s.instances[ii];
+                let m = &s.meshes[inst.mesh.0];
+                let x: Vec<usize> = iu.vertex_xref.iter().map(|&v| v as usize).collect();
+                let mut idx = iu.indices.clone();
+                if inst.flipped {
+                    for t in idx.chunks_exact_mut(3) {
+                        t.swap(1, 2);
+                    }
+                }
+                let mut nm = m.clone();
+                nm.positions = x.iter().map(|&i| m.positions[i]).collect();
+                nm.normals = x.iter().map(|&i| m.normals[i]).collect();
+                nm.tangents = m.tangents.as_ref().map(|t| x.iter().map(|&i| t[i]).collect());
+                nm.uv0 = m.uv0.as_ref().map(|t| x.iter().map(|&i| t[i]).collect());
+                nm.colors = m.colors.as_ref().map(|t| x.iter().map(|&i| t[i]).collect());
+                nm.uv1 = Some(iu.uv.clone());
+                nm.indices = idx;
+                meshes.push(nm);
+                s2.instances[ii].mesh = lightbake_scene::MeshId(meshes.len() - 1);
+            }
+            s2.meshes = meshes;
+            lightbake_scene::write_gltf(&s2, Some(&baked), &out)?;
+            println!("wrote {} ({} charts, {} pages, {:.2} texels/m)", out.display(), u.chart_count, u.pages.len(), u.texels_per_unit);
+            Ok(())
+        }
+        Command::Normalmap { height, out, strength, derivative, clamp } => {
+            use lightbake_geometry::normalmap::*;
+            let img = image::open(&height).with_context(|| format!("{}: cannot read height map", height.display()))?;
+            let g = img.to_luma16();
+            let (w, h) = g.dimensions();
+            if w == 0 || h == 0 {
+                bail!("{}: height map has zero size", height.display());
+            }
+            let hm: Vec<f32> = g.pixels().map(|p| p.0[0] as f32 / 65535.0).collect();
+            let d = match derivative.as_str() {
+                "forward" => Derivative::Forward,
+                "central" => Derivative::Central,
+                "sobel" => Derivative::Sobel,
+                o => bail!("--derivative must be forward, central or sobel, got {o:?}"),
+            };
+            let n = height_to_normal(&hm, w as usize, h as usize, &NormalMapOptions { strength, derivative: d, border: if clamp { Border::Clamp } else { Border::Wrap } });
+            let mut o = image::RgbImage::new(w, h);
+            for (p, n) in o.pixels_mut().zip(&n) {
+                p.0 = encode_normal(*n);
+            }
+            let mut buf = std::io::Cursor::new(Vec::new());
+            o.write_to(&mut buf, image::ImageFormat::Png)?;
+            lightbake_scene::write_atomic(&out, buf.get_ref())?;
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+    }
+}
+
+fn info(path: &Path) -> Result<()> {
+    let (s, warnings) = load_scene(path)?;
+    println!("scene      {}", path.display());
+    println!("meshes     {}", s.meshes.len());
+    println!("instances  {}", s.instances.len());
+    println!("triangles  {}", s.triangle_count());
+    println!("materials  {}", s.materials.len());
+    for m in &s.materials {
+        println!(
+            "  - {:<24} albedo {:?} emission {:?}{}{}",
+            m.name,
+            m.base_color_factor.truncate().to_array(),
+            m.emission().to_array(),
+            if m.double_sided { " double-sided" } else { "" },
+            if m.normal_texture.is_some() { " normal-mapped" } else { "" }
+        );
+    }
+    println!("lights     {}", s.lights.len());
+    for l in &s.lights {
+        println!("  - {:<24} {:?} intensity {} colour {:?}", l.name, l.kind, l.intensity, l.color.to_array());
+    }
+    println!("cameras    {}", s.cameras.len());
+    if let Some(b) = s.bounds() {
+        println!("bounds     {:?} .. {:?} m", b.min.to_array(), b.max.to_array());
+    }
+    println!("textures   {}", s.textures.len());
+    let with_uv1 = s.meshes.iter().filter(|m| m.uv1.is_some()).count();
+    println!("TEXCOORD_1 on {with_uv1} of {} meshes", s.meshes.len());
+    if let Some(sky) = s.sky {
+        println!("sky        {:?} W/(sr m^2)", sky.to_array());
+    }
+    println!("emitted    {:?} W", s.emitted_power().to_array());
+    println!("warnings   {}", warnings.len());
+    for w in &warnings {
+        println!("  - {w}");
+    }
+    Ok(())
+}
+
+fn bake_cmd(scene: &Path, out: &Path, opts: &BakeOptions, quiet: bool) -> Result<()> {
+    let (s, warnings) = load_scene(scene)?;
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        // Ctrl-C / SIGTERM stop the solve between rows; nothing is written, so the previous
+        // result in --out stays intact.
+        ctrlc_handler(move || c.store(true, Ordering::SeqCst));
+    }
+    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(0) };
+    bar.set_style(ProgressStyle::with_template("{msg:>10} [{bar:40}] {pos}/{len} rows {elapsed}").unwrap().progress_chars("=> "));
+    bar.set_message("solve");
+    let t = std::time::Instant::now();
+    // Rows over all pages and passes are not known up front; grow the length as they come.
+    let progress = |n: u64| {
+        bar.inc_length(n);
+        bar.inc(n);
+    };
+    let hooks = Hooks { progress: &progress, cancel: &cancel };
+    let r = bake(&s, opts, &hooks).with_context(|| format!("baking {}", scene.display()))?;
+    bar.finish_and_clear();
+    let extra = serde_json::json!({"scene": scene.display().to_string(), "load_warnings": warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>(), "wall_seconds": t.elapsed().as_secs_f64()});
+    r.write(&s, opts, out, extra)?;
+    let (covered, invalid) = r.texel_stats();
+    if !quiet {
+        println!(
+            "baked {} -> {}: {} pages, {} texels ({:.2}% invalid), {} bounces, {} rays in {:.2}s",
+            scene.display(),
+            out.display(),
+            r.pages.len(),
+            covered,
+            invalid * 100.0,
+            r.bounces,
+            r.rays.total(),
+            t.elapsed().as_secs_f64()
+        );
+        for w in r.warnings.iter().chain(warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>().iter()) {
+            println!("warning: {w}");
+        }
+    }
+    Ok(())
+}
+
+/// Installs the Ctrl-C / SIGTERM handler (the `ctrlc` crate); a second signal is left to it.
+fn ctrlc_handler(f: impl Fn() + Send + 'static) {
+    // Failing to install (a handler already exists) only loses clean interruption.
+    let _ = ctrlc::set_handler(f);
+}

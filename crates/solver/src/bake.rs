@@ -161,8 +161,9 @@ pub fn instance_layouts(u: &Unwrapped) -> Vec<InstanceLayout> {
 pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
     let mut times = StageTimes::default();
     let mut warnings = Vec::new();
-    for m in &scene.materials {
-        if m.base_color_factor.truncate().max_element() >= 1.0 {
+    let used: std::collections::HashSet<usize> = scene.instances.iter().map(|i| scene.meshes[i.mesh.0].material.0).collect();
+    for (mi, m) in scene.materials.iter().enumerate() {
+        if used.contains(&mi) && m.base_color_factor.truncate().max_element() >= 1.0 {
             warnings.push(format!("material {}: albedo {} clamped below 1 to conserve energy", m.name, m.base_color_factor.truncate()));
         }
     }
