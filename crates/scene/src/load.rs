@@ -213,12 +213,20 @@ impl Loader {
         Ok(out)
     }
 
-    fn load_textures(&self, doc: &gltf::Document, buffers: &[Vec<u8>]) -> Result<Vec<Texture>> {
+    fn load_textures(&self, gltf: &gltf::Document, buffers: &[Vec<u8>]) -> Result<Vec<Texture>> {
+        let doc = gltf;
         let mut decoded: HashMap<usize, (u32, u32, Vec<[u8; 4]>, Vec<u8>, String, String)> = HashMap::new();
         let mut out = Vec::new();
         for tex in doc.textures() {
             let img = tex.source();
             let jp = format!("images[{}]", img.index());
+            // `Image::source` unwraps fields that validation does not guarantee; check first.
+            let json = &gltf.as_json().images[img.index()];
+            match (&json.buffer_view, &json.mime_type, &json.uri) {
+                (Some(_), None, _) => return Err(self.invalid(&jp, "image in a buffer view needs a mimeType".into())),
+                (None, _, None) => return Err(self.invalid(&jp, "image has neither a uri nor a bufferView".into())),
+                _ => {}
+            }
             if !decoded.contains_key(&img.index()) {
                 let (bytes, mime, name) = match img.source() {
                     gltf::image::Source::View { view, mime_type } => {
