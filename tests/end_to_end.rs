@@ -1,0 +1,121 @@
+//! End-to-end: the CLI bakes and renders bundled scenes; layout invariants hold on every
+//! bundled scene; both solvers agree on the Cornell box.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn lightbake(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_lightbake")).args(args).output().expect("run lightbake")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lb-e2e-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn info_summarises_every_bundled_scene() {
+    for s in ["cornell_box.gltf", "sunroom.gltf", "instances.gltf", "textured.gltf"] {
+        let o = lightbake(&["info", root().join("scenes").join(s).to_str().unwrap()]);
+        assert!(o.status.success(), "{s}: {}", String::from_utf8_lossy(&o.stderr));
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(text.contains("triangles") && text.contains("instances") && text.contains("bounds"), "{text}");
+    }
+}
+
+#[test]
+fn bake_and_render_cornell_box() {
+    let out = tmp("cornell");
+    let scene = root().join("scenes/cornell_box.gltf");
+    let o = lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "draft", "--texel-budget", "16384", "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["baked.gltf", "baked.bin", "report.json", "lightmaps/page0.exr", "lightmaps/page0.png"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert!(report["rays_total"].as_u64().unwrap() > 0);
+    assert!(report["plan"]["emissive_triangles"].as_u64().unwrap() == 2);
+    assert!(report["texels"]["invalid_fraction"].as_f64().unwrap() < 0.1);
+    // The baked glTF loads and carries light-map UVs and the MOZ_lightmap extension.
+    let text = std::fs::read_to_string(out.join("baked.gltf")).unwrap();
+    assert!(text.contains("MOZ_lightmap") && text.contains("TEXCOORD_1") && text.contains("lightmaps/page0.exr"));
+    let l = lightbake_scene::load(&out.join("baked.gltf")).unwrap();
+    assert!(l.scene.meshes.iter().all(|m| m.uv1.is_some() && m.lightmap.is_some()));
+    let img = out.join("view.exr");
+    let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", img.to_str().unwrap(), "--width", "32", "--height", "32", "--spp", "4"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (w, h, v) = lightbake_solver::output::read_exr(&img).unwrap();
+    assert_eq!((w, h), (32, 32));
+    // The lamp (radiance 17, 12, 4) is visible near the top centre; the walls are lit.
+    let max_r = v.iter().map(|c| c.x).fold(0.0f32, f32::max);
+    assert!(max_r > 5.0, "lamp visible: {max_r}");
+    let mean = v.iter().map(|c| c.y).sum::<f32>() / v.len() as f32;
+    assert!(mean > 0.05 && mean < 2.0, "lit interior: {mean}");
+    let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn bad_input_gives_a_clear_error_and_no_output() {
+    let out = tmp("bad");
+    let bad = out.with_extension("gltf");
+    std::fs::write(&bad, b"{ not json").unwrap();
+    let o = lightbake(&["bake", bad.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(bad.file_name().unwrap().to_str().unwrap()) && err.contains("invalid glTF"), "{err}");
+    assert!(!out.join("baked.gltf").exists());
+    let o = lightbake(&["bake", root().join("scenes/cornell_box.gltf").to_str().unwrap(), "--out", out.to_str().unwrap(), "--max-atlas", "0", "--quiet"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("max-atlas"));
+    let _ = std::fs::remove_file(bad);
+}
+
+#[test]
+fn layout_invariants_hold_on_every_bundled_scene() {
+    use lightbake_geometry::metrics::layout_metrics;
+    use lightbake_geometry::unwrap::InstanceInput;
+    for s in ["cornell_box.gltf", "sunroom.gltf", "instances.gltf", "textured.gltf"] {
+        let scene = lightbake_scene::load(&root().join("scenes").join(s)).unwrap().scene;
+        let opts = lightbake_solver::bake::BakeOptions::default();
+        let u = lightbake_solver::bake::layout(&scene, &opts).unwrap();
+        let insts: Vec<InstanceInput> = scene.instances.iter().map(|i| InstanceInput { mesh: i.mesh.0, world_positions: &i.positions, world_indices: &i.indices, scale: 1.0 }).collect();
+        let m = layout_metrics(&insts, &u);
+        eprintln!("{s}: {} charts, coverage {:.3}, L2 stretch {:.4}, shared texels {}, overlaps {}", m.charts, m.coverage, m.l2_stretch, m.shared_texels, m.overlapping_pairs);
+        assert_eq!(m.shared_texels, 0, "{s}: texels claimed by two charts");
+        assert_eq!(m.overlapping_pairs, 0, "{s}: overlap inside a chart");
+        // These scenes are made of planar faces: projection is isometric.
+        assert!((m.l2_stretch - 1.0).abs() < 1e-3, "{s}: stretch {}", m.l2_stretch);
+        assert!(m.coverage > 0.3, "{s}: coverage {}", m.coverage);
+    }
+}
+
+#[test]
+fn path_and_radiosity_agree_on_the_cornell_box() {
+    use lightbake_solver::bake::{bake, no_cancel, BakeOptions};
+    use lightbake_solver::integrator::{Hooks, Solver};
+    let scene = lightbake_scene::load(&root().join("scenes/cornell_box.gltf")).unwrap().scene;
+    let hooks = Hooks { progress: &|_| {}, cancel: no_cancel() };
+    let mean = |solver| {
+        let opts = BakeOptions { samples: Some(64), density: lightbake_geometry::unwrap::Density::TexelBudget(8192), solver, ..Default::default() };
+        let r = bake(&scene, &opts, &hooks).unwrap();
+        let p = &r.pages[0];
+        let (mut s, mut n) = (glam::Vec3::ZERO, 0);
+        for i in 0..p.value.len() {
+            if p.covered[i] && !p.invalid[i] {
+                s += p.value[i];
+                n += 1;
+            }
+        }
+        s / n as f32
+    };
+    let a = mean(Solver::Path);
+    let b = mean(Solver::Radiosity);
+    let rel = ((a - b).abs() / a).max_element();
+    eprintln!("cornell mean texel: path {a}, radiosity {b}, relative difference {rel:.4}");
+    assert!(rel < 0.05, "path {a} vs radiosity {b}");
+}
