@@ -182,8 +182,8 @@ fn sunroom(path: &Path) {
     b.place(m, "sofa", Mat4::IDENTITY);
     let m = b.mesh("table", &axis_box(v(2.0, 0.0, 2.2), v(2.6, 0.5, 2.8)), wall);
     b.place(m, "table", Mat4::IDENTITY);
-    b.s.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.00935 }, color: Vec3::new(1.0, 0.95, 0.85), intensity: 800.0, range: None, position: Vec3::ZERO, direction: Vec3::new(-1.0, -0.6, 0.25).normalize(), node: 0 });
-    b.s.sky = Some(Vec3::new(2.0, 3.0, 5.0) * 5.0);
+    b.s.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.00935 }, color: Vec3::new(1.0, 0.95, 0.85), intensity: 4.0, range: None, position: Vec3::ZERO, direction: Vec3::new(-1.0, -0.6, 0.25).normalize(), node: 0 });
+    b.s.sky = Some(Vec3::new(0.2, 0.3, 0.5));
     b.camera(v(0.3, 1.6, 4.7), v(3.0, 0.9, 1.8), 60.0);
     b.write(path);
 }
