@@ -119,3 +119,27 @@ fn path_and_radiosity_agree_on_the_cornell_box() {
     eprintln!("cornell mean texel: path {a}, radiosity {b}, relative difference {rel:.4}");
     assert!(rel < 0.05, "path {a} vs radiosity {b}");
 }
+
+#[test]
+fn unwrap_writes_light_map_uvs_and_the_atlas_size() {
+    let out = tmp("unwrap").with_extension("glb");
+    let o = lightbake(&["unwrap", root().join("scenes/instances.gltf").to_str().unwrap(), "--out", out.to_str().unwrap(), "--resolution", "256"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let l = lightbake_scene::load(&out).unwrap();
+    let orig = lightbake_scene::load(&root().join("scenes/instances.gltf")).unwrap().scene;
+    assert_eq!(l.scene.instances.len(), orig.instances.len());
+    assert_eq!(l.scene.triangle_count(), orig.triangle_count());
+    for m in &l.scene.meshes {
+        let uv = m.uv1.as_ref().expect("TEXCOORD_1 written");
+        assert!(uv.iter().all(|t| t.is_finite() && t.x >= 0.0 && t.x <= 1.0 && t.y >= 0.0 && t.y <= 1.0));
+    }
+    // World positions survive the vertex split.
+    for (a, b) in l.scene.instances.iter().zip(&orig.instances) {
+        let lo = |v: &[glam::Vec3]| v.iter().fold(glam::Vec3::splat(f32::INFINITY), |m, p| m.min(*p));
+        assert!((lo(&a.positions) - lo(&b.positions)).abs().max_element() < 1e-4);
+    }
+    let g = gltf::Gltf::open(&out).unwrap();
+    let extras: serde_json::Value = serde_json::from_str(g.document.as_json().asset.extras.as_ref().unwrap().get()).unwrap();
+    assert!(extras["uv2_atlas"]["width"].as_u64().unwrap() > 0 && extras["uv2_atlas"]["height"].as_u64().unwrap() > 0);
+    let _ = std::fs::remove_file(out);
+}
