@@ -4,11 +4,11 @@
 //!
 //! Charts grow from the largest unassigned triangle over edges whose neighbour's normal is
 //! within `max_normal_deviation` of the chart's running area-weighted normal, never across
-//! hard edges or material boundaries. A chart within that cone is flattened by orthogonal
-//! projection onto the plane of its mean normal; the projection cannot fold a triangle over
-//! (every triangle faces the projection direction), and the L2 stretch (Sander et al. 2001) of
-//! a triangle tilted by `a` is `sqrt((1 + 1/cos^2 a)/2)`, so the default cone of 10 degrees
-//! bounds it by 1.008. A projected chart can still overlap itself (a spiral ramp): every pair
+//! hard edges or material boundaries, and only while the chart's estimated L2 stretch (Sander
+//! et al. 2001; a triangle tilted by `a` has `L2^2 = (1 + 1/cos^2 a)/2`) stays under
+//! `max_chart_stretch`. A chart is flattened by orthogonal projection onto the plane of its
+//! mean normal; the projection cannot fold a triangle over while every triangle faces the
+//! projection direction (those that do not are split off). A projected chart can still overlap itself (a spiral ramp): every pair
 //! of triangles that do not share an edge is tested exactly, and offenders are split off into
 //! new charts until none remain. Least-squares conformal maps are not implemented: curved
 //! surfaces become more, smaller planar charts instead.
@@ -24,8 +24,11 @@ pub struct ChartId(pub usize);
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ChartOptions {
     /// Largest angle, radians, between a triangle's normal and its chart's mean normal
-    /// (default 10 degrees: L2 stretch at most 1.008).
+    /// (default 60 degrees, so projection never comes near folding a triangle over).
     pub max_normal_deviation: f32,
+    /// Largest estimated L2 stretch (Sander's normalised measure) of a chart; a triangle joins
+    /// only while the chart stays under it (default 1.005).
+    pub max_chart_stretch: f32,
     /// Edges whose two faces' normals differ by more than this, radians, are hard edges that
     /// charts never cross (default 60 degrees).
     pub hard_edge_angle: f32,
@@ -33,7 +36,7 @@ pub struct ChartOptions {
 
 impl Default for ChartOptions {
     fn default() -> Self {
-        ChartOptions { max_normal_deviation: 10f32.to_radians(), hard_edge_angle: 60f32.to_radians() }
+        ChartOptions { max_normal_deviation: 60f32.to_radians(), max_chart_stretch: 1.005, hard_edge_angle: 60f32.to_radians() }
     }
 }
 
@@ -114,6 +117,13 @@ pub fn compute_charts(positions: &[Vec3], indices: &[u32], material_of: Option<&
         let mut members = vec![seed as u32];
         triangle_chart[seed] = Some(id);
         let mut sum_n = normals[seed];
+        // Running sums for the chart's estimated stretch under projection on its mean normal:
+        // a triangle tilted by angle a maps with singular values 1 and 1/cos a, so its L2^2 is
+        // (1 + 1/cos^2 a)/2 and its projected area A cos a. Cosines are taken against the mean
+        // when the triangle joins, and all of them are refreshed whenever the chart doubles.
+        let (mut s0, mut s1, mut sc) = (areas[seed] as f64, areas[seed] as f64, areas[seed] as f64);
+        let mut refresh_at = 2usize;
+        let budget = (opts.max_chart_stretch as f64).powi(2);
         let mut frontier = std::collections::VecDeque::from([seed]);
         while let Some(t) = frontier.pop_front() {
             let v = tri(indices, t).map(|i| welded[i]);
@@ -141,10 +151,28 @@ pub fn compute_charts(positions: &[Vec3], indices: &[u32], material_of: Option<&
                     if unit[seed].dot(new_mean) < cos_dev {
                         continue;
                     }
+                    let c = (unit[u].dot(new_mean) as f64).max(1e-3);
+                    let a = areas[u] as f64;
+                    let (n0, n1, nc) = (s0 + a, s1 + a * (1.0 + 1.0 / (c * c)) * 0.5, sc + a * c);
+                    if (n1 / n0) * (nc / n0) > budget {
+                        continue;
+                    }
+                    (s0, s1, sc) = (n0, n1, nc);
                     triangle_chart[u] = Some(id);
                     sum_n += normals[u];
                     members.push(u as u32);
                     frontier.push_back(u);
+                    if members.len() >= refresh_at {
+                        refresh_at *= 2;
+                        let m = sum_n.normalize_or_zero();
+                        (s1, sc) = (0.0, 0.0);
+                        for &k in &members {
+                            let c = (unit[k as usize].dot(m) as f64).max(1e-3);
+                            let a = areas[k as usize] as f64;
+                            s1 += a * (1.0 + 1.0 / (c * c)) * 0.5;
+                            sc += a * c;
+                        }
+                    }
                 }
             }
         }

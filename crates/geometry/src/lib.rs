@@ -10,6 +10,7 @@ pub mod metrics;
 pub mod normalmap;
 pub mod pack;
 pub mod tangent;
+pub mod testmeshes;
 pub mod unwrap;
 
 use glam::Vec2;

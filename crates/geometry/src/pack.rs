@@ -1,7 +1,13 @@
-//! Packing charts onto atlas pages: a skyline packer (bottom-left rule, each chart tried in
-//! both 90-degree orientations), with `padding` texels between the texel footprints of any two
-//! charts, and several pages when one is full. Charts of one group (an instance) always share a
-//! page so that a primitive needs one light-map texture.
+//! Packing charts onto atlas pages by their texel footprints, not their bounding boxes (as
+//! xatlas does): each chart's footprint (every texel its triangles touch, grown by `padding`
+//! texels) is placed at the lowest, then leftmost, position where it overlaps nothing already
+//! placed, trying both 90-degree orientations. Round or L-shaped charts thus nest into each
+//! other's corners. Candidate positions of a whole row are tested at once on 64-bit words: with
+//! each footprint row reduced to its span `[a, b)`, the columns `x` where it would hit an
+//! occupied texel are the occupied set shifted by `a..b`, a union computed by doubling shifts.
+//! Rows whose longest free run is shorter than the footprint's row are skipped. Several pages
+//! are opened when one is full; charts of one group (an instance) always share a page so that a
+//! primitive needs one light-map texture.
 
 use crate::GeometryError;
 use glam::{UVec2, Vec2};
@@ -50,144 +56,243 @@ pub struct Atlas {
     pub placements: Vec<Placement>,
 }
 
-/// The footprint of a chart of `size`: the texels it can touch wherever its origin falls in a
-/// texel, plus the padding.
-fn footprint(size: Vec2, pad: u32) -> (u32, u32) {
-    ((size.x.ceil() as u32 + 1) + pad, (size.y.ceil() as u32 + 1) + pad)
+/// A chart's shape for packing: its size and its UV triangles, in texels from its bounding
+/// box's corner (as [`crate::chart::FlatChart`] gives them).
+#[derive(Clone, Copy, Debug)]
+pub struct ChartShape<'a> {
+    /// Bounding-box size, texels.
+    pub size: Vec2,
+    /// Triangles, texels.
+    pub uvs: &'a [[Vec2; 3]],
 }
 
-struct Skyline {
+/// Footprint rows: for each row, the span `[a, b)` of texels touched (already grown by the
+/// padding), or `None` for an empty row.
+struct Footprint {
+    w: u32,
+    h: u32,
+    /// Spans grown by the padding: tested against what is placed.
+    rows: Vec<Option<(u32, u32)>>,
+    /// Spans of the touched texels themselves: what is marked as placed. Testing grown
+    /// against ungrown keeps any two charts at least `padding` texels apart.
+    core: Vec<Option<(u32, u32)>>,
+}
+
+/// The chart is placed with its bounding box's corner at `(X + 0.5, Y + 0.5)` for integer
+/// `X, Y`, rotated or not, so the footprint is the same at every integer position.
+fn footprint(shape: &ChartShape, rotated: bool, pad: u32) -> Footprint {
+    let size = if rotated { Vec2::new(shape.size.y, shape.size.x) } else { shape.size };
+    let w0 = (size.x + 0.5).ceil() as u32 + 1;
+    let h0 = (size.y + 0.5).ceil() as u32 + 1;
+    let pl = Placement { page: 0, offset: Vec2::splat(0.5), rotated };
+    let mut spans: Vec<Option<(u32, u32)>> = vec![None; h0 as usize];
+    for t in shape.uvs {
+        let q = t.map(|p| pl.apply(p, shape.size));
+        crate::metrics::touched_texels(&q, w0, h0, |x, y| {
+            let s = &mut spans[y as usize];
+            *s = Some(match *s {
+                None => (x, x + 1),
+                Some((a, b)) => (a.min(x), b.max(x + 1)),
+            });
+        });
+    }
+    // Grow by the padding: left/right by `pad` columns and up/down by `pad` rows; the
+    // footprint grid gains `pad` on every side, so it starts at (-pad, -pad) of the chart's.
+    let (w, h) = (w0 + 2 * pad, h0 + 2 * pad);
+    let mut rows: Vec<Option<(u32, u32)>> = vec![None; h as usize];
+    let mut core: Vec<Option<(u32, u32)>> = vec![None; h as usize];
+    for (y, s) in spans.iter().enumerate() {
+        core[y + pad as usize] = s.map(|(a, b)| (a + pad, b + pad));
+        let Some((a, b)) = *s else { continue };
+        for dy in 0..=2 * pad as usize {
+            let r = &mut rows[y + dy];
+            *r = Some(match *r {
+                None => (a, b + 2 * pad),
+                Some((c, d)) => (c.min(a), d.max(b + 2 * pad)),
+            });
+        }
+    }
+    Footprint { w, h, rows, core }
+}
+
+/// A page's occupancy, one bit per texel.
+struct Bitmap {
     width: u32,
-    max_height: u32,
-    /// (x, width, y) segments covering [0, width).
-    segs: Vec<(u32, u32, u32)>,
+    height: u32,
+    words: usize,
+    bits: Vec<u64>,
+    /// Longest run of free texels in each row (an upper bound, refreshed after placements).
+    free_run: Vec<u32>,
 }
 
-impl Skyline {
-    fn new(width: u32, max_height: u32, pad: u32) -> Self {
-        Skyline { width, max_height, segs: vec![(pad, width - pad, pad)] }
+impl Bitmap {
+    fn new(width: u32, height: u32) -> Self {
+        let words = (width as usize).div_ceil(64);
+        Bitmap { width, height, words, bits: vec![0; words * height as usize], free_run: vec![width; height as usize] }
     }
-    /// Best (top, x, y) for a w x h rect, bottom-left rule.
-    fn find(&self, w: u32, h: u32) -> Option<(u32, u32, u32)> {
-        let mut best: Option<(u32, u32, u32)> = None;
-        for i in 0..self.segs.len() {
-            let x = self.segs[i].0;
-            if x + w > self.width {
-                break;
-            }
-            let mut y = 0;
-            let mut reach = 0;
-            let mut j = i;
-            while reach < w && j < self.segs.len() {
-                y = y.max(self.segs[j].2);
-                reach += self.segs[j].1;
-                j += 1;
-            }
-            if reach < w || y + h > self.max_height {
-                continue;
-            }
-            let cand = (y + h, x, y);
-            if best.is_none_or(|b| (cand.0, cand.1) < (b.0, b.1)) {
-                best = Some(cand);
-            }
-        }
-        best
+    fn row(&self, y: u32) -> &[u64] {
+        &self.bits[y as usize * self.words..(y as usize + 1) * self.words]
     }
-    fn place(&mut self, x: u32, y: u32, w: u32, h: u32) {
-        let mut out = Vec::with_capacity(self.segs.len() + 2);
-        for &(sx, sw, sy) in &self.segs {
-            if sx < x {
-                out.push((sx, (sx + sw).min(x) - sx, sy));
+    fn set_span(&mut self, y: u32, a: u32, b: u32) {
+        let base = y as usize * self.words;
+        for x in a..b.min(self.width) {
+            self.bits[base + (x / 64) as usize] |= 1u64 << (x % 64);
+        }
+        // Recompute the row's longest free run.
+        let mut best = 0;
+        let mut run = 0;
+        for x in 0..self.width {
+            if self.bits[base + (x / 64) as usize] >> (x % 64) & 1 == 0 {
+                run += 1;
+                best = best.max(run);
+            } else {
+                run = 0;
             }
         }
-        out.push((x, w, y + h));
-        for &(sx, sw, sy) in &self.segs {
-            let e = sx + sw;
-            if e > x + w {
-                let s = sx.max(x + w);
-                out.push((s, e - s, sy));
-            }
-        }
-        // Merge equal neighbours.
-        let mut merged: Vec<(u32, u32, u32)> = Vec::with_capacity(out.len());
-        for s in out {
-            if let Some(l) = merged.last_mut() {
-                if l.2 == s.2 && l.0 + l.1 == s.0 {
-                    l.1 += s.1;
-                    continue;
-                }
-            }
-            merged.push(s);
-        }
-        self.segs = merged;
-    }
-    fn height(&self) -> u32 {
-        self.segs.iter().map(|s| s.2).max().unwrap_or(0)
+        self.free_run[y as usize] = best;
     }
 }
 
-/// Packs charts of the given sizes (texels); `group[i]` is the group of chart i (charts of one
-/// group share a page). Fails only if a single chart cannot fit a page.
-pub fn pack_charts(sizes: &[Vec2], group: &[usize], opts: &PackOptions) -> Result<Atlas, GeometryError> {
+/// `out |= src >> k` over a bitset of `n` words (bit i of src moves to bit i - k).
+fn or_shifted(out: &mut [u64], src: &[u64], k: u32) {
+    let (ws, bs) = ((k / 64) as usize, k % 64);
+    let n = src.len();
+    for i in 0..n {
+        let j = i + ws;
+        if j >= n {
+            break;
+        }
+        let mut v = src[j] >> bs;
+        if bs > 0 && j + 1 < n {
+            v |= src[j + 1] << (64 - bs);
+        }
+        out[i] |= v;
+    }
+}
+
+/// Columns x where a span [a, b) placed at x would touch an occupied bit of `occ`:
+/// the union of `occ >> k` for k in a..b.
+fn blocked(occ: &[u64], a: u32, b: u32, tmp: &mut [u64], scratch: &mut [u64], out: &mut [u64]) {
+    // Doubling: cover = occ | occ>>1 | ... | occ>>(len-1).
+    let len = b - a;
+    tmp.copy_from_slice(occ);
+    if tmp.iter().all(|w| *w == 0) {
+        return;
+    }
+    let mut covered = 1u32;
+    while covered < len {
+        let step = covered.min(len - covered);
+        scratch.copy_from_slice(tmp);
+        or_shifted(tmp, scratch, step);
+        covered += step;
+    }
+    or_shifted(out, tmp, a);
+}
+
+/// The leftmost feasible column of a footprint at row `y`, if any.
+fn feasible_at(bm: &Bitmap, fp: &Footprint, y: u32, bufs: &mut (Vec<u64>, Vec<u64>, Vec<u64>)) -> Option<u32> {
+    let max_x = bm.width - fp.w;
+    for (r, s) in fp.rows.iter().enumerate() {
+        if let Some((a, b)) = s {
+            if bm.free_run[y as usize + r] < b - a {
+                return None;
+            }
+        }
+    }
+    let (bad, tmp, scratch) = bufs;
+    bad.iter_mut().for_each(|w| *w = 0);
+    for (r, s) in fp.rows.iter().enumerate() {
+        let Some((a, b)) = *s else { continue };
+        blocked(bm.row(y + r as u32), a, b, tmp, scratch, bad);
+        // Stop early when every column up to max_x is blocked.
+        let full = (0..=max_x).step_by(64).all(|x| {
+            let w = bad[(x / 64) as usize];
+            let lim = (max_x - x).min(63);
+            let mask = if lim == 63 { u64::MAX } else { (1u64 << (lim + 1)) - 1 };
+            w & mask == mask
+        });
+        if full {
+            return None;
+        }
+    }
+    for (wi, w) in bad.iter().enumerate() {
+        let free = !w;
+        if free != 0 {
+            let x = wi as u32 * 64 + free.trailing_zeros();
+            return (x <= max_x).then_some(x);
+        }
+    }
+    None
+}
+
+/// Lowest-then-leftmost position for a footprint at or above row `from`, if any. Rows are
+/// tested in parallel; `find_first` keeps the answer independent of the thread count.
+fn find(bm: &Bitmap, fp: &Footprint, from: u32) -> Option<(u32, u32)> {
+    use rayon::prelude::*;
+    if fp.w > bm.width || fp.h > bm.height || from > bm.height - fp.h {
+        return None;
+    }
+    let words = bm.words;
+    (from..(bm.height - fp.h + 1))
+        .into_par_iter()
+        .with_min_len(16)
+        .map_init(|| (vec![0u64; words], vec![0u64; words], vec![0u64; words]), |bufs, y| feasible_at(bm, fp, y, bufs).map(|x| (x, y)))
+        .find_first(Option::is_some)
+        .flatten()
+}
+
+/// Packs charts; `group[i]` is the group of chart i (charts of one group share a page).
+/// Fails only if a chart cannot fit an empty page.
+pub fn pack_charts(shapes: &[ChartShape], group: &[usize], opts: &PackOptions) -> Result<Atlas, GeometryError> {
     let pad = opts.padding;
     let max = opts.max_atlas_size.max(8);
-    for (i, s) in sizes.iter().enumerate() {
-        let (w, h) = footprint(*s, pad);
-        if w.min(h) + pad > max || w.max(h) + pad > max || !s.is_finite() {
-            return Err(GeometryError::ChartTooLarge { chart: i, size: *s, max_atlas_size: max });
+    let fps: Vec<[Footprint; 2]> = shapes.iter().map(|s| [footprint(s, false, pad), footprint(s, true, pad)]).collect();
+    for (i, f) in fps.iter().enumerate() {
+        if !shapes[i].size.is_finite() || f.iter().all(|f| f.w > max || f.h > max) {
+            return Err(GeometryError::ChartTooLarge { chart: i, size: shapes[i].size, max_atlas_size: max });
         }
     }
-    let total: f64 = sizes.iter().map(|s| {
-        let (w, h) = footprint(*s, pad);
-        w as f64 * h as f64
-    }).sum();
-    let widest = sizes.iter().map(|s| footprint(*s, pad).0.min(footprint(*s, pad).1)).max().unwrap_or(1) + 2 * pad;
-    let width = (((total * 1.15).sqrt().ceil() as u32).max(widest).div_ceil(4) * 4).min(max).max(widest.min(max));
+    let area = |i: usize| fps[i][0].rows.iter().flatten().map(|(a, b)| (b - a) as f64).sum::<f64>();
+    let total: f64 = (0..shapes.len()).map(area).sum();
+    let widest = fps.iter().map(|f| f[0].w.min(f[1].w)).max().unwrap_or(1);
+    let width = ((total * 1.1).sqrt().ceil() as u32).max(widest).div_ceil(4).saturating_mul(4).clamp(widest.min(max), max);
 
-    // Groups in order of first appearance; each group's charts tallest first.
     let ngroups = group.iter().copied().max().map_or(0, |g| g + 1);
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); ngroups];
     for (i, &g) in group.iter().enumerate() {
         members[g].push(i);
     }
-    let mut placements = vec![Placement { page: 0, offset: Vec2::ZERO, rotated: false }; sizes.len()];
+    let mut placements = vec![Placement { page: 0, offset: Vec2::ZERO, rotated: false }; shapes.len()];
     let mut pages: Vec<UVec2> = Vec::new();
     let mut remaining: Vec<usize> = (0..ngroups).filter(|&g| !members[g].is_empty()).collect();
     while !remaining.is_empty() {
-        // Try to put as many whole groups as fit on one new page, packing all their charts
-        // tallest first (better than group by group).
         let mut on_page: Vec<usize> = Vec::new();
         let mut next = Vec::new();
-        let mut area = 0.0;
-        let cap = width as f64 * max as f64 * 0.85;
+        let mut used = 0.0;
+        let cap = width as f64 * max as f64 * 0.9;
         for &g in &remaining {
-            let a: f64 = members[g].iter().map(|&i| {
-                let (w, h) = footprint(sizes[i], pad);
-                w as f64 * h as f64
-            }).sum();
-            if on_page.is_empty() || area + a <= cap {
+            let a: f64 = members[g].iter().map(|&i| area(i)).sum();
+            if on_page.is_empty() || used + a <= cap {
                 on_page.push(g);
-                area += a;
+                used += a;
             } else {
                 next.push(g);
             }
         }
         loop {
-            match try_page(sizes, &members, &on_page, width, max, pad) {
-                Some((placed, h)) => {
+            match try_page(shapes, &fps, &members, &on_page, width, max) {
+                Some((placed, w, h)) => {
                     let page = pages.len();
                     for (i, off, rot) in placed {
                         placements[i] = Placement { page, offset: off, rotated: rot };
                     }
-                    pages.push(UVec2::new(width, (h + pad).div_ceil(4) * 4));
+                    pages.push(UVec2::new(w, h));
                     break;
                 }
                 None => {
                     if on_page.len() == 1 {
-                        // One group too big for a page: pack it without the group constraint
-                        // is not possible for one primitive; report the group's first chart.
                         let c = members[on_page[0]][0];
-                        return Err(GeometryError::ChartTooLarge { chart: c, size: sizes[c], max_atlas_size: max });
+                        return Err(GeometryError::ChartTooLarge { chart: c, size: shapes[c].size, max_atlas_size: max });
                     }
                     let g = on_page.pop().unwrap();
                     next.insert(0, g);
@@ -201,34 +306,45 @@ pub fn pack_charts(sizes: &[Vec2], group: &[usize], opts: &PackOptions) -> Resul
 
 type Placed = Vec<(usize, Vec2, bool)>;
 
-fn try_page(sizes: &[Vec2], members: &[Vec<usize>], groups: &[usize], width: u32, max: u32, pad: u32) -> Option<(Placed, u32)> {
+fn try_page(shapes: &[ChartShape], fps: &[[Footprint; 2]], members: &[Vec<usize>], groups: &[usize], width: u32, max: u32) -> Option<(Placed, u32, u32)> {
     let mut charts: Vec<usize> = groups.iter().flat_map(|&g| members[g].iter().copied()).collect();
+    // Largest footprints first, ties by index for determinism.
     charts.sort_by(|&a, &b| {
-        let (ha, hb) = (sizes[a].y.min(sizes[a].x), sizes[b].y.min(sizes[b].x));
-        hb.total_cmp(&ha).then(sizes[b].x.total_cmp(&sizes[a].x)).then(a.cmp(&b))
+        let (ha, hb) = (fps[a][0].h.min(fps[a][0].w), fps[b][0].h.min(fps[b][0].w));
+        hb.cmp(&ha).then(fps[b][0].w.max(fps[b][0].h).cmp(&fps[a][0].w.max(fps[a][0].h))).then(a.cmp(&b))
     });
-    let mut sky = Skyline::new(width, max, pad);
+    let mut bm = Bitmap::new(width, max);
     let mut placed = Vec::with_capacity(charts.len());
+    // Occupancy only grows, so an identical footprint can never fit below the row where the
+    // last one went: start its search there.
+    let mut hint: std::collections::HashMap<(u32, u32, Vec<Option<(u32, u32)>>), u32> = std::collections::HashMap::new();
+    let (mut used_w, mut used_h) = (0u32, 0u32);
     for i in charts {
-        let s = sizes[i];
-        let (w, h) = footprint(s, pad);
-        let a = sky.find(w, h).map(|c| (c, false));
-        let b = sky.find(h, w).map(|c| (c, true));
-        let ((_, x, y), rot) = match (a, b) {
-            (Some(a), Some(b)) => if (b.0 .0, b.0 .1) < (a.0 .0, a.0 .1) { b } else { a },
+        let key = |f: &Footprint| (f.w, f.h, f.rows.clone());
+        let (k0, k1) = (key(&fps[i][0]), key(&fps[i][1]));
+        let a = find(&bm, &fps[i][0], hint.get(&k0).copied().unwrap_or(0)).map(|p| (p, false));
+        let b = find(&bm, &fps[i][1], hint.get(&k1).copied().unwrap_or(0)).map(|p| (p, true));
+        let ((x, y), rot) = match (a, b) {
+            (Some(a), Some(b)) => if (b.0 .1, b.0 .0) < (a.0 .1, a.0 .0) { b } else { a },
             (Some(a), None) => a,
             (None, Some(b)) => b,
             (None, None) => return None,
         };
-        let (pw, ph) = if rot { (h, w) } else { (w, h) };
-        sky.place(x, y, pw, ph);
-        let extent = if rot { Vec2::new(s.y, s.x) } else { s };
-        // Centre the chart in its footprint (less the padding) so it touches no texel outside.
-        let inner = Vec2::new((pw - pad) as f32, (ph - pad) as f32);
-        let off = Vec2::new(x as f32, y as f32) + (inner - extent) * 0.5;
+        let fp = &fps[i][rot as usize];
+        hint.insert(if rot { k1 } else { k0 }, y);
+        for (r, s) in fp.core.iter().enumerate() {
+            if let Some((a, b)) = s {
+                bm.set_span(y + r as u32, x + a, x + b);
+            }
+        }
+        used_w = used_w.max(x + fp.w);
+        used_h = used_h.max(y + fp.h);
+        // The footprint grid starts `pad` texels before the chart's own grid.
+        let pad = (fp.w - ((if rot { shapes[i].size.y } else { shapes[i].size.x } + 0.5).ceil() as u32 + 1)) / 2;
+        let off = Vec2::new((x + pad) as f32 + 0.5, (y + pad) as f32 + 0.5);
         placed.push((i, off, rot));
     }
-    Some((placed, sky.height()))
+    Some((placed, used_w.div_ceil(4) * 4, used_h.div_ceil(4) * 4))
 }
 
 #[cfg(test)]
@@ -236,32 +352,49 @@ mod tests {
     use super::*;
 
     #[test]
-    fn footprints_never_overlap_and_respect_padding() {
+    fn touched_texels_of_different_charts_stay_padding_apart() {
+        // Right triangles and full rectangles of many sizes, on a small page limit so several
+        // pages are needed.
         let sizes: Vec<Vec2> = (0..200).map(|i| Vec2::new(3.0 + (i * 7 % 23) as f32 * 1.37, 2.0 + (i * 5 % 17) as f32 * 0.91)).collect();
         let group: Vec<usize> = (0..200).map(|i| i / 3).collect();
         let opts = PackOptions { padding: 2, max_atlas_size: 128 };
-        let atlas = pack_charts(&sizes, &group, &opts).unwrap();
-        assert!(atlas.pages.len() > 1, "forced onto several pages");
-        // Texel footprints (touched texels) dilated by padding must not intersect.
-        let rects: Vec<(usize, f32, f32, f32, f32)> = sizes.iter().zip(&atlas.placements).map(|(s, p)| {
-            let a = p.apply(Vec2::ZERO, *s);
-            let b = p.apply(*s, *s);
-            let (lo, hi) = (a.min(b), a.max(b));
-            (p.page, lo.x.floor(), lo.y.floor(), hi.x.ceil(), hi.y.ceil())
-        }).collect();
-        for (i, a) in rects.iter().enumerate() {
-            let page = atlas.pages[a.0];
-            assert!(a.1 >= 0.0 && a.2 >= 0.0 && a.3 <= page.x as f32 && a.4 <= page.y as f32, "chart {i} inside its page");
-            for b in &rects[..i] {
-                if a.0 != b.0 {
-                    continue;
+        let tris: Vec<Vec<[Vec2; 3]>> = sizes
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let mut t = vec![[Vec2::ZERO, Vec2::new(s.x, 0.0), *s]];
+                if i % 2 == 0 {
+                    t.push([Vec2::ZERO, *s, Vec2::new(0.0, s.y)]);
                 }
-                let sep_x = a.1 >= b.3 + 2.0 || b.1 >= a.3 + 2.0;
-                let sep_y = a.2 >= b.4 + 2.0 || b.2 >= a.4 + 2.0;
-                assert!(sep_x || sep_y, "charts overlap or are closer than the padding");
+                t
+            })
+            .collect();
+        let shapes: Vec<ChartShape> = sizes.iter().zip(&tris).map(|(s, t)| ChartShape { size: *s, uvs: t }).collect();
+        let atlas = pack_charts(&shapes, &group, &opts).unwrap();
+        assert!(atlas.pages.len() > 1, "forced onto several pages");
+        let mut owner: std::collections::HashMap<(usize, i64, i64), usize> = std::collections::HashMap::new();
+        for (i, (sh, p)) in shapes.iter().zip(&atlas.placements).enumerate() {
+            let page = atlas.pages[p.page];
+            for t in sh.uvs {
+                let q = t.map(|v| p.apply(v, sh.size));
+                crate::metrics::touched_texels(&q, page.x, page.y, |x, y| {
+                    owner.insert((p.page, x as i64, y as i64), i);
+                });
+                // Every corner lies inside its page.
+                for v in q {
+                    assert!(v.x >= 0.0 && v.y >= 0.0 && v.x <= page.x as f32 && v.y <= page.y as f32, "chart {i} outside its page");
+                }
             }
         }
-        // Groups stay on one page.
+        for (&(pg, x, y), &i) in &owner {
+            for dy in -2..=2 {
+                for dx in -2..=2 {
+                    if let Some(&j) = owner.get(&(pg, x + dx, y + dy)) {
+                        assert!(j == i || dx.abs() >= 2 || dy.abs() >= 2, "charts {i} and {j} closer than the padding");
+                    }
+                }
+            }
+        }
         for g in 0..group.iter().max().unwrap() + 1 {
             let pages: std::collections::HashSet<usize> = (0..200).filter(|&i| group[i] == g).map(|i| atlas.placements[i].page).collect();
             assert_eq!(pages.len(), 1);
@@ -270,7 +403,9 @@ mod tests {
 
     #[test]
     fn a_chart_larger_than_a_page_is_an_error() {
-        let e = pack_charts(&[Vec2::new(2000.0, 10.0)], &[0], &PackOptions::default());
+        let s = Vec2::new(2000.0, 10.0);
+        let t = [[Vec2::ZERO, Vec2::new(s.x, 0.0), s]];
+        let e = pack_charts(&[ChartShape { size: s, uvs: &t }], &[0], &PackOptions::default());
         assert!(matches!(e, Err(GeometryError::ChartTooLarge { .. })));
     }
 }

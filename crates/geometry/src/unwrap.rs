@@ -3,7 +3,7 @@
 //! them, and split vertices at chart seams.
 
 use crate::chart::{compute_charts, parameterize, ChartOptions, Charts};
-use crate::pack::{pack_charts, PackOptions};
+use crate::pack::{pack_charts, ChartShape, PackOptions};
 use crate::GeometryError;
 use glam::{UVec2, Vec2, Vec3};
 use rayon::prelude::*;
@@ -148,7 +148,8 @@ pub fn unwrap(meshes: &[MeshInput], instances: &[InstanceInput], opts: &UnwrapOp
             reduced = true;
             continue;
         }
-        let atlas = match pack_charts(&sizes, &group, &opts.pack) {
+        let shapes: Vec<ChartShape> = pars.iter().flat_map(|p| p.charts.iter().map(|c| ChartShape { size: c.size, uvs: &c.uvs })).collect();
+        let atlas = match pack_charts(&shapes, &group, &opts.pack) {
             Ok(a) => a,
             Err(GeometryError::ChartTooLarge { .. }) => {
                 // An instance's charts together exceed a page: lower the density.

@@ -1,0 +1,42 @@
+//! Light-map layout report: charts, coverage, L2 stretch, overlaps and time per mesh, at a
+//! texel budget that fills about a 1024 x 1024 atlas (the setting of the xatlas figures in
+//! issue 3), padding 2. Run: `cargo bench -p lightbake-geometry --bench layout`.
+
+use lightbake_geometry::metrics::layout_metrics;
+use lightbake_geometry::pack::PackOptions;
+use lightbake_geometry::testmeshes::*;
+use lightbake_geometry::unwrap::{surface_area, unwrap, Density, InstanceInput, MeshInput, UnwrapOptions};
+use std::time::Instant;
+
+fn main() {
+    let meshes = [cube(), icosphere(5), torus(), capped_cylinder(), room_with_boxes(), noisy_terrain(128), open_scan(316)];
+    let xatlas = [("cube", 0.82, None), ("icosphere", 0.60, Some(3.9)), ("torus", 0.54, None), ("capped_cylinder", 0.74, None), ("room_with_boxes", 0.88, None), ("noisy_terrain", 0.46, Some(8.7)), ("open_scan", 0.55, Some(21.6))];
+    println!("| mesh | triangles | charts | pages | coverage | xatlas coverage | L2 stretch | shared texels | overlaps | time (s) | xatlas time (s) |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    for (m, x) in meshes.iter().zip(xatlas) {
+        let mi = [MeshInput { positions: &m.positions, indices: &m.indices }];
+        let ii = [InstanceInput { mesh: 0, world_positions: &m.positions, world_indices: &m.indices, scale: 1.0 }];
+        // The texel budget of a 1024 x 1024 atlas at xatlas's coverage for this mesh.
+        let budget = (1024.0 * 1024.0 * x.1) as u64;
+        let opts = UnwrapOptions { density: Density::TexelBudget(budget), pack: PackOptions { padding: 2, max_atlas_size: 4096 }, ..Default::default() };
+        let t = Instant::now();
+        let u = unwrap(&mi, &ii, &opts).unwrap();
+        let secs = t.elapsed().as_secs_f64();
+        let met = layout_metrics(&ii, &u);
+        let _ = surface_area(&ii);
+        println!(
+            "| {} | {} | {} | {} | {:.3} | {:.2} | {:.4} | {} | {} | {:.3} | {} |",
+            m.name,
+            m.indices.len() / 3,
+            met.charts,
+            u.pages.len(),
+            met.coverage,
+            x.1,
+            met.l2_stretch,
+            met.shared_texels,
+            met.overlapping_pairs,
+            secs,
+            x.2.map_or("-".to_string(), |v: f64| format!("{v}"))
+        );
+    }
+}
