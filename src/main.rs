@@ -89,6 +89,9 @@ enum Command {
         /// Constant sky radiance r,g,b (overrides the scene's).
         #[arg(long, value_parser = parse_rgb)]
         sky: Option<Vec3>,
+        /// Equirectangular sky map (linear EXR; top row up, centre looking down -Z).
+        #[arg(long)]
+        sky_map: Option<PathBuf>,
         /// No progress bars.
         #[arg(long)]
         quiet: bool,
@@ -115,6 +118,9 @@ enum Command {
         /// Sky radiance seen by escaping rays (overrides the scene's).
         #[arg(long, value_parser = parse_rgb)]
         sky: Option<Vec3>,
+        /// Equirectangular sky map seen by escaping rays.
+        #[arg(long)]
+        sky_map: Option<PathBuf>,
     },
     /// Write light-map UVs (TEXCOORD_1) into a copy of a scene.
     Unwrap {
@@ -186,7 +192,7 @@ fn run() -> Result<()> {
             let layout = lightbake_solver::bake::layout(&s, &opts)?;
             let pages = layout.pages.iter().map(|p| (p.x, p.y)).collect();
             let bs = lightbake_solver::surface::BakeScene::new(&s, &lightbake_solver::bake::instance_layouts(&layout), pages, BvhQuality::Medium)?;
-            let plan = lightbake_solver::plan::derive(&bs, sky.or(s.sky), opts.tolerance, 2048);
+            let plan = lightbake_solver::plan::derive(&bs, opts.effective_sky(&s).as_ref(), opts.tolerance, 2048);
             println!("effect plan for {}", scene.display());
             for r in &plan.reasons {
                 println!("  - {r}");
@@ -194,7 +200,7 @@ fn run() -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&plan)?);
             Ok(())
         }
-        Command::Bake { scene, out, quality, samples, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, quiet } => {
+        Command::Bake { scene, out, quality, samples, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, quiet } => {
             if max_atlas < 16 {
                 bail!("--max-atlas {max_atlas} is too small: a light-map page needs at least 16x16 texels");
             }
@@ -231,15 +237,23 @@ fn run() -> Result<()> {
                 },
                 seed,
                 sky,
+                sky_map: match sky_map {
+                    Some(p) => Some(std::sync::Arc::new(lightbake_solver::sky::EnvMap::load(&p)?)),
+                    None => None,
+                },
                 ..Default::default()
             };
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
             pool.install(|| bake_cmd(&scene, &out, &opts, quiet))
         }
-        Command::Render { baked, out, camera, width, height, spp, sky } => {
+        Command::Render { baked, out, camera, width, height, spp, sky, sky_map } => {
             let (s, _) = load_scene(&baked)?;
             let base = baked.parent().unwrap_or(Path::new("."));
             let lit = lightbake_solver::render::load_lit(&s, base)?;
+            let sky = match sky_map {
+                Some(p) => Some(lightbake_solver::sky::Sky::Map(std::sync::Arc::new(lightbake_solver::sky::EnvMap::load(&p)?))),
+                None => sky.map(lightbake_solver::sky::Sky::Constant),
+            };
             let opts = lightbake_solver::render::RenderOptions { width, height, spp, camera, sky, seed: 0 };
             let img = lightbake_solver::render::render(&lit, &opts)?;
             lightbake_solver::output::write_image(&out, width, height, &img, &Default::default())?;

@@ -64,6 +64,8 @@ pub struct BakeOptions {
     pub seed: u64,
     /// Constant sky radiance, overriding the scene's `extras.sky_radiance`.
     pub sky: Option<Vec3>,
+    /// An equirectangular sky map, overriding both constant skies.
+    pub sky_map: Option<std::sync::Arc<crate::sky::EnvMap>>,
     /// BVH build quality.
     pub bvh_quality: BvhQuality,
     /// Energy fraction under which further bounces are not simulated (default 0.01).
@@ -82,8 +84,20 @@ impl Default for BakeOptions {
             solver: Solver::Path,
             seed: 0,
             sky: None,
+            sky_map: None,
             bvh_quality: BvhQuality::Medium,
             tolerance: 0.01,
+        }
+    }
+}
+
+impl BakeOptions {
+    /// The sky the bake uses: the sky map, else the constant override, else the scene's.
+    pub fn effective_sky(&self, scene: &Scene) -> Option<crate::sky::Sky> {
+        match (&self.sky_map, self.sky.or(scene.sky)) {
+            (Some(m), _) => Some(crate::sky::Sky::Map(m.clone())),
+            (None, Some(c)) if c.max_element() > 0.0 => Some(crate::sky::Sky::Constant(c)),
+            _ => None,
         }
     }
 }
@@ -184,11 +198,12 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResu
     let texels = rasterize(&bs);
     times.texels = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let plan = derive(&bs, opts.sky.or(scene.sky), opts.tolerance, 2048);
+    let sky = opts.effective_sky(scene);
+    let plan = derive(&bs, sky.as_ref(), opts.tolerance, 2048);
     times.plan = t.elapsed().as_secs_f64();
     let bounces = opts.bounces.unwrap_or(plan.bounces);
     let samples = opts.samples.unwrap_or(opts.quality.samples()).max(1);
-    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance };
+    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance, sky };
     let t = Instant::now();
     let (mut pages, rays, done) = solve(&bs, &plan, &texels, &st, bounces, hooks)?;
     times.solve = t.elapsed().as_secs_f64();

@@ -48,6 +48,8 @@ pub struct SolveSettings {
     pub solver: Solver,
     /// Radiosity: stop when a bounce's energy falls below this fraction of the direct energy.
     pub tolerance: f32,
+    /// The sky, if any (used only where the plan found it visible).
+    pub sky: Option<crate::sky::Sky>,
 }
 
 /// Rays traced, per effect.
@@ -113,6 +115,7 @@ struct Ctx<'a, 'b> {
     s: &'a BakeScene<'b>,
     plan: &'a EffectPlan,
     emitters: &'a EmitterTable,
+    sky: Option<&'a crate::sky::Sky>,
 }
 
 impl Ctx<'_, '_> {
@@ -138,8 +141,11 @@ impl Ctx<'_, '_> {
         }
     }
 
-    fn sky(&self, _dir: Vec3) -> Vec3 {
-        self.plan.sky_radiance
+    fn sky(&self, dir: Vec3) -> Vec3 {
+        match self.sky {
+            Some(k) if self.plan.sky_visible => k.radiance(dir),
+            _ => Vec3::ZERO,
+        }
     }
 
     /// One sample of `E / pi` at `sp` with up to `bounces` bounces; returns the estimate and
@@ -205,7 +211,7 @@ pub fn solve(
     hooks: &Hooks,
 ) -> Result<(Vec<PageResult>, RayCounts, u32), SolverError> {
     let emitters = EmitterTable::new(s);
-    let ctx = Ctx { s, plan, emitters: &emitters };
+    let ctx = Ctx { s, plan, emitters: &emitters, sky: settings.sky.as_ref() };
     let path_bounces = match settings.solver {
         Solver::Path => bounces,
         Solver::Radiosity => 0,

@@ -14,6 +14,7 @@ pub mod output;
 pub mod plan;
 pub mod render;
 pub mod sampling;
+pub mod sky;
 pub mod surface;
 pub mod texels;
 

@@ -17,8 +17,10 @@ pub struct EffectPlan {
     pub sun_lights: usize,
     /// Emissive triangles (sampled as area lights).
     pub emissive_triangles: usize,
-    /// Sky radiance (zero: no sky).
+    /// Sky radiance, the mean of the map for a sky map (zero: no sky).
     pub sky_radiance: Vec3,
+    /// Whether the sky is an environment map.
+    pub sky_map: bool,
     /// Whether any probe ray from a texel escaped the scene (false for a closed room).
     pub sky_visible: bool,
     /// Alpha-tested or transparent materials need a traversal callback.
@@ -44,7 +46,7 @@ impl EffectPlan {
 
 /// Derives the plan. `tolerance` is the energy fraction below which a bounce is not worth
 /// simulating; `probe_rays` the number of rays cast to decide whether the sky is visible.
-pub fn derive(s: &BakeScene, sky: Option<Vec3>, tolerance: f32, probe_rays: u32) -> EffectPlan {
+pub fn derive(s: &BakeScene, sky: Option<&crate::sky::Sky>, tolerance: f32, probe_rays: u32) -> EffectPlan {
     let sc = s.scene;
     let mut reasons = Vec::new();
     let punctual = sc.lights.iter().filter(|l| !matches!(l.kind, LightKind::Directional { .. })).count();
@@ -56,7 +58,8 @@ pub fn derive(s: &BakeScene, sky: Option<Vec3>, tolerance: f32, probe_rays: u32)
     } else {
         "no emissive surfaces: no emitter sampling".into()
     });
-    let sky_radiance = sky.unwrap_or(Vec3::ZERO).max(Vec3::ZERO);
+    let sky_radiance = sky.map_or(Vec3::ZERO, |k| k.mean()).max(Vec3::ZERO);
+    let sky_map = matches!(sky, Some(crate::sky::Sky::Map(_)));
     let mut sky_visible = false;
     if sky_radiance.max_element() > 0.0 {
         // Probe from texel-like points spread over the triangles (by index, deterministic).
@@ -128,6 +131,7 @@ pub fn derive(s: &BakeScene, sky: Option<Vec3>, tolerance: f32, probe_rays: u32)
         emissive_triangles: emissive,
         sky_radiance: if sky_visible { sky_radiance } else { Vec3::ZERO },
         sky_visible,
+        sky_map,
         alpha_test: alpha || transmission,
         transmission,
         normal_maps,

@@ -27,7 +27,7 @@ pub struct RenderOptions {
     /// Camera index in the scene.
     pub camera: usize,
     /// Radiance seen where rays escape (the sky), overriding the scene's.
-    pub sky: Option<Vec3>,
+    pub sky: Option<crate::sky::Sky>,
     /// Seed.
     pub seed: u64,
 }
@@ -91,7 +91,7 @@ pub fn camera_ray(cam: &Camera, width: u32, height: u32, px: f32, py: f32) -> (V
 pub fn render(lit: &LitScene, opts: &RenderOptions) -> Result<Vec<Vec3>, SolverError> {
     let s = &lit.bake;
     let cam = s.scene.cameras.get(opts.camera).ok_or(SolverError::NoCamera(opts.camera))?;
-    let sky = opts.sky.or(s.scene.sky).unwrap_or(Vec3::ZERO);
+    let sky = opts.sky.clone().or(s.scene.sky.map(crate::sky::Sky::Constant)).unwrap_or(crate::sky::Sky::Constant(Vec3::ZERO));
     let (w, h) = (opts.width.max(1), opts.height.max(1));
     let img: Vec<Vec3> = (0..(w * h) as usize)
         .into_par_iter()
@@ -107,7 +107,7 @@ pub fn render(lit: &LitScene, opts: &RenderOptions) -> Result<Vec<Vec3>, SolverE
                 let sx = ((k % nx) as f32 + j.x) / nx as f32;
                 let sy = ((k / nx) as f32 + j.y) / n.div_ceil(nx) as f32;
                 let (o, d) = camera_ray(cam, w, h, x + sx, y + sy.min(0.9999));
-                sum += radiance(lit, o, d, sky, &mut rng);
+                sum += radiance(lit, o, d, &sky, &mut rng);
             }
             sum / n as f32
         })
@@ -115,7 +115,7 @@ pub fn render(lit: &LitScene, opts: &RenderOptions) -> Result<Vec<Vec3>, SolverE
     Ok(img)
 }
 
-fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: Vec3, rng: &mut Rng) -> Vec3 {
+fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut Rng) -> Vec3 {
     let s = &lit.bake;
     let u = rng.f32();
     let hit = if s.alpha_test {
@@ -123,7 +123,7 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: Vec3, rng: &mut Rng) -> Vec3 
     } else {
         s.bvh.closest(o, d, f32::INFINITY, |_, _, _| true)
     };
-    let Some(h) = hit else { return sky };
+    let Some(h) = hit else { return sky.radiance(d) };
     let t = h.triangle;
     let sp = s.point(t, h.uv[0], h.uv[1], d);
     let mut l = Vec3::ZERO;

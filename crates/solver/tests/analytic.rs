@@ -310,3 +310,47 @@ fn same_seed_gives_identical_light_maps_for_one_and_two_threads() {
         assert_eq!(bits(&a.value), bits(&c.value));
     }
 }
+
+#[test]
+fn sky_map_upper_hemisphere_gives_pi_l_and_a_bright_side_lights_the_wall_facing_it() {
+    use lightbake_solver::sky::EnvMap;
+    use std::sync::Arc;
+    // Upper half radiance 1.5, lower half 0: an up-facing open plane sees E = pi * 1.5.
+    let (w, h) = (64u32, 32u32);
+    let texels: Vec<Vec3> = (0..w * h).map(|i| if i / w < h / 2 { Vec3::splat(1.5) } else { Vec3::ZERO }).collect();
+    let map = Arc::new(EnvMap { width: w, height: h, texels });
+    let mut b = Builder::new();
+    let m = b.material(mat(0.0, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
+    let opts = BakeOptions { samples: Some(256), density: Density::TexelsPerUnit(8.0), sky_map: Some(map), bounces: Some(0), ..Default::default() };
+    let r = run(&b.scene, &opts);
+    assert!(r.plan.sky_map && r.plan.sky_visible);
+    let p = &r.pages[0];
+    let (mut s, mut n) = (0.0, 0);
+    for i in 0..p.value.len() {
+        if p.covered[i] {
+            s += p.value[i].x;
+            n += 1;
+        }
+    }
+    let mean = s / n as f32;
+    assert!((mean - 1.5).abs() < 0.02 * 1.5, "mean {mean}");
+    // A map that is bright only where d.x > 0 (u in (0.5, 1)): a plane facing +X gets light, one
+    // facing -X almost none.
+    let texels: Vec<Vec3> = (0..w * h).map(|i| if i % w >= w / 2 + 2 && i % w < w - 2 { Vec3::ONE } else { Vec3::ZERO }).collect();
+    let map = Arc::new(EnvMap { width: w, height: h, texels });
+    let mut b = Builder::new();
+    let m = b.material(mat(0.0, Vec3::ZERO));
+    let q = |x: f32, facing_plus: bool| {
+        let c = [Vec3::new(x, -0.5, -0.5), Vec3::new(x, 0.5, -0.5), Vec3::new(x, 0.5, 0.5), Vec3::new(x, -0.5, 0.5)];
+        let n = (c[1] - c[0]).cross(c[2] - c[0]);
+        if (n.x > 0.0) == facing_plus { c } else { [c[0], c[3], c[2], c[1]] }
+    };
+    b.add(quad_mesh("plus", q(2.0, true), m), Mat4::IDENTITY);
+    b.add(quad_mesh("minus", q(-2.0, false), m), Mat4::IDENTITY);
+    let opts = BakeOptions { samples: Some(64), density: Density::TexelsPerUnit(8.0), sky_map: Some(map), bounces: Some(0), ..Default::default() };
+    let r = run(&b.scene, &opts);
+    let plus = value_at(&b.scene, &r, 0, Vec3::new(2.0, 0.0, 0.0)).x;
+    let minus = value_at(&b.scene, &r, 1, Vec3::new(-2.0, 0.0, 0.0)).x;
+    assert!(plus > 0.3 && minus < 0.05 * plus, "plus {plus}, minus {minus}");
+}
