@@ -3,106 +3,14 @@
 //! a sealed box in sunlight (no leaks), the white furnace for both solvers, and determinism
 //! across thread counts.
 
-use glam::{Mat4, Vec2, Vec3, Vec4};
+use glam::{Mat4, Vec2, Vec3};
 use lightbake_geometry::unwrap::Density;
 use lightbake_scene::*;
-use lightbake_solver::bake::{bake, no_cancel, BakeOptions, BakeResult};
-use lightbake_solver::integrator::{Hooks, Solver};
+use lightbake_solver::bake::BakeOptions;
+use lightbake_solver::integrator::Solver;
 
-fn quad_mesh(name: &str, corners: [Vec3; 4], material: usize) -> Mesh {
-    let n = (corners[1] - corners[0]).cross(corners[2] - corners[0]).normalize();
-    Mesh {
-        name: name.into(),
-        gltf_mesh: 0,
-        gltf_primitive: 0,
-        positions: corners.to_vec(),
-        normals: vec![n; 4],
-        tangents: None,
-        uv0: Some(vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)]),
-        uv1: None,
-        colors: None,
-        indices: vec![0, 1, 2, 0, 2, 3],
-        material: MaterialId(material),
-        lightmap: None,
-    }
-}
-
-fn mat(albedo: f32, emission: Vec3) -> Material {
-    Material { base_color_factor: Vec4::new(albedo, albedo, albedo, 1.0), emissive_factor: emission, ..Default::default() }
-}
-
-struct Builder {
-    scene: Scene,
-}
-
-impl Builder {
-    fn new() -> Self {
-        Builder { scene: Scene::default() }
-    }
-    fn material(&mut self, m: Material) -> usize {
-        self.scene.materials.push(m);
-        self.scene.materials.len() - 1
-    }
-    /// A quad facing +Y (counter-clockwise from above) spanning [x0,x1] x [z0,z1] at height y.
-    fn floor(&mut self, x0: f32, x1: f32, z0: f32, z1: f32, y: f32, m: usize, up: bool) {
-        let c = [Vec3::new(x0, y, z0), Vec3::new(x0, y, z1), Vec3::new(x1, y, z1), Vec3::new(x1, y, z0)];
-        let c = if up { c } else { [c[0], c[3], c[2], c[1]] };
-        self.add(quad_mesh("quad", c, m), Mat4::IDENTITY);
-    }
-    fn add(&mut self, mesh: Mesh, world: Mat4) {
-        self.scene.meshes.push(mesh);
-        let id = MeshId(self.scene.meshes.len() - 1);
-        let inst = Instance::new(&self.scene.meshes[id.0], id, 0, "i".into(), world).unwrap();
-        self.scene.instances.push(inst);
-    }
-    /// An axis-aligned box with faces pointing inwards (`inward`) or outwards.
-    fn boxed(&mut self, lo: Vec3, hi: Vec3, m: usize, inward: bool) {
-        let p = |x: bool, y: bool, z: bool| Vec3::new(if x { hi.x } else { lo.x }, if y { hi.y } else { lo.y }, if z { hi.z } else { lo.z });
-        let faces = [
-            [p(false, false, false), p(true, false, false), p(true, false, true), p(false, false, true)], // -Y outward
-            [p(false, true, false), p(false, true, true), p(true, true, true), p(true, true, false)],     // +Y outward
-            [p(false, false, false), p(false, false, true), p(false, true, true), p(false, true, false)], // -X
-            [p(true, false, false), p(true, true, false), p(true, true, true), p(true, false, true)],     // +X
-            [p(false, false, false), p(false, true, false), p(true, true, false), p(true, false, false)], // -Z
-            [p(false, false, true), p(true, false, true), p(true, true, true), p(false, true, true)],     // +Z
-        ];
-        let c = (lo + hi) * 0.5;
-        for f in faces {
-            let n = (f[1] - f[0]).cross(f[2] - f[0]);
-            let out = n.dot((f[0] + f[2]) * 0.5 - c) > 0.0;
-            let f = if out != inward { f } else { [f[0], f[3], f[2], f[1]] };
-            self.add(quad_mesh("box", f, m), Mat4::IDENTITY);
-        }
-    }
-}
-
-fn run(scene: &Scene, opts: &BakeOptions) -> BakeResult {
-    let hooks = Hooks { progress: &|_| {}, cancel: no_cancel() };
-    bake(scene, opts, &hooks).expect("bake")
-}
-
-/// Light-map value (irradiance / pi) at world point `p` of instance `inst`, by the texel whose
-/// samples are nearest (the texel containing the point).
-fn value_at(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3) -> Vec3 {
-    let iu = &r.layout.instances[inst];
-    let pos = &scene.instances[inst].positions;
-    // Find the triangle containing p (in its plane) and interpolate its light-map UV.
-    for t in iu.indices.chunks_exact(3) {
-        let v = [0, 1, 2].map(|k| t[k] as usize);
-        let q = v.map(|k| pos[iu.vertex_xref[k] as usize]);
-        let n = (q[1] - q[0]).cross(q[2] - q[0]);
-        let a = n.length_squared();
-        let b1 = (p - q[0]).cross(q[2] - q[0]).dot(n) / a;
-        let b2 = (q[1] - q[0]).cross(p - q[0]).dot(n) / a;
-        if b1 >= -1e-4 && b2 >= -1e-4 && b1 + b2 <= 1.0 + 1e-4 {
-            let uv = iu.uv_texels[v[0]] * (1.0 - b1 - b2) + iu.uv_texels[v[1]] * b1 + iu.uv_texels[v[2]] * b2;
-            let page = &r.pages[iu.page];
-            let (x, y) = (uv.x.floor() as u32, uv.y.floor() as u32);
-            return page.value[(y * page.width + x) as usize];
-        }
-    }
-    panic!("point {p} not on instance {inst}");
-}
+mod common;
+use common::*;
 
 #[test]
 fn point_light_over_plane_matches_inverse_square_cosine_law() {
