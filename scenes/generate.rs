@@ -236,16 +236,18 @@ fn texture(b: &mut B, name: &str, w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 4
 fn textured(path: &Path) {
     let mut b = B::new();
     let checker = texture(&mut b, "checker", 64, 64, |x, y| if ((x / 8) + (y / 8)) % 2 == 0 { [220, 220, 220, 255] } else { [60, 90, 140, 255] });
-    // Height map: rows of round bumps; converted with the lecture's differences.
+    // Height map: smooth egg-crate bumps (slopes tilt normals by at most about 20 degrees, so
+    // the camera never looks at a bump from below its perturbed normal, where Mitsuba's
+    // normal-mapped BSDF turns black but a view-independent light map cannot); converted with
+    // the lecture's differences.
     let (hw, hh) = (128u32, 128u32);
     let heights: Vec<f32> = (0..hw * hh)
         .map(|i| {
             let (x, y) = ((i % hw) as f32 / 16.0, (i / hw) as f32 / 16.0);
-            let (fx, fy) = (x.fract() - 0.5, y.fract() - 0.5);
-            (1.0 - (fx * fx + fy * fy) * 4.0).max(0.0).sqrt()
+            0.5 + 0.5 * (x * std::f32::consts::TAU).cos() * (y * std::f32::consts::TAU).cos()
         })
         .collect();
-    let normals = height_to_normal(&heights, hw as usize, hh as usize, &NormalMapOptions { strength: 6.0, ..Default::default() });
+    let normals = height_to_normal(&heights, hw as usize, hh as usize, &NormalMapOptions { strength: 2.0, ..Default::default() });
     let nmap = texture(&mut b, "bumps_normal", hw, hh, |x, y| {
         let e = encode_normal(normals[(y * hw + x) as usize]);
         [e[0], e[1], e[2], 255]
@@ -256,11 +258,19 @@ fn textured(path: &Path) {
     let wall_m = b.s.materials.len() - 1;
     let f = b.mesh("floor", &[facing([Vec3::new(-2.0, 0.0, -2.0), Vec3::new(2.0, 0.0, -2.0), Vec3::new(2.0, 0.0, 2.0), Vec3::new(-2.0, 0.0, 2.0)], Vec3::Y * 5.0)], floor_m);
     b.place(f, "floor", Mat4::IDENTITY);
-    let w = b.mesh("wall", &[facing([Vec3::new(-2.0, 0.0, -2.0), Vec3::new(2.0, 0.0, -2.0), Vec3::new(2.0, 2.5, -2.0), Vec3::new(-2.0, 2.5, -2.0)], Vec3::Z * 5.0)], wall_m);
+    // The wall faces +Z with its texture unmirrored: u to the right (+X), v down (-Y), so
+    // glTF's bitangent (decreasing v) is +Y, which is also Mitsuba's n x s.
+    let w = b.mesh("wall", &[[Vec3::new(-2.0, 0.0, -2.0), Vec3::new(2.0, 0.0, -2.0), Vec3::new(2.0, 2.5, -2.0), Vec3::new(-2.0, 2.5, -2.0)]], wall_m);
+    {
+        let m = b.s.meshes.last_mut().unwrap();
+        m.uv0 = Some(vec![Vec2::new(0.0, 2.5), Vec2::new(4.0, 2.5), Vec2::new(4.0, 0.0), Vec2::new(0.0, 0.0)]);
+        assert!(m.normals[0].z > 0.99);
+    }
     b.place(w, "wall", Mat4::IDENTITY);
     b.s.lights.push(Light {
         name: "grazing_spot".into(),
-        kind: LightKind::Spot { inner_cone_angle: 0.5, outer_cone_angle: 0.9 },
+        // A narrow penumbra: glTF (squared, linear in cos) and Mitsuba (linear in angle) differ there.
+        kind: LightKind::Spot { inner_cone_angle: 0.76, outer_cone_angle: 0.8 },
         color: Vec3::new(1.0, 0.9, 0.8),
         intensity: 20.0,
         range: None,

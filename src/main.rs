@@ -142,6 +142,46 @@ enum Command {
         #[arg(long, default_value_t = 1024)]
         max_atlas: u32,
     },
+    /// Export a Mitsuba 3 scene (scene.xml + PLY meshes) of a glTF scene for reference renders.
+    ExportMitsuba {
+        /// A .gltf or .glb file.
+        scene: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Constant sky radiance r,g,b (overrides the scene's).
+        #[arg(long, value_parser = parse_rgb)]
+        sky: Option<Vec3>,
+        /// Image width, pixels.
+        #[arg(long, default_value_t = 128)]
+        width: u32,
+        /// Image height, pixels.
+        #[arg(long, default_value_t = 128)]
+        height: u32,
+        /// Samples per pixel.
+        #[arg(long, default_value_t = 256)]
+        spp: u32,
+        /// Path depth (-1 unlimited; 2 = direct light only, to compare with `bake --bounces 0`).
+        #[arg(long, default_value_t = -1, allow_hyphen_values = true)]
+        max_depth: i32,
+        /// Camera index.
+        #[arg(long, default_value_t = 0)]
+        camera: usize,
+    },
+    /// Compare a linear EXR against a reference EXR: relative L1 (also after 4x4 downsampling),
+    /// relative MSE, mean-energy ratio.
+    Compare {
+        /// Test image (.exr).
+        test: PathBuf,
+        /// Reference image (.exr).
+        reference: PathBuf,
+        /// Write a false-colour difference image (.png).
+        #[arg(long)]
+        diff: Option<PathBuf>,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Convert a height (bump) map PNG into a tangent-space normal map PNG.
     Normalmap {
         /// 8- or 16-bit grey PNG.
@@ -302,6 +342,33 @@ fn run() -> Result<()> {
             s2.meshes = meshes;
             lightbake_scene::write_gltf(&s2, Some(&baked), &out)?;
             println!("wrote {} ({} charts, {} pages, {:.2} texels/m)", out.display(), u.chart_count, u.pages.len(), u.texels_per_unit);
+            Ok(())
+        }
+        Command::ExportMitsuba { scene, out, sky, width, height, spp, max_depth, camera } => {
+            let (s, _) = load_scene(&scene)?;
+            let opts = lightbake_scene::MitsubaOptions { width, height, spp, max_depth, sky, camera };
+            lightbake_scene::export_mitsuba(&s, &out, &opts)?;
+            println!("wrote {}", out.join("scene.xml").display());
+            Ok(())
+        }
+        Command::Compare { test, reference, diff, json } => {
+            let (w, h, t) = lightbake_solver::output::read_exr(&test)?;
+            let (rw, rh, r) = lightbake_solver::output::read_exr(&reference)?;
+            if (w, h) != (rw, rh) {
+                bail!("{} is {w}x{h} but {} is {rw}x{rh}", test.display(), reference.display());
+            }
+            let m = lightbake_solver::compare::compare(w, h, &t, &r)?;
+            if let Some(d) = diff {
+                lightbake_solver::compare::write_diff(&d, w, h, &t, &r)?;
+            }
+            if json {
+                println!("{}", serde_json::to_string(&m)?);
+            } else {
+                println!("relative L1          {:.5}", m.rel_l1);
+                println!("relative L1 (4x4)    {:.5}", m.rel_l1_down4);
+                println!("relative MSE         {:.5}", m.rel_mse);
+                println!("mean-energy ratio    {:.5}", m.energy_ratio);
+            }
             Ok(())
         }
         Command::Normalmap { height, out, strength, derivative, clamp } => {

@@ -12,12 +12,14 @@
 mod accessor;
 mod error;
 mod load;
+mod mitsuba;
 mod model;
 mod texture;
 mod write;
 
 pub use error::{Result, SceneError};
 pub use load::{load, load_from_slice, Loaded};
+pub use mitsuba::{export_mitsuba, MitsubaOptions};
 pub use model::*;
 pub use texture::{srgb_to_linear, Sampled};
 pub use write::{write_atomic, write_gltf, BakedOutput, InstanceLightmap, LightmapPage};

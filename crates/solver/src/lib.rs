@@ -7,6 +7,7 @@
 
 pub mod bake;
 pub mod bvh;
+pub mod compare;
 pub mod dilate;
 pub mod direct;
 pub mod integrator;

@@ -80,7 +80,11 @@ impl<'a> BakeScene<'a> {
             let tangents: Vec<Vec4> = match (&inst.tangents, mat.normal_texture) {
                 (Some(t), _) => t.clone(),
                 (None, Some(_)) => {
-                    let f = compute_tangents(&inst.positions, &inst.normals, uv0, &inst.indices, TangentMethod::Lengyel);
+                    // glTF's bitangent (the normal map's +Y, "up" in the image) points towards
+                    // decreasing v, as MikkTSpace gives it on (u, 1 - v): flip v so Lengyel's
+                    // handedness sign means the same.
+                    let flipped: Option<Vec<Vec2>> = uv0.map(|u| u.iter().map(|t| Vec2::new(t.x, 1.0 - t.y)).collect());
+                    let f = compute_tangents(&inst.positions, &inst.normals, flipped.as_deref(), &inst.indices, TangentMethod::Lengyel);
                     fallbacks += f.fallback_vertices;
                     f.tangents
                 }

@@ -1,0 +1,194 @@
+//! Export to a Mitsuba 3 scene (`scene.xml`, version 3.0.0, world-space binary PLY meshes), so
+//! bakes can be checked against Mitsuba's `path` integrator.
+//!
+//! Mapping, 1:1 in the units of the scene model:
+//! - materials become `diffuse` BSDFs (inside `twosided` when double-sided) with the base colour
+//!   factor, times a `bitmap` texture when there is one (glTF and Mitsuba both put uv (0,0) at
+//!   the image's top-left, so PLY texture coordinates are written as they are);
+//! - emissive materials give an `area` emitter with `emissiveFactor x strength` as radiance
+//!   (emissive textures are not exported: the factor alone is used);
+//! - point lights: `point` with `intensity` (W/sr); spot lights: `spot` with `cutoff_angle` =
+//!   outer cone and `beam_width` = inner cone (Mitsuba's falloff between them is a smooth
+//!   step, glTF's a squared linear ramp in cosine: they differ inside the penumbra only);
+//!   directional lights: `directional` with `irradiance` (W/m^2); sun discs are not exported;
+//! - the sky is a `constant` emitter of the given radiance;
+//! - the glTF camera becomes a `perspective` sensor with `fov_axis` y; Mitsuba cameras look
+//!   down +Z with +X to the left, glTF's down -Z with +X to the right, so `to_world` is
+//!   `world_from_camera x diag(-1, 1, -1)`;
+//! - the `path` integrator with `max_depth` -1 (unlimited; 2 for direct light only) and the
+//!   `box` reconstruction filter.
+
+use crate::error::{Result, SceneError};
+use crate::model::*;
+use crate::write::write_atomic;
+use glam::{Mat4, Vec3};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Options of [`export_mitsuba`].
+#[derive(Clone, Debug)]
+pub struct MitsubaOptions {
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// `path` integrator `max_depth` (-1: unlimited; 2: direct light only).
+    pub max_depth: i32,
+    /// Constant sky radiance (overrides the scene's).
+    pub sky: Option<Vec3>,
+    /// Camera index.
+    pub camera: usize,
+}
+
+impl Default for MitsubaOptions {
+    fn default() -> Self {
+        MitsubaOptions { width: 128, height: 128, spp: 256, max_depth: -1, sky: None, camera: 0 }
+    }
+}
+
+fn rgb(c: Vec3) -> String {
+    format!("{:.7}, {:.7}, {:.7}", c.x, c.y, c.z)
+}
+
+fn matrix(m: &Mat4) -> String {
+    // Mitsuba reads 16 values in row-major order.
+    let c = m.to_cols_array_2d();
+    let mut s = String::new();
+    for r in 0..4 {
+        for col in c.iter() {
+            let _ = write!(s, "{:.9} ", col[r]);
+        }
+    }
+    s.trim_end().to_string()
+}
+
+/// Binary little-endian PLY with positions, normals and texture coordinates.
+fn ply(inst: &Instance, mesh: &Mesh) -> Vec<u8> {
+    let n = inst.positions.len();
+    let has_uv = mesh.uv0.is_some();
+    let mut out = Vec::new();
+    let mut header = format!("ply\nformat binary_little_endian 1.0\nelement vertex {n}\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\n");
+    if has_uv {
+        header.push_str("property float u\nproperty float v\n");
+    }
+    let _ = write!(header, "element face {}\nproperty list uchar int vertex_indices\nend_header\n", inst.indices.len() / 3);
+    out.extend_from_slice(header.as_bytes());
+    for i in 0..n {
+        for c in inst.positions[i].to_array().iter().chain(inst.normals[i].to_array().iter()) {
+            out.extend_from_slice(&c.to_le_bytes());
+        }
+        if let Some(uv) = &mesh.uv0 {
+            out.extend_from_slice(&uv[i].x.to_le_bytes());
+            out.extend_from_slice(&uv[i].y.to_le_bytes());
+        }
+    }
+    for t in inst.indices.chunks_exact(3) {
+        out.push(3);
+        for &i in t {
+            out.extend_from_slice(&(i as i32).to_le_bytes());
+        }
+    }
+    out
+}
+
+/// Writes `dir/scene.xml`, `dir/meshes/*.ply` and `dir/textures/*`.
+pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Result<()> {
+    let werr = |message: String| SceneError::Write { path: dir.join("scene.xml"), message };
+    let cam = scene.cameras.get(opts.camera).ok_or_else(|| werr(format!("the scene has no camera {}", opts.camera)))?;
+    if opts.width == 0 || opts.height == 0 || opts.spp == 0 {
+        return Err(werr("width, height and spp must be positive".into()));
+    }
+    let mut x = String::new();
+    let _ = writeln!(x, "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<!-- Exported by lightbake {} -->\n<scene version=\"3.0.0\">", env!("CARGO_PKG_VERSION"));
+    let _ = writeln!(x, "  <integrator type=\"path\"><integer name=\"max_depth\" value=\"{}\"/></integrator>", opts.max_depth);
+    let to_world = cam.world_from_camera * Mat4::from_scale(Vec3::new(-1.0, 1.0, -1.0));
+    let _ = writeln!(
+        x,
+        "  <sensor type=\"perspective\">\n    <string name=\"fov_axis\" value=\"y\"/>\n    <float name=\"fov\" value=\"{:.7}\"/>\n    <float name=\"near_clip\" value=\"{}\"/>\n    <transform name=\"to_world\"><matrix value=\"{}\"/></transform>\n    <sampler type=\"independent\"><integer name=\"sample_count\" value=\"{}\"/></sampler>\n    <film type=\"hdrfilm\"><integer name=\"width\" value=\"{}\"/><integer name=\"height\" value=\"{}\"/><string name=\"pixel_format\" value=\"rgb\"/><rfilter type=\"box\"/></film>\n  </sensor>",
+        cam.yfov.to_degrees(),
+        cam.znear.max(1e-4),
+        matrix(&to_world),
+        opts.spp,
+        opts.width,
+        opts.height
+    );
+    // Textures used as base colour.
+    let mut tex_files = std::collections::HashMap::new();
+    for (mi, m) in scene.materials.iter().enumerate() {
+        let albedo = m.base_color_factor.truncate().clamp(Vec3::ZERO, Vec3::ONE);
+        let refl = match m.base_color_texture.and_then(|r| scene.textures.get(r.texture.0).map(|t| (r, t))) {
+            Some((r, t)) => {
+                let file = tex_files.entry(r.texture.0).or_insert_with(|| {
+                    let ext = if t.mime_type.contains("jpeg") { "jpg" } else { "png" };
+                    format!("textures/tex{}.{ext}", r.texture.0)
+                });
+                if !dir.join(&*file).exists() {
+                    write_atomic(&dir.join(&*file), &t.encoded)?;
+                }
+                // The factor multiplies the texture; Mitsuba's bitmap decodes sRGB to linear.
+                format!(
+                    "<texture type=\"bitmap\" name=\"reflectance\"><string name=\"filename\" value=\"{file}\"/><string name=\"filter_type\" value=\"bilinear\"/></texture>"
+                ) + &if albedo != Vec3::ONE { format!("<!-- base colour factor {} not applied to the texture -->", rgb(albedo)) } else { String::new() }
+            }
+            None => format!("<rgb name=\"reflectance\" value=\"{}\"/>", rgb(albedo)),
+        };
+        let mut bsdf = format!("<bsdf type=\"diffuse\">{refl}</bsdf>");
+        if let Some(t) = m.normal_texture.and_then(|r| scene.textures.get(r.texture.0).map(|t| (r, t))) {
+            // Mitsuba's normalmap uses the frame (dp/du, n x dp/du): the same as glTF's for
+            // unmirrored UVs; it has no handedness, so mirrored UVs and normalTexture.scale are
+            // not reproduced.
+            let file = format!("textures/normal{}.png", t.0.texture.0);
+            if !dir.join(&file).exists() {
+                write_atomic(&dir.join(&file), &t.1.encoded)?;
+            }
+            bsdf = format!("<bsdf type=\"normalmap\"><texture type=\"bitmap\" name=\"normalmap\"><boolean name=\"raw\" value=\"true\"/><string name=\"filename\" value=\"{file}\"/></texture>{bsdf}</bsdf>");
+        }
+        if m.double_sided {
+            bsdf = format!("<bsdf type=\"twosided\">{bsdf}</bsdf>");
+        }
+        // Give the outermost BSDF the id.
+        let bsdf = bsdf.replacen("<bsdf type=", &format!("<bsdf id=\"mat{mi}\" type="), 1);
+        let _ = writeln!(x, "  {bsdf}");
+    }
+    for (ii, inst) in scene.instances.iter().enumerate() {
+        let mesh = &scene.meshes[inst.mesh.0];
+        let file = format!("meshes/instance{ii}.ply");
+        write_atomic(&dir.join(&file), &ply(inst, mesh))?;
+        let m = &scene.materials[mesh.material.0];
+        let emitter = if m.is_emissive() {
+            format!("<emitter type=\"area\"><rgb name=\"radiance\" value=\"{}\"/></emitter>", rgb(m.emission()))
+        } else {
+            String::new()
+        };
+        let _ = writeln!(x, "  <shape type=\"ply\"><string name=\"filename\" value=\"{file}\"/><ref id=\"mat{}\"/>{emitter}</shape>", mesh.material.0);
+    }
+    for l in &scene.lights {
+        let c = l.color * l.intensity;
+        match l.kind {
+            LightKind::Point => {
+                let p = l.position;
+                let _ = writeln!(x, "  <emitter type=\"point\"><point name=\"position\" x=\"{}\" y=\"{}\" z=\"{}\"/><rgb name=\"intensity\" value=\"{}\"/></emitter>", p.x, p.y, p.z, rgb(c));
+            }
+            LightKind::Spot { inner_cone_angle, outer_cone_angle } => {
+                let (o, t) = (l.position, l.position + l.direction);
+                let up = if l.direction.y.abs() > 0.99 { Vec3::X } else { Vec3::Y };
+                let _ = writeln!(
+                    x,
+                    "  <emitter type=\"spot\"><transform name=\"to_world\"><lookat origin=\"{}, {}, {}\" target=\"{}, {}, {}\" up=\"{}, {}, {}\"/></transform><rgb name=\"intensity\" value=\"{}\"/><float name=\"cutoff_angle\" value=\"{}\"/><float name=\"beam_width\" value=\"{}\"/></emitter>",
+                    o.x, o.y, o.z, t.x, t.y, t.z, up.x, up.y, up.z, rgb(c), outer_cone_angle.to_degrees(), inner_cone_angle.to_degrees()
+                );
+            }
+            LightKind::Directional { .. } => {
+                let d = l.direction;
+                let _ = writeln!(x, "  <emitter type=\"directional\"><vector name=\"direction\" x=\"{}\" y=\"{}\" z=\"{}\"/><rgb name=\"irradiance\" value=\"{}\"/></emitter>", d.x, d.y, d.z, rgb(c));
+            }
+        }
+    }
+    if let Some(sky) = opts.sky.or(scene.sky).filter(|s| s.max_element() > 0.0) {
+        let _ = writeln!(x, "  <emitter type=\"constant\"><rgb name=\"radiance\" value=\"{}\"/></emitter>", rgb(sky));
+    }
+    x.push_str("</scene>\n");
+    write_atomic(&dir.join("scene.xml"), x.as_bytes())
+}

@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# The whole test suite: every crate's tests, then the Mitsuba comparison table they wrote.
+# Mitsuba (PyPI) is installed into .venv by the comparison test itself when it is missing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo test --workspace
+if [ -f target/mitsuba-report.md ]; then
+  cat target/mitsuba-report.md
+fi

@@ -1,0 +1,116 @@
+//! Every bundled scene against Mitsuba 3 references, both solvers, direct light only (`--bounces
+//! 0` against `path` with `max_depth` 2) and full GI (against unlimited depth).
+//!
+//! Mitsuba is installed into `.venv` (project-local) if it is missing. References are cached in
+//! `target/mitsuba-refs/` by a hash of the scene files and render settings. The table is
+//! written to `target/mitsuba-report.md` (the test script prints it) and the test fails if any
+//! scene's relative L1 after 4x4 downsampling exceeds the 5% bar.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const MITSUBA: &str = "mitsuba==3.9.1";
+const SIZE: u32 = 128;
+const REF_SPP: u32 = 512;
+const BAR: f64 = 0.05;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn python() -> PathBuf {
+    let venv = root().join(".venv");
+    let py = venv.join("bin/python");
+    let ok = py.exists() && Command::new(&py).args(["-c", "import mitsuba"]).status().map(|s| s.success()).unwrap_or(false);
+    if !ok {
+        let st = Command::new("python3").args(["-m", "venv"]).arg(&venv).status().expect("python3 -m venv");
+        assert!(st.success(), "creating {} failed", venv.display());
+        let st = Command::new(&py).args(["-m", "pip", "install", "--quiet", MITSUBA]).status().expect("pip install mitsuba");
+        assert!(st.success(), "pip install {MITSUBA} failed");
+    }
+    py
+}
+
+fn fnv(h: &mut u64, bytes: &[u8]) {
+    for b in bytes {
+        *h ^= *b as u64;
+        *h = h.wrapping_mul(0x100_0000_01b3);
+    }
+}
+
+fn lightbake(args: &[&str]) {
+    let o = Command::new(env!("CARGO_BIN_EXE_lightbake")).args(args).output().expect("run lightbake");
+    assert!(o.status.success(), "lightbake {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn reference(py: &Path, scene: &Path, max_depth: i32, work: &Path) -> PathBuf {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    fnv(&mut h, &std::fs::read(scene).unwrap());
+    let bin = scene.with_extension("bin");
+    if bin.exists() {
+        fnv(&mut h, &std::fs::read(&bin).unwrap());
+    }
+    fnv(&mut h, format!("{SIZE} {REF_SPP} {max_depth} {MITSUBA} {}", env!("CARGO_PKG_VERSION")).as_bytes());
+    let cache = root().join("target/mitsuba-refs");
+    std::fs::create_dir_all(&cache).unwrap();
+    let out = cache.join(format!("{h:016x}.exr"));
+    if !out.exists() {
+        let dir = work.join(format!("mts-{max_depth}"));
+        let s = SIZE.to_string();
+        let spp = REF_SPP.to_string();
+        let depth = max_depth.to_string();
+        lightbake(&["export-mitsuba", scene.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--width", &s, "--height", &s, "--spp", &spp, "--max-depth", &depth]);
+        let tmp = out.with_extension("tmp.exr");
+        let st = Command::new(py).arg(root().join("tests/mitsuba_render.py")).arg(dir.join("scene.xml")).arg(&tmp).status().unwrap();
+        assert!(st.success(), "mitsuba render of {} failed", scene.display());
+        std::fs::rename(&tmp, &out).unwrap();
+    }
+    out
+}
+
+#[test]
+fn bundled_scenes_match_mitsuba_references() {
+    let py = python();
+    let work = std::env::temp_dir().join(format!("lb-mitsuba-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&work);
+    let mut rows = Vec::new();
+    let mut failures = Vec::new();
+    for name in ["cornell_box", "sunroom", "instances", "textured"] {
+        let scene = root().join("scenes").join(format!("{name}.gltf"));
+        for (mode, bounces, depth) in [("direct", "0", 2), ("full GI", "auto", -1)] {
+            let wdir = work.join(name).join(mode.replace(' ', "_"));
+            let reference = reference(&py, &scene, depth, &wdir);
+            for solver in ["path", "radiosity"] {
+                if bounces == "0" && solver == "radiosity" {
+                    continue; // Direct light is the same code for both solvers.
+                }
+                let out = wdir.join(solver);
+                let t = std::time::Instant::now();
+                lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "medium", "--texel-budget", "65536", "--bounces", bounces, "--solver", solver, "--quiet"]);
+                let secs = t.elapsed().as_secs_f64();
+                let img = out.join("view.exr");
+                let s = SIZE.to_string();
+                lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", img.to_str().unwrap(), "--width", &s, "--height", &s, "--spp", "64"]);
+                let (w, h, t_img) = lightbake_solver::output::read_exr(&img).unwrap();
+                let (_, _, r_img) = lightbake_solver::output::read_exr(&reference).unwrap();
+                let m = lightbake_solver::compare::compare(w, h, &t_img, &r_img).unwrap();
+                let pass = m.rel_l1_down4 <= BAR;
+                rows.push(format!(
+                    "| {name} | {mode} | {solver} | {:.4} | {:.4} | {:.4} | {:.2} | {} |",
+                    m.rel_l1, m.rel_l1_down4, m.energy_ratio, secs, if pass { "ok" } else { "FAIL" }
+                ));
+                if !pass {
+                    failures.push(format!("{name} {mode} {solver}: {:.4}", m.rel_l1_down4));
+                }
+            }
+        }
+    }
+    let table = format!(
+        "Mitsuba 3 comparison ({SIZE}x{SIZE}, reference {REF_SPP} spp, bake --quality medium --texel-budget 65536, render 64 spp; bar {BAR} on relative L1 after 4x4 downsampling)\n\n| scene | light | solver | rel L1 | rel L1 4x4 | energy ratio | bake s | |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n{}\n",
+        rows.join("\n")
+    );
+    std::fs::write(root().join("target/mitsuba-report.md"), &table).unwrap();
+    eprintln!("{table}");
+    let _ = std::fs::remove_dir_all(&work);
+    assert!(failures.is_empty(), "over the bar: {failures:?}");
+}
