@@ -1,14 +1,17 @@
 //! The `lightbake` command line.
 
+mod batch;
+mod sweep;
+
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use lightbake_geometry::unwrap::Density;
 use lightbake_scene::{load, Scene};
-use lightbake_solver::bake::{bake, BakeOptions, Quality};
+use lightbake_solver::bake::BakeOptions;
 use lightbake_solver::bvh::BvhQuality;
-use lightbake_solver::integrator::{Hooks, Solver};
+
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -49,40 +52,49 @@ enum Command {
         #[arg(long, value_parser = parse_rgb)]
         sky: Option<Vec3>,
     },
-    /// Bake light maps.
+    /// Bake light maps of one or more scenes (or a manifest).
     Bake {
-        /// A .gltf or .glb file.
-        scene: PathBuf,
+        /// .gltf or .glb files. With one scene, --out is its output folder; with several, each
+        /// goes to --out/<file stem>.
+        scenes: Vec<PathBuf>,
+        /// A TOML manifest: `[defaults]` settings and `[[scene]]` entries (`path`, optional
+        /// `out`, and any setting), overriding the command line field by field.
+        #[arg(long)]
+        manifest: Option<PathBuf>,
         /// Output folder (baked.gltf, lightmaps/, report.json).
         #[arg(long)]
         out: PathBuf,
-        /// Sample-count preset: draft 16, medium 64, high 256, reference 1024 samples per texel.
-        #[arg(long, value_enum, default_value = "medium")]
-        quality: QualityArg,
-        /// Samples per texel (overrides --quality).
+        /// Sample-count preset: draft 16, medium 64 (default), high 256, reference 1024 samples per texel.
+        #[arg(long, value_enum)]
+        quality: Option<QualityArg>,
+        /// Samples per texel (overrides --quality); with --target-error, the cap.
         #[arg(long)]
         samples: Option<u32>,
+        /// Adaptive sampling: stop each texel when its estimated relative standard error falls
+        /// below E (e.g. 0.02); the sample cap is --samples, else 16x the preset (>= 1024).
+        #[arg(long)]
+        target_error: Option<f32>,
         /// Texel density, texels per metre (default: derived from --texel-budget).
         #[arg(long, conflicts_with = "texel_budget")]
         texels_per_unit: Option<f32>,
         /// Texels for the whole scene (default 262144); the density follows from the surface area.
         #[arg(long)]
         texel_budget: Option<u64>,
-        /// Largest atlas page, texels.
-        #[arg(long, default_value_t = 1024)]
-        max_atlas: u32,
-        /// Padding between charts, texels.
-        #[arg(long, default_value_t = 2)]
-        padding: u32,
-        /// Diffuse bounces: a number, or `auto` to follow the effect plan.
-        #[arg(long, default_value = "auto")]
-        bounces: String,
-        /// Global-illumination solver.
-        #[arg(long, value_enum, default_value = "path")]
-        solver: SolverArg,
-        /// Seed of every random stream.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
+        /// Largest atlas page, texels (default 1024).
+        #[arg(long)]
+        max_atlas: Option<u32>,
+        /// Padding between charts, texels (default 2).
+        #[arg(long)]
+        padding: Option<u32>,
+        /// Diffuse bounces: a number, or `auto` (default) to follow the effect plan.
+        #[arg(long)]
+        bounces: Option<String>,
+        /// Global-illumination solver (default path).
+        #[arg(long, value_enum)]
+        solver: Option<SolverArg>,
+        /// Seed of every random stream (default 0).
+        #[arg(long)]
+        seed: Option<u64>,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -92,6 +104,17 @@ enum Command {
         /// Equirectangular sky map (linear EXR; top row up, centre looking down -Z).
         #[arg(long)]
         sky_map: Option<PathBuf>,
+        /// Rebake scenes whose inputs are unchanged since their last successful bake.
+        #[arg(long)]
+        force: bool,
+        /// Bake only share I of N of the scenes (sorted by path); `auto/N` takes I from
+        /// JOB_COMPLETION_INDEX (Kubernetes Indexed Job) or SLURM_ARRAY_TASK_ID.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Stop before baking a scene whose estimated memory exceeds this (e.g. 8G; default:
+        /// half of this machine's memory).
+        #[arg(long)]
+        memory_limit: Option<String>,
         /// No progress bars.
         #[arg(long)]
         quiet: bool,
@@ -182,6 +205,27 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Bake each scene over a grid of settings and report error (against Mitsuba 3) against
+    /// time: a markdown table and a log-log plot per scene.
+    Sweep {
+        /// .gltf or .glb files.
+        scenes: Vec<PathBuf>,
+        /// Output folder (README.md, <scene>/plot.svg|png, cached references).
+        #[arg(long, default_value = "docs/sweep")]
+        out: PathBuf,
+        /// Python interpreter with Mitsuba 3 (default: .venv/bin/python if present, else python3).
+        #[arg(long)]
+        python: Option<PathBuf>,
+        /// Image size, pixels.
+        #[arg(long, default_value_t = 128)]
+        size: u32,
+        /// Reference samples per pixel.
+        #[arg(long, default_value_t = 1024)]
+        ref_spp: u32,
+        /// A smaller grid.
+        #[arg(long)]
+        quick: bool,
+    },
     /// Convert a height (bump) map PNG into a tangent-space normal map PNG.
     Normalmap {
         /// 8- or 16-bit grey PNG.
@@ -240,51 +284,78 @@ fn run() -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&plan)?);
             Ok(())
         }
-        Command::Bake { scene, out, quality, samples, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, quiet } => {
-            if max_atlas < 16 {
-                bail!("--max-atlas {max_atlas} is too small: a light-map page needs at least 16x16 texels");
-            }
-            let bounces = match bounces.as_str() {
-                "auto" => None,
-                n => Some(n.parse::<u32>().with_context(|| format!("--bounces must be a number or `auto`, got {n:?}"))?),
-            };
-            let density = match (texels_per_unit, texel_budget) {
-                (Some(t), _) => {
-                    if !(t.is_finite() && t > 0.0) {
-                        bail!("--texels-per-unit must be a positive number, got {t}");
-                    }
-                    Density::TexelsPerUnit(t)
+        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, force, shard, memory_limit, quiet } => {
+            let cli = batch::Settings {
+                quality: quality.map(|q| match q {
+                    QualityArg::Draft => "draft",
+                    QualityArg::Medium => "medium",
+                    QualityArg::High => "high",
+                    QualityArg::Reference => "reference",
                 }
-                (None, Some(0)) => bail!("--texel-budget must be positive"),
-                (None, Some(b)) => Density::TexelBudget(b),
-                (None, None) => Density::default(),
-            };
-            let opts = BakeOptions {
-                quality: match quality {
-                    QualityArg::Draft => Quality::Draft,
-                    QualityArg::Medium => Quality::Medium,
-                    QualityArg::High => Quality::High,
-                    QualityArg::Reference => Quality::Reference,
-                },
+                .to_string()),
                 samples,
-                density,
+                target_error,
+                texels_per_unit,
+                texel_budget,
                 max_atlas,
                 padding,
-                bounces,
-                solver: match solver {
-                    SolverArg::Path => Solver::Path,
-                    SolverArg::Radiosity => Solver::Radiosity,
-                },
+                bounces: bounces.map(batch::Bounces::Auto),
+                solver: solver.map(|s| match s {
+                    SolverArg::Path => "path",
+                    SolverArg::Radiosity => "radiosity",
+                }
+                .to_string()),
                 seed,
-                sky,
-                sky_map: match sky_map {
-                    Some(p) => Some(std::sync::Arc::new(lightbake_solver::sky::EnvMap::load(&p)?)),
-                    None => None,
-                },
-                ..Default::default()
+                sky: sky.map(|s| s.to_array()),
+                sky_map,
             };
+            // Fail early on bad flags, before any scene is touched.
+            cli.to_options()?;
+            let mut jobs: Vec<batch::Job> = Vec::new();
+            if let Some(m) = &manifest {
+                jobs.extend(batch::read_manifest(m, &cli, &out)?);
+            }
+            let single = manifest.is_none() && scenes.len() == 1;
+            for s in &scenes {
+                let dir = if single { out.clone() } else { out.join(s.file_stem().unwrap_or_default()) };
+                jobs.push(batch::Job { scene: s.clone(), out: dir, settings: cli.clone() });
+            }
+            if jobs.is_empty() {
+                bail!("name a scene or a --manifest");
+            }
+            if let Some(s) = &shard {
+                let (i, n) = batch::parse_shard(s)?;
+                jobs = batch::shard(jobs, i, n);
+            }
+            let memory_limit = match memory_limit {
+                Some(s) => Some(batch::parse_size(&s)?),
+                None => batch::default_memory_limit(),
+            };
+            let cancel = Arc::new(AtomicBool::new(false));
+            {
+                let c = cancel.clone();
+                // Ctrl-C / SIGTERM stop the solve between rows; nothing of that scene is written,
+                // so its previous result stays intact.
+                ctrlc_handler(move || c.store(true, Ordering::SeqCst));
+            }
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
-            pool.install(|| bake_cmd(&scene, &out, &opts, quiet))
+            let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(0) };
+            bar.set_style(ProgressStyle::with_template("{msg:>10} [{bar:40}] {pos} rows {elapsed}").unwrap().progress_chars("=> "));
+            bar.set_message("baking");
+            let progress = |n: u64| {
+                bar.inc_length(n);
+                bar.inc(n);
+            };
+            let outcomes = pool.install(|| batch::run(&jobs, force, memory_limit, quiet, &cancel, &progress));
+            bar.finish_and_clear();
+            let failed = outcomes.iter().filter(|o| o.status != "ok" && !o.status.starts_with("skipped")).count();
+            if !quiet || failed > 0 {
+                print!("{}", batch::summary(&outcomes));
+            }
+            if failed > 0 {
+                bail!("{failed} of {} scenes did not bake", outcomes.len());
+            }
+            Ok(())
         }
         Command::Render { baked, out, camera, width, height, spp, sky, sky_map } => {
             let (s, _) = load_scene(&baked)?;
@@ -342,6 +413,19 @@ fn run() -> Result<()> {
             s2.meshes = meshes;
             lightbake_scene::write_gltf(&s2, Some(&baked), &out)?;
             println!("wrote {} ({} charts, {} pages, {:.2} texels/m)", out.display(), u.chart_count, u.pages.len(), u.texels_per_unit);
+            Ok(())
+        }
+        Command::Sweep { scenes, out, python, size, ref_spp, quick } => {
+            if scenes.is_empty() {
+                bail!("name at least one scene");
+            }
+            let python = python.unwrap_or_else(|| {
+                let v = PathBuf::from(".venv/bin/python");
+                if v.exists() { v } else { PathBuf::from("python3") }
+            });
+            let report = sweep::sweep(&scenes, &sweep::SweepOptions { out: out.clone(), python, size, ref_spp, quick })?;
+            println!("{report}");
+            println!("wrote {}", out.join("README.md").display());
             Ok(())
         }
         Command::ExportMitsuba { scene, out, sky, width, height, spp, max_depth, camera } => {
@@ -435,49 +519,6 @@ fn info(path: &Path) -> Result<()> {
     println!("warnings   {}", warnings.len());
     for w in &warnings {
         println!("  - {w}");
-    }
-    Ok(())
-}
-
-fn bake_cmd(scene: &Path, out: &Path, opts: &BakeOptions, quiet: bool) -> Result<()> {
-    let (s, warnings) = load_scene(scene)?;
-    let cancel = Arc::new(AtomicBool::new(false));
-    {
-        let c = cancel.clone();
-        // Ctrl-C / SIGTERM stop the solve between rows; nothing is written, so the previous
-        // result in --out stays intact.
-        ctrlc_handler(move || c.store(true, Ordering::SeqCst));
-    }
-    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(0) };
-    bar.set_style(ProgressStyle::with_template("{msg:>10} [{bar:40}] {pos}/{len} rows {elapsed}").unwrap().progress_chars("=> "));
-    bar.set_message("solve");
-    let t = std::time::Instant::now();
-    // Rows over all pages and passes are not known up front; grow the length as they come.
-    let progress = |n: u64| {
-        bar.inc_length(n);
-        bar.inc(n);
-    };
-    let hooks = Hooks { progress: &progress, cancel: &cancel };
-    let r = bake(&s, opts, &hooks).with_context(|| format!("baking {}", scene.display()))?;
-    bar.finish_and_clear();
-    let extra = serde_json::json!({"scene": scene.display().to_string(), "load_warnings": warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>(), "wall_seconds": t.elapsed().as_secs_f64()});
-    r.write(&s, opts, out, extra)?;
-    let (covered, invalid) = r.texel_stats();
-    if !quiet {
-        println!(
-            "baked {} -> {}: {} pages, {} texels ({:.2}% invalid), {} bounces, {} rays in {:.2}s",
-            scene.display(),
-            out.display(),
-            r.pages.len(),
-            covered,
-            invalid * 100.0,
-            r.bounces,
-            r.rays.total(),
-            t.elapsed().as_secs_f64()
-        );
-        for w in r.warnings.iter().chain(warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>().iter()) {
-            println!("warning: {w}");
-        }
     }
     Ok(())
 }

@@ -6,6 +6,10 @@
 
 use gltf::accessor::{DataType, Dimensions};
 
+/// Largest element count accepted for an accessor with no buffer view (all zeros): glTF allows
+/// them for sparse accessors, and no real file needs more.
+const MAX_IMPLICIT: usize = 1 << 26;
+
 /// Why an accessor could not be read; the caller adds the file and JSON path.
 pub(crate) type AccessorResult<T> = std::result::Result<T, String>;
 
@@ -112,7 +116,8 @@ pub(crate) fn read_vec<const N: usize>(
     let decode = |b: &[u8]| -> [f32; N] {
         std::array::from_fn(|c| read_component(&b[c * cs..], t, accessor.normalized()))
     };
-    let mut out = vec![[0.0f32; N]; count];
+    // Check the size before allocating: a hostile count must not exhaust memory.
+    let mut out;
     if let Some(view) = accessor.view() {
         let bytes = view_bytes(&view, buffers)?;
         let stride = view.stride().unwrap_or(elem);
@@ -120,9 +125,15 @@ pub(crate) fn read_vec<const N: usize>(
             return Err(format!("byteStride {stride} is smaller than an element ({elem} bytes)"));
         }
         let get = strided(bytes, accessor.offset(), stride, elem, count)?;
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = decode(get(i));
+        out = Vec::with_capacity(count);
+        for i in 0..count {
+            out.push(decode(get(i)));
         }
+    } else {
+        if count > MAX_IMPLICIT {
+            return Err(format!("{count} elements without a buffer view (more than {MAX_IMPLICIT})"));
+        }
+        out = vec![[0.0f32; N]; count];
     }
     if let Some(sparse) = accessor.sparse() {
         let n = sparse.count();
@@ -161,6 +172,9 @@ pub(crate) fn read_indices(accessor: &gltf::Accessor, buffers: &[Vec<u8>]) -> Ac
     let cs = component_size(t);
     let count = accessor.count();
     let Some(view) = accessor.view() else {
+        if count > MAX_IMPLICIT {
+            return Err(format!("{count} indices without a buffer view"));
+        }
         return Ok(vec![0; count]);
     };
     let bytes = view_bytes(&view, buffers)?;

@@ -40,6 +40,29 @@ pub fn load(path: &Path) -> Result<Loaded> {
 /// `name` is the file named in errors.
 pub fn load_from_slice(bytes: &[u8], base_dir: &Path, name: &Path) -> Result<Loaded> {
     let mut cx = Loader { path: name.to_owned(), base_dir: base_dir.to_owned(), warnings: Vec::new() };
+    let gltf = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| cx.gltf_err(e))?;
+    // gltf-json 1.4's validator indexes `accessors` with a primitive's POSITION before checking
+    // that the index exists, and panics on a file that names a missing accessor: check first.
+    {
+        let root = gltf.document.as_json();
+        for (mi, m) in root.meshes.iter().enumerate() {
+            for (pi, p) in m.primitives.iter().enumerate() {
+                for (sem, acc) in &p.attributes {
+                    if acc.value() >= root.accessors.len() {
+                        let name = match sem {
+                            gltf::json::validation::Checked::Valid(s) => s.to_string(),
+                            gltf::json::validation::Checked::Invalid => "?".into(),
+                        };
+                        return Err(cx.invalid(
+                            format!("meshes[{mi}].primitives[{pi}].attributes.{name}"),
+                            format!("accessor {} does not exist (the file has {})", acc.value(), root.accessors.len()),
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    // Now the full validation (parsing again is cheap next to reading the buffers).
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| cx.gltf_err(e))?;
     for ext in gltf.extensions_required() {
         if !SUPPORTED_REQUIRED.contains(&ext) {
@@ -81,7 +104,14 @@ pub fn load_from_slice(bytes: &[u8], base_dir: &Path, name: &Path) -> Result<Loa
     let mut mesh_ids: HashMap<(usize, usize), Option<MeshId>> = HashMap::new();
     let mut stack: Vec<(gltf::Node, Mat4, usize)> = roots.into_iter().map(|n| (n, Mat4::IDENTITY, 0)).collect();
     let node_count = gltf.document.nodes().len();
+    let mut visits = 0usize;
     while let Some((node, parent, depth)) = stack.pop() {
+        // A node listed as the child of several parents is instanced once per path; a hostile
+        // file can make that exponential, so bound the total.
+        visits += 1;
+        if visits > 4_000_000 {
+            return Err(cx.invalid("nodes", "the node hierarchy expands to more than 4 million node instances".into()));
+        }
         if depth > node_count {
             return Err(cx.invalid(format!("nodes[{}]", node.index()), "node hierarchy has a cycle".into()));
         }

@@ -222,6 +222,21 @@ fn random_mutations_of_the_bundled_scenes_never_panic() {
         inputs.push(std::fs::read(scenes_dir().join(name)).unwrap());
     }
     let mut outcomes = [0usize; 2];
+    // JSON-aware mutations too: replace a number with a random small integer (indices out of
+    // range, counts, component types), which byte flips rarely produce.
+    for k in 0..2000 {
+        let text = String::from_utf8_lossy(&inputs[1 + 2 * (k % 2)]).into_owned();
+        let digits: Vec<usize> = text.char_indices().filter(|(_, c)| c.is_ascii_digit()).map(|(i, _)| i).collect();
+        let at = digits[(next() as usize) % digits.len()];
+        let end = text[at..].find(|c: char| !c.is_ascii_digit()).map_or(text.len(), |e| at + e);
+        let value = ["0", "1", "7", "4294967295", "65535", "5126", "-1", "999999999999"][(next() % 8) as usize];
+        let mutated = format!("{}{}{}", &text[..at], value, &text[end..]);
+        let r = std::panic::catch_unwind(|| load_from_slice(mutated.as_bytes(), &scenes_dir(), Path::new("mutant.gltf")).is_ok());
+        match r {
+            Ok(ok) => outcomes[ok as usize] += 1,
+            Err(_) => panic!("JSON mutation {k} panicked: {value} at byte {at}"),
+        }
+    }
     for k in 0..3000 {
         let mut bytes = inputs[k % inputs.len()].clone();
         let n = 1 + (next() % 4) as usize;

@@ -70,6 +70,11 @@ pub struct BakeOptions {
     pub bvh_quality: BvhQuality,
     /// Energy fraction under which further bounces are not simulated (default 0.01).
     pub tolerance: f32,
+    /// Adaptive sampling target: relative standard error per texel (`None`: fixed samples).
+    /// The sample count (`samples` or the preset) becomes the cap.
+    pub target_error: Option<f32>,
+    /// Refuse to bake (before tracing) when the memory estimate exceeds this many bytes.
+    pub memory_limit: Option<u64>,
 }
 
 impl Default for BakeOptions {
@@ -87,6 +92,8 @@ impl Default for BakeOptions {
             sky_map: None,
             bvh_quality: BvhQuality::Medium,
             tolerance: 0.01,
+            target_error: None,
+            memory_limit: None,
         }
     }
 }
@@ -171,6 +178,16 @@ pub fn instance_layouts(u: &Unwrapped) -> Vec<InstanceLayout> {
         .collect()
 }
 
+/// Estimated peak memory of a bake, bytes: the BVH and per-triangle data (about 300 bytes a
+/// triangle), texel samples (4 per texel of 12 bytes), per-texel results and their dilated
+/// and radiosity copies (about 80 bytes a texel).
+pub fn memory_estimate(scene: &Scene, layout: &Unwrapped, opts: &BakeOptions) -> u64 {
+    let tris = scene.triangle_count() as u64;
+    let texels: u64 = layout.pages.iter().map(|p| p.x as u64 * p.y as u64).sum();
+    let radiosity = if opts.solver == Solver::Radiosity { 48 } else { 0 };
+    tris * 300 + texels * (4 * 12 + 80 + radiosity)
+}
+
 /// Bakes a scene in memory.
 pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
     let mut times = StageTimes::default();
@@ -187,6 +204,12 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResu
         warnings.push(format!("texel density lowered to {:.3} texels/m so the largest chart fits a page", layout.texels_per_unit));
     }
     times.unwrap = t.elapsed().as_secs_f64();
+    let estimate = memory_estimate(scene, &layout, opts);
+    if let Some(limit) = opts.memory_limit {
+        if estimate > limit {
+            return Err(SolverError::MemoryLimit { estimate, limit });
+        }
+    }
     let t = Instant::now();
     let pages: Vec<(u32, u32)> = layout.pages.iter().map(|p| (p.x, p.y)).collect();
     let bs = BakeScene::new(scene, &instance_layouts(&layout), pages, opts.bvh_quality)?;
@@ -202,8 +225,14 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResu
     let plan = derive(&bs, sky.as_ref(), opts.tolerance, 2048);
     times.plan = t.elapsed().as_secs_f64();
     let bounces = opts.bounces.unwrap_or(plan.bounces);
-    let samples = opts.samples.unwrap_or(opts.quality.samples()).max(1);
-    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance, sky };
+    // Under a target error the cap defaults to 16x the preset (at least 1024).
+    let samples = match (opts.samples, opts.target_error) {
+        (Some(n), _) => n,
+        (None, Some(_)) => (opts.quality.samples() * 16).max(1024),
+        (None, None) => opts.quality.samples(),
+    }
+    .max(1);
+    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance, sky, target_error: opts.target_error };
     let t = Instant::now();
     let (mut pages, rays, done) = solve(&bs, &plan, &texels, &st, bounces, hooks)?;
     times.solve = t.elapsed().as_secs_f64();
@@ -229,22 +258,48 @@ impl BakeResult {
         (covered, if covered > 0 { invalid as f64 / covered as f64 } else { 0.0 })
     }
 
-    /// Per page, the RMS relative standard error of the covered texels (noise estimate).
+    /// Under a target error: per page the predicted error, texels that reached the target, and
+    /// mean samples per texel.
+    pub fn adaptive_stats(&self, opts: &BakeOptions) -> serde_json::Value {
+        let Some(target) = opts.target_error else { return serde_json::Value::Null };
+        let pages: Vec<serde_json::Value> = self
+            .pages
+            .iter()
+            .zip(self.page_noise())
+            .map(|(p, noise)| {
+                let (mut reached, mut n, mut total) = (0usize, 0usize, 0u64);
+                for i in 0..p.value.len() {
+                    if p.covered[i] && !p.invalid[i] {
+                        n += 1;
+                        total += p.samples[i] as u64;
+                        let l = 0.2126 * p.value[i].x + 0.7152 * p.value[i].y + 0.0722 * p.value[i].z;
+                        if p.samples[i] < self.samples || p.variance[i].sqrt() <= target * l {
+                            reached += 1;
+                        }
+                    }
+                }
+                json!({"predicted_error": noise, "texels": n, "reached_target": reached, "mean_samples": total as f64 / n.max(1) as f64})
+            })
+            .collect();
+        json!({"target_error": target, "sample_cap": self.samples, "pages": pages})
+    }
+
+    /// Per page, the predicted relative L1 error of its texels from their own noise:
+    /// `sqrt(2/pi) sum sigma_i / sum mu_i` over valid texels (the mean absolute deviation of a
+    /// Gaussian is `sqrt(2/pi) sigma`; weighting by the texel values matches the relative L1
+    /// of a render, which sums absolute errors over the image and divides by its sum).
     pub fn page_noise(&self) -> Vec<f64> {
         self.pages
             .iter()
             .map(|p| {
-                let (mut s, mut n) = (0.0, 0usize);
+                let (mut s, mut m) = (0.0f64, 0.0f64);
                 for i in 0..p.value.len() {
                     if p.covered[i] && !p.invalid[i] {
-                        let l = (0.2126 * p.value[i].x + 0.7152 * p.value[i].y + 0.0722 * p.value[i].z) as f64;
-                        if l > 1e-8 {
-                            s += p.variance[i] as f64 / (l * l);
-                            n += 1;
-                        }
+                        s += (p.variance[i] as f64).sqrt();
+                        m += (0.2126 * p.value[i].x + 0.7152 * p.value[i].y + 0.0722 * p.value[i].z) as f64;
                     }
                 }
-                if n > 0 { (s / n as f64).sqrt() } else { 0.0 }
+                if m > 0.0 { (2.0 / std::f64::consts::PI).sqrt() * s / m } else { 0.0 }
             })
             .collect()
     }
@@ -295,7 +350,8 @@ impl BakeResult {
                 "invalid_fraction": invalid,
                 "pages": self.pages.iter().map(|p| json!({"width": p.width, "height": p.height})).collect::<Vec<_>>(),
             },
-            "page_noise_rel_stderr": self.page_noise(),
+            "page_noise_rel_l1": self.page_noise(),
+            "adaptive": self.adaptive_stats(opts),
             "plan": self.plan,
             "charts": self.layout.chart_count,
             "warnings": self.warnings,

@@ -34,6 +34,11 @@ pub enum BvhQuality {
     High,
 }
 
+/// How far behind its origin a ray starts (metres), twice obvhs's absolute box epsilon, so
+/// that no hit in front of the origin is culled by it; hits before the true origin are
+/// rejected.
+pub const BACKOFF: f32 = 2e-4;
+
 /// A closest hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
@@ -63,13 +68,20 @@ pub fn sanitize_direction(d: Vec3) -> Vec3 {
 }
 
 /// Offsets `p` along the geometric normal `n` (pointing to the side the ray leaves from) by a
-/// few ULPs of its coordinates, or by a small absolute amount near the origin (Waechter and
-/// Binder 2019).
+/// few ULPs of its coordinates, or, near the origin, by a small absolute amount (Waechter and
+/// Binder 2019). `scale` multiplies the paper's near-origin region (1/32) and its absolute
+/// offset (1/65536), which assume scenes of a few units: passing the scene's size over 8 makes
+/// the offset proportional to the scene, so a scene scaled by any factor bakes the same (the
+/// ULP-based offset away from the origin is scale-invariant already). The ULP offset is 32 units
+/// in the last place, not the paper's 256: obvhs culls nothing near the origin any more (see
+/// [`BACKOFF`]), and at 5 km from the origin 256 ULPs are 12 cm, enough to push origins through
+/// the wall at a room's corner.
 #[inline]
-pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
+pub fn offset_ray_origin_scaled(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
     const ORIGIN: f32 = 1.0 / 32.0;
     const FLOAT_SCALE: f32 = 1.0 / 65536.0;
-    const INT_SCALE: f32 = 256.0;
+    const INT_SCALE: f32 = 32.0;
+    let scale = scale.max(1e-30);
     let of_i = (n * INT_SCALE).to_array().map(|c| c as i32);
     let pa = p.to_array();
     let na = n.to_array();
@@ -77,9 +89,15 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
     for k in 0..3 {
         let bits = pa[k].to_bits() as i32;
         let shifted = f32::from_bits((bits + if pa[k] < 0.0 { -of_i[k] } else { of_i[k] }) as u32);
-        out[k] = if pa[k].abs() < ORIGIN { pa[k] + FLOAT_SCALE * na[k] } else { shifted };
+        out[k] = if pa[k].abs() < ORIGIN * scale { pa[k] + FLOAT_SCALE * scale * na[k] } else { shifted };
     }
     Vec3::from_array(out)
+}
+
+/// [`offset_ray_origin_scaled`] for a unit-sized scene.
+#[inline]
+pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
+    offset_ray_origin_scaled(p, n, 1.0)
 }
 
 /// Woop, Benthin and Wald 2013: watertight ray/triangle intersection. Returns `(t, b1, b2)`
@@ -163,32 +181,41 @@ impl SceneBvh {
     /// `accept(triangle, b1, b2)` may reject a hit (alpha cut-outs).
     pub fn closest(&self, org: Vec3, dir: Vec3, tmax: f32, mut accept: impl FnMut(u32, f32, f32) -> bool) -> Option<Hit> {
         let dir = sanitize_direction(dir);
-        let ray = Ray::new(Vec3A::from(org), Vec3A::from(dir), 0.0, tmax);
+        let start = org - dir * BACKOFF;
+        let ray = Ray::new(Vec3A::from(start), Vec3A::from(dir), 0.0, tmax + BACKOFF);
         let mut hit = RayHit::none();
         let mut best: Option<Hit> = None;
-        let found = self.bvh.ray_traverse(ray, &mut hit, |r, id| {
+        self.bvh.ray_traverse(ray, &mut hit, |r, id| {
             let tri_id = self.bvh.primitive_indices[id];
             let tri = &self.triangles[tri_id as usize];
-            match intersect_watertight(org, dir, tri, r.tmin, r.tmax) {
-                Some((t, b1, b2)) if accept(tri_id, b1, b2) => {
+            // Ties (a ray through a shared edge hits both triangles at the same t) go to the
+            // lower triangle id, so the hit does not depend on the BVH's layout, which obvhs's
+            // parallel build does not keep identical from run to run.
+            let tmax = match best {
+                Some(b) => b.t.next_up(),
+                None => r.tmax,
+            };
+            match intersect_watertight(start, dir, tri, BACKOFF, tmax) {
+                Some((t, b1, b2)) if best.is_none_or(|b| t < b.t || tri_id < b.triangle) && accept(tri_id, b1, b2) => {
                     best = Some(Hit { triangle: tri_id, t, uv: [b1, b2] });
                     t
                 }
                 _ => f32::INFINITY,
             }
         });
-        if found { best } else { None }
+        best.map(|h| Hit { t: (h.t - BACKOFF).max(0.0), ..h })
     }
 
     /// Whether anything blocks the segment from `org` along `dir` (unit) up to `tmax`; `accept`
     /// as in [`SceneBvh::closest`].
     pub fn occluded(&self, org: Vec3, dir: Vec3, tmax: f32, mut accept: impl FnMut(u32, f32, f32) -> bool) -> bool {
         let dir = sanitize_direction(dir);
-        let ray = Ray::new(Vec3A::from(org), Vec3A::from(dir), 0.0, tmax);
+        let start = org - dir * BACKOFF;
+        let ray = Ray::new(Vec3A::from(start), Vec3A::from(dir), 0.0, tmax + BACKOFF);
         !self.bvh.ray_traverse_miss(ray, |r, id| {
             let tri_id = self.bvh.primitive_indices[id];
             let tri = &self.triangles[tri_id as usize];
-            match intersect_watertight(org, dir, tri, r.tmin, r.tmax) {
+            match intersect_watertight(start, dir, tri, BACKOFF, r.tmax) {
                 Some((t, b1, b2)) if accept(tri_id, b1, b2) => t,
                 _ => f32::INFINITY,
             }
@@ -283,6 +310,34 @@ mod tests {
             for d in [Vec3::new(1.0, 0.001, 0.0), Vec3::new(0.3, 1.0, 0.2)] {
                 assert!(!bvh.occluded(o, d.normalize(), f32::INFINITY, |_, _, _| true), "scale {scale}");
             }
+        }
+    }
+
+    #[test]
+    fn no_ray_escapes_a_closed_box_at_any_scale() {
+        // Twelve triangles of a closed cube; rays from inside in every direction must hit.
+        let cube = |s: f32, o: Vec3| -> Vec<[Vec3; 3]> {
+            let v = |x: f32, y: f32, z: f32| Vec3::new(x, y, z) * s + o;
+            let c = [v(-1., -1., -1.), v(1., -1., -1.), v(1., 1., -1.), v(-1., 1., -1.), v(-1., -1., 1.), v(1., -1., 1.), v(1., 1., 1.), v(-1., 1., 1.)];
+            let q = [[0, 1, 2, 3], [4, 5, 6, 7], [0, 1, 5, 4], [2, 3, 7, 6], [0, 3, 7, 4], [1, 2, 6, 5]];
+            q.iter().flat_map(|f| [[c[f[0]], c[f[1]], c[f[2]]], [c[f[0]], c[f[2]], c[f[3]]]]).collect()
+        };
+        for (scale, offset) in [(1e-3f32, Vec3::ZERO), (1.0, Vec3::ZERO), (1e3, Vec3::ZERO), (1.0, Vec3::new(5000.0, 20.0, -3000.0)), (1e-3, Vec3::new(0.5, 0.0, 0.0))] {
+            let bvh = SceneBvh::build(cube(scale, offset), BvhQuality::Medium).unwrap();
+            let mut misses = 0;
+            let mut rng = crate::sampling::Rng::new(1, 2, 3, 4);
+            for _ in 0..20000 {
+                let o = offset + (rng.vec2().extend(rng.f32()) * 1.8 - Vec3::splat(0.9)) * scale;
+                let u = rng.vec2();
+                let z = 1.0 - 2.0 * u.x;
+                let r = (1.0 - z * z).max(0.0).sqrt();
+                let phi = std::f32::consts::TAU * u.y;
+                let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
+                if bvh.closest(o, d, f32::INFINITY, |_, _, _| true).is_none() {
+                    misses += 1;
+                }
+            }
+            assert_eq!(misses, 0, "scale {scale} offset {offset}");
         }
     }
 }

@@ -7,7 +7,6 @@
 
 use crate::sampling::{uniform_cone, uniform_triangle, Rng};
 use crate::surface::{BakeScene, SurfacePoint};
-use crate::bvh::offset_ray_origin;
 use glam::Vec3;
 use lightbake_scene::{Light, LightKind};
 
@@ -78,7 +77,7 @@ pub fn visible(s: &BakeScene, from: Vec3, dir: Vec3, dist: f32, rng: &mut Rng) -
 
 /// Irradiance from one punctual light at `sp` (with a shadow ray).
 pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, rays: &mut u64) -> Vec3 {
-    let origin = offset_ray_origin(sp.p, sp.ng);
+    let origin = s.offset(sp.p, sp.ng);
     match light.kind {
         LightKind::Directional { angular_diameter } => {
             let to_sun = -light.direction;
@@ -171,8 +170,8 @@ pub fn emissive(s: &BakeScene, table: &EmitterTable, sp: &SurfacePoint, rng: &mu
         return Vec3::ZERO;
     }
     *rays += 1;
-    let origin = offset_ray_origin(sp.p, sp.ng);
-    let target_origin = offset_ray_origin(q, ng_l);
+    let origin = s.offset(sp.p, sp.ng);
+    let target_origin = s.offset(q, ng_l);
     let seg = target_origin - origin;
     let seg_len = seg.length();
     if !visible(s, origin, seg / seg_len.max(1e-30), seg_len * (1.0 - 1e-5), rng) {

@@ -15,7 +15,6 @@
 //!   the light-map resolution (a texel's value is smeared over its footprint, and light leaks
 //!   through bilinear reads at chart borders are held off only by dilation).
 
-use crate::bvh::offset_ray_origin;
 use crate::direct::{emissive, power_heuristic, punctual, EmitterTable};
 use crate::plan::EffectPlan;
 use crate::sampling::{cosine_hemisphere, Rng};
@@ -50,7 +49,14 @@ pub struct SolveSettings {
     pub tolerance: f32,
     /// The sky, if any (used only where the plan found it visible).
     pub sky: Option<crate::sky::Sky>,
+    /// Adaptive sampling: stop a texel once the estimated relative standard error of its mean
+    /// falls below this (`samples` is then the cap). Texels darker than 5% of the page's mean
+    /// are held to the error of that floor instead, so black texels do not run to the cap.
+    pub target_error: Option<f32>,
 }
+
+/// Samples per adaptive batch: the error estimate is checked after each.
+pub const ADAPTIVE_BATCH: u32 = 16;
 
 /// Rays traced, per effect.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -97,6 +103,8 @@ pub struct PageResult {
     pub covered: Vec<bool>,
     /// Covered texels whose every sample point lies inside or under geometry.
     pub invalid: Vec<bool>,
+    /// Samples taken per texel (differs between texels under adaptive sampling).
+    pub samples: Vec<u32>,
 }
 
 /// Progress and cancellation hooks.
@@ -167,7 +175,7 @@ impl Ctx<'_, '_> {
                 break;
             }
             if depth == 0 { c.hemisphere += 1 } else { c.path_bounce += 1 }
-            let Some(h) = self.trace(offset_ray_origin(cur.p, cur.ng), dir, rng) else {
+            let Some(h) = self.trace(self.s.offset(cur.p, cur.ng), dir, rng) else {
                 value += beta * self.sky(dir);
                 break;
             };
@@ -189,12 +197,15 @@ impl Ctx<'_, '_> {
             beta *= self.s.albedo(h.triangle, hp.uv0);
             value += beta * self.direct(&hp, rng, true, c) / pi;
             cur = hp;
-            if depth >= 2 {
-                let q = beta.max_element().min(0.95);
-                if rng.f32() >= q {
+            // Russian roulette as in pbrt-v4: once the throughput is below 1, survive with
+            // probability equal to it and renormalise, so survivors never gain weight (with
+            // albedos near 1 a fixed cap on the survival probability would let weights grow).
+            let m = beta.max_element();
+            if depth >= 2 && m < 1.0 {
+                if rng.f32() >= m {
                     break;
                 }
-                beta /= q;
+                beta /= m;
             }
         }
         (value, backface)
@@ -232,10 +243,44 @@ pub fn solve(
     Ok((pages, counts, done_bounces))
 }
 
+/// Mean luminance of a page from a sparse pilot (every 7th covered texel, 4 samples each, on a
+/// stream of its own): the floor of adaptive sampling's relative error.
+fn pilot_mean(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings, bounces: u32) -> f32 {
+    let n = (page.width * page.height) as usize;
+    let (sum, cnt) = (0..n)
+        .into_par_iter()
+        .filter(|i| i % 7 == 0 && !page.texel(*i).is_empty())
+        .map(|i| {
+            let samples = page.texel(i);
+            let mut rng = Rng::new(st.seed, page_index, i as u64, u64::MAX);
+            let mut c = RayCounts::default();
+            let mut s = 0.0f64;
+            for k in 0..4 {
+                let smp = samples[k % samples.len()];
+                let ng = ctx.s.tris[smp.triangle as usize].ng;
+                let sp = ctx.s.point(smp.triangle, smp.b[0], smp.b[1], -ng);
+                let v = ctx.path(&sp, bounces, &mut rng, &mut c).0;
+                if v.is_finite() {
+                    s += luminance(v) as f64;
+                }
+            }
+            (s / 4.0, 1usize)
+        })
+        .reduce(|| (0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    if cnt > 0 { (sum / cnt as f64) as f32 } else { 0.0 }
+}
+
+type TexelOut = (Vec3, f32, bool, bool, u32);
+
 fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings, bounces: u32, hooks: &Hooks) -> Result<(PageResult, RayCounts), SolverError> {
     let w = page.width as usize;
     let n = w * page.height as usize;
-    let rows: Vec<(Vec<(Vec3, f32, bool, bool)>, RayCounts)> = (0..page.height as usize)
+    let floor = match st.target_error {
+        Some(_) => 0.05 * pilot_mean(ctx, page, page_index, st, bounces),
+        None => 0.0,
+    };
+    let cap = st.samples.max(1);
+    let rows: Vec<(Vec<TexelOut>, RayCounts)> = (0..page.height as usize)
         .into_par_iter()
         .map(|y| {
             let mut counts = RayCounts::default();
@@ -247,39 +292,64 @@ fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings,
                     let i = y * w + x;
                     let samples = page.texel(i);
                     if samples.is_empty() {
-                        return (Vec3::ZERO, 0.0, false, false);
+                        return (Vec3::ZERO, 0.0, false, false, 0);
                     }
                     let mut rng = Rng::new(st.seed, page_index, i as u64, 0);
                     // Per sample point: sum, sum of squared luminance, count, back-face hits.
                     let mut acc = vec![(Vec3::ZERO, 0.0f64, 0u32, 0u32); samples.len()];
-                    for k in 0..st.samples.max(1) as usize {
-                        let j = k % samples.len();
-                        let smp = samples[j];
-                        let ng = ctx.s.tris[smp.triangle as usize].ng;
-                        let sp = ctx.s.point(smp.triangle, smp.b[0], smp.b[1], -ng);
-                        let (v, back) = ctx.path(&sp, bounces, &mut rng, &mut counts);
-                        let v = if v.is_finite() { v } else { Vec3::ZERO };
-                        let a = &mut acc[j];
-                        a.0 += v;
-                        a.1 += (luminance(v) as f64).powi(2);
-                        a.2 += 1;
-                        a.3 += back as u32;
-                    }
-                    // Sample points with most hemisphere rays on back faces are inside geometry.
-                    let valid: Vec<bool> = acc.iter().map(|a| a.2 == 0 || (a.3 as f32) <= 0.5 * a.2 as f32).collect();
-                    let any_valid = valid.iter().zip(&acc).any(|(v, a)| *v && a.2 > 0);
-                    let (mut sum, mut sq, mut cnt) = (Vec3::ZERO, 0.0f64, 0u32);
-                    for (a, v) in acc.iter().zip(&valid) {
-                        if *v || !any_valid {
-                            sum += a.0;
-                            sq += a.1;
-                            cnt += a.2;
+                    let mut taken = 0u32;
+                    let summary = |acc: &[(Vec3, f64, u32, u32)]| {
+                        // Sample points with most hemisphere rays on back faces are inside
+                        // geometry: leave them out unless every point is.
+                        let valid: Vec<bool> = acc.iter().map(|a| a.2 == 0 || (a.3 as f32) <= 0.5 * a.2 as f32).collect();
+                        let any_valid = valid.iter().zip(acc).any(|(v, a)| *v && a.2 > 0);
+                        let (mut sum, mut sq, mut cnt) = (Vec3::ZERO, 0.0f64, 0u32);
+                        for (a, v) in acc.iter().zip(&valid) {
+                            if *v || !any_valid {
+                                sum += a.0;
+                                sq += a.1;
+                                cnt += a.2;
+                            }
+                        }
+                        let mean = sum / cnt.max(1) as f32;
+                        let m = luminance(mean) as f64;
+                        let var = if cnt > 1 { ((sq / cnt as f64 - m * m).max(0.0) / (cnt as f64 - 1.0)) as f32 } else { 0.0 };
+                        (mean, var, !any_valid)
+                    };
+                    loop {
+                        let batch = match st.target_error {
+                            Some(_) => ADAPTIVE_BATCH.min(cap - taken),
+                            None => cap,
+                        };
+                        for _ in 0..batch {
+                            let j = taken as usize % samples.len();
+                            let smp = samples[j];
+                            let ng = ctx.s.tris[smp.triangle as usize].ng;
+                            let sp = ctx.s.point(smp.triangle, smp.b[0], smp.b[1], -ng);
+                            let (v, back) = ctx.path(&sp, bounces, &mut rng, &mut counts);
+                            let v = if v.is_finite() { v } else { Vec3::ZERO };
+                            let a = &mut acc[j];
+                            a.0 += v;
+                            a.1 += (luminance(v) as f64).powi(2);
+                            a.2 += 1;
+                            a.3 += back as u32;
+                            taken += 1;
+                        }
+                        let Some(target) = st.target_error else { break };
+                        if taken >= cap {
+                            break;
+                        }
+                        let (mean, var, _) = summary(&acc);
+                        let scale = luminance(mean).max(floor);
+                        if taken >= 2 * ADAPTIVE_BATCH.min(cap) && var.sqrt() <= target * scale {
+                            break;
+                        }
+                        if scale <= 0.0 && taken >= 2 * ADAPTIVE_BATCH {
+                            break; // a black page: nothing to refine
                         }
                     }
-                    let mean = sum / cnt.max(1) as f32;
-                    let m = luminance(mean) as f64;
-                    let var = if cnt > 1 { ((sq / cnt as f64 - m * m).max(0.0) / (cnt as f64 - 1.0)) as f32 } else { 0.0 };
-                    (mean, var, true, !any_valid)
+                    let (mean, var, invalid) = summary(&acc);
+                    (mean, var, true, invalid, taken)
                 })
                 .collect();
             (hooks.progress)(1);
@@ -289,15 +359,24 @@ fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings,
     if hooks.cancel.load(Ordering::Relaxed) {
         return Err(SolverError::Interrupted);
     }
-    let mut r = PageResult { width: page.width, height: page.height, value: Vec::with_capacity(n), variance: Vec::with_capacity(n), covered: Vec::with_capacity(n), invalid: Vec::with_capacity(n) };
+    let mut r = PageResult {
+        width: page.width,
+        height: page.height,
+        value: Vec::with_capacity(n),
+        variance: Vec::with_capacity(n),
+        covered: Vec::with_capacity(n),
+        invalid: Vec::with_capacity(n),
+        samples: Vec::with_capacity(n),
+    };
     let mut counts = RayCounts::default();
     for (row, c) in rows {
         counts = counts.add(c);
-        for (v, var, cov, inv) in row {
+        for (v, var, cov, inv, k) in row {
             r.value.push(v);
             r.variance.push(var);
             r.covered.push(cov);
             r.invalid.push(inv);
+            r.samples.push(k);
         }
     }
     Ok((r, counts))
@@ -324,7 +403,7 @@ fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResult], st: &So
         let mut bounce: Vec<Vec<Vec3>> = Vec::new();
         for (pi, page) in texels.iter().enumerate() {
             let w = page.width as usize;
-            let rows: Vec<(Vec<Vec3>, u64)> = (0..page.height as usize)
+            let rows: Vec<(Vec<(Vec3, f32)>, u64)> = (0..page.height as usize)
                 .into_par_iter()
                 .map(|y| {
                     if hooks.cancel.load(Ordering::Relaxed) {
@@ -336,10 +415,11 @@ fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResult], st: &So
                             let i = y * w + x;
                             let samples = page.texel(i);
                             if samples.is_empty() || pages[pi].invalid[i] {
-                                return Vec3::ZERO;
+                                return (Vec3::ZERO, 0.0);
                             }
                             let mut rng = Rng::new(st.seed, pi as u64, i as u64, k as u64);
                             let mut sum = Vec3::ZERO;
+                            let mut sq = 0.0f64;
                             let n = st.samples.max(1);
                             for j in 0..n as usize {
                                 let smp = samples[j % samples.len()];
@@ -350,7 +430,7 @@ fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResult], st: &So
                                     continue;
                                 }
                                 rays += 1;
-                                let Some(h) = ctx.trace(offset_ray_origin(sp.p, sp.ng), dir, &mut rng) else { continue };
+                                let Some(h) = ctx.trace(ctx.s.offset(sp.p, sp.ng), dir, &mut rng) else { continue };
                                 let hp = ctx.s.point(h.triangle, h.uv[0], h.uv[1], dir);
                                 if !ctx.s.lit_side(&hp) {
                                     continue;
@@ -361,9 +441,14 @@ fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResult], st: &So
                                 let luv = uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2];
                                 let pr = &pages[hpage as usize];
                                 let lm = bilinear(&prev[hpage as usize], pr.width, pr.height, luv);
-                                sum += ctx.s.albedo(h.triangle, hp.uv0) * lm;
+                                let v = ctx.s.albedo(h.triangle, hp.uv0) * lm;
+                                sum += v;
+                                sq += (luminance(v) as f64).powi(2);
                             }
-                            sum / n as f32
+                            let mean = sum / n as f32;
+                            let m = luminance(mean) as f64;
+                            let var = if n > 1 { ((sq / n as f64 - m * m).max(0.0) / (n as f64 - 1.0)) as f32 } else { 0.0 };
+                            (mean, var)
                         })
                         .collect();
                     (hooks.progress)(1);
@@ -376,7 +461,12 @@ fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResult], st: &So
             let mut v = Vec::with_capacity(w * page.height as usize);
             for (row, r) in rows {
                 counts.gather += r;
-                v.extend(row);
+                for (x, var) in row {
+                    // Bounce estimates are independent given the previous bounce: variances add.
+                    let i = v.len();
+                    pages[pi].variance[i] += var;
+                    v.push(x);
+                }
             }
             bounce.push(v);
         }

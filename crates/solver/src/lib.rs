@@ -50,4 +50,12 @@ pub enum SolverError {
     /// The bake was cancelled.
     #[error("interrupted")]
     Interrupted,
+    /// The bake would need more memory than allowed.
+    #[error("the bake needs about {} MiB, over the limit of {} MiB (--memory-limit); lower the texel density", estimate >> 20, limit >> 20)]
+    MemoryLimit {
+        /// Estimated bytes.
+        estimate: u64,
+        /// Allowed bytes.
+        limit: u64,
+    },
 }

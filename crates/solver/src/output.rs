@@ -25,11 +25,16 @@ pub fn write_exr(path: &Path, width: u32, height: u32, v: &[Vec3]) -> Result<(),
     }
     // The exr crate picks the format from the extension: keep `.exr` last in the temp name.
     let tmp = path.with_extension(format!("{}.tmp.exr", std::process::id()));
-    exr::prelude::write_rgb_file(&tmp, width as usize, height as usize, |x, y| {
+    use exr::prelude::*;
+    let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
         let c = v[y * width as usize + x];
         (c.x, c.y, c.z)
-    })
-    .map_err(|e| io(path, e))?;
+    });
+    // ZIP over scan lines in increasing order: lossless, and the same bytes every time (the
+    // default, RLE tiles in unspecified order, is not).
+    let encoding = Encoding { compression: Compression::ZIP16, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
+    let layer = Layer::new((width as usize, height as usize), LayerAttributes::default(), encoding, channels);
+    Image::from_layer(layer).write().non_parallel().to_file(&tmp).map_err(|e| io(path, e))?;
     std::fs::rename(&tmp, path).map_err(|e| io(path, e))
 }
 

@@ -2,7 +2,6 @@
 //! so that code paths for absent effects never run (no hemisphere rays in a direct-only bake of
 //! a scene lit only by punctual lights; no alpha callback in an all-opaque scene).
 
-use crate::bvh::offset_ray_origin;
 use crate::sampling::{cosine_hemisphere, Rng};
 use crate::surface::BakeScene;
 use glam::Vec3;
@@ -79,7 +78,7 @@ pub fn derive(s: &BakeScene, sky: Option<&crate::sky::Sky>, tolerance: f32, prob
             for side in sides {
                 let sp = s.point(t, b1, b2, -side);
                 let dir = cosine_hemisphere(sp.ng, rng.vec2());
-                if s.bvh.closest(offset_ray_origin(sp.p, sp.ng), dir, f32::INFINITY, |_, _, _| true).is_none() {
+                if s.bvh.closest(s.offset(sp.p, sp.ng), dir, f32::INFINITY, |_, _, _| true).is_none() {
                     sky_visible = true;
                 }
             }

@@ -59,6 +59,8 @@ pub struct BakeScene<'a> {
     pub alpha_test: bool,
     /// Vertices whose tangent frame fell back to the normal alone.
     pub tangent_fallbacks: usize,
+    /// Size of the scene (bounding-box diagonal, metres), for scale-invariant ray offsets.
+    pub extent: f32,
 }
 
 /// Per instance, the light-map layout the bake uses: for each of the instance's triangles (in
@@ -111,8 +113,15 @@ impl<'a> BakeScene<'a> {
             }
         }
         let alpha_test = scene.materials.iter().any(|m| m.alpha_mode != AlphaMode::Opaque || m.transmission > 0.0);
+        let extent = scene.bounds().map_or(1.0, |b| (b.max - b.min).length());
         let bvh = SceneBvh::build(world, quality)?;
-        Ok(BakeScene { scene, bvh, tris, pages, alpha_test, tangent_fallbacks: fallbacks })
+        Ok(BakeScene { scene, bvh, tris, pages, alpha_test, tangent_fallbacks: fallbacks, extent })
+    }
+
+    /// A ray origin just off the surface at `p` on the side of `n` (see
+    /// [`crate::bvh::offset_ray_origin_scaled`]).
+    pub fn offset(&self, p: Vec3, n: Vec3) -> Vec3 {
+        crate::bvh::offset_ray_origin_scaled(p, n, self.extent / 8.0)
     }
 
     /// The material of triangle `t`.

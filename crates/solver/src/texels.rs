@@ -95,6 +95,17 @@ pub fn rasterize(s: &BakeScene) -> Vec<PageTexels> {
             }
         });
     }
+    // Pull every sample a hair (1e-4 of the way) towards its triangle's centroid: a point
+    // exactly on an edge where two walls meet would, after the offset along its own normal,
+    // start exactly on the other wall's plane, and its rays would slip out through the corner.
+    const INSET: f32 = 1e-4;
+    for texels in per_page.iter_mut() {
+        for t in texels.iter_mut() {
+            for smp in t.iter_mut() {
+                smp.b = smp.b.map(|b| b * (1.0 - INSET) + INSET / 3.0);
+            }
+        }
+    }
     per_page
         .into_iter()
         .zip(&s.pages)

@@ -1,0 +1,133 @@
+//! Batch baking end to end: a batch with a broken scene finishes the good ones and exits
+//! non-zero naming the broken one; a second run skips what is unchanged; shards run as separate
+//! processes (as a job array would) bake every scene exactly once, identical to a single bake;
+//! a memory limit stops a bake before it starts; manifests override settings per scene.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lb-batch-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn lightbake(args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_lightbake"));
+    c.args(args).env_remove("JOB_COMPLETION_INDEX").env_remove("SLURM_ARRAY_TASK_ID");
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().expect("run lightbake")
+}
+
+fn scene(name: &str) -> String {
+    root().join("scenes").join(name).display().to_string()
+}
+
+const FAST: [&str; 4] = ["--quality", "draft", "--texel-budget", "4096"];
+
+#[test]
+fn a_broken_scene_fails_alone_and_a_second_run_skips_the_rest() {
+    let dir = tmp("broken");
+    let broken = dir.join("broken.gltf");
+    std::fs::write(&broken, br#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":7}}]}]}"#).unwrap();
+    let out = dir.join("out");
+    let (a, b) = (scene("cornell_box.gltf"), scene("instances.gltf"));
+    let mut args = vec!["bake", a.as_str(), broken.to_str().unwrap(), b.as_str(), "--out", out.to_str().unwrap()];
+    args.extend(FAST);
+    let o = lightbake(&args, &[]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "a failed scene makes the batch fail");
+    assert!(stdout.contains("broken.gltf") && stdout.contains("FAILED"), "summary names the broken scene: {stdout}");
+    assert!(stdout.contains("accessor 7 does not exist"), "and the reason: {stdout}");
+    assert!(stderr.contains("1 of 3"), "{stderr}");
+    for s in ["cornell_box", "instances"] {
+        assert!(out.join(s).join("baked.gltf").exists(), "{s} still baked");
+    }
+    let o = lightbake(&args, &[]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(stdout.matches("skipped (unchanged)").count(), 2, "{stdout}");
+    // --force rebakes.
+    let mut forced = args.clone();
+    forced.push("--force");
+    let o = lightbake(&forced, &[]);
+    assert_eq!(String::from_utf8_lossy(&o.stdout).matches("| ok |").count(), 2);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn shards_as_separate_processes_bake_every_scene_once_and_match_a_single_bake() {
+    let dir = tmp("shards");
+    let names = ["cornell_box.gltf", "sunroom.gltf", "instances.gltf", "textured.gltf"];
+    let scenes: Vec<String> = names.iter().map(|n| scene(n)).collect();
+    let single = dir.join("single");
+    let mut args: Vec<&str> = vec!["bake"];
+    args.extend(scenes.iter().map(|s| s.as_str()));
+    args.extend(["--out", single.to_str().unwrap(), "--quiet"]);
+    args.extend(FAST);
+    assert!(lightbake(&args, &[]).status.success());
+    let sharded = dir.join("sharded");
+    let mut base: Vec<&str> = vec!["bake"];
+    base.extend(scenes.iter().map(|s| s.as_str()));
+    base.extend(["--out", sharded.to_str().unwrap(), "--quiet", "--shard", "auto/3"]);
+    base.extend(FAST);
+    // Index from the scheduler's own variables, as a Kubernetes Indexed Job or Slurm array sets.
+    let children: Vec<_> = (0..3)
+        .map(|i| {
+            let var = if i == 1 { "SLURM_ARRAY_TASK_ID" } else { "JOB_COMPLETION_INDEX" };
+            let mut c = Command::new(env!("CARGO_BIN_EXE_lightbake"));
+            c.args(&base).env_remove("JOB_COMPLETION_INDEX").env_remove("SLURM_ARRAY_TASK_ID").env(var, i.to_string());
+            c.spawn().unwrap()
+        })
+        .collect();
+    for mut c in children {
+        assert!(c.wait().unwrap().success());
+    }
+    for n in names {
+        let stem = n.trim_end_matches(".gltf");
+        let a = std::fs::read(single.join(stem).join("lightmaps/page0.exr")).unwrap();
+        let b = std::fs::read(sharded.join(stem).join("lightmaps/page0.exr")).unwrap();
+        assert!(a == b, "{stem}: sharded light map differs from the single bake");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn memory_limit_stops_before_baking_and_manifests_override_per_scene() {
+    let dir = tmp("manifest");
+    let out = dir.join("out");
+    let o = lightbake(&["bake", &scene("cornell_box.gltf"), "--out", out.to_str().unwrap(), "--memory-limit", "1K", "--quiet"], &[]);
+    assert!(!o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("memory-limit") && text.contains("MiB"), "{text}");
+    assert!(!out.join("baked.gltf").exists());
+    let manifest = dir.join("bake.toml");
+    std::fs::write(
+        &manifest,
+        format!(
+            "[defaults]\nquality = \"draft\"\ntexel_budget = 4096\n\n[[scene]]\npath = \"{}\"\nout = \"a\"\n\n[[scene]]\npath = \"{}\"\nout = \"b\"\nsamples = 3\nsolver = \"radiosity\"\nbounces = 1\n",
+            scene("cornell_box.gltf"),
+            scene("cornell_box.gltf")
+        ),
+    )
+    .unwrap();
+    let o = lightbake(&["bake", "--manifest", manifest.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"], &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = |d: &str| -> serde_json::Value { serde_json::from_slice(&std::fs::read(out.join(d).join("report.json")).unwrap()).unwrap() };
+    assert_eq!(report("a")["settings"]["samples_per_texel"], 16);
+    assert_eq!(report("b")["settings"]["samples_per_texel"], 3);
+    assert_eq!(report("b")["settings"]["solver"], "radiosity");
+    // An unknown manifest key is an error that names the file.
+    std::fs::write(&manifest, "[defaults]\nqualty = \"draft\"\n").unwrap();
+    let o = lightbake(&["bake", "--manifest", manifest.to_str().unwrap(), "--out", out.to_str().unwrap()], &[]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("bake.toml"));
+    let _ = std::fs::remove_dir_all(dir);
+}
