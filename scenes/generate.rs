@@ -215,6 +215,27 @@ fn instances(path: &Path) {
     b.write(path);
 }
 
+/// A storage yard: 48 identical crates in a grid, far enough apart that most see the same
+/// sky, sun and ground: the scene where a palette of light maps pays.
+fn palette(path: &Path) {
+    let mut b = B::new();
+    let ground = b.material("ground", Vec3::splat(0.4), Vec3::ZERO);
+    let crate_m = b.material("crate", Vec3::new(0.6, 0.45, 0.25), Vec3::ZERO);
+    let g = b.mesh("ground", &[facing([Vec3::new(-25.0, 0.0, -19.0), Vec3::new(25.0, 0.0, -19.0), Vec3::new(25.0, 0.0, 19.0), Vec3::new(-25.0, 0.0, 19.0)], Vec3::Y * 10.0)], ground);
+    b.place(g, "ground", Mat4::IDENTITY);
+    let crate_mesh = b.mesh("crate", &axis_box(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 2.0, 1.0)), crate_m);
+    for i in 0..8 {
+        for j in 0..6 {
+            let pos = Vec3::new(-21.0 + 6.0 * i as f32, 0.0, -15.0 + 6.0 * j as f32);
+            b.place(crate_mesh, &format!("crate_{i}_{j}"), Mat4::from_translation(pos));
+        }
+    }
+    b.s.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: Vec3::new(0.3, -1.0, 0.2).normalize(), node: 0 });
+    b.s.sky = Some(Vec3::new(0.3, 0.4, 0.6));
+    b.camera(Vec3::new(0.0, 14.0, 30.0), Vec3::new(0.0, 0.0, 0.0), 55.0);
+    b.write(path);
+}
+
 fn png(w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 4]) -> Vec<u8> {
     let mut img = image::RgbaImage::new(w, h);
     for (x, y, p) in img.enumerate_pixels_mut() {
@@ -289,4 +310,5 @@ fn main() {
     sunroom(&dir.join("sunroom.gltf"));
     instances(&dir.join("instances.gltf"));
     textured(&dir.join("textured.gltf"));
+    palette(&dir.join("palette.gltf"));
 }

@@ -49,6 +49,10 @@ pub struct Settings {
     pub sky: Option<[f32; 3]>,
     /// Sky map (EXR).
     pub sky_map: Option<PathBuf>,
+    /// texture, vertex or both.
+    pub mode: Option<String>,
+    /// Palette deduplication tolerance.
+    pub dedup_tolerance: Option<f32>,
 }
 
 impl Settings {
@@ -67,6 +71,8 @@ impl Settings {
             seed: over.seed.or(self.seed),
             sky: over.sky.or(self.sky),
             sky_map: over.sky_map.clone().or(self.sky_map.clone()),
+            mode: over.mode.clone().or(self.mode.clone()),
+            dedup_tolerance: over.dedup_tolerance.or(self.dedup_tolerance),
         }
     }
 
@@ -98,7 +104,7 @@ impl Settings {
         };
         if let Some(m) = self.max_atlas {
             if m < 16 {
-                bail!("max atlas {m} is too small: a light-map page needs at least 16x16 texels");
+                bail!("--max-atlas (max_atlas) {m} is too small: a light-map page needs at least 16x16 texels");
             }
             o.max_atlas = m;
         }
@@ -126,6 +132,20 @@ impl Settings {
                 bail!("sky radiance must be finite and non-negative, got {c:?}");
             }
             o.sky = Some(glam::Vec3::from_array(c));
+        }
+        if let Some(m) = &self.mode {
+            o.mode = match m.as_str() {
+                "texture" => lightbake_solver::bake::Mode::Texture,
+                "vertex" => lightbake_solver::bake::Mode::Vertex,
+                "both" => lightbake_solver::bake::Mode::Both,
+                other => bail!("mode must be texture, vertex or both, got {other:?}"),
+            };
+        }
+        if let Some(t) = self.dedup_tolerance {
+            if !(t.is_finite() && t >= 0.0 && t < 1.0) {
+                bail!("dedup tolerance must be in [0, 1), got {t}");
+            }
+            o.dedup_tolerance = Some(t);
         }
         if let Some(p) = &self.sky_map {
             o.sky_map = Some(std::sync::Arc::new(lightbake_solver::sky::EnvMap::load(p)?));

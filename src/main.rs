@@ -104,6 +104,13 @@ enum Command {
         /// Equirectangular sky map (linear EXR; top row up, centre looking down -Z).
         #[arg(long)]
         sky_map: Option<PathBuf>,
+        /// texture (light maps on TEXCOORD_1, default), vertex (COLOR_0, no charting) or both.
+        #[arg(long)]
+        mode: Option<String>,
+        /// Reuse one instance's light map for another of the same mesh wherever every texel
+        /// matches within this relative error (e.g. 0.05); uniform ones become constants.
+        #[arg(long)]
+        dedup_tolerance: Option<f32>,
         /// Rebake scenes whose inputs are unchanged since their last successful bake.
         #[arg(long)]
         force: bool,
@@ -284,7 +291,7 @@ fn run() -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&plan)?);
             Ok(())
         }
-        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, force, shard, memory_limit, quiet } => {
+        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, force, shard, memory_limit, quiet } => {
             let cli = batch::Settings {
                 quality: quality.map(|q| match q {
                     QualityArg::Draft => "draft",
@@ -308,6 +315,8 @@ fn run() -> Result<()> {
                 seed,
                 sky: sky.map(|s| s.to_array()),
                 sky_map,
+                mode,
+                dedup_tolerance,
             };
             // Fail early on bad flags, before any scene is touched.
             cli.to_options()?;
@@ -351,6 +360,9 @@ fn run() -> Result<()> {
             let failed = outcomes.iter().filter(|o| o.status != "ok" && !o.status.starts_with("skipped")).count();
             if !quiet || failed > 0 {
                 print!("{}", batch::summary(&outcomes));
+            }
+            for o in outcomes.iter().filter(|o| o.status != "ok" && !o.status.starts_with("skipped")) {
+                eprintln!("error: {}: {}", o.scene.display(), o.status);
             }
             if failed > 0 {
                 bail!("{failed} of {} scenes did not bake", outcomes.len());

@@ -16,6 +16,19 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+/// What kind of light map to bake.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Light-map textures on `TEXCOORD_1` (default).
+    #[default]
+    Texture,
+    /// Vertex light maps in `COLOR_0` (no UV charting).
+    Vertex,
+    /// Both.
+    Both,
+}
+
 /// Sample-count presets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -75,6 +88,11 @@ pub struct BakeOptions {
     pub target_error: Option<f32>,
     /// Refuse to bake (before tracing) when the memory estimate exceeds this many bytes.
     pub memory_limit: Option<u64>,
+    /// Texture, vertex or both light maps.
+    pub mode: Mode,
+    /// Palette deduplication: the largest per-texel relative error allowed when one instance's
+    /// light map stands for another's (`None`: off, the default).
+    pub dedup_tolerance: Option<f32>,
 }
 
 impl Default for BakeOptions {
@@ -94,6 +112,8 @@ impl Default for BakeOptions {
             tolerance: 0.01,
             target_error: None,
             memory_limit: None,
+            mode: Mode::Texture,
+            dedup_tolerance: None,
         }
     }
 }
@@ -144,6 +164,19 @@ pub struct BakeResult {
     pub times: StageTimes,
     /// Warnings (albedo clamping, tangent fallbacks, density reduction).
     pub warnings: Vec<String>,
+    /// Vertex light maps (irradiance / pi per source vertex, per instance), in vertex modes.
+    pub vertex: Option<Vec<Vec<Vec3>>>,
+    /// Palette deduplication results, when it ran.
+    pub dedup: Option<crate::palette::DedupStats>,
+}
+
+/// The UV-layout options a bake uses.
+pub fn unwrap_options(opts: &BakeOptions) -> UnwrapOptions {
+    UnwrapOptions {
+        density: opts.density,
+        pack: lightbake_geometry::pack::PackOptions { padding: opts.padding, max_atlas_size: opts.max_atlas },
+        ..Default::default()
+    }
 }
 
 /// Unwraps the scene's instances into light-map UVs.
@@ -154,12 +187,7 @@ pub fn layout(scene: &Scene, opts: &BakeOptions) -> Result<Unwrapped, SolverErro
         .iter()
         .map(|i| InstanceInput { mesh: i.mesh.0, world_positions: &i.positions, world_indices: &i.indices, scale: 1.0 })
         .collect();
-    let uo = UnwrapOptions {
-        density: opts.density,
-        pack: lightbake_geometry::pack::PackOptions { padding: opts.padding, max_atlas_size: opts.max_atlas },
-        ..Default::default()
-    };
-    Ok(unwrap(&meshes, &insts, &uo)?)
+    Ok(unwrap(&meshes, &insts, &unwrap_options(opts))?)
 }
 
 /// Per-instance layout for [`BakeScene::new`] from an unwrap.
@@ -199,7 +227,13 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResu
         }
     }
     let t = Instant::now();
-    let layout = layout(scene, opts)?;
+    let textures = opts.mode != Mode::Vertex;
+    let layout = if textures {
+        layout(scene, opts)?
+    } else {
+        // Vertex light maps need no charting: an empty layout.
+        Unwrapped { pages: vec![], instances: vec![], texels_per_unit: 0.0, chart_count: 0, overlap_splits: 0, density_reduced: false }
+    };
     if layout.density_reduced {
         warnings.push(format!("texel density lowered to {:.3} texels/m so the largest chart fits a page", layout.texels_per_unit));
     }
@@ -212,7 +246,8 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResu
     }
     let t = Instant::now();
     let pages: Vec<(u32, u32)> = layout.pages.iter().map(|p| (p.x, p.y)).collect();
-    let bs = BakeScene::new(scene, &instance_layouts(&layout), pages, opts.bvh_quality)?;
+    let lay = if textures { instance_layouts(&layout) } else { vec![None; scene.instances.len()] };
+    let bs = BakeScene::new(scene, &lay, pages, opts.bvh_quality)?;
     if bs.tangent_fallbacks > 0 {
         warnings.push(format!("{} vertices of normal-mapped meshes had degenerate UVs: tangent frame from the normal alone", bs.tangent_fallbacks));
     }
@@ -234,14 +269,38 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResu
     .max(1);
     let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance, sky, target_error: opts.target_error };
     let t = Instant::now();
-    let (mut pages, rays, done) = solve(&bs, &plan, &texels, &st, bounces, hooks)?;
+    let (mut pages, mut rays, mut done) = if textures { solve(&bs, &plan, &texels, &st, bounces, hooks)? } else { (vec![], RayCounts::default(), bounces) };
+    let vertex = if opts.mode != Mode::Texture {
+        if opts.solver == Solver::Radiosity {
+            warnings.push("vertex light maps use the path solver (radiosity gathers from light-map textures)".into());
+        }
+        let (v, c) = crate::integrator::solve_vertices(&bs, &plan, &st, bounces, hooks)?;
+        rays = RayCounts {
+            shadow_punctual: rays.shadow_punctual + c.shadow_punctual,
+            shadow_emissive: rays.shadow_emissive + c.shadow_emissive,
+            hemisphere: rays.hemisphere + c.hemisphere,
+            path_bounce: rays.path_bounce + c.path_bounce,
+            gather: rays.gather + c.gather,
+        };
+        if !textures {
+            done = bounces;
+        }
+        Some(v)
+    } else {
+        None
+    };
     times.solve = t.elapsed().as_secs_f64();
     let t = Instant::now();
     for p in pages.iter_mut() {
         p.value = crate::dilate::dilated(p, opts.padding.max(1));
     }
     times.dilate = t.elapsed().as_secs_f64();
-    Ok(BakeResult { layout, pages, plan, rays, bounces: done, samples, times, warnings })
+    let mut result = BakeResult { layout, pages, plan, rays, bounces: done, samples, times, warnings, vertex, dedup: None };
+    if let (Some(tol), true) = (opts.dedup_tolerance, textures) {
+        let stats = crate::palette::dedup(scene, &mut result, &unwrap_options(opts), tol)?;
+        result.dedup = Some(stats);
+    }
+    Ok(result)
 }
 
 /// A cancel flag that is never set, for callers that cannot be interrupted.
@@ -256,6 +315,14 @@ impl BakeResult {
         let covered: usize = self.pages.iter().map(|p| p.covered.iter().filter(|c| **c).count()).sum();
         let invalid: usize = self.pages.iter().map(|p| p.invalid.iter().filter(|c| **c).count()).sum();
         (covered, if covered > 0 { invalid as f64 / covered as f64 } else { 0.0 })
+    }
+
+    /// Bytes of the baked lighting: light-map texels (RGB f32, the EXR payload before
+    /// compression) and vertex colours (RGBA f32 in COLOR_0).
+    pub fn memory(&self) -> serde_json::Value {
+        let texel_bytes: u64 = self.pages.iter().map(|p| p.width as u64 * p.height as u64 * 12).sum();
+        let vertex_bytes: u64 = self.vertex.as_ref().map_or(0, |v| v.iter().map(|x| x.len() as u64 * 16).sum());
+        json!({"texture_bytes": texel_bytes, "vertex_bytes": vertex_bytes})
     }
 
     /// Under a target error: per page the predicted error, texels that reached the target, and
@@ -327,7 +394,8 @@ impl BakeResult {
             .iter()
             .map(|iu| Some(InstanceLightmap { page: iu.page, vertex_xref: iu.vertex_xref.clone(), indices: iu.indices.clone(), uv1: iu.uv.clone() }))
             .collect();
-        let baked = BakedOutput { pages, instances, vertex_colors: vec![], asset_extras: None };
+        let vertex_colors = self.vertex.clone().map(|v| v.into_iter().map(Some).collect()).unwrap_or_default();
+        let baked = BakedOutput { pages, instances, vertex_colors, asset_extras: None };
         let (covered, invalid) = self.texel_stats();
         let report = json!({
             "lightbake_version": env!("CARGO_PKG_VERSION"),
@@ -341,6 +409,7 @@ impl BakeResult {
                 "max_atlas": opts.max_atlas,
                 "padding": opts.padding,
                 "tolerance": opts.tolerance,
+                "mode": opts.mode,
             },
             "stage_seconds": self.times,
             "rays": self.rays,
@@ -351,6 +420,8 @@ impl BakeResult {
                 "pages": self.pages.iter().map(|p| json!({"width": p.width, "height": p.height})).collect::<Vec<_>>(),
             },
             "page_noise_rel_l1": self.page_noise(),
+            "memory": self.memory(),
+            "dedup": self.dedup,
             "adaptive": self.adaptive_stats(opts),
             "plan": self.plan,
             "charts": self.layout.chart_count,

@@ -44,6 +44,8 @@ pub struct LitScene<'a> {
     pub bake: BakeScene<'a>,
     /// Page values (linear irradiance / pi).
     pub pages: Vec<Vec<Vec3>>,
+    /// Per triangle, its vertex light map (`COLOR_0`), used where it has no texture light map.
+    pub vertex: Vec<Option<[Vec3; 3]>>,
 }
 
 /// Reads the light maps named by a baked scene's primitives (`extras.lightbake.lightmap`).
@@ -74,7 +76,14 @@ pub fn load_lit<'a>(scene: &'a Scene, base_dir: &Path) -> Result<LitScene<'a>, S
         layout.push(Some((page, tris)));
     }
     let bake = BakeScene::new(scene, &layout, sizes, BvhQuality::Medium)?;
-    Ok(LitScene { bake, pages })
+    let mut vertex = Vec::with_capacity(bake.tris.len());
+    for inst in &scene.instances {
+        let colors = scene.meshes[inst.mesh.0].colors.as_ref();
+        for t in inst.indices.chunks_exact(3) {
+            vertex.push(colors.map(|c| [0, 1, 2].map(|k| c[t[k] as usize].truncate())));
+        }
+    }
+    Ok(LitScene { bake, pages, vertex })
 }
 
 /// Camera ray direction (world, unit) through image point `(px, py)` in pixels.
@@ -137,6 +146,10 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut R
             let (pw, ph) = s.pages[page as usize];
             let lm = bilinear(&lit.pages[page as usize], pw, ph, luv);
             l += s.base_color(s.material(t), sp.uv0).truncate() * lm;
+        } else if let Some(c) = lit.vertex[t as usize] {
+            // Gouraud-interpolated vertex light map, multiplied like the texture one.
+            let b = [1.0 - h.uv[0] - h.uv[1], h.uv[0], h.uv[1]];
+            l += s.base_color(s.material(t), sp.uv0).truncate() * (c[0] * b[0] + c[1] * b[1] + c[2] * b[2]);
         }
     }
     l

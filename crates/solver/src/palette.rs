@@ -1,0 +1,347 @@
+//! A palette of light maps reused within a tolerance (the lecture's last advice).
+//!
+//! Blocks are instances' light-map regions. Instances of one mesh (with the same handedness)
+//! share a chart structure, so one can point its `TEXCOORD_1` at another's region. Each block is
+//! sampled on a barycentric lattice of every triangle at about one point per texel; a coarse
+//! signature (the block's mean) buckets candidates, then the exact check compares every
+//! sample: `|a - b| <= T max(|b|, floor) + 2 sigma`, with `floor` a fraction of the scene's mean
+//! so that near-black texels do not block merging, and `sigma` the Monte Carlo noise of the
+//! difference (from both blocks' variance estimates), since two noisy bakes of the same light
+//! differ by their noise alone. `max_error` reports the raw largest difference, noise included. A block uniform within the tolerance becomes a
+//! constant: a 4x4 cell of a constants page. The kept blocks are repacked onto new pages (their
+//! values resampled from the old ones), so the atlas shrinks.
+//!
+//! Supported: instances of the same mesh. Not supported: matching blocks of different meshes,
+//! or parts (charts) of instances.
+
+use crate::bake::BakeResult;
+use crate::integrator::{bilinear, PageResult};
+use crate::SolverError;
+use glam::{UVec2, Vec2, Vec3};
+use lightbake_geometry::unwrap::{unwrap, InstanceInput, InstanceUv, MeshInput, UnwrapOptions, Unwrapped};
+use lightbake_scene::Scene;
+use std::collections::HashMap;
+
+/// Results of [`dedup`], as recorded in `report.json`'s `dedup` object.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct DedupStats {
+    /// Blocks (instances with light maps) before.
+    pub blocks_before: usize,
+    /// Distinct blocks kept after (constants included).
+    pub blocks_after: usize,
+    /// Blocks that became constants.
+    pub constants: usize,
+    /// Covered texels before.
+    pub texels_before: usize,
+    /// Covered texels after.
+    pub texels_after: usize,
+    /// Page bytes before (RGB f32).
+    pub bytes_before: u64,
+    /// Page bytes after.
+    pub bytes_after: u64,
+    /// Largest relative error introduced (merging, constants and resampling).
+    pub max_error: f32,
+}
+
+/// Whether block `a` may stand for block `b`: every sample within `tol` of `b` (relative, with
+/// an absolute `floor`).
+pub fn matches(a: &[Vec3], b: &[Vec3], tol: f32, floor: f32) -> bool {
+    matches_noisy(a, b, &[], tol, floor)
+}
+
+/// [`matches`] with a noise allowance: `noise[k]` is the standard deviation of the difference
+/// at sample k (from both bakes' own variance estimates); two blocks that differ only by their
+/// Monte Carlo noise are the same block, so twice that is allowed on top of the tolerance.
+pub fn matches_noisy(a: &[Vec3], b: &[Vec3], noise: &[f32], tol: f32, floor: f32) -> bool {
+    a.len() == b.len()
+        && a.iter().zip(b).enumerate().all(|(k, (x, y))| (*x - *y).abs().max_element() <= tol * y.max_element().max(floor) + 2.0 * noise.get(k).copied().unwrap_or(0.0))
+}
+
+/// Relative error of `a` standing for `b` (the largest over samples).
+pub fn error(a: &[Vec3], b: &[Vec3], floor: f32) -> f32 {
+    a.iter().zip(b).map(|(x, y)| (*x - *y).abs().max_element() / y.max_element().max(floor)).fold(0.0, f32::max)
+}
+
+/// Whether a block is uniform within the tolerance (ignoring noise); returns its mean if so.
+pub fn uniform(a: &[Vec3], tol: f32, floor: f32) -> Option<Vec3> {
+    if a.is_empty() {
+        return None;
+    }
+    let mean = a.iter().copied().sum::<Vec3>() / a.len() as f32;
+    let m = vec![mean; a.len()];
+    (a.iter().zip(&m).all(|(x, y)| (*x - *y).abs().max_element() <= tol * x.max_element().max(floor))).then_some(mean)
+}
+
+/// Sample points of one instance's light map: per triangle, a barycentric lattice with about
+/// one point per texel, inset from the edges.
+fn lattice(iu: &InstanceUv) -> Vec<(usize, [f32; 3])> {
+    let mut pts = Vec::new();
+    for (t, c) in iu.indices.chunks_exact(3).enumerate() {
+        if iu.triangle_chart[t].is_none() {
+            continue;
+        }
+        let uv = [0, 1, 2].map(|k| iu.uv_texels[c[k] as usize]);
+        let len = (uv[1] - uv[0]).length().max((uv[2] - uv[1]).length()).max((uv[0] - uv[2]).length());
+        let n = (len.ceil() as usize).clamp(1, 64);
+        for i in 0..=n {
+            for j in 0..=(n - i) {
+                let (b1, b2) = (i as f32 / n as f32, j as f32 / n as f32);
+                let b = [1.0 - b1 - b2, b1, b2].map(|x| x * 0.98 + 0.02 / 3.0);
+                pts.push((t, b));
+            }
+        }
+    }
+    pts
+}
+
+fn sample_std(iu: &InstanceUv, page: &PageResult, pts: &[(usize, [f32; 3])]) -> Vec<f32> {
+    let var: Vec<Vec3> = page.variance.iter().map(|v| Vec3::splat(*v)).collect();
+    pts.iter()
+        .map(|(t, b)| {
+            let c = &iu.indices[3 * t..3 * t + 3];
+            let uv = iu.uv_texels[c[0] as usize] * b[0] + iu.uv_texels[c[1] as usize] * b[1] + iu.uv_texels[c[2] as usize] * b[2];
+            bilinear(&var, page.width, page.height, uv).x.max(0.0).sqrt()
+        })
+        .collect()
+}
+
+fn sample(iu: &InstanceUv, page: &PageResult, pts: &[(usize, [f32; 3])]) -> Vec<Vec3> {
+    pts.iter()
+        .map(|(t, b)| {
+            let c = &iu.indices[3 * t..3 * t + 3];
+            let uv = iu.uv_texels[c[0] as usize] * b[0] + iu.uv_texels[c[1] as usize] * b[1] + iu.uv_texels[c[2] as usize] * b[2];
+            bilinear(&page.value, page.width, page.height, uv)
+        })
+        .collect()
+}
+
+/// Deduplicates a bake's light maps in place; returns the statistics.
+pub fn dedup(scene: &Scene, r: &mut BakeResult, unwrap_opts: &UnwrapOptions, tol: f32) -> Result<DedupStats, SolverError> {
+    let n = r.layout.instances.len();
+    let texels_before: usize = r.pages.iter().map(|p| p.covered.iter().filter(|c| **c).count()).sum();
+    let bytes_before: u64 = r.pages.iter().map(|p| p.width as u64 * p.height as u64 * 12).sum();
+    let lattices: Vec<Vec<(usize, [f32; 3])>> = r.layout.instances.iter().map(lattice).collect();
+    let values: Vec<Vec<Vec3>> = (0..n).map(|i| sample(&r.layout.instances[i], &r.pages[r.layout.instances[i].page], &lattices[i])).collect();
+    let stds: Vec<Vec<f32>> = (0..n).map(|i| sample_std(&r.layout.instances[i], &r.pages[r.layout.instances[i].page], &lattices[i])).collect();
+    let all: Vec<f32> = values.iter().flatten().map(|v| v.max_element()).collect();
+    let floor = 0.01 * all.iter().sum::<f32>() / all.len().max(1) as f32;
+    // Role of each instance.
+    #[derive(Clone, Copy)]
+    enum Role {
+        Keep,
+        Copy(usize),
+        Constant(Vec3),
+    }
+    let mut role = vec![Role::Keep; n];
+    let mut max_error = 0.0f32;
+    // Buckets by (mesh, handedness, quantised log-mean).
+    let mut buckets: HashMap<(usize, bool, i64), Vec<usize>> = HashMap::new();
+    let bin = |v: &[Vec3]| {
+        let m = v.iter().map(|x| x.max_element()).sum::<f32>() / v.len().max(1) as f32;
+        ((m.max(floor)).ln() / (1.0 + tol).ln()).floor() as i64
+    };
+    for i in 0..n {
+        if values[i].is_empty() {
+            continue;
+        }
+        let mean_i = values[i].iter().copied().sum::<Vec3>() / values[i].len() as f32;
+        if matches_noisy(&vec![mean_i; values[i].len()], &values[i], &stds[i], tol, floor) {
+            let c = mean_i;
+            max_error = max_error.max(error(&vec![c; values[i].len()], &values[i], floor));
+            role[i] = Role::Constant(c);
+            continue;
+        }
+        let inst = &scene.instances[i];
+        let key = (inst.mesh.0, inst.flipped, bin(&values[i]));
+        let mut found = None;
+        for dk in [0i64, -1, 1, -2, 2] {
+            if let Some(list) = buckets.get(&(key.0, key.1, key.2 + dk)) {
+                let fits = |j: usize| {
+                    let noise: Vec<f32> = stds[i].iter().zip(&stds[j]).map(|(a, b)| (a * a + b * b).sqrt()).collect();
+                    matches_noisy(&values[j], &values[i], &noise, tol, floor)
+                };
+                if let Some(&j) = list.iter().find(|&&j| fits(j)) {
+                    found = Some(j);
+                    break;
+                }
+            }
+        }
+        match found {
+            Some(j) => {
+                max_error = max_error.max(error(&values[j], &values[i], floor));
+                role[i] = Role::Copy(j);
+            }
+            None => buckets.entry(key).or_default().push(i),
+        }
+    }
+    let kept: Vec<usize> = (0..n).filter(|&i| matches!(role[i], Role::Keep)).collect();
+    if kept.len() == n {
+        // Nothing to share: keep the layout as it is.
+        return Ok(DedupStats { blocks_before: n, blocks_after: n, constants: 0, texels_before, texels_after: texels_before, bytes_before, bytes_after: bytes_before, max_error: 0.0 });
+    }
+    // Repack the kept blocks.
+    let meshes: Vec<MeshInput> = scene.meshes.iter().map(|m| MeshInput { positions: &m.positions, indices: &m.indices }).collect();
+    let insts: Vec<InstanceInput> = kept
+        .iter()
+        .map(|&i| {
+            let inst = &scene.instances[i];
+            InstanceInput { mesh: inst.mesh.0, world_positions: &inst.positions, world_indices: &inst.indices, scale: 1.0 }
+        })
+        .collect();
+    let mut uo = *unwrap_opts;
+    uo.density = lightbake_geometry::unwrap::Density::TexelsPerUnit(r.layout.texels_per_unit);
+    let new_layout = if insts.is_empty() { None } else { Some(unwrap(&meshes, &insts, &uo)?) };
+    let mut pages: Vec<PageResult> = new_layout
+        .as_ref()
+        .map(|u| {
+            u.pages
+                .iter()
+                .map(|p| {
+                    let k = (p.x * p.y) as usize;
+                    PageResult { width: p.x, height: p.y, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k] }
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let mut new_uv: Vec<Option<InstanceUv>> = vec![None; n];
+    let mut sums: Vec<Vec<(Vec3, u32)>> = pages.iter().map(|p| vec![(Vec3::ZERO, 0); p.value.len()]).collect();
+    if let Some(u) = &new_layout {
+        for (k, &i) in kept.iter().enumerate() {
+            let niu = &u.instances[k];
+            let oiu = &r.layout.instances[i];
+            let old_page = &r.pages[oiu.page];
+            // Resample: every new texel a triangle touches reads the old map at the same
+            // barycentric point (the texel centre, clamped into the triangle).
+            for (t, c) in niu.indices.chunks_exact(3).enumerate() {
+                if niu.triangle_chart[t].is_none() {
+                    continue;
+                }
+                let q = [0, 1, 2].map(|m| niu.uv_texels[c[m] as usize]);
+                let o = [0, 1, 2].map(|m| oiu.uv_texels[oiu.indices[3 * t + m] as usize]);
+                let p = &pages[niu.page];
+                let (w, h) = (p.width, p.height);
+                lightbake_geometry::metrics::touched_texels(&q, w, h, |x, y| {
+                    let centre = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                    let b = clamp_bary(centre, q);
+                    let uv = o[0] * b[0] + o[1] * b[1] + o[2] * b[2];
+                    let v = bilinear(&old_page.value, old_page.width, old_page.height, uv);
+                    let s = &mut sums[niu.page][(y * w + x) as usize];
+                    s.0 += v;
+                    s.1 += 1;
+                });
+            }
+            new_uv[i] = Some(niu.clone());
+        }
+    }
+    for (p, s) in pages.iter_mut().zip(&sums) {
+        for (k, (v, c)) in s.iter().enumerate() {
+            if *c > 0 {
+                p.value[k] = *v / *c as f32;
+                p.covered[k] = true;
+            }
+        }
+        p.value = crate::dilate::dilated(p, 2);
+    }
+    // Constants: 4x4 cells on one more page, filled entirely so bilinear reads are exact.
+    let consts: Vec<(usize, Vec3)> = (0..n).filter_map(|i| if let Role::Constant(c) = role[i] { Some((i, c)) } else { None }).collect();
+    if !consts.is_empty() {
+        let per_row = ((consts.len() as f32).sqrt().ceil() as u32).max(1);
+        let (w, h) = (per_row * 4, (consts.len() as u32).div_ceil(per_row) * 4);
+        let k = (w * h) as usize;
+        let mut page = PageResult { width: w, height: h, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k] };
+        let pi = pages.len();
+        for (slot, &(i, c)) in consts.iter().enumerate() {
+            let (cx, cy) = ((slot as u32 % per_row) * 4, (slot as u32 / per_row) * 4);
+            for y in cy..cy + 4 {
+                for x in cx..cx + 4 {
+                    page.value[(y * w + x) as usize] = c;
+                    page.covered[(y * w + x) as usize] = true;
+                }
+            }
+            let mut iu = r.layout.instances[i].clone();
+            let centre = Vec2::new(cx as f32 + 2.0, cy as f32 + 2.0);
+            iu.page = pi;
+            iu.uv_texels = vec![centre; iu.uv_texels.len()];
+            iu.uv = vec![centre / Vec2::new(w as f32, h as f32); iu.uv.len()];
+            new_uv[i] = Some(iu);
+        }
+        pages.push(page);
+    }
+    for i in 0..n {
+        if let Role::Copy(j) = role[i] {
+            new_uv[i] = new_uv[j].clone();
+        }
+    }
+    // Resampling error of the kept blocks.
+    for &i in &kept {
+        if let Some(iu) = &new_uv[i] {
+            let v = sample(iu, &pages[iu.page], &lattices[i]);
+            max_error = max_error.max(error(&v, &values[i], floor));
+        }
+    }
+    let new_instances: Vec<InstanceUv> = (0..n).map(|i| new_uv[i].clone().unwrap_or_else(|| r.layout.instances[i].clone())).collect();
+    let texels_after: usize = pages.iter().map(|p| p.covered.iter().filter(|c| **c).count()).sum();
+    let bytes_after: u64 = pages.iter().map(|p| p.width as u64 * p.height as u64 * 12).sum();
+    let stats = DedupStats {
+        blocks_before: n,
+        blocks_after: kept.len() + consts.len(),
+        constants: consts.len(),
+        texels_before,
+        texels_after,
+        bytes_before,
+        bytes_after,
+        max_error,
+    };
+    r.layout = Unwrapped {
+        pages: pages.iter().map(|p| UVec2::new(p.width, p.height)).collect(),
+        instances: new_instances,
+        chart_count: new_layout.as_ref().map_or(0, |u| u.chart_count),
+        ..r.layout.clone()
+    };
+    r.pages = pages;
+    Ok(stats)
+}
+
+/// Barycentrics of `p` in triangle `q`, clamped into the triangle.
+fn clamp_bary(p: Vec2, q: [Vec2; 3]) -> [f32; 3] {
+    let d = (q[1] - q[0]).perp_dot(q[2] - q[0]);
+    if d.abs() < 1e-20 {
+        return [1.0 / 3.0; 3];
+    }
+    let b1 = (p - q[0]).perp_dot(q[2] - q[0]) / d;
+    let b2 = (q[1] - q[0]).perp_dot(p - q[0]) / d;
+    let mut b = [1.0 - b1 - b2, b1, b2].map(|x| x.max(0.0));
+    let s: f32 = b.iter().sum();
+    b.iter_mut().for_each(|x| *x /= s.max(1e-20));
+    b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn identical_merge_one_step_merges_two_steps_do_not() {
+        let tol = 0.05;
+        let b: Vec<Vec3> = (0..50).map(|i| Vec3::splat(0.2 + 0.01 * i as f32)).collect();
+        assert!(matches(&b, &b, tol, 0.001), "identical blocks merge");
+        // One tolerance step apart (just under T relative).
+        let one: Vec<Vec3> = b.iter().map(|v| *v * (1.0 + 0.99 * tol)).collect();
+        assert!(matches(&one, &b, tol, 0.001));
+        let two: Vec<Vec3> = b.iter().map(|v| *v * (1.0 + 2.0 * tol)).collect();
+        assert!(!matches(&two, &b, tol, 0.001));
+        // Near-black texels are held to the floor instead of their own tiny value.
+        let dark = vec![Vec3::splat(1e-6); 10];
+        let dark2 = vec![Vec3::splat(5e-6); 10];
+        assert!(matches(&dark2, &dark, tol, 0.001));
+    }
+
+    #[test]
+    fn a_uniform_block_becomes_a_constant() {
+        let b: Vec<Vec3> = (0..30).map(|i| Vec3::splat(1.0 + 0.001 * (i % 3) as f32)).collect();
+        let c = uniform(&b, 0.01, 1e-3).expect("uniform within 1%");
+        assert!((c.x - 1.001).abs() < 1e-3);
+        let ramp: Vec<Vec3> = (0..30).map(|i| Vec3::splat(1.0 + 0.1 * i as f32)).collect();
+        assert!(uniform(&ramp, 0.01, 1e-3).is_none());
+    }
+}

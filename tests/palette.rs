@@ -1,0 +1,87 @@
+//! Palette deduplication and vertex light maps end to end, on the bundled storage yard of 48
+//! identical crates.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn lightbake(args: &[&str]) {
+    let o = Command::new(env!("CARGO_BIN_EXE_lightbake")).args(args).output().expect("run lightbake");
+    assert!(o.status.success(), "lightbake {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn report(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn deduplicated_yard_renders_within_tolerance_and_saves_memory() {
+    let dir = std::env::temp_dir().join(format!("lb-palette-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let scene = root().join("scenes/palette.gltf");
+    let (plain, dedup) = (dir.join("plain"), dir.join("dedup"));
+    let common = ["--samples", "64", "--texel-budget", "32768", "--quiet"];
+    let mut a = vec!["bake", scene.to_str().unwrap(), "--out", plain.to_str().unwrap()];
+    a.extend(common);
+    lightbake(&a);
+    let mut b = vec!["bake", scene.to_str().unwrap(), "--out", dedup.to_str().unwrap(), "--dedup-tolerance", "0.1"];
+    b.extend(common);
+    lightbake(&b);
+    let d = &report(&dedup)["dedup"];
+    eprintln!("dedup: {d}");
+    assert!(d["blocks_after"].as_u64().unwrap() < d["blocks_before"].as_u64().unwrap() / 2, "most crates share a block: {d}");
+    assert!(d["bytes_after"].as_u64().unwrap() < d["bytes_before"].as_u64().unwrap(), "the atlas shrinks: {d}");
+    assert!(d["texels_after"].as_u64().unwrap() < d["texels_before"].as_u64().unwrap());
+    // Renders of the two bakes agree within the tolerance.
+    for o in [&plain, &dedup] {
+        lightbake(&["render", o.join("baked.gltf").to_str().unwrap(), "--out", o.join("view.exr").to_str().unwrap(), "--width", "96", "--height", "96", "--spp", "16"]);
+    }
+    let (w, h, t) = lightbake_solver::output::read_exr(&dedup.join("view.exr")).unwrap();
+    let (_, _, r) = lightbake_solver::output::read_exr(&plain.join("view.exr")).unwrap();
+    let m = lightbake_solver::compare::compare(w, h, &t, &r).unwrap();
+    eprintln!("dedup vs plain render: {m:?}");
+    assert!(m.rel_l1_down4 < 0.1 && (m.energy_ratio - 1.0).abs() < 0.05, "{m:?}");
+    // The deduplicated glTF round-trips: it loads, every crate has light-map UVs on an existing
+    // page, and crates that share a block have identical TEXCOORD_1.
+    let l = lightbake_scene::load(&dedup.join("baked.gltf")).unwrap();
+    let mut shared = 0;
+    let crates: Vec<&lightbake_scene::Instance> = l.scene.instances.iter().filter(|i| i.name.starts_with("crate")).collect();
+    for (k, a) in crates.iter().enumerate() {
+        let ma = &l.scene.meshes[a.mesh.0];
+        assert!(ma.uv1.is_some() && ma.lightmap.is_some());
+        assert!(dedup.join(ma.lightmap.as_ref().unwrap()).exists());
+        if crates[..k].iter().any(|b| l.scene.meshes[b.mesh.0].uv1 == ma.uv1 && l.scene.meshes[b.mesh.0].lightmap == ma.lightmap) {
+            shared += 1;
+        }
+    }
+    assert!(shared > crates.len() / 2, "{shared} of {} crates reuse another's block", crates.len());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn vertex_light_maps_match_the_analytic_sky_and_go_into_color_0() {
+    // The yard's ground plane, direct light only (bounces 0: sky and sun): its corner vertices,
+    // far from every crate, read the open-plane answer E / pi.
+    let dir = std::env::temp_dir().join(format!("lb-vertex-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let scene = root().join("scenes/palette.gltf");
+    lightbake(&["bake", scene.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--mode", "vertex", "--samples", "512", "--bounces", "0", "--quiet"]);
+    let r = report(&dir);
+    assert_eq!(r["memory"]["texture_bytes"], 0);
+    assert!(r["memory"]["vertex_bytes"].as_u64().unwrap() > 0);
+    let l = lightbake_scene::load(&dir.join("baked.gltf")).unwrap();
+    let ground = l.scene.instances.iter().find(|i| i.name == "ground").unwrap();
+    let colors = l.scene.meshes[ground.mesh.0].colors.as_ref().expect("COLOR_0 written");
+    // Ground corners are 4+ m from any crate: sky (0.3, 0.4, 0.6) seen over nearly the whole
+    // hemisphere plus the sun, E = pi L + 3 cos(theta): E / pi = L + 3 cos / pi.
+    let sun = glam::Vec3::new(0.3, -1.0, 0.2).normalize();
+    let want = glam::Vec3::new(0.3, 0.4, 0.6) + glam::Vec3::splat(3.0 * (-sun.y) / std::f32::consts::PI);
+    for c in colors {
+        let got = c.truncate();
+        assert!(((got - want).abs() / want).max_element() < 0.05, "vertex {got} vs {want}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
