@@ -286,6 +286,11 @@ fn textured(path: &Path) {
         let m = b.s.meshes.last_mut().unwrap();
         m.uv0 = Some(vec![Vec2::new(0.0, 2.5), Vec2::new(4.0, 2.5), Vec2::new(4.0, 0.0), Vec2::new(0.0, 0.0)]);
         assert!(m.normals[0].z > 0.99);
+        // Ship the tangent frame (glTF's convention: bitangent towards decreasing v, as
+        // MikkTSpace gives on (u, 1 - v)) so viewers need not generate one.
+        let flipped: Vec<Vec2> = m.uv0.as_ref().unwrap().iter().map(|t| Vec2::new(t.x, 1.0 - t.y)).collect();
+        let f = lightbake_geometry::tangent::compute_tangents(&m.positions, &m.normals, Some(&flipped), &m.indices, lightbake_geometry::tangent::TangentMethod::Lengyel);
+        m.tangents = Some(f.tangents);
     }
     b.place(w, "wall", Mat4::IDENTITY);
     b.s.lights.push(Light {

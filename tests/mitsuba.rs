@@ -75,7 +75,7 @@ fn bundled_scenes_match_mitsuba_references() {
     let _ = std::fs::remove_dir_all(&work);
     let mut rows = Vec::new();
     let mut failures = Vec::new();
-    for name in ["cornell_box", "sunroom", "instances", "textured"] {
+    for name in ["cornell_box", "sunroom", "instances", "textured", "palette"] {
         let scene = root().join("scenes").join(format!("{name}.gltf"));
         for (mode, bounces, depth) in [("direct", "0", 2), ("full GI", "auto", -1)] {
             let wdir = work.join(name).join(mode.replace(' ', "_"));
