@@ -275,13 +275,7 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResu
             warnings.push("vertex light maps use the path solver (radiosity gathers from light-map textures)".into());
         }
         let (v, c) = crate::integrator::solve_vertices(&bs, &plan, &st, bounces, hooks)?;
-        rays = RayCounts {
-            shadow_punctual: rays.shadow_punctual + c.shadow_punctual,
-            shadow_emissive: rays.shadow_emissive + c.shadow_emissive,
-            hemisphere: rays.hemisphere + c.hemisphere,
-            path_bounce: rays.path_bounce + c.path_bounce,
-            gather: rays.gather + c.gather,
-        };
+        rays = rays.add(c);
         if !textures {
             done = bounces;
         }

@@ -74,7 +74,8 @@ pub struct RayCounts {
 }
 
 impl RayCounts {
-    fn add(mut self, o: RayCounts) -> RayCounts {
+    /// The sum of two counts.
+    pub fn add(mut self, o: RayCounts) -> RayCounts {
         self.shadow_punctual += o.shadow_punctual;
         self.shadow_emissive += o.shadow_emissive;
         self.hemisphere += o.hemisphere;
@@ -105,6 +106,14 @@ pub struct PageResult {
     pub invalid: Vec<bool>,
     /// Samples taken per texel (differs between texels under adaptive sampling).
     pub samples: Vec<u32>,
+}
+
+impl PageResult {
+    /// A page of `width x height` texels, all zero and uncovered.
+    pub fn empty(width: u32, height: u32) -> PageResult {
+        let k = (width * height) as usize;
+        PageResult { width, height, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k] }
+    }
 }
 
 /// Progress and cancellation hooks.

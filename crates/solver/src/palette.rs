@@ -196,10 +196,7 @@ pub fn dedup(scene: &Scene, r: &mut BakeResult, unwrap_opts: &UnwrapOptions, tol
         .map(|u| {
             u.pages
                 .iter()
-                .map(|p| {
-                    let k = (p.x * p.y) as usize;
-                    PageResult { width: p.x, height: p.y, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k] }
-                })
+                .map(|p| PageResult::empty(p.x, p.y))
                 .collect()
         })
         .unwrap_or_default();
@@ -247,8 +244,7 @@ pub fn dedup(scene: &Scene, r: &mut BakeResult, unwrap_opts: &UnwrapOptions, tol
     if !consts.is_empty() {
         let per_row = ((consts.len() as f32).sqrt().ceil() as u32).max(1);
         let (w, h) = (per_row * 4, (consts.len() as u32).div_ceil(per_row) * 4);
-        let k = (w * h) as usize;
-        let mut page = PageResult { width: w, height: h, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k] };
+        let mut page = PageResult::empty(w, h);
         let pi = pages.len();
         for (slot, &(i, c)) in consts.iter().enumerate() {
             let (cx, cy) = ((slot as u32 % per_row) * 4, (slot as u32 / per_row) * 4);
