@@ -272,7 +272,7 @@ pub struct Outcome {
 /// Runs the jobs one after another; a failing scene is reported and the batch goes on, an
 /// interrupt stops it (finished scenes keep their outputs, the running one leaves its previous
 /// result intact, since outputs are only written after a successful solve).
-pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, quiet: bool, cancel: &AtomicBool, progress: &(dyn Fn(u64) + Sync)) -> Vec<Outcome> {
+pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Option<(usize, usize)>, quiet: bool, cancel: &AtomicBool, progress: &(dyn Fn(u64) + Sync)) -> Vec<Outcome> {
     let mut out = Vec::new();
     for job in jobs {
         if cancel.load(Ordering::SeqCst) {
@@ -282,12 +282,19 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, quiet: bool, ca
         let t = std::time::Instant::now();
         let r = (|| -> Result<Outcome> {
             let hash = input_hash(job)?;
+            // The stamp also names the page shard, so a folder that held another shard rebakes;
+            // the report keeps the plain hash, which `merge` checks across shards.
+            let stamped = match page_shard {
+                Some((i, n)) => format!("{hash}-page-shard-{i}-of-{n}"),
+                None => hash.clone(),
+            };
             let stamp = job.out.join("inputs.hash");
-            if !force && job.out.join("baked.gltf").exists() && std::fs::read_to_string(&stamp).ok().as_deref() == Some(hash.as_str()) {
+            if !force && job.out.join("baked.gltf").exists() && std::fs::read_to_string(&stamp).ok().as_deref() == Some(stamped.as_str()) {
                 return Ok(Outcome { scene: job.scene.clone(), status: "skipped (unchanged)".into(), seconds: t.elapsed().as_secs_f64(), texels: 0, error: 0.0 });
             }
             let mut opts = job.settings.to_options()?;
             opts.memory_limit = memory_limit;
+            opts.page_shard = page_shard;
             let loaded = lightbake_scene::load(&job.scene)?;
             let hooks = Hooks { progress, cancel };
             let r = bake(&loaded.scene, &opts, &hooks).with_context(|| format!("baking {}", job.scene.display()))?;
@@ -298,7 +305,7 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, quiet: bool, ca
                 "inputs_hash": hash,
             });
             r.write(&loaded.scene, &opts, &job.out, extra)?;
-            lightbake_scene::write_atomic(&stamp, hash.as_bytes())?;
+            lightbake_scene::write_atomic(&stamp, stamped.as_bytes())?;
             let (texels, invalid) = r.texel_stats();
             if !quiet {
                 for w in r.warnings.iter().chain(loaded.warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>().iter()) {

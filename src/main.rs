@@ -1,6 +1,7 @@
 //! The `lightbake` command line.
 
 mod batch;
+mod merge;
 mod sweep;
 
 use anyhow::{bail, Context, Result};
@@ -118,6 +119,10 @@ enum Command {
         /// JOB_COMPLETION_INDEX (Kubernetes Indexed Job) or SLURM_ARRAY_TASK_ID.
         #[arg(long)]
         shard: Option<String>,
+        /// Bake only every N-th atlas page from I of a single scene (path solver), for one huge
+        /// scene over a job array; `auto/N` as for --shard. `lightbake merge` assembles them.
+        #[arg(long)]
+        page_shard: Option<String>,
         /// Stop before baking a scene whose estimated memory exceeds this (e.g. 8G; default:
         /// half of this machine's memory).
         #[arg(long)]
@@ -233,6 +238,14 @@ enum Command {
         #[arg(long)]
         quick: bool,
     },
+    /// Assemble the page shards of one scene (`bake --page-shard I/N`) into one bake.
+    Merge {
+        /// The shards' output folders.
+        shards: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Convert a height (bump) map PNG into a tangent-space normal map PNG.
     Normalmap {
         /// 8- or 16-bit grey PNG.
@@ -291,7 +304,7 @@ fn run() -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&plan)?);
             Ok(())
         }
-        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, force, shard, memory_limit, quiet } => {
+        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, force, shard, page_shard, memory_limit, quiet } => {
             let cli = batch::Settings {
                 quality: quality.map(|q| match q {
                     QualityArg::Draft => "draft",
@@ -336,6 +349,15 @@ fn run() -> Result<()> {
                 let (i, n) = batch::parse_shard(s)?;
                 jobs = batch::shard(jobs, i, n);
             }
+            let page_shard = match &page_shard {
+                Some(s) => {
+                    if jobs.len() != 1 {
+                        bail!("--page-shard splits the pages of one scene: name exactly one");
+                    }
+                    Some(batch::parse_shard(s)?)
+                }
+                None => None,
+            };
             let memory_limit = match memory_limit {
                 Some(s) => Some(batch::parse_size(&s)?),
                 None => batch::default_memory_limit(),
@@ -355,7 +377,7 @@ fn run() -> Result<()> {
                 bar.inc_length(n);
                 bar.inc(n);
             };
-            let outcomes = pool.install(|| batch::run(&jobs, force, memory_limit, quiet, &cancel, &progress));
+            let outcomes = pool.install(|| batch::run(&jobs, force, memory_limit, page_shard, quiet, &cancel, &progress));
             bar.finish_and_clear();
             let failed = outcomes.iter().filter(|o| o.status != "ok" && !o.status.starts_with("skipped")).count();
             if !quiet || failed > 0 {
@@ -438,6 +460,11 @@ fn run() -> Result<()> {
             let report = sweep::sweep(&scenes, &sweep::SweepOptions { out: out.clone(), python, size, ref_spp, quick })?;
             println!("{report}");
             println!("wrote {}", out.join("README.md").display());
+            Ok(())
+        }
+        Command::Merge { shards, out } => {
+            let n = merge::merge(&shards, &out)?;
+            println!("merged {} shards, {n} pages -> {}", shards.len(), out.display());
             Ok(())
         }
         Command::ExportMitsuba { scene, out, sky, width, height, spp, max_depth, camera } => {

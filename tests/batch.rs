@@ -131,3 +131,55 @@ fn memory_limit_stops_before_baking_and_manifests_override_per_scene() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("bake.toml"));
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn page_shards_of_one_scene_merge_into_the_single_bake() {
+    let dir = tmp("pages");
+    let s = scene("instances.gltf");
+    // A small atlas limit forces several pages.
+    let args = ["--quality", "draft", "--texel-budget", "16384", "--max-atlas", "64", "--quiet"];
+    let single = dir.join("single");
+    let mut a = vec!["bake", s.as_str(), "--out", single.to_str().unwrap()];
+    a.extend(args);
+    assert!(lightbake(&a, &[]).status.success());
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(single.join("report.json")).unwrap()).unwrap();
+    let pages = report["texels"]["pages"].as_array().unwrap().len();
+    assert!(pages >= 3, "{pages} pages");
+    let mut shard_dirs = Vec::new();
+    let children: Vec<_> = (0..3)
+        .map(|i| {
+            let d = dir.join(format!("shard{i}"));
+            shard_dirs.push(d.clone());
+            let mut c = Command::new(env!("CARGO_BIN_EXE_lightbake"));
+            c.args(["bake", s.as_str(), "--out", d.to_str().unwrap(), "--page-shard", "auto/3"]).args(args).env_remove("SLURM_ARRAY_TASK_ID").env("JOB_COMPLETION_INDEX", i.to_string());
+            c.spawn().unwrap()
+        })
+        .collect();
+    for mut c in children {
+        assert!(c.wait().unwrap().success());
+    }
+    let merged = dir.join("merged");
+    let mut m = vec!["merge".to_string()];
+    m.extend(shard_dirs.iter().map(|d| d.display().to_string()));
+    m.extend(["--out".into(), merged.display().to_string()]);
+    let o = lightbake(&m.iter().map(|s| s.as_str()).collect::<Vec<_>>(), &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for p in 0..pages {
+        let a = std::fs::read(single.join(format!("lightmaps/page{p}.exr"))).unwrap();
+        let b = std::fs::read(merged.join(format!("lightmaps/page{p}.exr"))).unwrap();
+        assert!(a == b, "page {p} of the merge differs from the single bake");
+    }
+    // Same MOZ_lightmap intensities as the single bake, and the merged glTF loads and renders.
+    let intensities = |d: &std::path::Path| -> Vec<f64> {
+        let g: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("baked.gltf")).unwrap()).unwrap();
+        g["materials"].as_array().unwrap().iter().filter_map(|m| m["extensions"]["MOZ_lightmap"]["intensity"].as_f64()).collect()
+    };
+    assert_eq!(intensities(&single), intensities(&merged));
+    let o = lightbake(&["render", merged.join("baked.gltf").to_str().unwrap(), "--out", merged.join("v.png").to_str().unwrap(), "--width", "16", "--height", "16", "--spp", "1"], &[]);
+    assert!(o.status.success());
+    // A missing shard is a clear error.
+    let o = lightbake(&["merge", shard_dirs[0].to_str().unwrap(), shard_dirs[1].to_str().unwrap(), "--out", dir.join("bad").to_str().unwrap()], &[]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is in no shard"));
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -90,6 +90,8 @@ pub struct BakeOptions {
     pub memory_limit: Option<u64>,
     /// Texture, vertex or both light maps.
     pub mode: Mode,
+    /// Page shard `(I, N)`: bake only every N-th page from I (see `lightbake merge`).
+    pub page_shard: Option<(usize, usize)>,
     /// Palette deduplication: the largest per-texel relative error allowed when one instance's
     /// light map stands for another's (`None`: off, the default).
     pub dedup_tolerance: Option<f32>,
@@ -114,6 +116,7 @@ impl Default for BakeOptions {
             memory_limit: None,
             mode: Mode::Texture,
             dedup_tolerance: None,
+            page_shard: None,
         }
     }
 }
@@ -267,7 +270,7 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResu
         (None, None) => opts.quality.samples(),
     }
     .max(1);
-    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance, sky, target_error: opts.target_error };
+    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance, sky, target_error: opts.target_error, page_shard: opts.page_shard };
     let t = Instant::now();
     let (mut pages, mut rays, mut done) = if textures { solve(&bs, &plan, &texels, &st, bounces, hooks)? } else { (vec![], RayCounts::default(), bounces) };
     let vertex = if opts.mode != Mode::Texture {
@@ -291,6 +294,9 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResu
     times.dilate = t.elapsed().as_secs_f64();
     let mut result = BakeResult { layout, pages, plan, rays, bounces: done, samples, times, warnings, vertex, dedup: None };
     if let (Some(tol), true) = (opts.dedup_tolerance, textures) {
+        if opts.page_shard.is_some() {
+            return Err(SolverError::Unsupported("deduplication needs every page: it cannot run on a page shard".into()));
+        }
         let stats = crate::palette::dedup(scene, &mut result, &unwrap_options(opts), tol)?;
         result.dedup = Some(stats);
     }
@@ -370,16 +376,21 @@ impl BakeResult {
     /// which references the rest, last.
     pub fn write(&self, scene: &Scene, opts: &BakeOptions, dir: &Path, extra_report: serde_json::Value) -> Result<(), SolverError> {
         let mut pages = Vec::new();
+        let mut owned = Vec::new();
         for (i, p) in self.pages.iter().enumerate() {
             let exr = format!("lightmaps/page{i}.exr");
             let png = format!("lightmaps/page{i}.png");
-            write_exr(&dir.join(&exr), p.width, p.height, &p.value)?;
             // The PNG holds value / scale so the brightest texel is 1; MOZ_lightmap's intensity
             // restores the scale.
             let peak = p.value.iter().map(|v| v.max_element()).fold(0.0f32, f32::max).max(1e-6);
             let scale = peak.max(1.0);
-            let scaled: Vec<Vec3> = p.value.iter().map(|v| *v / scale).collect();
-            write_png(&dir.join(&png), p.width, p.height, &scaled, &ToneMap::default())?;
+            let mine = opts.page_shard.is_none_or(|(s, n)| i % n == s);
+            if mine {
+                write_exr(&dir.join(&exr), p.width, p.height, &p.value)?;
+                let scaled: Vec<Vec3> = p.value.iter().map(|v| *v / scale).collect();
+                write_png(&dir.join(&png), p.width, p.height, &scaled, &ToneMap::default())?;
+                owned.push(json!({"page": i, "png_intensity": scale}));
+            }
             pages.push(LightmapPage { exr_uri: exr, png_uri: png, png_intensity: scale, width: p.width, height: p.height });
         }
         let instances = self
@@ -416,6 +427,7 @@ impl BakeResult {
             "page_noise_rel_l1": self.page_noise(),
             "memory": self.memory(),
             "dedup": self.dedup,
+            "page_shard": opts.page_shard.map(|(i, n)| json!({"index": i, "count": n, "pages": owned})),
             "adaptive": self.adaptive_stats(opts),
             "plan": self.plan,
             "charts": self.layout.chart_count,

@@ -49,6 +49,9 @@ pub struct SolveSettings {
     pub tolerance: f32,
     /// The sky, if any (used only where the plan found it visible).
     pub sky: Option<crate::sky::Sky>,
+    /// Page shard `(I, N)`: solve only the pages `p` with `p % N == I` (the others stay empty),
+    /// so N processes can share one huge scene. Path solver only.
+    pub page_shard: Option<(usize, usize)>,
     /// Adaptive sampling: stop a texel once the estimated relative standard error of its mean
     /// falls below this (`samples` is then the cap). Texels darker than 5% of the page's mean
     /// are held to the error of that floor instead, so black texels do not run to the cap.
@@ -236,9 +239,18 @@ pub fn solve(
         Solver::Path => bounces,
         Solver::Radiosity => 0,
     };
+    if settings.page_shard.is_some() && settings.solver == Solver::Radiosity && bounces > 0 {
+        return Err(SolverError::Unsupported("page shards need the path solver: radiosity bounces gather from every page".into()));
+    }
     let mut counts = RayCounts::default();
     let mut pages = Vec::new();
     for (pi, page) in texels.iter().enumerate() {
+        if let Some((i, n)) = settings.page_shard {
+            if pi % n != i {
+                pages.push(PageResult::empty(page.width, page.height));
+                continue;
+            }
+        }
         let (r, c) = solve_page(&ctx, page, pi as u64, settings, path_bounces, hooks)?;
         counts = counts.add(c);
         pages.push(r);

@@ -51,6 +51,9 @@ pub enum SolverError {
     /// The bake was cancelled.
     #[error("interrupted")]
     Interrupted,
+    /// A combination of options that is not supported.
+    #[error("{0}")]
+    Unsupported(String),
     /// The bake would need more memory than allowed.
     #[error("the bake needs about {} MiB, over the limit of {} MiB (--memory-limit); lower the texel density", estimate >> 20, limit >> 20)]
     MemoryLimit {
