@@ -130,23 +130,20 @@ fn cornell(path: &Path) {
     b.place(m, "green_wall", Mat4::IDENTITY);
     let m = b.mesh("light", &[lamp], light);
     b.place(m, "light", Mat4::IDENTITY);
-    let short = block(
-        [mm(130.0, 0.0, 65.0), mm(82.0, 0.0, 225.0), mm(240.0, 0.0, 272.0), mm(290.0, 0.0, 114.0)],
-        [mm(130.0, 165.0, 65.0), mm(82.0, 165.0, 225.0), mm(240.0, 165.0, 272.0), mm(290.0, 165.0, 114.0)],
-    );
-    // The published data has no bottom faces (they would lie on the floor, unseen).
-    let mut short = short;
-    short.remove(1);
-    let m = b.mesh("short_block", &short, white);
-    b.place(m, "short_block", Mat4::IDENTITY);
-    let tall = block(
-        [mm(423.0, 0.0, 247.0), mm(265.0, 0.0, 296.0), mm(314.0, 0.0, 456.0), mm(472.0, 0.0, 406.0)],
-        [mm(423.0, 330.0, 247.0), mm(265.0, 330.0, 296.0), mm(314.0, 330.0, 456.0), mm(472.0, 330.0, 406.0)],
-    );
-    let mut tall = tall;
-    tall.remove(1);
-    let m = b.mesh("tall_block", &tall, white);
-    b.place(m, "tall_block", Mat4::IDENTITY);
+    // The published blocks have no bottom faces (they would lie on the floor, unseen).
+    let without_bottom = |mut faces: Vec<[Vec3; 4]>| {
+        faces.remove(1);
+        faces
+    };
+    let blocks = [
+        ("short_block", [(130.0, 65.0), (82.0, 225.0), (240.0, 272.0), (290.0, 114.0)], 165.0),
+        ("tall_block", [(423.0, 247.0), (265.0, 296.0), (314.0, 456.0), (472.0, 406.0)], 330.0),
+    ];
+    for (name, xz, height) in blocks {
+        let faces = without_bottom(block(xz.map(|(x, z)| mm(x, 0.0, z)), xz.map(|(x, z)| mm(x, height, z))));
+        let m = b.mesh(name, &faces, white);
+        b.place(m, name, Mat4::IDENTITY);
+    }
     b.camera(mm(278.0, 273.0, -800.0), mm(278.0, 273.0, -799.0), 39.3077);
     b.write(path);
 }

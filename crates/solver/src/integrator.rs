@@ -131,6 +131,16 @@ fn luminance(c: Vec3) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
 
+/// Estimated variance of a mean of `n` samples, from the sum of their squared luminances and
+/// the mean luminance (the unbiased sample variance divided by `n`).
+fn variance_of_mean(sum_sq: f64, mean: f64, n: u32) -> f32 {
+    if n > 1 {
+        ((sum_sq / n as f64 - mean * mean).max(0.0) / (n as f64 - 1.0)) as f32
+    } else {
+        0.0
+    }
+}
+
 struct Ctx<'a, 'b> {
     s: &'a BakeScene<'b>,
     plan: &'a EffectPlan,
@@ -334,7 +344,7 @@ fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings,
                         }
                         let mean = sum / cnt.max(1) as f32;
                         let m = luminance(mean) as f64;
-                        let var = if cnt > 1 { ((sq / cnt as f64 - m * m).max(0.0) / (cnt as f64 - 1.0)) as f32 } else { 0.0 };
+                        let var = variance_of_mean(sq, m, cnt);
                         (mean, var, !any_valid)
                     };
                     loop {
@@ -539,7 +549,7 @@ fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResult], st: &So
                             }
                             let mean = sum / n as f32;
                             let m = luminance(mean) as f64;
-                            let var = if n > 1 { ((sq / n as f64 - m * m).max(0.0) / (n as f64 - 1.0)) as f32 } else { 0.0 };
+                            let var = variance_of_mean(sq, m, n);
                             (mean, var)
                         })
                         .collect();
