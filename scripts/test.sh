@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The whole test suite: every crate's tests, then the Mitsuba comparison table they wrote.
-# Mitsuba (PyPI) is installed into .venv by the comparison test itself when it is missing.
+# Mitsuba (PyPI) is installed into .venv by the comparison test itself when it is missing;
+# the preview's GPU driver (Mesa's lavapipe) and Xvfb by scripts/setup-preview.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+./scripts/setup-preview.sh
 cargo test --workspace
 if [ -f target/mitsuba-report.md ]; then
   cat target/mitsuba-report.md

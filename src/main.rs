@@ -157,6 +157,40 @@ enum Command {
         #[arg(long)]
         sky_map: Option<PathBuf>,
     },
+    /// Preview a baked glTF on the GPU (wgpu): a window with an orbit camera, or with
+    /// `--screenshot` an image rendered without one.
+    Preview {
+        /// baked.gltf from `lightbake bake`.
+        baked: PathBuf,
+        /// Render offscreen to this .png (tone-mapped sRGB, as `render` writes) or .exr
+        /// (linear radiance) instead of opening a window.
+        #[arg(long)]
+        screenshot: Option<PathBuf>,
+        /// Width, pixels.
+        #[arg(long, default_value_t = 256)]
+        width: u32,
+        /// Height, pixels.
+        #[arg(long, default_value_t = 256)]
+        height: u32,
+        /// Camera index (the window starts there).
+        #[arg(long, default_value_t = 0)]
+        camera: usize,
+        /// View: composite, lightmap, basecolor, grid (texels and chart borders), invalid.
+        #[arg(long, default_value = "composite")]
+        view: String,
+        /// Exposure in stops (the image is multiplied by 2^EV before the tone curve).
+        #[arg(long, default_value_t = 0.0)]
+        exposure: f32,
+        /// Reinhard tone map instead of a clip.
+        #[arg(long)]
+        reinhard: bool,
+        /// Supersampling per axis for screenshots (4 = 16 samples per pixel).
+        #[arg(long, default_value_t = 4)]
+        supersample: u32,
+        /// Close the window after this many frames (smoke tests).
+        #[arg(long)]
+        frames: Option<u32>,
+    },
     /// Write light-map UVs (TEXCOORD_1) into a copy of a scene.
     Unwrap {
         /// A .gltf or .glb file.
@@ -405,6 +439,21 @@ fn run() -> Result<()> {
             println!("wrote {}", out.display());
             Ok(())
         }
+        Command::Preview { baked, screenshot, width, height, camera, view, exposure, reinhard, supersample, frames } => {
+            let mode = lightbake_preview::ViewMode::parse(&view).with_context(|| format!("unknown --view {view:?}: composite, lightmap, basecolor, grid or invalid"))?;
+            let preview = lightbake_preview::PreviewScene::load(&baked)?;
+            let exposure = exposure.exp2();
+            match screenshot {
+                Some(out) => {
+                    let gpu = lightbake_preview::headless::Gpu::new()?;
+                    let opts = lightbake_preview::headless::ScreenshotOptions { width, height, supersample, camera, mode, exposure, reinhard };
+                    lightbake_preview::headless::screenshot(&gpu, &preview, &opts, &out)?;
+                    println!("wrote {} ({} on {:?})", out.display(), gpu.info.name, gpu.info.backend);
+                    Ok(())
+                }
+                None => preview_window(preview, width, height, camera, mode, exposure, reinhard, frames),
+            }
+        }
         Command::Unwrap { scene, out, texels_per_unit, resolution, padding, max_atlas } => {
             let (s, _) = load_scene(&scene)?;
             let density = match (texels_per_unit, resolution) {
@@ -566,4 +615,18 @@ fn info(path: &Path) -> Result<()> {
 fn ctrlc_handler(f: impl Fn() + Send + 'static) {
     // Failing to install (a handler already exists) only loses clean interruption.
     let _ = ctrlc::set_handler(f);
+}
+
+#[cfg(feature = "window")]
+#[allow(clippy::too_many_arguments)]
+fn preview_window(preview: lightbake_preview::PreviewScene, width: u32, height: u32, camera: usize, mode: lightbake_preview::ViewMode, exposure: f32, reinhard: bool, frames: Option<u32>) -> Result<()> {
+    let opts = lightbake_preview::window::WindowOptions { width: width.max(640), height: height.max(480), camera, mode, exposure, reinhard, frames };
+    lightbake_preview::window::run(preview, opts)?;
+    Ok(())
+}
+
+#[cfg(not(feature = "window"))]
+#[allow(clippy::too_many_arguments)]
+fn preview_window(_: lightbake_preview::PreviewScene, _: u32, _: u32, _: usize, _: lightbake_preview::ViewMode, _: f32, _: bool, _: Option<u32>) -> Result<()> {
+    bail!("this lightbake was built without the `window` feature: use --screenshot OUT.png, or build with --features window")
 }

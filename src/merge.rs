@@ -51,7 +51,7 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<usize> {
         bail!("page {missing} of {total} is in no shard: are all {} shards named?", count.unwrap_or(0));
     }
     for (page, (dir, _)) in &owner {
-        for ext in ["exr", "png"] {
+        for ext in ["exr", "png", "mask.png"] {
             let rel = format!("lightmaps/page{page}.{ext}");
             let bytes = std::fs::read(dir.join(&rel)).with_context(|| format!("{}: missing {rel}", dir.display()))?;
             lightbake_scene::write_atomic(&out.join(&rel), &bytes)?;

@@ -3,7 +3,7 @@
 
 use crate::bvh::BvhQuality;
 use crate::integrator::{solve, Hooks, PageResult, RayCounts, SolveSettings, Solver};
-use crate::output::{write_exr, write_png, ToneMap};
+use crate::output::{write_exr, write_mask_png, write_png, ToneMap};
 use crate::plan::{derive, EffectPlan};
 use crate::surface::{BakeScene, InstanceLayout};
 use crate::texels::rasterize;
@@ -371,7 +371,8 @@ impl BakeResult {
             .collect()
     }
 
-    /// Writes `dir/baked.gltf` (+ `.bin`), `dir/lightmaps/page<N>.exr` and `.png`, and
+    /// Writes `dir/baked.gltf` (+ `.bin`), `dir/lightmaps/page<N>.exr`, `.png` and
+    /// `.mask.png` (texel validity, see [`crate::output::MASK_VALID`]), and
     /// `dir/report.json`. Every file is written under a temporary name and renamed; the glTF,
     /// which references the rest, last.
     pub fn write(&self, scene: &Scene, opts: &BakeOptions, dir: &Path, extra_report: serde_json::Value) -> Result<(), SolverError> {
@@ -389,6 +390,7 @@ impl BakeResult {
                 write_exr(&dir.join(&exr), p.width, p.height, &p.value)?;
                 let scaled: Vec<Vec3> = p.value.iter().map(|v| *v / scale).collect();
                 write_png(&dir.join(&png), p.width, p.height, &scaled, &ToneMap::default())?;
+                write_mask_png(&dir.join(format!("lightmaps/page{i}.mask.png")), p.width, p.height, &p.covered, &p.invalid)?;
                 owned.push(json!({"page": i, "png_intensity": scale}));
             }
             pages.push(LightmapPage { exr_uri: exr, png_uri: png, png_intensity: scale, width: p.width, height: p.height });

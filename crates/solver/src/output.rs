@@ -99,6 +99,30 @@ pub fn write_png(path: &Path, width: u32, height: u32, v: &[Vec3], tm: &ToneMap)
     std::fs::rename(&tmp, path).map_err(|e| io(path, e))
 }
 
+/// Texel validity of a light-map page, as written beside it (`pageN.mask.png`, 8-bit grey):
+/// covered by a triangle and valid.
+pub const MASK_VALID: u8 = 255;
+/// Covered, but the texel's samples were invalid (inside geometry) and its value came from
+/// dilation.
+pub const MASK_INVALID: u8 = 128;
+/// Not covered by any triangle (padding, or an empty part of the page).
+pub const MASK_EMPTY: u8 = 0;
+
+/// Writes a page's texel mask (see [`MASK_VALID`]) as a grey PNG, atomically.
+pub fn write_mask_png(path: &Path, width: u32, height: u32, covered: &[bool], invalid: &[bool]) -> Result<(), SolverError> {
+    if covered.len() != (width * height) as usize || invalid.len() != covered.len() {
+        return Err(io(path, format!("bad mask size {width}x{height} for {} values", covered.len())));
+    }
+    let px = covered.iter().zip(invalid).map(|(&c, &i)| if !c { MASK_EMPTY } else if i { MASK_INVALID } else { MASK_VALID }).collect();
+    let img = image::GrayImage::from_raw(width, height, px).ok_or_else(|| io(path, "mask buffer size"))?;
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(|e| io(path, e))?;
+    }
+    let tmp = tmp_path(path);
+    img.save_with_format(&tmp, image::ImageFormat::Png).map_err(|e| io(path, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| io(path, e))
+}
+
 /// Writes linear values as EXR or tone-mapped PNG by extension.
 pub fn write_image(path: &Path, width: u32, height: u32, v: &[Vec3], tm: &ToneMap) -> Result<(), SolverError> {
     match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
