@@ -4,7 +4,10 @@
 # the preview's GPU driver (Mesa's lavapipe) and Xvfb by scripts/setup-preview.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-./scripts/setup-preview.sh
+if ! ./scripts/setup-preview.sh; then
+  echo "WARNING: could not install lavapipe/xvfb: the wgpu preview tests will be skipped" >&2
+  export LIGHTBAKE_SKIP_GPU=1
+fi
 cargo test --workspace
 if [ -f target/mitsuba-report.md ]; then
   cat target/mitsuba-report.md

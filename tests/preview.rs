@@ -109,6 +109,11 @@ fn window_opens_draws_and_closes_under_xvfb() {
         .env_remove("WAYLAND_DISPLAY")
         .output()
         .expect("run xvfb-run");
-    assert!(o.status.success(), "window preview failed: {}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    if !o.status.success() && skip_gpu() && err.contains("no wgpu adapter") {
+        eprintln!("skipped: {err}");
+        return;
+    }
+    assert!(o.status.success(), "window preview failed: {err}");
     let _ = std::fs::remove_dir_all(out);
 }
