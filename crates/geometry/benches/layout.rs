@@ -1,6 +1,8 @@
 //! Light-map layout report: charts, coverage, L2 stretch, overlaps and time per mesh, at a
 //! texel budget that fills about a 1024 x 1024 atlas (the setting of the xatlas figures in
-//! issue 3), padding 2. Run: `cargo bench -p lightbake-geometry --bench layout`.
+//! issue 3), padding 2. Run: `cargo bench -p lightbake-geometry --bench layout`. Meshes whose
+//! roughness (mean dihedral angle) passes 15 degrees are charted under the rough stretch
+//! budget (`ChartOptions::rough_chart_stretch`, 1.02); smooth ones under 1.005.
 
 use lightbake_geometry::metrics::layout_metrics;
 use lightbake_geometry::pack::PackOptions;
@@ -11,8 +13,8 @@ use std::time::Instant;
 fn main() {
     let meshes = [cube(), icosphere(5), torus(), capped_cylinder(), room_with_boxes(), noisy_terrain(128), open_scan(316)];
     let xatlas = [("cube", 0.82, None), ("icosphere", 0.60, Some(3.9)), ("torus", 0.54, None), ("capped_cylinder", 0.74, None), ("room_with_boxes", 0.88, None), ("noisy_terrain", 0.46, Some(8.7)), ("open_scan", 0.55, Some(21.6))];
-    println!("| mesh | triangles | charts | pages | coverage | xatlas coverage | L2 stretch | shared texels | overlaps | time (s) | xatlas time (s) |");
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    println!("| mesh | triangles | roughness (deg) | charts (conformal) | pages | coverage | xatlas coverage | L2 stretch | shared texels | overlaps | time (s) | xatlas time (s) |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for (m, x) in meshes.iter().zip(xatlas) {
         let mi = [MeshInput { positions: &m.positions, indices: &m.indices }];
         let ii = [InstanceInput { mesh: 0, world_positions: &m.positions, world_indices: &m.indices, scale: 1.0 }];
@@ -24,11 +26,15 @@ fn main() {
         let secs = t.elapsed().as_secs_f64();
         let met = layout_metrics(&ii, &u);
         let _ = surface_area(&ii);
+        let rough = lightbake_geometry::chart::roughness(&m.positions, &m.indices).to_degrees();
+        let conformal = lightbake_geometry::chart::compute_charts(&m.positions, &m.indices, None, &opts.chart).charts.iter().filter(|c| c.conformal).count();
         println!(
-            "| {} | {} | {} | {} | {:.3} | {:.2} | {:.4} | {} | {} | {:.3} | {} |",
+            "| {} | {} | {:.1} | {} ({}) | {} | {:.3} | {:.2} | {:.4} | {} | {} | {:.3} | {} |",
             m.name,
             m.indices.len() / 3,
+            rough,
             met.charts,
+            conformal,
             u.pages.len(),
             met.coverage,
             x.1,

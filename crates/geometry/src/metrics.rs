@@ -67,6 +67,23 @@ fn tri_touches(a: &[Vec2; 3], b: &[Vec2; 3]) -> bool {
     true
 }
 
+/// One triangle's squared L2 stretch (Sander et al. 2001: the mean squared singular value of
+/// the map from UV back to the surface), its UV area and its surface area; `None` when either
+/// area is not positive (degenerate or folded over).
+pub fn triangle_l2sq(q: [Vec3; 3], p: [Vec2; 3]) -> Option<(f64, f64, f64)> {
+    let a2 = ((p[1] - p[0]).perp_dot(p[2] - p[0])) as f64 * 0.5;
+    let a3 = 0.5 * (q[1] - q[0]).cross(q[2] - q[0]).length() as f64;
+    if !(a2 > 0.0 && a3 > 0.0) {
+        return None;
+    }
+    let (s1, s2, s3) = (p[0].x as f64, p[1].x as f64, p[2].x as f64);
+    let (t1, t2, t3) = (p[0].y as f64, p[1].y as f64, p[2].y as f64);
+    let qd = q.map(|v| v.as_dvec3());
+    let ss = (qd[0] * (t2 - t3) + qd[1] * (t3 - t1) + qd[2] * (t1 - t2)) / (2.0 * a2);
+    let st = (qd[0] * (s3 - s2) + qd[1] * (s1 - s3) + qd[2] * (s2 - s1)) / (2.0 * a2);
+    Some(((ss.length_squared() + st.length_squared()) / 2.0, a2, a3))
+}
+
 /// Measures a layout. `instances` are the unwrap inputs in the same order.
 pub fn layout_metrics(instances: &[InstanceInput], u: &Unwrapped) -> LayoutMetrics {
     let mut uv_area = 0.0f64;
@@ -85,15 +102,7 @@ pub fn layout_metrics(instances: &[InstanceInput], u: &Unwrapped) -> LayoutMetri
             let v = [0, 1, 2].map(|k| uvi.indices[3 * t + k] as usize);
             let q: [Vec3; 3] = v.map(|k| inst.world_positions[uvi.vertex_xref[k] as usize]);
             let p: [Vec2; 3] = v.map(|k| uvi.uv_texels[k]);
-            let a2 = ((p[1] - p[0]).perp_dot(p[2] - p[0])) as f64 * 0.5;
-            let a3 = 0.5 * (q[1] - q[0]).cross(q[2] - q[0]).length() as f64;
-            if a2 > 0.0 && a3 > 0.0 {
-                let (s1, s2, s3) = (p[0].x as f64, p[1].x as f64, p[2].x as f64);
-                let (t1, t2, t3) = (p[0].y as f64, p[1].y as f64, p[2].y as f64);
-                let qd = q.map(|v| v.as_dvec3());
-                let ss = (qd[0] * (t2 - t3) + qd[1] * (t3 - t1) + qd[2] * (t1 - t2)) / (2.0 * a2);
-                let st = (qd[0] * (s3 - s2) + qd[1] * (s1 - s3) + qd[2] * (s2 - s1)) / (2.0 * a2);
-                let l2sq = (ss.length_squared() + st.length_squared()) / 2.0;
+            if let Some((l2sq, a2, a3)) = triangle_l2sq(q, p) {
                 stretch_sum += l2sq * a3;
                 uv_area += a2;
                 area3 += a3;

@@ -170,20 +170,37 @@ fn or_shifted(out: &mut [u64], src: &[u64], k: u32) {
     }
 }
 
+/// `v |= v >> k` in place. Safe in ascending order: word i reads words i + k/64 and the one
+/// after, which are not yet written.
+fn or_shifted_in_place(v: &mut [u64], k: u32) {
+    let (ws, bs) = ((k / 64) as usize, k % 64);
+    let n = v.len();
+    for i in 0..n {
+        let j = i + ws;
+        if j >= n {
+            break;
+        }
+        let mut x = v[j] >> bs;
+        if bs > 0 && j + 1 < n {
+            x |= v[j + 1] << (64 - bs);
+        }
+        v[i] |= x;
+    }
+}
+
 /// Columns x where a span [a, b) placed at x would touch an occupied bit of `occ`:
 /// the union of `occ >> k` for k in a..b.
-fn blocked(occ: &[u64], a: u32, b: u32, tmp: &mut [u64], scratch: &mut [u64], out: &mut [u64]) {
+fn blocked(occ: &[u64], a: u32, b: u32, tmp: &mut [u64], out: &mut [u64]) {
+    if occ.iter().all(|w| *w == 0) {
+        return;
+    }
     // Doubling: cover = occ | occ>>1 | ... | occ>>(len-1).
     let len = b - a;
     tmp.copy_from_slice(occ);
-    if tmp.iter().all(|w| *w == 0) {
-        return;
-    }
     let mut covered = 1u32;
     while covered < len {
         let step = covered.min(len - covered);
-        scratch.copy_from_slice(tmp);
-        or_shifted(tmp, scratch, step);
+        or_shifted_in_place(tmp, step);
         covered += step;
     }
     or_shifted(out, tmp, a);
@@ -199,19 +216,17 @@ fn feasible_at(bm: &Bitmap, fp: &Footprint, y: u32, bufs: &mut (Vec<u64>, Vec<u6
             }
         }
     }
-    let (bad, tmp, scratch) = bufs;
+    let (bad, tmp, _) = bufs;
     bad.iter_mut().for_each(|w| *w = 0);
+    // Words wholly at or below max_x, and the mask of the last, partial one.
+    let whole = ((max_x + 1) / 64) as usize;
+    let rem = (max_x + 1) % 64;
+    let last_mask = if rem == 0 { 0 } else { (1u64 << rem) - 1 };
     for (r, s) in fp.rows.iter().enumerate() {
         let Some((a, b)) = *s else { continue };
-        blocked(bm.row(y + r as u32), a, b, tmp, scratch, bad);
+        blocked(bm.row(y + r as u32), a, b, tmp, bad);
         // Stop early when every column up to max_x is blocked.
-        let full = (0..=max_x).step_by(64).all(|x| {
-            let w = bad[(x / 64) as usize];
-            let lim = (max_x - x).min(63);
-            let mask = if lim == 63 { u64::MAX } else { (1u64 << (lim + 1)) - 1 };
-            w & mask == mask
-        });
-        if full {
+        if bad[..whole].iter().all(|w| *w == u64::MAX) && (last_mask == 0 || bad[whole] & last_mask == last_mask) {
             return None;
         }
     }
@@ -280,7 +295,7 @@ pub fn pack_charts(shapes: &[ChartShape], group: &[usize], opts: &PackOptions) -
             }
         }
         loop {
-            match try_page(shapes, &fps, &members, &on_page, width, max) {
+            match best_page(shapes, &fps, &members, &on_page, width, widest, max) {
                 Some((placed, w, h)) => {
                     let page = pages.len();
                     for (i, off, rot) in placed {
@@ -305,6 +320,21 @@ pub fn pack_charts(shapes: &[ChartShape], group: &[usize], opts: &PackOptions) -
 }
 
 type Placed = Vec<(usize, Vec2, bool)>;
+
+/// Packs a page at several widths around `width` (in parallel) and keeps the one with the
+/// smallest area: with few, large charts the page's aspect matters more than any placement.
+/// Ties go to the narrower width, so the result does not depend on scheduling.
+fn best_page(shapes: &[ChartShape], fps: &[[Footprint; 2]], members: &[Vec<usize>], groups: &[usize], width: u32, widest: u32, max: u32) -> Option<(Placed, u32, u32)> {
+    use rayon::prelude::*;
+    let charts: usize = groups.iter().map(|&g| members[g].len()).sum();
+    // Many small charts pack to nearly the same density at any width; few large ones do not.
+    let factors: &[f64] = if charts > 2000 { &[1.0] } else if charts > 200 { &[0.9, 1.0, 1.15] } else { &[0.8, 0.87, 0.93, 1.0, 1.07, 1.15, 1.25, 1.4] };
+    let mut widths: Vec<u32> = factors.iter().map(|f| ((width as f64 * f).round() as u32).div_ceil(4).saturating_mul(4).clamp(widest.min(max), max)).collect();
+    widths.sort_unstable();
+    widths.dedup();
+    let tried: Vec<Option<(Placed, u32, u32)>> = widths.par_iter().map(|&w| try_page(shapes, fps, members, groups, w, max)).collect();
+    tried.into_iter().flatten().min_by_key(|(_, w, h)| (*w as u64 * *h as u64, *w))
+}
 
 fn try_page(shapes: &[ChartShape], fps: &[[Footprint; 2]], members: &[Vec<usize>], groups: &[usize], width: u32, max: u32) -> Option<(Placed, u32, u32)> {
     let mut charts: Vec<usize> = groups.iter().flat_map(|&g| members[g].iter().copied()).collect();
