@@ -325,8 +325,9 @@ impl BakeResult {
         json!({"texture_bytes": texel_bytes, "vertex_bytes": vertex_bytes})
     }
 
-    /// Under a target error: per page the predicted error, texels that reached the target, and
-    /// mean samples per texel.
+    /// Under a target error: per page the predicted error against the target, how many texels
+    /// got the samples the allocation asked for (the others stopped at the cap), and mean
+    /// samples per texel.
     pub fn adaptive_stats(&self, opts: &BakeOptions) -> serde_json::Value {
         let Some(target) = opts.target_error else { return serde_json::Value::Null };
         let pages: Vec<serde_json::Value> = self
@@ -339,13 +340,12 @@ impl BakeResult {
                     if p.covered[i] && !p.invalid[i] {
                         n += 1;
                         total += p.samples[i] as u64;
-                        let l = 0.2126 * p.value[i].x + 0.7152 * p.value[i].y + 0.0722 * p.value[i].z;
-                        if p.samples[i] < self.samples || p.variance[i].sqrt() <= target * l {
+                        if p.samples[i] < self.samples {
                             reached += 1;
                         }
                     }
                 }
-                json!({"predicted_error": noise, "texels": n, "reached_target": reached, "mean_samples": total as f64 / n.max(1) as f64})
+                json!({"predicted_error": noise, "met_target": noise <= target as f64, "texels": n, "reached_target": reached, "at_sample_cap": n - reached, "mean_samples": total as f64 / n.max(1) as f64})
             })
             .collect();
         json!({"target_error": target, "sample_cap": self.samples, "pages": pages})

@@ -72,6 +72,7 @@ mod tests {
             covered: vec![false, true, true, true, false],
             invalid: vec![false, false, true, false, false],
             samples: vec![0; 5],
+            detail: vec![0.0; 5],
         };
         let d = dilated(&p, 1);
         assert_eq!(d[0], Vec3::ONE);

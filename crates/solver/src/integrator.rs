@@ -52,14 +52,18 @@ pub struct SolveSettings {
     /// Page shard `(I, N)`: solve only the pages `p` with `p % N == I` (the others stay empty),
     /// so N processes can share one huge scene. Path solver only.
     pub page_shard: Option<(usize, usize)>,
-    /// Adaptive sampling: stop a texel once the estimated relative standard error of its mean
-    /// falls below this (`samples` is then the cap). Texels darker than 5% of the page's mean
-    /// are held to the error of that floor instead, so black texels do not run to the cap.
+    /// Adaptive sampling: the target relative L1 error of each page's texels (the predicted
+    /// error `sqrt(2/pi) sum sigma_i / sum mu_i` of [`crate::bake::BakeResult::page_noise`]).
+    /// Every texel takes a pilot of [`ADAPTIVE_PILOT`] samples; then each takes the count that
+    /// meets the page's target with the fewest samples in all (proportional to its noise to
+    /// the 2/3), up to `samples`, the cap.
     pub target_error: Option<f32>,
 }
 
-/// Samples per adaptive batch: the error estimate is checked after each.
-pub const ADAPTIVE_BATCH: u32 = 16;
+/// Pilot samples per texel under a target error, from which the allocation is made.
+pub const ADAPTIVE_PILOT: u32 = 16;
+/// Allocation rounds after the pilot, each from all samples so far.
+const ADAPTIVE_ROUNDS: u32 = 3;
 
 /// Rays traced, per effect.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -109,13 +113,18 @@ pub struct PageResult {
     pub invalid: Vec<bool>,
     /// Samples taken per texel (differs between texels under adaptive sampling).
     pub samples: Vec<u32>,
+    /// Variance of the irradiance / pi between a texel's sample points (its 2x2 strata),
+    /// beyond what their own noise explains: how much the surface's lighting varies inside
+    /// the texel, which a light map of this density cannot show (luminance, squared). The
+    /// resolution bias of the bake, as its noise is `variance`.
+    pub detail: Vec<f32>,
 }
 
 impl PageResult {
     /// A page of `width x height` texels, all zero and uncovered.
     pub fn empty(width: u32, height: u32) -> PageResult {
         let k = (width * height) as usize;
-        PageResult { width, height, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k] }
+        PageResult { width, height, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k], detail: vec![0.0; k] }
     }
 }
 
@@ -127,7 +136,8 @@ pub struct Hooks<'a> {
     pub cancel: &'a AtomicBool,
 }
 
-fn luminance(c: Vec3) -> f32 {
+/// Rec. 709 luminance of linear RGB.
+pub(crate) fn luminance(c: Vec3) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
 
@@ -274,119 +284,198 @@ pub fn solve(
     Ok((pages, counts, done_bounces))
 }
 
-/// Mean luminance of a page from a sparse pilot (every 7th covered texel, 4 samples each, on a
-/// stream of its own): the floor of adaptive sampling's relative error.
-fn pilot_mean(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings, bounces: u32) -> f32 {
-    let n = (page.width * page.height) as usize;
-    let (sum, cnt) = (0..n)
-        .into_par_iter()
-        .filter(|i| i % 7 == 0 && !page.texel(*i).is_empty())
-        .map(|i| {
-            let samples = page.texel(i);
-            let mut rng = Rng::new(st.seed, page_index, i as u64, u64::MAX);
-            let mut c = RayCounts::default();
-            let mut s = 0.0f64;
-            for k in 0..4 {
-                let smp = samples[k % samples.len()];
-                let ng = ctx.s.tris[smp.triangle as usize].ng;
-                let sp = ctx.s.point(smp.triangle, smp.b[0], smp.b[1], -ng);
-                let v = ctx.path(&sp, bounces, &mut rng, &mut c).0;
-                if v.is_finite() {
-                    s += luminance(v) as f64;
-                }
-            }
-            (s / 4.0, 1usize)
-        })
-        .reduce(|| (0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-    if cnt > 0 { (sum / cnt as f64) as f32 } else { 0.0 }
+/// One texel's running estimate: per sample point, the sum, the sum of squared luminances,
+/// the count and the back-face hits; its random stream; samples taken.
+struct TexelState {
+    acc: Vec<(Vec3, f64, u32, u32)>,
+    rng: Rng,
+    taken: u32,
 }
 
-type TexelOut = (Vec3, f32, bool, bool, u32);
+impl TexelState {
+    /// Mean, variance of the mean (luminance) and whether every sample point is invalid.
+    /// Sample points with most hemisphere rays on back faces are inside geometry: they are
+    /// left out unless every point is.
+    fn summary(&self) -> (Vec3, f32, bool) {
+        let acc = &self.acc;
+        let valid: Vec<bool> = acc.iter().map(|a| a.2 == 0 || (a.3 as f32) <= 0.5 * a.2 as f32).collect();
+        let any_valid = valid.iter().zip(acc).any(|(v, a)| *v && a.2 > 0);
+        let (mut sum, mut sq, mut cnt) = (Vec3::ZERO, 0.0f64, 0u32);
+        for (a, v) in acc.iter().zip(&valid) {
+            if *v || !any_valid {
+                sum += a.0;
+                sq += a.1;
+                cnt += a.2;
+            }
+        }
+        let mean = sum / cnt.max(1) as f32;
+        let m = luminance(mean) as f64;
+        (mean, variance_of_mean(sq, m, cnt), !any_valid)
+    }
+
+    /// The spread of the valid sample points' means beyond their noise (see
+    /// [`PageResult::detail`]): their sample variance minus the mean variance of each mean.
+    fn detail(&self) -> f32 {
+        let pts: Vec<(f64, f64)> = self
+            .acc
+            .iter()
+            .filter(|a| a.2 > 1 && (a.3 as f32) <= 0.5 * a.2 as f32)
+            .map(|a| {
+                let m = luminance(a.0 / a.2 as f32) as f64;
+                (m, variance_of_mean(a.1, m, a.2) as f64)
+            })
+            .collect();
+        if pts.len() < 2 {
+            return 0.0;
+        }
+        let k = pts.len() as f64;
+        let mean = pts.iter().map(|p| p.0).sum::<f64>() / k;
+        let between = pts.iter().map(|p| (p.0 - mean).powi(2)).sum::<f64>() / (k - 1.0);
+        let noise = pts.iter().map(|p| p.1).sum::<f64>() / k;
+        (between - noise).max(0.0) as f32
+    }
+
+    /// Takes samples until `n` are taken, cycling over the texel's sample points.
+    fn take(&mut self, ctx: &Ctx, samples: &[crate::texels::TexelSample], bounces: u32, n: u32, counts: &mut RayCounts) {
+        while self.taken < n {
+            let j = self.taken as usize % samples.len();
+            let smp = samples[j];
+            let ng = ctx.s.tris[smp.triangle as usize].ng;
+            let sp = ctx.s.point(smp.triangle, smp.b[0], smp.b[1], -ng);
+            let (v, back) = ctx.path(&sp, bounces, &mut self.rng, counts);
+            let v = if v.is_finite() { v } else { Vec3::ZERO };
+            let a = &mut self.acc[j];
+            a.0 += v;
+            a.1 += (luminance(v) as f64).powi(2);
+            a.2 += 1;
+            a.3 += back as u32;
+            self.taken += 1;
+        }
+    }
+}
+
+/// Per-texel sample counts that meet a page's target relative L1 error with the fewest
+/// samples. With per-sample standard deviations `s_i`, a texel taking `n_i` samples has
+/// standard error `s_i / sqrt(n_i)`; the page's predicted relative L1,
+/// `sqrt(2/pi) sum_i s_i / sqrt(n_i) / sum_i mu_i`, is smallest for a given total when
+/// `n_i` is proportional to `s_i^(2/3)` (a Lagrange multiplier; Hölder's inequality shows it
+/// never needs more samples than a uniform count does), and the constant follows from the
+/// target. `s_i` is the pilot's estimate, raised to its 3x3 neighbourhood mean so that a texel
+/// whose few pilot samples happened to agree is not starved. Returns `None` for a black page.
+fn adaptive_counts(width: usize, s: &[f64], mu: &[f64], valid: &[bool], target: f64) -> Option<Vec<f64>> {
+    let n = s.len();
+    let height = n / width.max(1);
+    let mut s_eff = vec![0.0; n];
+    for y in 0..height {
+        for x in 0..width {
+            let i = y * width + x;
+            if !valid[i] {
+                continue;
+            }
+            let (mut sum, mut cnt) = (0.0, 0usize);
+            for yy in y.saturating_sub(1)..(y + 2).min(height) {
+                for xx in x.saturating_sub(1)..(x + 2).min(width) {
+                    let j = yy * width + xx;
+                    if valid[j] {
+                        sum += s[j];
+                        cnt += 1;
+                    }
+                }
+            }
+            s_eff[i] = s[i].max(sum / cnt.max(1) as f64);
+        }
+    }
+    // With n_i = k s_eff_i^(2/3), the predicted error (from the texels' own noise s_i) is
+    // sqrt(2/pi) sum s_i s_eff_i^(-1/3) / (sqrt(k) sum mu_i): solve for k. Sequential sums in
+    // texel order: the same result whatever the thread count.
+    let (mut sum, mut m) = (0.0f64, 0.0f64);
+    for i in 0..n {
+        if valid[i] {
+            if s_eff[i] > 0.0 {
+                sum += s[i] / s_eff[i].cbrt();
+            }
+            m += mu[i];
+        }
+    }
+    if !(m > 0.0) || !(target > 0.0) {
+        return None;
+    }
+    let sqrt_k = (2.0 / std::f64::consts::PI).sqrt() * sum / (target * m);
+    let k = sqrt_k * sqrt_k;
+    Some(s_eff.iter().map(|se| k * se.powf(2.0 / 3.0)).collect())
+}
 
 fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings, bounces: u32, hooks: &Hooks) -> Result<(PageResult, RayCounts), SolverError> {
     let w = page.width as usize;
     let n = w * page.height as usize;
-    let floor = match st.target_error {
-        Some(_) => 0.05 * pilot_mean(ctx, page, page_index, st, bounces),
-        None => 0.0,
-    };
     let cap = st.samples.max(1);
-    let rows: Vec<(Vec<TexelOut>, RayCounts)> = (0..page.height as usize)
-        .into_par_iter()
-        .map(|y| {
-            let mut counts = RayCounts::default();
-            if hooks.cancel.load(Ordering::Relaxed) {
-                return (Vec::new(), counts);
-            }
-            let row = (0..w)
-                .map(|x| {
+    // Pass 1: every texel takes the pilot (or, without a target, all its samples).
+    let first = match st.target_error {
+        Some(_) => ADAPTIVE_PILOT.min(cap),
+        None => cap,
+    };
+    // Progress is one unit per row: reported in the only pass without a target, in the
+    // second (longer) pass with one.
+    let run_rows = |states: &mut [Option<TexelState>], want: &(dyn Fn(usize) -> u32 + Sync), report: bool| -> RayCounts {
+        states
+            .par_chunks_mut(w)
+            .enumerate()
+            .map(|(y, row)| {
+                let mut counts = RayCounts::default();
+                if hooks.cancel.load(Ordering::Relaxed) {
+                    return counts;
+                }
+                for (x, st) in row.iter_mut().enumerate() {
                     let i = y * w + x;
-                    let samples = page.texel(i);
-                    if samples.is_empty() {
-                        return (Vec3::ZERO, 0.0, false, false, 0);
+                    if let Some(t) = st {
+                        t.take(ctx, page.texel(i), bounces, want(i), &mut counts);
                     }
-                    let mut rng = Rng::new(st.seed, page_index, i as u64, 0);
-                    // Per sample point: sum, sum of squared luminance, count, back-face hits.
-                    let mut acc = vec![(Vec3::ZERO, 0.0f64, 0u32, 0u32); samples.len()];
-                    let mut taken = 0u32;
-                    let summary = |acc: &[(Vec3, f64, u32, u32)]| {
-                        // Sample points with most hemisphere rays on back faces are inside
-                        // geometry: leave them out unless every point is.
-                        let valid: Vec<bool> = acc.iter().map(|a| a.2 == 0 || (a.3 as f32) <= 0.5 * a.2 as f32).collect();
-                        let any_valid = valid.iter().zip(acc).any(|(v, a)| *v && a.2 > 0);
-                        let (mut sum, mut sq, mut cnt) = (Vec3::ZERO, 0.0f64, 0u32);
-                        for (a, v) in acc.iter().zip(&valid) {
-                            if *v || !any_valid {
-                                sum += a.0;
-                                sq += a.1;
-                                cnt += a.2;
-                            }
-                        }
-                        let mean = sum / cnt.max(1) as f32;
-                        let m = luminance(mean) as f64;
-                        let var = variance_of_mean(sq, m, cnt);
-                        (mean, var, !any_valid)
-                    };
-                    loop {
-                        let batch = match st.target_error {
-                            Some(_) => ADAPTIVE_BATCH.min(cap - taken),
-                            None => cap,
-                        };
-                        for _ in 0..batch {
-                            let j = taken as usize % samples.len();
-                            let smp = samples[j];
-                            let ng = ctx.s.tris[smp.triangle as usize].ng;
-                            let sp = ctx.s.point(smp.triangle, smp.b[0], smp.b[1], -ng);
-                            let (v, back) = ctx.path(&sp, bounces, &mut rng, &mut counts);
-                            let v = if v.is_finite() { v } else { Vec3::ZERO };
-                            let a = &mut acc[j];
-                            a.0 += v;
-                            a.1 += (luminance(v) as f64).powi(2);
-                            a.2 += 1;
-                            a.3 += back as u32;
-                            taken += 1;
-                        }
-                        let Some(target) = st.target_error else { break };
-                        if taken >= cap {
-                            break;
-                        }
-                        let (mean, var, _) = summary(&acc);
-                        let scale = luminance(mean).max(floor);
-                        if taken >= 2 * ADAPTIVE_BATCH.min(cap) && var.sqrt() <= target * scale {
-                            break;
-                        }
-                        if scale <= 0.0 && taken >= 2 * ADAPTIVE_BATCH {
-                            break; // a black page: nothing to refine
-                        }
-                    }
-                    let (mean, var, invalid) = summary(&acc);
-                    (mean, var, true, invalid, taken)
-                })
-                .collect();
-            (hooks.progress)(1);
-            (row, counts)
+                }
+                if report {
+                    (hooks.progress)(1);
+                }
+                counts
+            })
+            .reduce(RayCounts::default, |a, b| a.add(b))
+    };
+    let mut states: Vec<Option<TexelState>> = (0..n)
+        .map(|i| {
+            let k = page.texel(i).len();
+            (k > 0).then(|| TexelState { acc: vec![(Vec3::ZERO, 0.0, 0, 0); k], rng: Rng::new(st.seed, page_index, i as u64, 0), taken: 0 })
         })
         .collect();
+    let mut counts = run_rows(&mut states, &|_| first, st.target_error.is_none());
+    if let Some(target) = st.target_error {
+        // Then each texel continues its own stream to the count the allocation gives it. The
+        // allocation is redone from all samples so far, up to ADAPTIVE_ROUNDS times, topping up
+        // texels whose noise the pilot underestimated (counts only grow).
+        let mut reported = false;
+        for round in 0..ADAPTIVE_ROUNDS {
+            let summaries: Vec<Option<(Vec3, f32, bool)>> = states.iter().map(|t| t.as_ref().map(TexelState::summary)).collect();
+            let valid: Vec<bool> = summaries.iter().map(|s| s.is_some_and(|s| !s.2)).collect();
+            let s: Vec<f64> = states
+                .iter()
+                .zip(&summaries)
+                .map(|(t, sm)| match (t, sm) {
+                    (Some(t), Some(sm)) => (sm.1 as f64 * t.taken as f64).max(0.0).sqrt(),
+                    _ => 0.0,
+                })
+                .collect();
+            let mu: Vec<f64> = summaries.iter().map(|sm| sm.map_or(0.0, |sm| luminance(sm.0) as f64)).collect();
+            let Some(want) = adaptive_counts(w, &s, &mu, &valid, target as f64) else { break };
+            let want: Vec<u32> = want.iter().map(|n| (n.ceil().min(cap as f64) as u32).max(first)).collect();
+            let short = states.iter().zip(&want).filter(|(t, n)| t.as_ref().is_some_and(|t| t.taken < **n)).count();
+            // Stop when at most 1% of the texels still ask for more.
+            if round > 0 && short * 100 <= n {
+                break;
+            }
+            counts = counts.add(run_rows(&mut states, &|i| want[i], !reported));
+            reported = true;
+        }
+        if !reported {
+            (hooks.progress)(page.height as u64);
+        }
+    }
     if hooks.cancel.load(Ordering::Relaxed) {
         return Err(SolverError::Interrupted);
     }
@@ -398,17 +487,22 @@ fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings,
         covered: Vec::with_capacity(n),
         invalid: Vec::with_capacity(n),
         samples: Vec::with_capacity(n),
+        detail: Vec::with_capacity(n),
     };
-    let mut counts = RayCounts::default();
-    for (row, c) in rows {
-        counts = counts.add(c);
-        for (v, var, cov, inv, k) in row {
-            r.value.push(v);
-            r.variance.push(var);
-            r.covered.push(cov);
-            r.invalid.push(inv);
-            r.samples.push(k);
-        }
+    for t in &states {
+        let (v, var, cov, inv, k, d) = match t {
+            Some(t) => {
+                let (m, var, inv) = t.summary();
+                (m, var, true, inv, t.taken, t.detail())
+            }
+            None => (Vec3::ZERO, 0.0, false, false, 0, 0.0),
+        };
+        r.value.push(v);
+        r.variance.push(var);
+        r.covered.push(cov);
+        r.invalid.push(inv);
+        r.samples.push(k);
+        r.detail.push(d);
     }
     Ok((r, counts))
 }
@@ -592,3 +686,28 @@ fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResult], st: &So
     Ok((done, counts))
 }
 
+
+#[cfg(test)]
+mod adaptive_tests {
+    use super::adaptive_counts;
+
+    #[test]
+    fn allocation_is_proportional_to_noise_to_the_two_thirds_and_meets_the_target() {
+        // Two halves of a 4 x 2 page: noise 1 on the left, 8 on the right, same mean. The
+        // neighbourhood floor lifts the left texels next to the right ones, so use texels
+        // two apart from the boundary: columns 0 and 3.
+        let (w, s) = (4usize, vec![1.0, 1.0, 8.0, 8.0, 1.0, 1.0, 8.0, 8.0]);
+        let mu = vec![1.0; 8];
+        let valid = vec![true; 8];
+        let target = 0.05;
+        let n = adaptive_counts(w, &s, &mu, &valid, target).unwrap();
+        assert!((n[3] / n[0] - 4.0).abs() < 1e-9, "8^(2/3) / 1 = 4: {n:?}");
+        // The page's predicted relative L1 at these counts, from the texels' own noise, is the
+        // target (the left texels beside the right half got more samples than their own noise
+        // asks for, having been raised to their neighbourhood mean).
+        let e: f64 = (2.0 / std::f64::consts::PI).sqrt() * s.iter().zip(&n).map(|(s, n)| s / n.sqrt()).sum::<f64>() / 8.0;
+        assert!((e - target).abs() < 1e-9, "predicted {e}, target {target}");
+        // A black page asks for nothing.
+        assert!(adaptive_counts(w, &s, &[0.0; 8], &valid, target).is_none());
+    }
+}

@@ -154,3 +154,112 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut R
     }
     l
 }
+
+/// The standard deviation of a render's error from its light maps, per block of
+/// `block x block` pixels (1: per pixel), in luminance radiance units.
+///
+/// Noise: each camera sample of [`render`] reads four texels bilinearly times its base colour,
+/// so a block's value is a linear combination of texels whose means have the variances
+/// `variance[page][texel]`, independent between texels. Texels without a variance (padding
+/// filled by dilation) take their covered neighbours' mean, since they copy those values.
+///
+/// Resolution: `detail[page][texel]` is the variance of the lighting inside each texel (see
+/// [`crate::integrator::PageResult::detail`]), which the texel's one value cannot follow; a
+/// sample sees it in full (no averaging inside a pixel, which is usually smaller than a
+/// texel), and pixels are taken as independent. Rows of blocks, top first.
+pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], opts: &RenderOptions, block: u32) -> Result<Vec<f32>, SolverError> {
+    let s = &lit.bake;
+    let cam = s.scene.cameras.get(opts.camera).ok_or(SolverError::NoCamera(opts.camera))?;
+    let (w, h) = (opts.width.max(1), opts.height.max(1));
+    let k = block.max(1);
+    let (bw, bh) = (w / k, h / k);
+    // Padding texels copy their neighbours: give them the mean variance of their covered
+    // 3x3 neighbours, twice (two rings).
+    let var: Vec<Vec<f32>> = variance
+        .iter()
+        .zip(&s.pages)
+        .map(|(v, &(pw, ph))| {
+            let mut v = v.clone();
+            for _ in 0..2 {
+                let prev = v.clone();
+                for y in 0..ph as i64 {
+                    for x in 0..pw as i64 {
+                        let i = (y * pw as i64 + x) as usize;
+                        if prev[i] > 0.0 {
+                            continue;
+                        }
+                        let (mut sum, mut n) = (0.0f32, 0);
+                        for (dx, dy) in [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
+                            let (xx, yy) = (x + dx, y + dy);
+                            if xx >= 0 && yy >= 0 && xx < pw as i64 && yy < ph as i64 {
+                                let j = (yy * pw as i64 + xx) as usize;
+                                if prev[j] > 0.0 {
+                                    sum += prev[j];
+                                    n += 1;
+                                }
+                            }
+                        }
+                        if n > 0 {
+                            v[i] = sum / n as f32;
+                        }
+                    }
+                }
+            }
+            v
+        })
+        .collect();
+    let out: Vec<f32> = (0..(bw * bh) as usize)
+        .into_par_iter()
+        .map(|b| {
+            let (bx, by) = (b as u32 % bw, b as u32 / bw);
+            let mut coef: HashMap<(u32, u32), f32> = HashMap::new();
+            let mut detail_var = 0.0f32;
+            let n = opts.spp.max(1);
+            let nx = (n as f32).sqrt().ceil() as u32;
+            let norm = 1.0 / (n * k * k) as f32;
+            for py in by * k..(by + 1) * k {
+                for px in bx * k..(bx + 1) * k {
+                    // The same pixel stream as `render`, so the same camera samples.
+                    let i = (py * w + px) as usize;
+                    let mut rng = Rng::new(opts.seed, 0xCA3E, i as u64, 0);
+                    for kk in 0..n {
+                        let j = rng.vec2();
+                        let sx = ((kk % nx) as f32 + j.x) / nx as f32;
+                        let sy = ((kk / nx) as f32 + j.y) / n.div_ceil(nx) as f32;
+                        let (o, d) = camera_ray(cam, w, h, px as f32 + sx, py as f32 + sy.min(0.9999));
+                        let u = rng.f32();
+                        let hit = if s.alpha_test { s.bvh.closest(o, d, f32::INFINITY, |t, b1, b2| s.opacity(t, b1, b2) > u) } else { s.bvh.closest(o, d, f32::INFINITY, |_, _, _| true) };
+                        let Some(hit) = hit else { continue };
+                        let t = hit.triangle;
+                        let sp = s.point(t, hit.uv[0], hit.uv[1], d);
+                        if !s.lit_side(&sp) {
+                            continue;
+                        }
+                        let Some((page, uv)) = s.tris[t as usize].lm else { continue };
+                        let bc = [1.0 - hit.uv[0] - hit.uv[1], hit.uv[0], hit.uv[1]];
+                        let luv = uv[0] * bc[0] + uv[1] * bc[1] + uv[2] * bc[2];
+                        let base = crate::integrator::luminance(s.base_color(s.material(t), sp.uv0).truncate());
+                        let (pw, ph) = s.pages[page as usize];
+                        // The bilinear footprint of `integrator::bilinear`.
+                        let x = (luv.x - 0.5).clamp(0.0, pw as f32 - 1.0);
+                        let y = (luv.y - 0.5).clamp(0.0, ph as f32 - 1.0);
+                        let (x0, y0) = (x.floor() as u32, y.floor() as u32);
+                        let (x1, y1) = ((x0 + 1).min(pw - 1), (y0 + 1).min(ph - 1));
+                        let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+                        for (tx, ty, wgt) in [(x0, y0, (1.0 - fx) * (1.0 - fy)), (x1, y0, fx * (1.0 - fy)), (x0, y1, (1.0 - fx) * fy), (x1, y1, fx * fy)] {
+                            let t = ty * pw + tx;
+                            *coef.entry((page, t)).or_default() += base * wgt * norm;
+                            if let Some(d) = detail.get(page as usize).and_then(|d| d.get(t as usize)) {
+                                // Mean over the pixel's samples, and pixels independent:
+                                // the block mean's variance is the pixels' sum over k^4.
+                                detail_var += base * base * wgt * d / (n as f32 * (k * k * k * k) as f32);
+                            }
+                        }
+                    }
+                }
+            }
+            (coef.iter().map(|(&(page, t), c)| c * c * var[page as usize][t as usize]).sum::<f32>() + detail_var).sqrt()
+        })
+        .collect();
+    Ok(out)
+}

@@ -262,3 +262,38 @@ fn sky_map_upper_hemisphere_gives_pi_l_and_a_bright_side_lights_the_wall_facing_
     let minus = value_at(&b.scene, &r, 1, Vec3::new(-2.0, 0.0, 0.0)).x;
     assert!(plus > 0.3 && minus < 0.05 * plus, "plus {plus}, minus {minus}");
 }
+
+/// The lighting's variation inside a texel (`PageResult::detail`, the resolution bias the
+/// sweep predicts) is that of the sun's shadow edge where a texel straddles it, and zero in
+/// the uniform light and shadow on either side. A texel's strata see irradiance/pi `L` or 0:
+/// two of each give a sample variance of `L^2 / 3`, one of each (a texel with two strata on
+/// the surface) `L^2 / 2`, the most a lit/dark split can give.
+#[test]
+fn detail_measures_a_shadow_edge_inside_texels_and_nothing_in_uniform_light() {
+    let mut b = Builder::new();
+    let m = b.material(mat(0.0, Vec3::ZERO));
+    b.floor(-2.0, 2.0, -2.0, 2.0, 0.0, m, true);
+    b.floor(-3.0, 0.0, -3.0, 3.0, 1.0, m, true);
+    let dir = Vec3::new(1.0, -1.0, 0.0).normalize();
+    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: dir, node: 0 });
+    let opts = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(8.0), bounces: Some(0), ..Default::default() };
+    let r = run(&b.scene, &opts);
+    let lit = 3.0 * dir.dot(Vec3::NEG_Y) / std::f32::consts::PI;
+    let lum = lit; // grey light
+    let (mut edge_max, mut uniform_max) = (0.0f32, 0.0f32);
+    // The floor's page (the occluder, facing the sun, is uniformly lit too).
+    let page = &r.pages[r.layout.instances[0].page];
+    for (i, d) in page.detail.iter().enumerate() {
+        if !page.covered[i] {
+            continue;
+        }
+        let v = page.value[i].x;
+        if v > 0.05 * lit && v < 0.95 * lit {
+            edge_max = edge_max.max(*d);
+        } else {
+            uniform_max = uniform_max.max(*d);
+        }
+    }
+    assert!(uniform_max < 1e-6 * lum * lum, "uniform texels: detail {uniform_max}");
+    assert!(edge_max > lum * lum / 5.0 && edge_max <= lum * lum / 2.0 * 1.01, "edge texels: detail {edge_max}, L^2 = {}", lum * lum);
+}

@@ -1,0 +1,83 @@
+//! Adaptive sampling under `--target-error`: it meets its target against a converged bake,
+//! spends fewer samples than the uniform count that predicts the same error, and stays
+//! deterministic across thread counts.
+
+use glam::Vec3;
+use lightbake_geometry::unwrap::Density;
+use lightbake_scene::*;
+use lightbake_solver::bake::{BakeOptions, BakeResult};
+
+mod common;
+use common::*;
+
+/// A floor with a box on it under a point light and a sky: sunlit, penumbra-free shadowed and
+/// sky-only texels, whose noise differs by an order of magnitude.
+fn scene() -> Scene {
+    let mut b = Builder::new();
+    let m = b.material(mat(0.6, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
+    b.boxed(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.6, 0.3), m, false);
+    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::new(0.6, 1.4, 0.2), direction: Vec3::NEG_Y, node: 0 });
+    b.scene
+}
+
+fn opts(samples: u32, target: Option<f32>) -> BakeOptions {
+    BakeOptions { samples: Some(samples), target_error: target, density: Density::TexelsPerUnit(10.0), sky: Some(Vec3::splat(0.4)), bounces: Some(2), ..Default::default() }
+}
+
+/// Relative L1 of `a` against `r` over covered, valid texels (luminance), as
+/// `page_noise` predicts it.
+fn rel_l1(a: &BakeResult, r: &BakeResult) -> f64 {
+    let lum = |v: Vec3| (0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z) as f64;
+    let (mut num, mut den) = (0.0, 0.0);
+    for (pa, pr) in a.pages.iter().zip(&r.pages) {
+        for i in 0..pa.value.len() {
+            if pa.covered[i] && !pa.invalid[i] {
+                num += (lum(pa.value[i]) - lum(pr.value[i])).abs();
+                den += lum(pr.value[i]);
+            }
+        }
+    }
+    num / den
+}
+
+#[test]
+fn target_error_is_met_with_fewer_samples_than_a_uniform_count() {
+    let s = scene();
+    let target = 0.006f32;
+    let reference = run(&s, &opts(4096, None));
+    let adaptive = run(&s, &opts(2048, Some(target)));
+    let predicted = adaptive.page_noise().into_iter().fold(0.0f64, f64::max);
+    let measured = rel_l1(&adaptive, &reference);
+    let ref_noise = reference.page_noise().into_iter().fold(0.0f64, f64::max);
+    eprintln!("target {target}: predicted {predicted:.4}, measured {measured:.4} (reference's own {ref_noise:.4})");
+    assert!(predicted <= target as f64 * 1.1, "predicted {predicted} over the target {target}");
+    // The measurement includes the reference's own noise; both are Gaussian-like and
+    // independent, so they add in quadrature.
+    let expected = (predicted * predicted + ref_noise * ref_noise).sqrt();
+    assert!(measured < 1.3 * expected && measured > 0.6 * expected, "measured {measured}, predicted {predicted} (+ reference {ref_noise})");
+
+    // The uniform count with the same predicted error, from the pilot-sized uniform bake
+    // (error falls as 1/sqrt(n)).
+    let pilot = run(&s, &opts(16, None));
+    let e16 = pilot.page_noise().into_iter().fold(0.0f64, f64::max);
+    let uniform = 16.0 * (e16 / predicted).powi(2);
+    let texels: usize = adaptive.pages.iter().map(|p| p.covered.iter().zip(&p.invalid).filter(|(c, i)| **c && !**i).count()).sum();
+    let spent: u64 = adaptive.pages.iter().flat_map(|p| p.samples.iter().zip(p.covered.iter().zip(&p.invalid)).filter(|(_, (c, i))| **c && !**i).map(|(n, _)| *n as u64)).sum();
+    let mean = spent as f64 / texels as f64;
+    eprintln!("adaptive: {mean:.1} samples per texel; uniform for the same predicted error: {uniform:.1}");
+    assert!(mean < uniform, "adaptive {mean} samples per texel, uniform {uniform}");
+}
+
+#[test]
+fn adaptive_light_maps_are_identical_for_one_and_two_threads() {
+    let s = scene();
+    let o = opts(512, Some(0.05));
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run(&s, &o));
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| run(&s, &o));
+    for (a, c) in one.pages.iter().zip(&two.pages) {
+        let bits = |v: &Vec<Vec3>| v.iter().flat_map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+        assert_eq!(bits(&a.value), bits(&c.value));
+        assert_eq!(a.samples, c.samples);
+    }
+}
