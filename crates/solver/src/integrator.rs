@@ -113,10 +113,11 @@ pub struct PageResult {
     pub invalid: Vec<bool>,
     /// Samples taken per texel (differs between texels under adaptive sampling).
     pub samples: Vec<u32>,
-    /// Variance of the irradiance / pi between a texel's sample points (its 2x2 strata),
-    /// beyond what their own noise explains: how much the surface's lighting varies inside
-    /// the texel, which a light map of this density cannot show (luminance, squared). The
-    /// resolution bias of the bake, as its noise is `variance`.
+    /// Mean squared difference between the light map read back bilinearly at each of a
+    /// texel's sample points (its 2x2 strata) and that point's own mean, beyond what noise
+    /// explains: the lighting inside the texel that a light map of this density cannot show
+    /// (luminance of irradiance / pi, squared). The resolution bias of the bake, as its noise
+    /// is `variance`. Direct light only under the radiosity solver (bounces are smooth).
     pub detail: Vec<f32>,
 }
 
@@ -313,26 +314,17 @@ impl TexelState {
         (mean, variance_of_mean(sq, m, cnt), !any_valid)
     }
 
-    /// The spread of the valid sample points' means beyond their noise (see
-    /// [`PageResult::detail`]): their sample variance minus the mean variance of each mean.
-    fn detail(&self) -> f32 {
-        let pts: Vec<(f64, f64)> = self
-            .acc
+    /// Per valid sample point (point index, luminance of its mean, variance of that mean).
+    fn point_means(&self) -> Vec<(usize, f64, f64)> {
+        self.acc
             .iter()
-            .filter(|a| a.2 > 1 && (a.3 as f32) <= 0.5 * a.2 as f32)
-            .map(|a| {
+            .enumerate()
+            .filter(|(_, a)| a.2 > 1 && (a.3 as f32) <= 0.5 * a.2 as f32)
+            .map(|(j, a)| {
                 let m = luminance(a.0 / a.2 as f32) as f64;
-                (m, variance_of_mean(a.1, m, a.2) as f64)
+                (j, m, variance_of_mean(a.1, m, a.2) as f64)
             })
-            .collect();
-        if pts.len() < 2 {
-            return 0.0;
-        }
-        let k = pts.len() as f64;
-        let mean = pts.iter().map(|p| p.0).sum::<f64>() / k;
-        let between = pts.iter().map(|p| (p.0 - mean).powi(2)).sum::<f64>() / (k - 1.0);
-        let noise = pts.iter().map(|p| p.1).sum::<f64>() / k;
-        (between - noise).max(0.0) as f32
+            .collect()
     }
 
     /// Takes samples until `n` are taken, cycling over the texel's sample points.
@@ -487,23 +479,49 @@ fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings,
         covered: Vec::with_capacity(n),
         invalid: Vec::with_capacity(n),
         samples: Vec::with_capacity(n),
-        detail: Vec::with_capacity(n),
+        detail: Vec::new(),
     };
     for t in &states {
-        let (v, var, cov, inv, k, d) = match t {
+        let (v, var, cov, inv, k) = match t {
             Some(t) => {
                 let (m, var, inv) = t.summary();
-                (m, var, true, inv, t.taken, t.detail())
+                (m, var, true, inv, t.taken)
             }
-            None => (Vec3::ZERO, 0.0, false, false, 0, 0.0),
+            None => (Vec3::ZERO, 0.0, false, false, 0),
         };
         r.value.push(v);
         r.variance.push(var);
         r.covered.push(cov);
         r.invalid.push(inv);
         r.samples.push(k);
-        r.detail.push(d);
     }
+    // Detail: how far the light map, read back bilinearly at each sample point as a render
+    // reads it, misses that point's own mean, beyond what noise explains. Gradients across
+    // texels are followed by the filter; what it misses is the resolution bias.
+    let lum_page: Vec<Vec3> = crate::dilate::dilated(&r, 4);
+    r.detail = states
+        .par_iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let Some(t) = t else { return 0.0 };
+            let pts = t.point_means();
+            if pts.is_empty() || r.invalid[i] {
+                return 0.0;
+            }
+            let samples = page.texel(i);
+            let (mut miss, mut noise) = (0.0f64, 0.0f64);
+            for &(j, m, v) in &pts {
+                let smp = samples[j];
+                let Some((_, uv)) = ctx.s.tris[smp.triangle as usize].lm else { return 0.0 };
+                let luv = uv[0] * (1.0 - smp.b[0] - smp.b[1]) + uv[1] * smp.b[0] + uv[2] * smp.b[1];
+                let rec = luminance(bilinear(&lum_page, page.width, page.height, luv)) as f64;
+                miss += (rec - m).powi(2);
+                // The point's own noise, and the filtered texels' (4/9 of a texel's on average).
+                noise += v + 4.0 / 9.0 * r.variance[i] as f64;
+            }
+            ((miss - noise) / pts.len() as f64).max(0.0) as f32
+        })
+        .collect();
     Ok((r, counts))
 }
 

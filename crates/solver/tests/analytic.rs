@@ -263,11 +263,10 @@ fn sky_map_upper_hemisphere_gives_pi_l_and_a_bright_side_lights_the_wall_facing_
     assert!(plus > 0.3 && minus < 0.05 * plus, "plus {plus}, minus {minus}");
 }
 
-/// The lighting's variation inside a texel (`PageResult::detail`, the resolution bias the
-/// sweep predicts) is that of the sun's shadow edge where a texel straddles it, and zero in
-/// the uniform light and shadow on either side. A texel's strata see irradiance/pi `L` or 0:
-/// two of each give a sample variance of `L^2 / 3`, one of each (a texel with two strata on
-/// the surface) `L^2 / 2`, the most a lit/dark split can give.
+/// The light map's miss at its own sample points (`PageResult::detail`, the resolution bias
+/// the sweep predicts) is large where texels straddle the sun's shadow edge, and zero in the
+/// uniform light and shadow away from it. A point sees irradiance/pi `L` or 0 and the filtered
+/// light map lies between, so no miss exceeds `L^2`.
 #[test]
 fn detail_measures_a_shadow_edge_inside_texels_and_nothing_in_uniform_light() {
     let mut b = Builder::new();
@@ -283,17 +282,29 @@ fn detail_measures_a_shadow_edge_inside_texels_and_nothing_in_uniform_light() {
     let (mut edge_max, mut uniform_max) = (0.0f32, 0.0f32);
     // The floor's page (the occluder, facing the sun, is uniformly lit too).
     let page = &r.pages[r.layout.instances[0].page];
+    let (w, h) = (page.width as i64, page.height as i64);
     for (i, d) in page.detail.iter().enumerate() {
         if !page.covered[i] {
             continue;
         }
+        let (x, y) = (i as i64 % w, i as i64 / w);
         let v = page.value[i].x;
+        // Uniform: every covered texel within two of it has the same value.
+        let mut uniform = true;
+        for yy in (y - 2).max(0)..(y + 3).min(h) {
+            for xx in (x - 2).max(0)..(x + 3).min(w) {
+                let j = (yy * w + xx) as usize;
+                if page.covered[j] && (page.value[j].x - v).abs() > 1e-3 * lit {
+                    uniform = false;
+                }
+            }
+        }
         if v > 0.05 * lit && v < 0.95 * lit {
             edge_max = edge_max.max(*d);
-        } else {
+        } else if uniform {
             uniform_max = uniform_max.max(*d);
         }
     }
     assert!(uniform_max < 1e-6 * lum * lum, "uniform texels: detail {uniform_max}");
-    assert!(edge_max > lum * lum / 5.0 && edge_max <= lum * lum / 2.0 * 1.01, "edge texels: detail {edge_max}, L^2 = {}", lum * lum);
+    assert!(edge_max > lum * lum / 20.0 && edge_max <= lum * lum * 1.01, "edge texels: detail {edge_max}, L^2 = {}", lum * lum);
 }
