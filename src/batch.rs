@@ -53,6 +53,8 @@ pub struct Settings {
     pub mode: Option<String>,
     /// Palette deduplication tolerance.
     pub dedup_tolerance: Option<f32>,
+    /// Under a target error, keep the texel density as asked (do not raise it).
+    pub fixed_density: Option<bool>,
 }
 
 impl Settings {
@@ -73,6 +75,7 @@ impl Settings {
             sky_map: over.sky_map.clone().or(self.sky_map.clone()),
             mode: over.mode.clone().or(self.mode.clone()),
             dedup_tolerance: over.dedup_tolerance.or(self.dedup_tolerance),
+            fixed_density: over.fixed_density.or(self.fixed_density),
         }
     }
 
@@ -149,6 +152,9 @@ impl Settings {
         }
         if let Some(p) = &self.sky_map {
             o.sky_map = Some(std::sync::Arc::new(lightbake_solver::sky::EnvMap::load(p)?));
+        }
+        if let Some(f) = self.fixed_density {
+            o.adapt_density = !f;
         }
         Ok(o)
     }

@@ -71,10 +71,16 @@ enum Command {
         /// Samples per texel (overrides --quality); with --target-error, the cap.
         #[arg(long)]
         samples: Option<u32>,
-        /// Adaptive sampling: stop each texel when its estimated relative standard error falls
-        /// below E (e.g. 0.02); the sample cap is --samples, else 16x the preset (>= 1024).
+        /// Target error E (e.g. 0.02): the relative L1 error of each light-map page, as
+        /// report.json predicts it. A 16-sample pilot, then samples per texel where the noise is
+        /// (proportional to its noise to the 2/3); the cap is --samples, else 16x the preset
+        /// (>= 1024). Where the light maps cannot resolve the lighting (their resolution error is
+        /// over 1.25 E), the density is raised and the scene baked again (see --fixed-density).
         #[arg(long)]
         target_error: Option<f32>,
+        /// With --target-error, keep the texel density as asked.
+        #[arg(long)]
+        fixed_density: bool,
         /// Texel density, texels per metre (default: derived from --texel-budget).
         #[arg(long, conflicts_with = "texel_budget")]
         texels_per_unit: Option<f32>,
@@ -338,7 +344,7 @@ fn run() -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&plan)?);
             Ok(())
         }
-        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, force, shard, page_shard, memory_limit, quiet } => {
+        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, fixed_density, force, shard, page_shard, memory_limit, quiet } => {
             let cli = batch::Settings {
                 quality: quality.map(|q| match q {
                     QualityArg::Draft => "draft",
@@ -364,6 +370,7 @@ fn run() -> Result<()> {
                 sky_map,
                 mode,
                 dedup_tolerance,
+                fixed_density: fixed_density.then_some(true),
             };
             // Fail early on bad flags, before any scene is touched.
             cli.to_options()?;

@@ -42,6 +42,8 @@ pub struct Row {
     pub vs_mitsuba_4x4: f64,
     /// Relative L1 against the highest setting of the sweep.
     pub vs_best: f64,
+    /// Texels the bake used (more than `texels` where a target error raised the density).
+    pub texels_used: u64,
 }
 
 const MITSUBA_SCRIPT: &str = "import sys, mitsuba as mi\nmi.set_variant('scalar_rgb')\nmi.util.write_bitmap(sys.argv[2], mi.render(mi.load_file(sys.argv[1]), seed=int(sys.argv[3]), spp=int(sys.argv[4])))\n";
@@ -204,7 +206,8 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             let noise = r.page_noise();
             let predicted = noise.iter().sum::<f64>() / noise.len().max(1) as f64;
             std::fs::remove_dir_all(&run).ok();
-            let row = Row { solver, texels, samples: spp, target, seconds, rays: r.rays.total(), predicted, predicted_render, predicted_render_4x4, vs_mitsuba: m.rel_l1, vs_mitsuba_4x4: m.rel_l1_down4, vs_best: 0.0 };
+            let texels_used = r.pages.iter().map(|p| p.covered.iter().filter(|c| **c).count() as u64).sum();
+            let row = Row { solver, texels, samples: spp, target, seconds, rays: r.rays.total(), predicted, predicted_render, predicted_render_4x4, vs_mitsuba: m.rel_l1, vs_mitsuba_4x4: m.rel_l1_down4, vs_best: 0.0, texels_used };
             eprintln!("{name}: {} {spp} spp: {seconds:.2}s, error {:.4} (4x4 {:.4}), predicted {predicted_render:.4} (4x4 {predicted_render_4x4:.4})", label(&row), m.rel_l1, m.rel_l1_down4);
             rows.push(row);
             images.push(img);
@@ -249,16 +252,18 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
         let (lo4, hi4) = span(&ratios4);
         let _ = writeln!(report, "\nMeasured over predicted error: {lo:.2} to {hi:.2} at full resolution, {lo4:.2} to {hi4:.2} after 4x4 downsampling.\n");
         for r in rows.iter().filter(|r| r.target.is_some()) {
-            let mut line = format!("- target {}: light-map error {:.4}, render error {:.4} against Mitsuba (4x4: {:.4}), in {:.2} s.", r.target.unwrap_or(0.0), r.predicted, r.vs_mitsuba, r.vs_mitsuba_4x4, r.seconds);
-            // The cheapest fixed setting (a preset: 4, 16, 64, 256, 1024 samples) that does as
-            // well, and the fixed count that would do exactly as well (interpolated).
-            let preset = rows.iter().filter(|f| f.target.is_none() && f.solver == r.solver && f.texels == r.texels && f.predicted <= r.predicted).min_by(|a, b| a.seconds.total_cmp(&b.seconds));
+            let mut line = format!("- target {}: light-map noise {:.4}, {} covered texels, render error {:.4} against Mitsuba (4x4: {:.4}), in {:.2} s.", r.target.unwrap_or(0.0), r.predicted, r.texels_used, r.vs_mitsuba, r.vs_mitsuba_4x4, r.seconds);
+            // The cheapest fixed setting of the sweep (either solver, any density, 4 to 1024
+            // samples: the presets) that measures as well against Mitsuba after 4x4
+            // downsampling (where the reference's own noise matters least), and, at the same
+            // density, the fixed count that would predict the same light-map noise.
+            let preset = rows.iter().filter(|f| f.target.is_none() && f.vs_mitsuba_4x4 <= r.vs_mitsuba_4x4).min_by(|a, b| a.seconds.total_cmp(&b.seconds));
             match preset {
-                Some(f) => line += &format!(" The cheapest fixed setting that does as well, {} samples, takes {:.2} s: adaptive takes {:.2}x its time.", f.samples, f.seconds, r.seconds / f.seconds),
-                None => line += " No fixed setting of the sweep does as well.",
+                Some(f) => line += &format!(" The cheapest fixed setting that measures as well ({:?}, {} texels, {} samples) takes {:.2} s: adaptive takes {:.2}x its time.", f.solver, f.texels, f.samples, f.seconds, r.seconds / f.seconds),
+                None => line += " No fixed setting of the sweep measures as well.",
             }
             if let Some(t) = fixed_time_for(&rows, r.solver, r.texels, r.predicted) {
-                line += &format!(" Interpolated, fixed sampling would need {t:.2} s ({:.2}x).", r.seconds / t);
+                line += &format!(" At its density, fixed sampling for the same light-map noise would need {t:.2} s, interpolated ({:.2}x).", r.seconds / t);
             }
             let _ = writeln!(report, "{line}");
         }

@@ -92,6 +92,9 @@ pub struct BakeOptions {
     pub mode: Mode,
     /// Page shard `(I, N)`: bake only every N-th page from I (see `lightbake merge`).
     pub page_shard: Option<(usize, usize)>,
+    /// Under a target error, raise the texel density where the light maps cannot resolve the
+    /// lighting (default true; see [`bake`]).
+    pub adapt_density: bool,
     /// Palette deduplication: the largest per-texel relative error allowed when one instance's
     /// light map stands for another's (`None`: off, the default).
     pub dedup_tolerance: Option<f32>,
@@ -117,6 +120,7 @@ impl Default for BakeOptions {
             mode: Mode::Texture,
             dedup_tolerance: None,
             page_shard: None,
+            adapt_density: true,
         }
     }
 }
@@ -220,7 +224,53 @@ pub fn memory_estimate(scene: &Scene, layout: &Unwrapped, opts: &BakeOptions) ->
 }
 
 /// Bakes a scene in memory.
+///
+/// Under a target error ([`BakeOptions::target_error`]), adaptive sampling holds each page's
+/// noise to the target, and the density is raised where the light maps cannot resolve the
+/// lighting: when the resolution error ([`BakeResult::resolution_error`]) exceeds the target
+/// by more than a quarter, the bake is redone at `resolution_error / target` times the texels per metre (at most 4x
+/// per step, twice), assuming the error falls linearly with the texel size (as at shadow
+/// edges; smooth variation falls faster). The report names each step.
 pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
+    let mut r = bake_once(scene, opts, hooks)?;
+    let Some(target) = opts.target_error else { return Ok(r) };
+    if opts.mode == Mode::Vertex || opts.page_shard.is_some() || !opts.adapt_density || target <= 0.0 {
+        return Ok(r);
+    }
+    let mut steps = Vec::new();
+    for _ in 0..2 {
+        let res = r.resolution_error();
+        // A quarter over the target before paying for a second bake: a marginal raise costs a
+        // whole bake and buys little.
+        if res <= 1.25 * target as f64 || r.layout.texels_per_unit <= 0.0 {
+            break;
+        }
+        let factor = (res / target as f64).min(4.0) as f32;
+        let tpu = r.layout.texels_per_unit * factor;
+        steps.push(format!("resolution error {res:.4} over the target {target}: texel density raised from {:.3} to {tpu:.3} texels/m", r.layout.texels_per_unit));
+        let mut o = opts.clone();
+        o.density = Density::TexelsPerUnit(tpu);
+        let rays = r.rays;
+        r = bake_once(scene, &o, hooks)?;
+        r.rays = r.rays.add(rays);
+    }
+    r.warnings.extend(steps);
+    Ok(r)
+}
+
+/// Over a page's valid texels: the sum of `sqrt(var(i))` and the sum of luminances.
+fn sums(p: &PageResult, var: impl Fn(usize) -> f32) -> (f64, f64) {
+    let (mut s, mut m) = (0.0f64, 0.0f64);
+    for i in 0..p.value.len() {
+        if p.covered[i] && !p.invalid[i] {
+            s += (var(i) as f64).max(0.0).sqrt();
+            m += (0.2126 * p.value[i].x + 0.7152 * p.value[i].y + 0.0722 * p.value[i].z) as f64;
+        }
+    }
+    (s, m)
+}
+
+fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
     let mut times = StageTimes::default();
     let mut warnings = Vec::new();
     let used: std::collections::HashSet<usize> = scene.instances.iter().map(|i| scene.meshes[i.mesh.0].material.0).collect();
@@ -348,7 +398,7 @@ impl BakeResult {
                 json!({"predicted_error": noise, "met_target": noise <= target as f64, "texels": n, "reached_target": reached, "at_sample_cap": n - reached, "mean_samples": total as f64 / n.max(1) as f64})
             })
             .collect();
-        json!({"target_error": target, "sample_cap": self.samples, "pages": pages})
+        json!({"target_error": target, "sample_cap": self.samples, "resolution_error": self.resolution_error(), "texels_per_unit": self.layout.texels_per_unit, "pages": pages})
     }
 
     /// Per page, the predicted relative L1 error of its texels from their own noise:
@@ -359,16 +409,19 @@ impl BakeResult {
         self.pages
             .iter()
             .map(|p| {
-                let (mut s, mut m) = (0.0f64, 0.0f64);
-                for i in 0..p.value.len() {
-                    if p.covered[i] && !p.invalid[i] {
-                        s += (p.variance[i] as f64).sqrt();
-                        m += (0.2126 * p.value[i].x + 0.7152 * p.value[i].y + 0.0722 * p.value[i].z) as f64;
-                    }
-                }
+                let (s, m) = sums(p, |i| p.variance[i]);
                 if m > 0.0 { (2.0 / std::f64::consts::PI).sqrt() * s / m } else { 0.0 }
             })
             .collect()
+    }
+
+    /// The light maps' resolution error over all pages: `sqrt(2/pi) sum sqrt(detail_i) /
+    /// sum mu_i` over valid texels, the relative L1 by which the light maps, read back
+    /// bilinearly, miss the lighting at their own sample points (see
+    /// [`crate::integrator::PageResult::detail`]).
+    pub fn resolution_error(&self) -> f64 {
+        let (s, m) = self.pages.iter().map(|p| sums(p, |i| p.detail.get(i).copied().unwrap_or(0.0))).fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        if m > 0.0 { (2.0 / std::f64::consts::PI).sqrt() * s / m } else { 0.0 }
     }
 
     /// Writes `dir/baked.gltf` (+ `.bin`), `dir/lightmaps/page<N>.exr`, `.png` and

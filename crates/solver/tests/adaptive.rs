@@ -21,8 +21,9 @@ fn scene() -> Scene {
     b.scene
 }
 
+/// The density is held (`adapt_density: false`) so that texels can be compared one to one.
 fn opts(samples: u32, target: Option<f32>) -> BakeOptions {
-    BakeOptions { samples: Some(samples), target_error: target, density: Density::TexelsPerUnit(10.0), sky: Some(Vec3::splat(0.4)), bounces: Some(2), ..Default::default() }
+    BakeOptions { samples: Some(samples), target_error: target, density: Density::TexelsPerUnit(10.0), sky: Some(Vec3::splat(0.4)), bounces: Some(2), adapt_density: false, ..Default::default() }
 }
 
 /// Relative L1 of `a` against `r` over covered, valid texels (luminance), as
@@ -80,4 +81,28 @@ fn adaptive_light_maps_are_identical_for_one_and_two_threads() {
         assert_eq!(bits(&a.value), bits(&c.value));
         assert_eq!(a.samples, c.samples);
     }
+}
+
+/// A sun's shadow edge at 4 texels per metre is under-resolved: the light map misses the
+/// lighting at its own sample points by more than the target, so a target error raises the
+/// density until the resolution error falls (linear in the texel size at an edge).
+#[test]
+fn a_target_error_raises_the_density_where_a_shadow_edge_is_under_resolved() {
+    let mut b = Builder::new();
+    let m = b.material(mat(0.0, Vec3::ZERO));
+    b.floor(-2.0, 2.0, -2.0, 2.0, 0.0, m, true);
+    b.floor(-3.0, 0.0, -3.0, 3.0, 1.0, m, true);
+    let dir = Vec3::new(1.0, -1.0, 0.0).normalize();
+    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: dir, node: 0 });
+    let base = BakeOptions { samples: Some(64), density: Density::TexelsPerUnit(4.0), bounces: Some(0), ..Default::default() };
+    let coarse = run(&b.scene, &base);
+    let res0 = coarse.resolution_error();
+    let r = run(&b.scene, &BakeOptions { target_error: Some(0.01), ..base.clone() });
+    eprintln!("resolution error {res0:.4} at 4 texels/m; {:.4} at {:.2} texels/m; {:?}", r.resolution_error(), r.layout.texels_per_unit, r.warnings);
+    assert!(res0 > 0.0125, "the edge is under-resolved at 4 texels/m: {res0} (over 1.25x the target)");
+    assert!(r.layout.texels_per_unit > 4.0 * 1.25, "density raised: {}", r.layout.texels_per_unit);
+    assert!(r.resolution_error() < 0.7 * res0, "resolution error {} after, {res0} before", r.resolution_error());
+    assert!(r.warnings.iter().any(|w| w.contains("texel density raised")));
+    // Without a target the density is the one asked for.
+    assert_eq!(coarse.layout.texels_per_unit, 4.0);
 }
