@@ -88,12 +88,7 @@ fn adaptive_light_maps_are_identical_for_one_and_two_threads() {
 /// density until the resolution error falls (linear in the texel size at an edge).
 #[test]
 fn a_target_error_raises_the_density_where_a_shadow_edge_is_under_resolved() {
-    let mut b = Builder::new();
-    let m = b.material(mat(0.0, Vec3::ZERO));
-    b.floor(-2.0, 2.0, -2.0, 2.0, 0.0, m, true);
-    b.floor(-3.0, 0.0, -3.0, 3.0, 1.0, m, true);
-    let dir = Vec3::new(1.0, -1.0, 0.0).normalize();
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: dir, node: 0 });
+    let (b, _) = shadow_edge_scene();
     let base = BakeOptions { samples: Some(64), density: Density::TexelsPerUnit(4.0), bounces: Some(0), ..Default::default() };
     let coarse = run(&b.scene, &base);
     let res0 = coarse.resolution_error();

@@ -101,13 +101,7 @@ fn square_emitter_over_parallel_plane_matches_lambert_polygon_formula() {
 
 #[test]
 fn sun_shadow_boundary_lands_where_the_geometry_puts_it() {
-    let mut b = Builder::new();
-    let m = b.material(mat(0.0, Vec3::ZERO));
-    b.floor(-2.0, 2.0, -2.0, 2.0, 0.0, m, true);
-    // An occluder covering x < 0 at height 1 (facing up; blocks from both sides).
-    b.floor(-3.0, 0.0, -3.0, 3.0, 1.0, m, true);
-    let dir = Vec3::new(1.0, -1.0, 0.0).normalize(); // light travels +x and down
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: dir, node: 0 });
+    let (b, dir) = shadow_edge_scene();
     let tpu = 16.0;
     let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(tpu), bounces: Some(0), ..Default::default() };
     let r = run(&b.scene, &opts);
@@ -269,12 +263,7 @@ fn sky_map_upper_hemisphere_gives_pi_l_and_a_bright_side_lights_the_wall_facing_
 /// light map lies between, so no miss exceeds `L^2`.
 #[test]
 fn detail_measures_a_shadow_edge_inside_texels_and_nothing_in_uniform_light() {
-    let mut b = Builder::new();
-    let m = b.material(mat(0.0, Vec3::ZERO));
-    b.floor(-2.0, 2.0, -2.0, 2.0, 0.0, m, true);
-    b.floor(-3.0, 0.0, -3.0, 3.0, 1.0, m, true);
-    let dir = Vec3::new(1.0, -1.0, 0.0).normalize();
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: dir, node: 0 });
+    let (b, dir) = shadow_edge_scene();
     let opts = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(8.0), bounces: Some(0), ..Default::default() };
     let r = run(&b.scene, &opts);
     let lit = 3.0 * dir.dot(Vec3::NEG_Y) / std::f32::consts::PI;

@@ -74,6 +74,20 @@ impl Builder {
     }
 }
 
+/// A black floor over [-2, 2]^2 at y = 0 under a sun travelling +x and down at 45 degrees
+/// (irradiance 3), and a black occluder covering x < 0 at height 1 (facing up; it blocks from
+/// both sides): the floor's shadow edge is the line x = 1. Returns the scene and the sun's
+/// direction.
+pub fn shadow_edge_scene() -> (Builder, Vec3) {
+    let mut b = Builder::new();
+    let m = b.material(mat(0.0, Vec3::ZERO));
+    b.floor(-2.0, 2.0, -2.0, 2.0, 0.0, m, true);
+    b.floor(-3.0, 0.0, -3.0, 3.0, 1.0, m, true);
+    let dir = Vec3::new(1.0, -1.0, 0.0).normalize();
+    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: dir, node: 0 });
+    (b, dir)
+}
+
 pub fn run(scene: &Scene, opts: &BakeOptions) -> BakeResult {
     let hooks = Hooks { progress: &|_| {}, cancel: no_cancel() };
     bake(scene, opts, &hooks).expect("bake")
