@@ -56,7 +56,7 @@ const MITSUBA_SCRIPT: &str = "import sys, mitsuba as mi\nmi.set_variant('scalar_
 /// not. Each term is then `E|N(0, s^2) - d|`, the folded normal's mean, and the expectation is
 /// unbiased whatever the reference's noise looks like.
 fn expected_rel_l1(img: &[glam::Vec3], reference: &[glam::Vec3], bake: &[f32], ref_draw: &[glam::Vec3]) -> f64 {
-    let lum = |v: glam::Vec3| 0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z;
+    let lum = lightbake_solver::integrator::luminance;
     let (mut num, mut den) = (0.0f64, 0.0f64);
     for i in 0..img.len() {
         let l = lum(img[i]);
@@ -75,15 +75,9 @@ fn folded_normal_mean(s: f64, d: f64) -> f64 {
     if s <= 0.0 {
         return d;
     }
-    s * (2.0 / std::f64::consts::PI).sqrt() * (-d * d / (2.0 * s * s)).exp() + d * erf(d / (s * std::f64::consts::SQRT_2))
+    s * (2.0 / std::f64::consts::PI).sqrt() * (-d * d / (2.0 * s * s)).exp() + d * libm::erf(d / (s * std::f64::consts::SQRT_2))
 }
 
-/// The error function for x >= 0 (Abramowitz and Stegun 7.1.26, absolute error below 1.5e-7).
-fn erf(x: f64) -> f64 {
-    let t = 1.0 / (1.0 + 0.327_591_1 * x);
-    let y = 1.0 - (((((1.061_405_429 * t - 1.453_152_027) * t) + 1.421_413_741) * t - 0.284_496_736) * t + 0.254_829_592) * t * (-x * x).exp();
-    y.clamp(0.0, 1.0)
-}
 
 /// Time a fixed-sample bake would take for a light-map error `e`, by log-log interpolation
 /// between the fixed rows bracketing it (error against time), or `None` outside their range.

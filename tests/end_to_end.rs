@@ -2,20 +2,12 @@
 //! bundled scene; both solvers agree on the Cornell box.
 
 use std::path::PathBuf;
-use std::process::Command;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn lightbake(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_lightbake")).args(args).output().expect("run lightbake")
-}
+mod common;
+use common::{lightbake, root};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lb-e2e-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::tmp("e2e", name)
 }
 
 #[test]

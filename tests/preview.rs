@@ -5,18 +5,11 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn lightbake(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_lightbake")).args(args).output().expect("run lightbake")
-}
+mod common;
+use common::{lightbake, root};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lb-preview-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::tmp("preview", name)
 }
 
 fn skip_gpu() -> bool {

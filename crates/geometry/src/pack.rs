@@ -153,20 +153,21 @@ impl Bitmap {
     }
 }
 
+/// Word `i` of the bitset `v` shifted down by `ws` words and `bs` bits (bit j moves to j - k).
+fn shifted_word(v: &[u64], i: usize, ws: usize, bs: u32) -> u64 {
+    let j = i + ws;
+    let mut x = v.get(j).map_or(0, |w| w >> bs);
+    if bs > 0 && j + 1 < v.len() {
+        x |= v[j + 1] << (64 - bs);
+    }
+    x
+}
+
 /// `out |= src >> k` over a bitset of `n` words (bit i of src moves to bit i - k).
 fn or_shifted(out: &mut [u64], src: &[u64], k: u32) {
     let (ws, bs) = ((k / 64) as usize, k % 64);
-    let n = src.len();
-    for i in 0..n {
-        let j = i + ws;
-        if j >= n {
-            break;
-        }
-        let mut v = src[j] >> bs;
-        if bs > 0 && j + 1 < n {
-            v |= src[j + 1] << (64 - bs);
-        }
-        out[i] |= v;
+    for (i, o) in out.iter_mut().enumerate().take(src.len().saturating_sub(ws)) {
+        *o |= shifted_word(src, i, ws, bs);
     }
 }
 
@@ -174,16 +175,8 @@ fn or_shifted(out: &mut [u64], src: &[u64], k: u32) {
 /// after, which are not yet written.
 fn or_shifted_in_place(v: &mut [u64], k: u32) {
     let (ws, bs) = ((k / 64) as usize, k % 64);
-    let n = v.len();
-    for i in 0..n {
-        let j = i + ws;
-        if j >= n {
-            break;
-        }
-        let mut x = v[j] >> bs;
-        if bs > 0 && j + 1 < n {
-            x |= v[j + 1] << (64 - bs);
-        }
+    for i in 0..v.len().saturating_sub(ws) {
+        let x = shifted_word(v, i, ws, bs);
         v[i] |= x;
     }
 }

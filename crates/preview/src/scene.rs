@@ -3,7 +3,7 @@
 
 use crate::PreviewError;
 use glam::{Vec2, Vec3, Vec4};
-use lightbake_scene::{AlphaMode, Camera, Material, Scene, Texture};
+use lightbake_scene::{AlphaMode, Camera, Material, Scene};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -157,11 +157,6 @@ impl PreviewScene {
             world_from_camera: glam::camera::rh::view::look_at_mat4(eye, center, Vec3::Y).inverse(),
             node: 0,
         })
-    }
-
-    /// The texture a material reference names, if it exists.
-    pub fn texture(&self, r: Option<lightbake_scene::TextureRef>) -> Option<&Texture> {
-        r.and_then(|r| self.scene.textures.get(r.texture.0))
     }
 }
 

@@ -264,7 +264,7 @@ fn sums(p: &PageResult, var: impl Fn(usize) -> f32) -> (f64, f64) {
     for i in 0..p.value.len() {
         if p.covered[i] && !p.invalid[i] {
             s += (var(i) as f64).max(0.0).sqrt();
-            m += (0.2126 * p.value[i].x + 0.7152 * p.value[i].y + 0.0722 * p.value[i].z) as f64;
+            m += crate::integrator::luminance(p.value[i]) as f64;
         }
     }
     (s, m)

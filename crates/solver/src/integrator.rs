@@ -138,7 +138,7 @@ pub struct Hooks<'a> {
 }
 
 /// Rec. 709 luminance of linear RGB.
-pub(crate) fn luminance(c: Vec3) -> f32 {
+pub fn luminance(c: Vec3) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
 
@@ -596,15 +596,26 @@ pub fn solve_vertices(s: &BakeScene, plan: &EffectPlan, settings: &SolveSettings
     Ok((out, counts))
 }
 
-/// Bilinear read of a dilated page at texel coordinates (texel centres at +0.5).
-pub fn bilinear(v: &[Vec3], w: u32, h: u32, uv: Vec2) -> Vec3 {
+/// The bilinear footprint at texel coordinates `uv` of a `w x h` page (texel centres at +0.5,
+/// clamped to the edge): the two columns, the two rows and the weights of the second ones.
+fn bilinear_footprint(w: u32, h: u32, uv: Vec2) -> ([u32; 2], [u32; 2], Vec2) {
     let x = (uv.x - 0.5).clamp(0.0, w as f32 - 1.0);
     let y = (uv.y - 0.5).clamp(0.0, h as f32 - 1.0);
     let (x0, y0) = (x.floor() as u32, y.floor() as u32);
-    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+    ([x0, (x0 + 1).min(w - 1)], [y0, (y0 + 1).min(h - 1)], Vec2::new(x - x0 as f32, y - y0 as f32))
+}
+
+/// Bilinear read of a dilated page at texel coordinates (texel centres at +0.5).
+pub fn bilinear(v: &[Vec3], w: u32, h: u32, uv: Vec2) -> Vec3 {
+    let ([x0, x1], [y0, y1], f) = bilinear_footprint(w, h, uv);
     let at = |x: u32, y: u32| v[(y * w + x) as usize];
-    at(x0, y0).lerp(at(x1, y0), fx).lerp(at(x0, y1).lerp(at(x1, y1), fx), fy)
+    at(x0, y0).lerp(at(x1, y0), f.x).lerp(at(x0, y1).lerp(at(x1, y1), f.x), f.y)
+}
+
+/// The four texels (indices into the page) and weights that [`bilinear`] blends at `uv`.
+pub fn bilinear_taps(w: u32, h: u32, uv: Vec2) -> [(u32, f32); 4] {
+    let ([x0, x1], [y0, y1], f) = bilinear_footprint(w, h, uv);
+    [(y0 * w + x0, (1.0 - f.x) * (1.0 - f.y)), (y0 * w + x1, f.x * (1.0 - f.y)), (y1 * w + x0, (1.0 - f.x) * f.y), (y1 * w + x1, f.x * f.y)]
 }
 
 fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResult], st: &SolveSettings, max_bounces: u32, hooks: &Hooks) -> Result<(u32, RayCounts), SolverError> {

@@ -4,10 +4,10 @@
 //! sky radiance. This is how bakes are measured against Mitsuba.
 
 use crate::bvh::BvhQuality;
-use crate::integrator::bilinear;
+use crate::integrator::{bilinear, bilinear_taps, luminance};
 use crate::output::read_exr;
 use crate::sampling::Rng;
-use crate::surface::{BakeScene, InstanceLayout};
+use crate::surface::{BakeScene, InstanceLayout, SurfacePoint};
 use crate::SolverError;
 use glam::{Vec2, Vec3};
 use lightbake_scene::{Camera, Scene};
@@ -102,53 +102,68 @@ pub fn render(lit: &LitScene, opts: &RenderOptions) -> Result<Vec<Vec3>, SolverE
     let cam = s.scene.cameras.get(opts.camera).ok_or(SolverError::NoCamera(opts.camera))?;
     let sky = opts.sky.clone().or(s.scene.sky.map(crate::sky::Sky::Constant)).unwrap_or(crate::sky::Sky::Constant(Vec3::ZERO));
     let (w, h) = (opts.width.max(1), opts.height.max(1));
+    let n = opts.spp.max(1);
     let img: Vec<Vec3> = (0..(w * h) as usize)
         .into_par_iter()
         .map(|i| {
-            let (x, y) = ((i as u32 % w) as f32, (i as u32 / w) as f32);
-            let mut rng = Rng::new(opts.seed, 0xCA3E, i as u64, 0);
             let mut sum = Vec3::ZERO;
-            let n = opts.spp.max(1);
-            // Stratified jitter over an n_x x n_y grid.
-            let nx = (n as f32).sqrt().ceil() as u32;
-            for k in 0..n {
-                let j = rng.vec2();
-                let sx = ((k % nx) as f32 + j.x) / nx as f32;
-                let sy = ((k / nx) as f32 + j.y) / n.div_ceil(nx) as f32;
-                let (o, d) = camera_ray(cam, w, h, x + sx, y + sy.min(0.9999));
-                sum += radiance(lit, o, d, &sky, &mut rng);
-            }
+            for_each_camera_sample(cam, w, h, i as u32, opts.seed, n, |o, d, rng| sum += radiance(lit, o, d, &sky, rng));
             sum / n as f32
         })
         .collect();
     Ok(img)
 }
 
-fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut Rng) -> Vec3 {
-    let s = &lit.bake;
+/// Calls `f` with each of pixel `i`'s `n` camera rays (origin, unit direction) and the pixel's
+/// random stream, jittered over an `n_x x n_y` grid. [`render`] and [`render_noise`] share it,
+/// so the noise estimate follows the very samples of the render.
+fn for_each_camera_sample(cam: &Camera, w: u32, h: u32, i: u32, seed: u64, n: u32, mut f: impl FnMut(Vec3, Vec3, &mut Rng)) {
+    let (x, y) = ((i % w) as f32, (i / w) as f32);
+    let mut rng = Rng::new(seed, 0xCA3E, i as u64, 0);
+    let nx = (n as f32).sqrt().ceil() as u32;
+    for k in 0..n {
+        let j = rng.vec2();
+        let sx = ((k % nx) as f32 + j.x) / nx as f32;
+        let sy = ((k / nx) as f32 + j.y) / n.div_ceil(nx) as f32;
+        let (o, d) = camera_ray(cam, w, h, x + sx, y + sy.min(0.9999));
+        f(o, d, &mut rng);
+    }
+}
+
+/// The surface a camera ray sees (alpha-tested and blended surfaces stop it with their
+/// opacity's probability), with the hit's barycentrics of vertices 1 and 2.
+fn visible(s: &BakeScene, o: Vec3, d: Vec3, rng: &mut Rng) -> Option<(SurfacePoint, [f32; 2])> {
     let u = rng.f32();
     let hit = if s.alpha_test {
         s.bvh.closest(o, d, f32::INFINITY, |t, b1, b2| s.opacity(t, b1, b2) > u)
     } else {
         s.bvh.closest(o, d, f32::INFINITY, |_, _, _| true)
-    };
-    let Some(h) = hit else { return sky.radiance(d) };
-    let t = h.triangle;
-    let sp = s.point(t, h.uv[0], h.uv[1], d);
+    }?;
+    Some((s.point(hit.triangle, hit.uv[0], hit.uv[1], d), hit.uv))
+}
+
+/// Light-map page and texel coordinates of a point of triangle `t` at barycentrics `b`.
+fn lightmap_uv(s: &BakeScene, t: u32, b: [f32; 2]) -> Option<(u32, Vec2)> {
+    let (page, uv) = s.tris[t as usize].lm?;
+    Some((page, uv[0] * (1.0 - b[0] - b[1]) + uv[1] * b[0] + uv[2] * b[1]))
+}
+
+fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut Rng) -> Vec3 {
+    let s = &lit.bake;
+    let Some((sp, hb)) = visible(s, o, d, rng) else { return sky.radiance(d) };
+    let t = sp.triangle;
     let mut l = Vec3::ZERO;
     if sp.front {
         l += s.emission(t, sp.uv0);
     }
     if s.lit_side(&sp) {
-        if let Some((page, uv)) = s.tris[t as usize].lm {
-            let b = [1.0 - h.uv[0] - h.uv[1], h.uv[0], h.uv[1]];
-            let luv = uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2];
+        if let Some((page, luv)) = lightmap_uv(s, t, hb) {
             let (pw, ph) = s.pages[page as usize];
             let lm = bilinear(&lit.pages[page as usize], pw, ph, luv);
             l += s.base_color(s.material(t), sp.uv0).truncate() * lm;
         } else if let Some(c) = lit.vertex[t as usize] {
             // Gouraud-interpolated vertex light map, multiplied like the texture one.
-            let b = [1.0 - h.uv[0] - h.uv[1], h.uv[0], h.uv[1]];
+            let b = [1.0 - hb[0] - hb[1], hb[0], hb[1]];
             l += s.base_color(s.material(t), sp.uv0).truncate() * (c[0] * b[0] + c[1] * b[1] + c[2] * b[2]);
         }
     }
@@ -173,81 +188,34 @@ pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], 
     let (w, h) = (opts.width.max(1), opts.height.max(1));
     let k = block.max(1);
     let (bw, bh) = (w / k, h / k);
-    // Padding texels copy their neighbours: give them the mean variance of their covered
-    // 3x3 neighbours, twice (two rings).
+    // Padding texels copy their neighbours: dilate the variances as the values were, two
+    // rings, taking texels with a variance as the ones to copy.
     let var: Vec<Vec<f32>> = variance
         .iter()
         .zip(&s.pages)
         .map(|(v, &(pw, ph))| {
-            let mut v = v.clone();
-            for _ in 0..2 {
-                let prev = v.clone();
-                for y in 0..ph as i64 {
-                    for x in 0..pw as i64 {
-                        let i = (y * pw as i64 + x) as usize;
-                        if prev[i] > 0.0 {
-                            continue;
-                        }
-                        let (mut sum, mut n) = (0.0f32, 0);
-                        for (dx, dy) in [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
-                            let (xx, yy) = (x + dx, y + dy);
-                            if xx >= 0 && yy >= 0 && xx < pw as i64 && yy < ph as i64 {
-                                let j = (yy * pw as i64 + xx) as usize;
-                                if prev[j] > 0.0 {
-                                    sum += prev[j];
-                                    n += 1;
-                                }
-                            }
-                        }
-                        if n > 0 {
-                            v[i] = sum / n as f32;
-                        }
-                    }
-                }
-            }
-            v
+            let mut p = crate::integrator::PageResult::empty(pw, ph);
+            p.value = v.iter().map(|x| Vec3::splat(*x)).collect();
+            p.covered = v.iter().map(|x| *x > 0.0).collect();
+            crate::dilate::dilated(&p, 2).iter().map(|x| x.x).collect()
         })
         .collect();
+    let n = opts.spp.max(1);
+    let norm = 1.0 / (n * k * k) as f32;
     let out: Vec<f32> = (0..(bw * bh) as usize)
         .into_par_iter()
         .map(|b| {
             let (bx, by) = (b as u32 % bw, b as u32 / bw);
             let mut coef: HashMap<(u32, u32), f32> = HashMap::new();
             let mut detail_var = 0.0f32;
-            let n = opts.spp.max(1);
-            let nx = (n as f32).sqrt().ceil() as u32;
-            let norm = 1.0 / (n * k * k) as f32;
             for py in by * k..(by + 1) * k {
                 for px in bx * k..(bx + 1) * k {
-                    // The same pixel stream as `render`, so the same camera samples.
-                    let i = (py * w + px) as usize;
-                    let mut rng = Rng::new(opts.seed, 0xCA3E, i as u64, 0);
-                    for kk in 0..n {
-                        let j = rng.vec2();
-                        let sx = ((kk % nx) as f32 + j.x) / nx as f32;
-                        let sy = ((kk / nx) as f32 + j.y) / n.div_ceil(nx) as f32;
-                        let (o, d) = camera_ray(cam, w, h, px as f32 + sx, py as f32 + sy.min(0.9999));
-                        let u = rng.f32();
-                        let hit = if s.alpha_test { s.bvh.closest(o, d, f32::INFINITY, |t, b1, b2| s.opacity(t, b1, b2) > u) } else { s.bvh.closest(o, d, f32::INFINITY, |_, _, _| true) };
-                        let Some(hit) = hit else { continue };
-                        let t = hit.triangle;
-                        let sp = s.point(t, hit.uv[0], hit.uv[1], d);
-                        if !s.lit_side(&sp) {
-                            continue;
-                        }
-                        let Some((page, uv)) = s.tris[t as usize].lm else { continue };
-                        let bc = [1.0 - hit.uv[0] - hit.uv[1], hit.uv[0], hit.uv[1]];
-                        let luv = uv[0] * bc[0] + uv[1] * bc[1] + uv[2] * bc[2];
-                        let base = crate::integrator::luminance(s.base_color(s.material(t), sp.uv0).truncate());
+                    for_each_camera_sample(cam, w, h, py * w + px, opts.seed, n, |o, d, rng| {
+                        let Some((sp, hb)) = visible(s, o, d, rng) else { return };
+                        let Some((page, luv)) = lightmap_uv(s, sp.triangle, hb).filter(|_| s.lit_side(&sp)) else { return };
+                        let base = luminance(s.base_color(s.material(sp.triangle), sp.uv0).truncate());
                         let (pw, ph) = s.pages[page as usize];
-                        // The bilinear footprint of `integrator::bilinear`.
-                        let x = (luv.x - 0.5).clamp(0.0, pw as f32 - 1.0);
-                        let y = (luv.y - 0.5).clamp(0.0, ph as f32 - 1.0);
-                        let (x0, y0) = (x.floor() as u32, y.floor() as u32);
-                        let (x1, y1) = ((x0 + 1).min(pw - 1), (y0 + 1).min(ph - 1));
-                        let (fx, fy) = (x - x0 as f32, y - y0 as f32);
-                        for (tx, ty, wgt) in [(x0, y0, (1.0 - fx) * (1.0 - fy)), (x1, y0, fx * (1.0 - fy)), (x0, y1, (1.0 - fx) * fy), (x1, y1, fx * fy)] {
-                            let t = ty * pw + tx;
+                        for (t, wgt) in bilinear_taps(pw, ph, luv) {
                             *coef.entry((page, t)).or_default() += base * wgt * norm;
                             if let Some(d) = detail.get(page as usize).and_then(|d| d.get(t as usize)) {
                                 // Mean over the pixel's samples, and pixels independent:
@@ -255,7 +223,7 @@ pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], 
                                 detail_var += base * base * wgt * d / (n as f32 * (k * k * k * k) as f32);
                             }
                         }
-                    }
+                    });
                 }
             }
             (coef.iter().map(|(&(page, t), c)| c * c * var[page as usize][t as usize]).sum::<f32>() + detail_var).sqrt()
