@@ -56,7 +56,7 @@ const MITSUBA_SCRIPT: &str = "import sys, mitsuba as mi\nmi.set_variant('scalar_
 /// not. Each term is then `E|N(0, s^2) - d|`, the folded normal's mean, and the expectation is
 /// unbiased whatever the reference's noise looks like.
 fn expected_rel_l1(img: &[glam::Vec3], reference: &[glam::Vec3], bake: &[f32], ref_draw: &[glam::Vec3]) -> f64 {
-    let lum = lightbake_solver::integrator::luminance;
+    let lum = lightbake_solver::page::luminance;
     let (mut num, mut den) = (0.0f64, 0.0f64);
     for i in 0..img.len() {
         let l = lum(img[i]);

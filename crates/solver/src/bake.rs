@@ -2,7 +2,8 @@
 //! output files (`baked.gltf`, `lightmaps/*.exr`, PNG previews, `report.json`).
 
 use crate::bvh::BvhQuality;
-use crate::integrator::{solve, Hooks, PageResult, RayCounts, SolveSettings, Solver};
+use crate::integrator::{solve, Hooks, RayCounts, SolveSettings, Solver};
+use crate::page::PageResult;
 use crate::output::{write_exr, write_mask_png, write_png, ToneMap};
 use crate::plan::{derive, EffectPlan};
 use crate::surface::{BakeScene, InstanceLayout};
@@ -264,7 +265,7 @@ fn sums(p: &PageResult, var: impl Fn(usize) -> f32) -> (f64, f64) {
     for i in 0..p.value.len() {
         if p.covered[i] && !p.invalid[i] {
             s += (var(i) as f64).max(0.0).sqrt();
-            m += crate::integrator::luminance(p.value[i]) as f64;
+            m += crate::page::luminance(p.value[i]) as f64;
         }
     }
     (s, m)
@@ -347,7 +348,7 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
         if opts.page_shard.is_some() {
             return Err(SolverError::Unsupported("deduplication needs every page: it cannot run on a page shard".into()));
         }
-        let stats = crate::palette::dedup(scene, &mut result, &unwrap_options(opts), tol)?;
+        let stats = crate::palette::dedup(scene, &mut result.layout, &mut result.pages, &unwrap_options(opts), tol)?;
         result.dedup = Some(stats);
     }
     Ok(result)
@@ -418,7 +419,7 @@ impl BakeResult {
     /// The light maps' resolution error over all pages: `sqrt(2/pi) sum sqrt(detail_i) /
     /// sum mu_i` over valid texels, the relative L1 by which the light maps, read back
     /// bilinearly, miss the lighting at their own sample points (see
-    /// [`crate::integrator::PageResult::detail`]).
+    /// [`crate::page::PageResult::detail`]).
     pub fn resolution_error(&self) -> f64 {
         let (s, m) = self.pages.iter().map(|p| sums(p, |i| p.detail.get(i).copied().unwrap_or(0.0))).fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
         if m > 0.0 { (2.0 / std::f64::consts::PI).sqrt() * s / m } else { 0.0 }

@@ -12,6 +12,7 @@ pub mod dilate;
 pub mod direct;
 pub mod integrator;
 pub mod output;
+pub mod page;
 pub mod palette;
 pub mod plan;
 pub mod render;

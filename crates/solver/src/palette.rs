@@ -14,8 +14,7 @@
 //! Supported: instances of the same mesh. Not supported: matching blocks of different meshes,
 //! or parts (charts) of instances.
 
-use crate::bake::BakeResult;
-use crate::integrator::{bilinear, PageResult};
+use crate::page::{bilinear, PageResult};
 use crate::SolverError;
 use glam::{UVec2, Vec2, Vec3};
 use lightbake_geometry::unwrap::{unwrap, InstanceInput, InstanceUv, MeshInput, UnwrapOptions, Unwrapped};
@@ -116,13 +115,13 @@ fn sample(iu: &InstanceUv, page: &PageResult, pts: &[(usize, [f32; 3])]) -> Vec<
 }
 
 /// Deduplicates a bake's light maps in place; returns the statistics.
-pub fn dedup(scene: &Scene, r: &mut BakeResult, unwrap_opts: &UnwrapOptions, tol: f32) -> Result<DedupStats, SolverError> {
-    let n = r.layout.instances.len();
-    let texels_before: usize = r.pages.iter().map(|p| p.covered.iter().filter(|c| **c).count()).sum();
-    let bytes_before: u64 = r.pages.iter().map(|p| p.width as u64 * p.height as u64 * 12).sum();
-    let lattices: Vec<Vec<(usize, [f32; 3])>> = r.layout.instances.iter().map(lattice).collect();
-    let values: Vec<Vec<Vec3>> = (0..n).map(|i| sample(&r.layout.instances[i], &r.pages[r.layout.instances[i].page], &lattices[i])).collect();
-    let stds: Vec<Vec<f32>> = (0..n).map(|i| sample_std(&r.layout.instances[i], &r.pages[r.layout.instances[i].page], &lattices[i])).collect();
+pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResult>, unwrap_opts: &UnwrapOptions, tol: f32) -> Result<DedupStats, SolverError> {
+    let n = layout.instances.len();
+    let texels_before: usize = old_pages.iter().map(|p| p.covered.iter().filter(|c| **c).count()).sum();
+    let bytes_before: u64 = old_pages.iter().map(|p| p.width as u64 * p.height as u64 * 12).sum();
+    let lattices: Vec<Vec<(usize, [f32; 3])>> = layout.instances.iter().map(lattice).collect();
+    let values: Vec<Vec<Vec3>> = (0..n).map(|i| sample(&layout.instances[i], &old_pages[layout.instances[i].page], &lattices[i])).collect();
+    let stds: Vec<Vec<f32>> = (0..n).map(|i| sample_std(&layout.instances[i], &old_pages[layout.instances[i].page], &lattices[i])).collect();
     let all: Vec<f32> = values.iter().flatten().map(|v| v.max_element()).collect();
     let floor = 0.01 * all.iter().sum::<f32>() / all.len().max(1) as f32;
     // Role of each instance.
@@ -189,7 +188,7 @@ pub fn dedup(scene: &Scene, r: &mut BakeResult, unwrap_opts: &UnwrapOptions, tol
         })
         .collect();
     let mut uo = *unwrap_opts;
-    uo.density = lightbake_geometry::unwrap::Density::TexelsPerUnit(r.layout.texels_per_unit);
+    uo.density = lightbake_geometry::unwrap::Density::TexelsPerUnit(layout.texels_per_unit);
     let new_layout = if insts.is_empty() { None } else { Some(unwrap(&meshes, &insts, &uo)?) };
     let mut pages: Vec<PageResult> = new_layout
         .as_ref()
@@ -205,8 +204,8 @@ pub fn dedup(scene: &Scene, r: &mut BakeResult, unwrap_opts: &UnwrapOptions, tol
     if let Some(u) = &new_layout {
         for (k, &i) in kept.iter().enumerate() {
             let niu = &u.instances[k];
-            let oiu = &r.layout.instances[i];
-            let old_page = &r.pages[oiu.page];
+            let oiu = &layout.instances[i];
+            let old_page = &old_pages[oiu.page];
             // Resample: every new texel a triangle touches reads the old map at the same
             // barycentric point (the texel centre, clamped into the triangle).
             for (t, c) in niu.indices.chunks_exact(3).enumerate() {
@@ -254,7 +253,7 @@ pub fn dedup(scene: &Scene, r: &mut BakeResult, unwrap_opts: &UnwrapOptions, tol
                     page.covered[(y * w + x) as usize] = true;
                 }
             }
-            let mut iu = r.layout.instances[i].clone();
+            let mut iu = layout.instances[i].clone();
             let centre = Vec2::new(cx as f32 + 2.0, cy as f32 + 2.0);
             iu.page = pi;
             iu.uv_texels = vec![centre; iu.uv_texels.len()];
@@ -275,7 +274,7 @@ pub fn dedup(scene: &Scene, r: &mut BakeResult, unwrap_opts: &UnwrapOptions, tol
             max_error = max_error.max(error(&v, &values[i], floor));
         }
     }
-    let new_instances: Vec<InstanceUv> = (0..n).map(|i| new_uv[i].clone().unwrap_or_else(|| r.layout.instances[i].clone())).collect();
+    let new_instances: Vec<InstanceUv> = (0..n).map(|i| new_uv[i].clone().unwrap_or_else(|| layout.instances[i].clone())).collect();
     let texels_after: usize = pages.iter().map(|p| p.covered.iter().filter(|c| **c).count()).sum();
     let bytes_after: u64 = pages.iter().map(|p| p.width as u64 * p.height as u64 * 12).sum();
     let stats = DedupStats {
@@ -288,13 +287,13 @@ pub fn dedup(scene: &Scene, r: &mut BakeResult, unwrap_opts: &UnwrapOptions, tol
         bytes_after,
         max_error,
     };
-    r.layout = Unwrapped {
+    *layout = Unwrapped {
         pages: pages.iter().map(|p| UVec2::new(p.width, p.height)).collect(),
         instances: new_instances,
         chart_count: new_layout.as_ref().map_or(0, |u| u.chart_count),
-        ..r.layout.clone()
+        ..layout.clone()
     };
-    r.pages = pages;
+    *old_pages = pages;
     Ok(stats)
 }
 

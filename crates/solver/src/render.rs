@@ -4,7 +4,7 @@
 //! sky radiance. This is how bakes are measured against Mitsuba.
 
 use crate::bvh::BvhQuality;
-use crate::integrator::{bilinear, bilinear_taps, luminance};
+use crate::page::{bilinear, bilinear_taps, luminance};
 use crate::output::read_exr;
 use crate::sampling::Rng;
 use crate::surface::{BakeScene, InstanceLayout, SurfacePoint};
@@ -179,7 +179,7 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut R
 /// filled by dilation) take their covered neighbours' mean, since they copy those values.
 ///
 /// Resolution: `detail[page][texel]` is the variance of the lighting inside each texel (see
-/// [`crate::integrator::PageResult::detail`]), which the texel's one value cannot follow; a
+/// [`crate::page::PageResult::detail`]), which the texel's one value cannot follow; a
 /// sample sees it in full (no averaging inside a pixel, which is usually smaller than a
 /// texel), and pixels are taken as independent. Rows of blocks, top first.
 pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], opts: &RenderOptions, block: u32) -> Result<Vec<f32>, SolverError> {
@@ -194,7 +194,7 @@ pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], 
         .iter()
         .zip(&s.pages)
         .map(|(v, &(pw, ph))| {
-            let mut p = crate::integrator::PageResult::empty(pw, ph);
+            let mut p = crate::page::PageResult::empty(pw, ph);
             p.value = v.iter().map(|x| Vec3::splat(*x)).collect();
             p.covered = v.iter().map(|x| *x > 0.0).collect();
             crate::dilate::dilated(&p, 2).iter().map(|x| x.x).collect()

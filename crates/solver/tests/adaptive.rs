@@ -29,7 +29,7 @@ fn opts(samples: u32, target: Option<f32>) -> BakeOptions {
 /// Relative L1 of `a` against `r` over covered, valid texels (luminance), as
 /// `page_noise` predicts it.
 fn rel_l1(a: &BakeResult, r: &BakeResult) -> f64 {
-    let lum = |v: Vec3| lightbake_solver::integrator::luminance(v) as f64;
+    let lum = |v: Vec3| lightbake_solver::page::luminance(v) as f64;
     let (mut num, mut den) = (0.0, 0.0);
     for (pa, pr) in a.pages.iter().zip(&r.pages) {
         for i in 0..pa.value.len() {

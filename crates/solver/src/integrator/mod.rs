@@ -1,0 +1,254 @@
+//! The two global-illumination solvers over the same texels and BVH.
+//!
+//! A texel stores `E / pi` (irradiance over pi), so that a diffuse surface's outgoing radiance
+//! is `albedo x texel + emission`. Per sample, with a cosine-distributed hemisphere direction
+//! (pdf `cos / pi`), the estimate of `E / pi` is `D / pi + L_in(w)`, where D is the direct
+//! irradiance from next-event estimation.
+//!
+//! - [`Solver::Path`]: unbiased path tracing per texel sample: next-event estimation to every
+//!   light at every vertex, emitters hit by hemisphere rays weighted by the power heuristic
+//!   against light sampling, Russian roulette after the third bounce.
+//! - [`Solver::Radiosity`]: gathering. Pass 0 is direct light (the path tracer with no
+//!   bounces); bounce k casts cosine rays from every texel and reads, at each hit, bounce k-1's
+//!   light map (bilinear, at the hit's light-map UV) times the albedo there. It stops when a
+//!   bounce carries less than `tolerance` of the direct energy. Cheap per bounce, but biased by
+//!   the light-map resolution (a texel's value is smeared over its footprint, and light leaks
+//!   through bilinear reads at chart borders are held off only by dilation).
+
+
+mod radiosity;
+mod texel;
+mod vertex;
+
+pub use texel::ADAPTIVE_PILOT;
+pub use vertex::solve_vertices;
+
+use crate::direct::{emissive, power_heuristic, punctual, EmitterTable};
+use crate::page::PageResult;
+use crate::plan::EffectPlan;
+use crate::sampling::{cosine_hemisphere, Rng};
+use crate::surface::{BakeScene, SurfacePoint};
+use crate::texels::PageTexels;
+use crate::SolverError;
+use glam::Vec3;
+use std::sync::atomic::AtomicBool;
+
+/// Which global-illumination solver runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Solver {
+    /// Unbiased path tracing per texel (default).
+    #[default]
+    Path,
+    /// Light-map gathering radiosity.
+    Radiosity,
+}
+
+/// Sampling settings of one solve.
+#[derive(Clone, Debug)]
+pub struct SolveSettings {
+    /// Samples per texel (per bounce for radiosity).
+    pub samples: u32,
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// The solver.
+    pub solver: Solver,
+    /// Radiosity: stop when a bounce's energy falls below this fraction of the direct energy.
+    pub tolerance: f32,
+    /// The sky, if any (used only where the plan found it visible).
+    pub sky: Option<crate::sky::Sky>,
+    /// Page shard `(I, N)`: solve only the pages `p` with `p % N == I` (the others stay empty),
+    /// so N processes can share one huge scene. Path solver only.
+    pub page_shard: Option<(usize, usize)>,
+    /// Adaptive sampling: the target relative L1 error of each page's texels (the predicted
+    /// error `sqrt(2/pi) sum sigma_i / sum mu_i` of [`crate::bake::BakeResult::page_noise`]).
+    /// Every texel takes a pilot of [`ADAPTIVE_PILOT`] samples; then each takes the count that
+    /// meets the page's target with the fewest samples in all (proportional to its noise to
+    /// the 2/3), up to `samples`, the cap.
+    pub target_error: Option<f32>,
+}
+
+
+/// Rays traced, per effect.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct RayCounts {
+    /// Shadow rays to punctual and directional lights.
+    pub shadow_punctual: u64,
+    /// Shadow rays to emissive triangles.
+    pub shadow_emissive: u64,
+    /// Hemisphere rays from texels (sky, emitters, first bounce).
+    pub hemisphere: u64,
+    /// Bounce rays of path tracing beyond the first hit.
+    pub path_bounce: u64,
+    /// Radiosity gather rays.
+    pub gather: u64,
+}
+
+impl RayCounts {
+    /// The sum of two counts.
+    pub fn add(mut self, o: RayCounts) -> RayCounts {
+        self.shadow_punctual += o.shadow_punctual;
+        self.shadow_emissive += o.shadow_emissive;
+        self.hemisphere += o.hemisphere;
+        self.path_bounce += o.path_bounce;
+        self.gather += o.gather;
+        self
+    }
+    /// All rays.
+    pub fn total(&self) -> u64 {
+        self.shadow_punctual + self.shadow_emissive + self.hemisphere + self.path_bounce + self.gather
+    }
+}
+
+
+/// Progress and cancellation hooks.
+pub struct Hooks<'a> {
+    /// Called with the number of texel rows finished.
+    pub progress: &'a (dyn Fn(u64) + Sync),
+    /// Set to stop early with [`SolverError::Interrupted`].
+    pub cancel: &'a AtomicBool,
+}
+
+
+/// Estimated variance of a mean of `n` samples, from the sum of their squared luminances and
+/// the mean luminance (the unbiased sample variance divided by `n`).
+pub(crate) fn variance_of_mean(sum_sq: f64, mean: f64, n: u32) -> f32 {
+    if n > 1 {
+        ((sum_sq / n as f64 - mean * mean).max(0.0) / (n as f64 - 1.0)) as f32
+    } else {
+        0.0
+    }
+}
+
+pub(crate) struct Ctx<'a, 'b> {
+    s: &'a BakeScene<'b>,
+    plan: &'a EffectPlan,
+    emitters: &'a EmitterTable,
+    sky: Option<&'a crate::sky::Sky>,
+}
+
+impl Ctx<'_, '_> {
+    /// Direct irradiance at a point (all lights, one emitter sample).
+    pub(crate) fn direct(&self, sp: &SurfacePoint, rng: &mut Rng, mis: bool, c: &mut RayCounts) -> Vec3 {
+        let mut e = Vec3::ZERO;
+        for l in &self.s.scene.lights {
+            e += punctual(self.s, l, sp, rng, &mut c.shadow_punctual);
+        }
+        if self.plan.emissive_triangles > 0 {
+            // Without hemisphere rays the light sample carries all the weight (no MIS).
+            e += emissive(self.s, self.emitters, sp, rng, &mut c.shadow_emissive, mis);
+        }
+        e
+    }
+
+    pub(crate) fn trace(&self, org: Vec3, dir: Vec3, rng: &mut Rng) -> Option<crate::bvh::Hit> {
+        if self.s.alpha_test {
+            let u = rng.f32();
+            self.s.bvh.closest(org, dir, f32::INFINITY, |t, b1, b2| self.s.opacity(t, b1, b2) > u)
+        } else {
+            self.s.bvh.closest(org, dir, f32::INFINITY, |_, _, _| true)
+        }
+    }
+
+    pub(crate) fn sky(&self, dir: Vec3) -> Vec3 {
+        match self.sky {
+            Some(k) if self.plan.sky_visible => k.radiance(dir),
+            _ => Vec3::ZERO,
+        }
+    }
+
+    /// One sample of `E / pi` at `sp` with up to `bounces` bounces; returns the estimate and
+    /// whether the first hemisphere ray hit a back face that does not reflect.
+    pub(crate) fn path(&self, sp: &SurfacePoint, bounces: u32, rng: &mut Rng, c: &mut RayCounts) -> (Vec3, bool) {
+        let pi = std::f32::consts::PI;
+        let hemi = self.plan.hemisphere_rays(bounces);
+        let mut value = self.direct(sp, rng, hemi, c) / pi;
+        if !hemi {
+            return (value, false);
+        }
+        let mut beta = Vec3::ONE;
+        let mut cur = *sp;
+        let mut backface = false;
+        for depth in 0..=bounces {
+            let dir = cosine_hemisphere(cur.ns, rng.vec2());
+            let cos = cur.ns.dot(dir);
+            if cur.ng.dot(dir) <= 0.0 || cos <= 0.0 {
+                break;
+            }
+            if depth == 0 { c.hemisphere += 1 } else { c.path_bounce += 1 }
+            let Some(h) = self.trace(self.s.offset(cur.p, cur.ng), dir, rng) else {
+                value += beta * self.sky(dir);
+                break;
+            };
+            let hp = self.s.point(h.triangle, h.uv[0], h.uv[1], dir);
+            let reflects = self.s.lit_side(&hp);
+            if depth == 0 && !reflects {
+                backface = true;
+            }
+            if hp.front && self.plan.emissive_triangles > 0 {
+                let le = self.s.emission(h.triangle, hp.uv0);
+                if le != Vec3::ZERO {
+                    let pdf_light = self.emitters.pdf_solid_angle(self.s, h.triangle, cur.p, hp.p, self.s.tris[h.triangle as usize].ng);
+                    value += beta * le * power_heuristic(cos / pi, pdf_light);
+                }
+            }
+            if depth == bounces || !reflects {
+                break;
+            }
+            beta *= self.s.albedo(h.triangle, hp.uv0);
+            value += beta * self.direct(&hp, rng, true, c) / pi;
+            cur = hp;
+            // Russian roulette as in pbrt-v4: once the throughput is below 1, survive with
+            // probability equal to it and renormalise, so survivors never gain weight (with
+            // albedos near 1 a fixed cap on the survival probability would let weights grow).
+            let m = beta.max_element();
+            if depth >= 2 && m < 1.0 {
+                if rng.f32() >= m {
+                    break;
+                }
+                beta /= m;
+            }
+        }
+        (value, backface)
+    }
+}
+
+/// Solves every page. `bounces` is the number of diffuse bounces after direct light.
+pub fn solve(
+    s: &BakeScene,
+    plan: &EffectPlan,
+    texels: &[PageTexels],
+    settings: &SolveSettings,
+    bounces: u32,
+    hooks: &Hooks,
+) -> Result<(Vec<PageResult>, RayCounts, u32), SolverError> {
+    let emitters = EmitterTable::new(s);
+    let ctx = Ctx { s, plan, emitters: &emitters, sky: settings.sky.as_ref() };
+    let path_bounces = match settings.solver {
+        Solver::Path => bounces,
+        Solver::Radiosity => 0,
+    };
+    if settings.page_shard.is_some() && settings.solver == Solver::Radiosity && bounces > 0 {
+        return Err(SolverError::Unsupported("page shards need the path solver: radiosity bounces gather from every page".into()));
+    }
+    let mut counts = RayCounts::default();
+    let mut pages = Vec::new();
+    for (pi, page) in texels.iter().enumerate() {
+        if let Some((i, n)) = settings.page_shard {
+            if pi % n != i {
+                pages.push(PageResult::empty(page.width, page.height));
+                continue;
+            }
+        }
+        let (r, c) = texel::solve_page(&ctx, page, pi as u64, settings, path_bounces, hooks)?;
+        counts = counts.add(c);
+        pages.push(r);
+    }
+    let mut done_bounces = path_bounces;
+    if settings.solver == Solver::Radiosity && bounces > 0 {
+        let (b, c) = radiosity::radiosity(&ctx, texels, &mut pages, settings, bounces, hooks)?;
+        counts = counts.add(c);
+        done_bounces = b;
+    }
+    Ok((pages, counts, done_bounces))
+}

@@ -1,0 +1,284 @@
+//! Texture light maps by path tracing, texel by texel: each texel's running estimate, the
+//! adaptive allocation of samples under a target error, and the per-texel `detail` (the
+//! resolution error) read back from the finished page.
+
+use super::{variance_of_mean, Ctx, Hooks, RayCounts, SolveSettings};
+use crate::page::{bilinear, luminance, PageResult};
+use crate::sampling::Rng;
+use crate::texels::PageTexels;
+use crate::SolverError;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::sync::atomic::Ordering;
+
+
+/// Pilot samples per texel under a target error, from which the allocation is made.
+pub const ADAPTIVE_PILOT: u32 = 16;
+/// Allocation rounds after the pilot, each from all samples so far.
+const ADAPTIVE_ROUNDS: u32 = 3;
+
+
+/// One texel's running estimate: per sample point, the sum, the sum of squared luminances,
+/// the count and the back-face hits; its random stream; samples taken.
+struct TexelState {
+    acc: Vec<(Vec3, f64, u32, u32)>,
+    rng: Rng,
+    taken: u32,
+}
+
+impl TexelState {
+    /// Mean, variance of the mean (luminance) and whether every sample point is invalid.
+    /// Sample points with most hemisphere rays on back faces are inside geometry: they are
+    /// left out unless every point is.
+    fn summary(&self) -> (Vec3, f32, bool) {
+        let acc = &self.acc;
+        let valid: Vec<bool> = acc.iter().map(|a| a.2 == 0 || (a.3 as f32) <= 0.5 * a.2 as f32).collect();
+        let any_valid = valid.iter().zip(acc).any(|(v, a)| *v && a.2 > 0);
+        let (mut sum, mut sq, mut cnt) = (Vec3::ZERO, 0.0f64, 0u32);
+        for (a, v) in acc.iter().zip(&valid) {
+            if *v || !any_valid {
+                sum += a.0;
+                sq += a.1;
+                cnt += a.2;
+            }
+        }
+        let mean = sum / cnt.max(1) as f32;
+        let m = luminance(mean) as f64;
+        (mean, variance_of_mean(sq, m, cnt), !any_valid)
+    }
+
+    /// Per valid sample point (point index, luminance of its mean, variance of that mean).
+    fn point_means(&self) -> Vec<(usize, f64, f64)> {
+        self.acc
+            .iter()
+            .enumerate()
+            .filter(|(_, a)| a.2 > 1 && (a.3 as f32) <= 0.5 * a.2 as f32)
+            .map(|(j, a)| {
+                let m = luminance(a.0 / a.2 as f32) as f64;
+                (j, m, variance_of_mean(a.1, m, a.2) as f64)
+            })
+            .collect()
+    }
+
+    /// Takes samples until `n` are taken, cycling over the texel's sample points.
+    fn take(&mut self, ctx: &Ctx, samples: &[crate::texels::TexelSample], bounces: u32, n: u32, counts: &mut RayCounts) {
+        while self.taken < n {
+            let j = self.taken as usize % samples.len();
+            let smp = samples[j];
+            let ng = ctx.s.tris[smp.triangle as usize].ng;
+            let sp = ctx.s.point(smp.triangle, smp.b[0], smp.b[1], -ng);
+            let (v, back) = ctx.path(&sp, bounces, &mut self.rng, counts);
+            let v = if v.is_finite() { v } else { Vec3::ZERO };
+            let a = &mut self.acc[j];
+            a.0 += v;
+            a.1 += (luminance(v) as f64).powi(2);
+            a.2 += 1;
+            a.3 += back as u32;
+            self.taken += 1;
+        }
+    }
+}
+
+/// Per-texel sample counts that meet a page's target relative L1 error with the fewest
+/// samples. With per-sample standard deviations `s_i`, a texel taking `n_i` samples has
+/// standard error `s_i / sqrt(n_i)`; the page's predicted relative L1,
+/// `sqrt(2/pi) sum_i s_i / sqrt(n_i) / sum_i mu_i`, is smallest for a given total when
+/// `n_i` is proportional to `s_i^(2/3)` (a Lagrange multiplier; Hölder's inequality shows it
+/// never needs more samples than a uniform count does), and the constant follows from the
+/// target. `s_i` is the pilot's estimate, raised to its 3x3 neighbourhood mean so that a texel
+/// whose few pilot samples happened to agree is not starved. Returns `None` for a black page.
+fn adaptive_counts(width: usize, s: &[f64], mu: &[f64], valid: &[bool], target: f64) -> Option<Vec<f64>> {
+    let n = s.len();
+    let height = n / width.max(1);
+    let mut s_eff = vec![0.0; n];
+    for y in 0..height {
+        for x in 0..width {
+            let i = y * width + x;
+            if !valid[i] {
+                continue;
+            }
+            let (mut sum, mut cnt) = (0.0, 0usize);
+            for yy in y.saturating_sub(1)..(y + 2).min(height) {
+                for xx in x.saturating_sub(1)..(x + 2).min(width) {
+                    let j = yy * width + xx;
+                    if valid[j] {
+                        sum += s[j];
+                        cnt += 1;
+                    }
+                }
+            }
+            s_eff[i] = s[i].max(sum / cnt.max(1) as f64);
+        }
+    }
+    // With n_i = k s_eff_i^(2/3), the predicted error (from the texels' own noise s_i) is
+    // sqrt(2/pi) sum s_i s_eff_i^(-1/3) / (sqrt(k) sum mu_i): solve for k. Sequential sums in
+    // texel order: the same result whatever the thread count.
+    let (mut sum, mut m) = (0.0f64, 0.0f64);
+    for i in 0..n {
+        if valid[i] {
+            if s_eff[i] > 0.0 {
+                sum += s[i] / s_eff[i].cbrt();
+            }
+            m += mu[i];
+        }
+    }
+    if !(m > 0.0) || !(target > 0.0) {
+        return None;
+    }
+    let sqrt_k = (2.0 / std::f64::consts::PI).sqrt() * sum / (target * m);
+    let k = sqrt_k * sqrt_k;
+    Some(s_eff.iter().map(|se| k * se.powf(2.0 / 3.0)).collect())
+}
+
+pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings, bounces: u32, hooks: &Hooks) -> Result<(PageResult, RayCounts), SolverError> {
+    let w = page.width as usize;
+    let n = w * page.height as usize;
+    let cap = st.samples.max(1);
+    // Pass 1: every texel takes the pilot (or, without a target, all its samples).
+    let first = match st.target_error {
+        Some(_) => ADAPTIVE_PILOT.min(cap),
+        None => cap,
+    };
+    // Progress is one unit per row: reported in the only pass without a target, in the
+    // second (longer) pass with one.
+    let run_rows = |states: &mut [Option<TexelState>], want: &(dyn Fn(usize) -> u32 + Sync), report: bool| -> RayCounts {
+        states
+            .par_chunks_mut(w)
+            .enumerate()
+            .map(|(y, row)| {
+                let mut counts = RayCounts::default();
+                if hooks.cancel.load(Ordering::Relaxed) {
+                    return counts;
+                }
+                for (x, st) in row.iter_mut().enumerate() {
+                    let i = y * w + x;
+                    if let Some(t) = st {
+                        t.take(ctx, page.texel(i), bounces, want(i), &mut counts);
+                    }
+                }
+                if report {
+                    (hooks.progress)(1);
+                }
+                counts
+            })
+            .reduce(RayCounts::default, |a, b| a.add(b))
+    };
+    let mut states: Vec<Option<TexelState>> = (0..n)
+        .map(|i| {
+            let k = page.texel(i).len();
+            (k > 0).then(|| TexelState { acc: vec![(Vec3::ZERO, 0.0, 0, 0); k], rng: Rng::new(st.seed, page_index, i as u64, 0), taken: 0 })
+        })
+        .collect();
+    let mut counts = run_rows(&mut states, &|_| first, st.target_error.is_none());
+    if let Some(target) = st.target_error {
+        // Then each texel continues its own stream to the count the allocation gives it. The
+        // allocation is redone from all samples so far, up to ADAPTIVE_ROUNDS times, topping up
+        // texels whose noise the pilot underestimated (counts only grow).
+        let mut reported = false;
+        for round in 0..ADAPTIVE_ROUNDS {
+            let summaries: Vec<Option<(Vec3, f32, bool)>> = states.iter().map(|t| t.as_ref().map(TexelState::summary)).collect();
+            let valid: Vec<bool> = summaries.iter().map(|s| s.is_some_and(|s| !s.2)).collect();
+            let s: Vec<f64> = states
+                .iter()
+                .zip(&summaries)
+                .map(|(t, sm)| match (t, sm) {
+                    (Some(t), Some(sm)) => (sm.1 as f64 * t.taken as f64).max(0.0).sqrt(),
+                    _ => 0.0,
+                })
+                .collect();
+            let mu: Vec<f64> = summaries.iter().map(|sm| sm.map_or(0.0, |sm| luminance(sm.0) as f64)).collect();
+            let Some(want) = adaptive_counts(w, &s, &mu, &valid, target as f64) else { break };
+            let want: Vec<u32> = want.iter().map(|n| (n.ceil().min(cap as f64) as u32).max(first)).collect();
+            let short = states.iter().zip(&want).filter(|(t, n)| t.as_ref().is_some_and(|t| t.taken < **n)).count();
+            // Stop when at most 1% of the texels still ask for more.
+            if round > 0 && short * 100 <= n {
+                break;
+            }
+            counts = counts.add(run_rows(&mut states, &|i| want[i], !reported));
+            reported = true;
+        }
+        if !reported {
+            (hooks.progress)(page.height as u64);
+        }
+    }
+    if hooks.cancel.load(Ordering::Relaxed) {
+        return Err(SolverError::Interrupted);
+    }
+    let mut r = PageResult {
+        width: page.width,
+        height: page.height,
+        value: Vec::with_capacity(n),
+        variance: Vec::with_capacity(n),
+        covered: Vec::with_capacity(n),
+        invalid: Vec::with_capacity(n),
+        samples: Vec::with_capacity(n),
+        detail: Vec::new(),
+    };
+    for t in &states {
+        let (v, var, cov, inv, k) = match t {
+            Some(t) => {
+                let (m, var, inv) = t.summary();
+                (m, var, true, inv, t.taken)
+            }
+            None => (Vec3::ZERO, 0.0, false, false, 0),
+        };
+        r.value.push(v);
+        r.variance.push(var);
+        r.covered.push(cov);
+        r.invalid.push(inv);
+        r.samples.push(k);
+    }
+    // Detail: how far the light map, read back bilinearly at each sample point as a render
+    // reads it, misses that point's own mean, beyond what noise explains. Gradients across
+    // texels are followed by the filter; what it misses is the resolution bias.
+    let lum_page: Vec<Vec3> = crate::dilate::dilated(&r, 4);
+    r.detail = states
+        .par_iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let Some(t) = t else { return 0.0 };
+            let pts = t.point_means();
+            if pts.is_empty() || r.invalid[i] {
+                return 0.0;
+            }
+            let samples = page.texel(i);
+            let (mut miss, mut noise) = (0.0f64, 0.0f64);
+            for &(j, m, v) in &pts {
+                let smp = samples[j];
+                let Some((_, uv)) = ctx.s.tris[smp.triangle as usize].lm else { return 0.0 };
+                let luv = uv[0] * (1.0 - smp.b[0] - smp.b[1]) + uv[1] * smp.b[0] + uv[2] * smp.b[1];
+                let rec = luminance(bilinear(&lum_page, page.width, page.height, luv)) as f64;
+                miss += (rec - m).powi(2);
+                // The point's own noise, and the filtered texels' (4/9 of a texel's on average).
+                noise += v + 4.0 / 9.0 * r.variance[i] as f64;
+            }
+            ((miss - noise) / pts.len() as f64).max(0.0) as f32
+        })
+        .collect();
+    Ok((r, counts))
+}
+
+#[cfg(test)]
+mod adaptive_tests {
+    use super::adaptive_counts;
+
+    #[test]
+    fn allocation_is_proportional_to_noise_to_the_two_thirds_and_meets_the_target() {
+        // Two halves of a 4 x 2 page: noise 1 on the left, 8 on the right, same mean. The
+        // neighbourhood floor lifts the left texels next to the right ones, so use texels
+        // two apart from the boundary: columns 0 and 3.
+        let (w, s) = (4usize, vec![1.0, 1.0, 8.0, 8.0, 1.0, 1.0, 8.0, 8.0]);
+        let mu = vec![1.0; 8];
+        let valid = vec![true; 8];
+        let target = 0.05;
+        let n = adaptive_counts(w, &s, &mu, &valid, target).unwrap();
+        assert!((n[3] / n[0] - 4.0).abs() < 1e-9, "8^(2/3) / 1 = 4: {n:?}");
+        // The page's predicted relative L1 at these counts, from the texels' own noise, is the
+        // target (the left texels beside the right half got more samples than their own noise
+        // asks for, having been raised to their neighbourhood mean).
+        let e: f64 = (2.0 / std::f64::consts::PI).sqrt() * s.iter().zip(&n).map(|(s, n)| s / n.sqrt()).sum::<f64>() / 8.0;
+        assert!((e - target).abs() < 1e-9, "predicted {e}, target {target}");
+        // A black page asks for nothing.
+        assert!(adaptive_counts(w, &s, &[0.0; 8], &valid, target).is_none());
+    }
+}

@@ -1,0 +1,68 @@
+//! A light-map page: the texel arrays that the integrator produces and that the denoiser,
+//! dilation, seam stitching, the palette and the output consume, and the bilinear reads that
+//! every later stage (radiosity gathering, detail, rendering) shares.
+//!
+//! A texel stores irradiance / pi (linear HDR) in `value`; the other arrays describe how far
+//! that value can be trusted.
+
+use glam::{Vec2, Vec3};
+
+/// One solved light-map page.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PageResult {
+    /// Width, texels.
+    pub width: u32,
+    /// Height, texels.
+    pub height: u32,
+    /// Irradiance / pi per texel (linear), zero where not covered.
+    pub value: Vec<Vec3>,
+    /// Estimated variance of each texel's mean (luminance), for the noise estimate.
+    pub variance: Vec<f32>,
+    /// Texels with samples.
+    pub covered: Vec<bool>,
+    /// Covered texels whose every sample point lies inside or under geometry.
+    pub invalid: Vec<bool>,
+    /// Samples taken per texel (differs between texels under adaptive sampling).
+    pub samples: Vec<u32>,
+    /// Mean squared difference between the light map read back bilinearly at each of a
+    /// texel's sample points (its 2x2 strata) and that point's own mean, beyond what noise
+    /// explains: the lighting inside the texel that a light map of this density cannot show
+    /// (luminance of irradiance / pi, squared). The resolution bias of the bake, as its noise
+    /// is `variance`. Direct light only under the radiosity solver (bounces are smooth).
+    pub detail: Vec<f32>,
+}
+
+impl PageResult {
+    /// A page of `width x height` texels, all zero and uncovered.
+    pub fn empty(width: u32, height: u32) -> PageResult {
+        let k = (width * height) as usize;
+        PageResult { width, height, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k], detail: vec![0.0; k] }
+    }
+}
+
+/// Rec. 709 luminance of linear RGB.
+pub fn luminance(c: Vec3) -> f32 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+/// The bilinear footprint at texel coordinates `uv` of a `w x h` page (texel centres at +0.5,
+/// clamped to the edge): the two columns, the two rows and the weights of the second ones.
+fn bilinear_footprint(w: u32, h: u32, uv: Vec2) -> ([u32; 2], [u32; 2], Vec2) {
+    let x = (uv.x - 0.5).clamp(0.0, w as f32 - 1.0);
+    let y = (uv.y - 0.5).clamp(0.0, h as f32 - 1.0);
+    let (x0, y0) = (x.floor() as u32, y.floor() as u32);
+    ([x0, (x0 + 1).min(w - 1)], [y0, (y0 + 1).min(h - 1)], Vec2::new(x - x0 as f32, y - y0 as f32))
+}
+
+/// Bilinear read of a dilated page at texel coordinates (texel centres at +0.5).
+pub fn bilinear(v: &[Vec3], w: u32, h: u32, uv: Vec2) -> Vec3 {
+    let ([x0, x1], [y0, y1], f) = bilinear_footprint(w, h, uv);
+    let at = |x: u32, y: u32| v[(y * w + x) as usize];
+    at(x0, y0).lerp(at(x1, y0), f.x).lerp(at(x0, y1).lerp(at(x1, y1), f.x), f.y)
+}
+
+/// The four texels (indices into the page) and weights that [`bilinear`] blends at `uv`.
+pub fn bilinear_taps(w: u32, h: u32, uv: Vec2) -> [(u32, f32); 4] {
+    let ([x0, x1], [y0, y1], f) = bilinear_footprint(w, h, uv);
+    [(y0 * w + x0, (1.0 - f.x) * (1.0 - f.y)), (y0 * w + x1, f.x * (1.0 - f.y)), (y1 * w + x0, (1.0 - f.x) * f.y), (y1 * w + x1, f.x * f.y)]
+}
