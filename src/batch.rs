@@ -55,6 +55,10 @@ pub struct Settings {
     pub dedup_tolerance: Option<f32>,
     /// Under a target error, keep the texel density as asked (do not raise it).
     pub fixed_density: Option<bool>,
+    /// auto, on or off.
+    pub denoise: Option<String>,
+    /// stitch or off.
+    pub seams: Option<String>,
 }
 
 impl Settings {
@@ -76,6 +80,8 @@ impl Settings {
             mode: over.mode.clone().or(self.mode.clone()),
             dedup_tolerance: over.dedup_tolerance.or(self.dedup_tolerance),
             fixed_density: over.fixed_density.or(self.fixed_density),
+            denoise: over.denoise.clone().or(self.denoise.clone()),
+            seams: over.seams.clone().or(self.seams.clone()),
         }
     }
 
@@ -155,6 +161,21 @@ impl Settings {
         }
         if let Some(f) = self.fixed_density {
             o.adapt_density = !f;
+        }
+        if let Some(d) = &self.denoise {
+            o.denoise = match d.as_str() {
+                "auto" => lightbake_solver::bake::DenoiseMode::Auto,
+                "on" => lightbake_solver::bake::DenoiseMode::On,
+                "off" => lightbake_solver::bake::DenoiseMode::Off,
+                other => bail!("denoise must be auto, on or off, got {other:?}"),
+            };
+        }
+        if let Some(d) = &self.seams {
+            o.stitch_seams = match d.as_str() {
+                "stitch" => true,
+                "off" => false,
+                other => bail!("seams must be stitch or off, got {other:?}"),
+            };
         }
         Ok(o)
     }

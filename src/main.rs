@@ -118,6 +118,15 @@ enum Command {
         /// matches within this relative error (e.g. 0.05); uniform ones become constants.
         #[arg(long)]
         dedup_tolerance: Option<f32>,
+        /// Denoise texture light maps: auto (default: on at every --quality), on, or off. An
+        /// edge-avoiding, variance-guided filter over the surface; report.json's predicted error
+        /// then describes the denoised maps, and --target-error aims at it.
+        #[arg(long)]
+        denoise: Option<String>,
+        /// Seam stitching after dilation: stitch (default) solves the texels along every smooth
+        /// seam so that both sides read the same light; off leaves them.
+        #[arg(long)]
+        seams: Option<String>,
         /// Rebake scenes whose inputs are unchanged since their last successful bake.
         #[arg(long)]
         force: bool,
@@ -344,7 +353,7 @@ fn run() -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&plan)?);
             Ok(())
         }
-        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, fixed_density, force, shard, page_shard, memory_limit, quiet } => {
+        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, denoise, seams, fixed_density, force, shard, page_shard, memory_limit, quiet } => {
             let cli = batch::Settings {
                 quality: quality.map(|q| match q {
                     QualityArg::Draft => "draft",
@@ -371,6 +380,8 @@ fn run() -> Result<()> {
                 mode,
                 dedup_tolerance,
                 fixed_density: fixed_density.then_some(true),
+                denoise,
+                seams,
             };
             // Fail early on bad flags, before any scene is touched.
             cli.to_options()?;

@@ -30,6 +30,21 @@ pub enum Mode {
     Both,
 }
 
+/// Whether texture light maps are denoised ([`crate::denoise`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DenoiseMode {
+    /// On for texture light maps at every quality preset (the default): the luminance edge
+    /// stop scales with each texel's measured noise, so at high sample counts the filter
+    /// merges less and adds no visible bias.
+    #[default]
+    Auto,
+    /// On.
+    On,
+    /// Off: the light maps are the raw Monte Carlo means.
+    Off,
+}
+
 /// Sample-count presets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -99,6 +114,10 @@ pub struct BakeOptions {
     /// Palette deduplication: the largest per-texel relative error allowed when one instance's
     /// light map stands for another's (`None`: off, the default).
     pub dedup_tolerance: Option<f32>,
+    /// Denoising of texture light maps (default auto: on).
+    pub denoise: DenoiseMode,
+    /// Seam stitching after dilation (default true; [`crate::seams`]).
+    pub stitch_seams: bool,
 }
 
 impl Default for BakeOptions {
@@ -122,11 +141,21 @@ impl Default for BakeOptions {
             dedup_tolerance: None,
             page_shard: None,
             adapt_density: true,
+            denoise: DenoiseMode::Auto,
+            stitch_seams: true,
         }
     }
 }
 
 impl BakeOptions {
+    /// The denoiser settings, when texture light maps are denoised.
+    pub fn denoiser(&self) -> Option<crate::denoise::DenoiseOptions> {
+        match (self.denoise, self.mode) {
+            (DenoiseMode::Off, _) | (_, Mode::Vertex) => None,
+            _ => Some(crate::denoise::DenoiseOptions::default()),
+        }
+    }
+
     /// The sky the bake uses: the sky map, else the constant override, else the scene's.
     pub fn effective_sky(&self, scene: &Scene) -> Option<crate::sky::Sky> {
         match (&self.sky_map, self.sky.or(scene.sky)) {
@@ -150,8 +179,12 @@ pub struct StageTimes {
     pub plan: f64,
     /// Direct light and bounces.
     pub solve: f64,
+    /// Denoising.
+    pub denoise: f64,
     /// Dilation.
     pub dilate: f64,
+    /// Seam stitching.
+    pub stitch: f64,
 }
 
 /// The result of [`bake`], before it is written.
@@ -176,6 +209,10 @@ pub struct BakeResult {
     pub vertex: Option<Vec<Vec<Vec3>>>,
     /// Palette deduplication results, when it ran.
     pub dedup: Option<crate::palette::DedupStats>,
+    /// Per page, what the denoiser did, when it ran.
+    pub denoise: Option<Vec<crate::denoise::DenoiseStats>>,
+    /// What seam stitching did, when it ran.
+    pub seams: Option<crate::seams::SeamStats>,
 }
 
 /// The UV-layout options a bake uses.
@@ -259,18 +296,6 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResu
     Ok(r)
 }
 
-/// Over a page's valid texels: the sum of `sqrt(var(i))` and the sum of luminances.
-fn sums(p: &PageResult, var: impl Fn(usize) -> f32) -> (f64, f64) {
-    let (mut s, mut m) = (0.0f64, 0.0f64);
-    for i in 0..p.value.len() {
-        if p.covered[i] && !p.invalid[i] {
-            s += (var(i) as f64).max(0.0).sqrt();
-            m += crate::page::luminance(p.value[i]) as f64;
-        }
-    }
-    (s, m)
-}
-
 fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
     let mut times = StageTimes::default();
     let mut warnings = Vec::new();
@@ -321,7 +346,7 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
         (None, None) => opts.quality.samples(),
     }
     .max(1);
-    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance, sky, target_error: opts.target_error, page_shard: opts.page_shard };
+    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance, sky, target_error: opts.target_error, page_shard: opts.page_shard, denoise: opts.denoiser() };
     let t = Instant::now();
     let (mut pages, mut rays, mut done) = if textures { solve(&bs, &plan, &texels, &st, bounces, hooks)? } else { (vec![], RayCounts::default(), bounces) };
     let vertex = if opts.mode != Mode::Texture {
@@ -339,11 +364,26 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
     };
     times.solve = t.elapsed().as_secs_f64();
     let t = Instant::now();
+    let denoise = match (opts.denoiser(), textures) {
+        (Some(o), true) => Some(crate::denoise::denoise_pages(&bs, &texels, &mut pages, &o)),
+        _ => None,
+    };
+    times.denoise = t.elapsed().as_secs_f64();
+    let t = Instant::now();
     for p in pages.iter_mut() {
         p.value = crate::dilate::dilated(p, opts.padding.max(1));
     }
     times.dilate = t.elapsed().as_secs_f64();
-    let mut result = BakeResult { layout, pages, plan, rays, bounces: done, samples, times, warnings, vertex, dedup: None };
+    let t = Instant::now();
+    let seams = if opts.stitch_seams && textures {
+        let o = crate::seams::SeamOptions::default();
+        let edges = crate::seams::find_seams(&bs, &o);
+        Some(crate::seams::stitch(&mut pages, &edges, &o)?)
+    } else {
+        None
+    };
+    times.stitch = t.elapsed().as_secs_f64();
+    let mut result = BakeResult { layout, pages, plan, rays, bounces: done, samples, times, warnings, vertex, dedup: None, denoise, seams };
     if let (Some(tol), true) = (opts.dedup_tolerance, textures) {
         if opts.page_shard.is_some() {
             return Err(SolverError::Unsupported("deduplication needs every page: it cannot run on a page shard".into()));
@@ -402,18 +442,10 @@ impl BakeResult {
         json!({"target_error": target, "sample_cap": self.samples, "resolution_error": self.resolution_error(), "texels_per_unit": self.layout.texels_per_unit, "pages": pages})
     }
 
-    /// Per page, the predicted relative L1 error of its texels from their own noise:
-    /// `sqrt(2/pi) sum sigma_i / sum mu_i` over valid texels (the mean absolute deviation of a
-    /// Gaussian is `sqrt(2/pi) sigma`; weighting by the texel values matches the relative L1
-    /// of a render, which sums absolute errors over the image and divides by its sum).
+    /// Per page, the predicted relative L1 error of its texels from their own noise
+    /// ([`PageResult::noise`]; after denoising, the residual noise the denoiser estimates).
     pub fn page_noise(&self) -> Vec<f64> {
-        self.pages
-            .iter()
-            .map(|p| {
-                let (s, m) = sums(p, |i| p.variance[i]);
-                if m > 0.0 { (2.0 / std::f64::consts::PI).sqrt() * s / m } else { 0.0 }
-            })
-            .collect()
+        self.pages.iter().map(PageResult::noise).collect()
     }
 
     /// The light maps' resolution error over all pages: `sqrt(2/pi) sum sqrt(detail_i) /
@@ -421,7 +453,7 @@ impl BakeResult {
     /// bilinearly, miss the lighting at their own sample points (see
     /// [`crate::page::PageResult::detail`]).
     pub fn resolution_error(&self) -> f64 {
-        let (s, m) = self.pages.iter().map(|p| sums(p, |i| p.detail.get(i).copied().unwrap_or(0.0))).fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        let (s, m) = self.pages.iter().map(|p| p.sums(|i| p.detail.get(i).copied().unwrap_or(0.0))).fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
         if m > 0.0 { (2.0 / std::f64::consts::PI).sqrt() * s / m } else { 0.0 }
     }
 
@@ -471,6 +503,8 @@ impl BakeResult {
                 "padding": opts.padding,
                 "tolerance": opts.tolerance,
                 "mode": opts.mode,
+                "denoise": opts.denoise,
+                "stitch_seams": opts.stitch_seams,
             },
             "stage_seconds": self.times,
             "rays": self.rays,
@@ -481,6 +515,8 @@ impl BakeResult {
                 "pages": self.pages.iter().map(|p| json!({"width": p.width, "height": p.height})).collect::<Vec<_>>(),
             },
             "page_noise_rel_l1": self.page_noise(),
+            "denoise": self.denoise,
+            "seams": self.seams,
             "memory": self.memory(),
             "dedup": self.dedup,
             "page_shard": opts.page_shard.map(|(i, n)| json!({"index": i, "count": n, "pages": owned})),

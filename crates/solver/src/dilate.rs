@@ -73,6 +73,7 @@ mod tests {
             invalid: vec![false, false, true, false, false],
             samples: vec![0; 5],
             detail: vec![0.0; 5],
+            half_difference: vec![Vec3::ZERO; 5],
         };
         let d = dilated(&p, 1);
         assert_eq!(d[0], Vec3::ONE);

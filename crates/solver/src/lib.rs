@@ -8,6 +8,7 @@
 pub mod bake;
 pub mod bvh;
 pub mod compare;
+pub mod denoise;
 pub mod dilate;
 pub mod direct;
 pub mod integrator;
@@ -17,6 +18,7 @@ pub mod palette;
 pub mod plan;
 pub mod render;
 pub mod sampling;
+pub mod seams;
 pub mod sky;
 pub mod surface;
 pub mod texels;

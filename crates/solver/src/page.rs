@@ -30,13 +30,44 @@ pub struct PageResult {
     /// (luminance of irradiance / pi, squared). The resolution bias of the bake, as its noise
     /// is `variance`. Direct light only under the radiosity solver (bounces are smooth).
     pub detail: Vec<f32>,
+    /// Half the difference of the means of the texel's two independent half-buffers (its
+    /// samples split in two, see `integrator::texel::half_of`), RGB: an estimate of the mean's
+    /// own error that is independent of the mean, which the denoiser filters alongside the
+    /// value to estimate its residual error. Zero where a texel has fewer than two samples.
+    pub half_difference: Vec<Vec3>,
 }
 
 impl PageResult {
     /// A page of `width x height` texels, all zero and uncovered.
     pub fn empty(width: u32, height: u32) -> PageResult {
         let k = (width * height) as usize;
-        PageResult { width, height, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k], detail: vec![0.0; k] }
+        PageResult { width, height, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k], detail: vec![0.0; k], half_difference: vec![Vec3::ZERO; k] }
+    }
+
+    /// Whether texel `i` has samples and is not invalid: the texels later stages may read.
+    pub fn valid(&self, i: usize) -> bool {
+        self.covered[i] && !self.invalid[i]
+    }
+
+    /// Over valid texels: the sum of `sqrt(var(i))` and the sum of luminances.
+    pub fn sums(&self, var: impl Fn(usize) -> f32) -> (f64, f64) {
+        let (mut s, mut m) = (0.0f64, 0.0f64);
+        for i in 0..self.value.len() {
+            if self.valid(i) {
+                s += (var(i) as f64).max(0.0).sqrt();
+                m += luminance(self.value[i]) as f64;
+            }
+        }
+        (s, m)
+    }
+
+    /// The predicted relative L1 error of the page's texels from their own noise:
+    /// `sqrt(2/pi) sum sigma_i / sum mu_i` over valid texels (the mean absolute deviation of a
+    /// Gaussian is `sqrt(2/pi) sigma`; weighting by the texel values matches the relative L1
+    /// of a render, which sums absolute errors over the image and divides by its sum).
+    pub fn noise(&self) -> f64 {
+        let (s, m) = self.sums(|i| self.variance[i]);
+        if m > 0.0 { (2.0 / std::f64::consts::PI).sqrt() * s / m } else { 0.0 }
     }
 }
 

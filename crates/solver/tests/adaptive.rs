@@ -5,7 +5,7 @@
 use glam::Vec3;
 use lightbake_geometry::unwrap::Density;
 use lightbake_scene::*;
-use lightbake_solver::bake::{BakeOptions, BakeResult};
+use lightbake_solver::bake::{BakeOptions, BakeResult, DenoiseMode};
 
 mod common;
 use common::*;
@@ -21,9 +21,14 @@ fn scene() -> Scene {
     b.scene
 }
 
-/// The density is held (`adapt_density: false`) so that texels can be compared one to one.
+/// The raw estimator (no denoiser), whose noise the adaptive allocation models.
 fn opts(samples: u32, target: Option<f32>) -> BakeOptions {
-    BakeOptions { samples: Some(samples), target_error: target, density: Density::TexelsPerUnit(10.0), sky: Some(Vec3::splat(0.4)), bounces: Some(2), adapt_density: false, ..Default::default() }
+    opts_with(samples, target, DenoiseMode::Off)
+}
+
+/// The density is held (`adapt_density: false`) so that texels can be compared one to one.
+fn opts_with(samples: u32, target: Option<f32>, denoise: DenoiseMode) -> BakeOptions {
+    BakeOptions { samples: Some(samples), target_error: target, density: Density::TexelsPerUnit(10.0), sky: Some(Vec3::splat(0.4)), bounces: Some(2), adapt_density: false, denoise, ..Default::default() }
 }
 
 /// Relative L1 of `a` against `r` over covered, valid texels (luminance), as
@@ -71,6 +76,39 @@ fn target_error_is_met_with_fewer_samples_than_a_uniform_count() {
 }
 
 #[test]
+fn a_denoised_target_is_met_with_fewer_samples_and_its_prediction_holds() {
+    // Under the denoiser the target is the denoised page's residual error, which the
+    // half-buffers measure: it must hold against a converged bake (within 2x, the issue's
+    // bar: the estimate sees the residual noise, not a bias both halves share) and cost fewer
+    // samples than the raw target.
+    let s = scene();
+    let target = 0.006f32;
+    let reference = run(&s, &opts(4096, None));
+    let raw = run(&s, &opts(2048, Some(target)));
+    let den = run(&s, &opts_with(2048, Some(target), DenoiseMode::On));
+    let predicted = den.page_noise().into_iter().fold(0.0f64, f64::max);
+    let measured = rel_l1(&den, &reference);
+    let ref_noise = reference.page_noise().into_iter().fold(0.0f64, f64::max);
+    let spent = |r: &BakeResult| -> f64 {
+        let (mut n, mut k) = (0u64, 0u64);
+        for p in &r.pages {
+            for i in 0..p.value.len() {
+                if p.valid(i) {
+                    n += p.samples[i] as u64;
+                    k += 1;
+                }
+            }
+        }
+        n as f64 / k as f64
+    };
+    eprintln!("denoised target {target}: predicted {predicted:.4}, measured {measured:.4} (reference's own {ref_noise:.4}); samples per texel {:.1} denoised, {:.1} raw", spent(&den), spent(&raw));
+    assert!(predicted <= target as f64 * 1.1, "predicted {predicted} over the target {target}");
+    let expected = (predicted * predicted + ref_noise * ref_noise).sqrt();
+    assert!(measured < 2.0 * expected && measured > 0.5 * expected, "measured {measured}, predicted {predicted} (+ reference {ref_noise})");
+    assert!(spent(&den) < 0.5 * spent(&raw), "denoised {} samples per texel, raw {}", spent(&den), spent(&raw));
+}
+
+#[test]
 fn adaptive_light_maps_are_identical_for_one_and_two_threads() {
     let s = scene();
     let o = opts(512, Some(0.05));
@@ -101,3 +139,4 @@ fn a_target_error_raises_the_density_where_a_shadow_edge_is_under_resolved() {
     // Without a target the density is the one asked for.
     assert_eq!(coarse.layout.texels_per_unit, 4.0);
 }
+

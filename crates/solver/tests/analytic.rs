@@ -6,7 +6,7 @@
 use glam::{Mat4, Vec2, Vec3};
 use lightbake_geometry::unwrap::Density;
 use lightbake_scene::*;
-use lightbake_solver::bake::BakeOptions;
+use lightbake_solver::bake::{BakeOptions, DenoiseMode};
 use lightbake_solver::integrator::Solver;
 
 mod common;
@@ -103,7 +103,9 @@ fn square_emitter_over_parallel_plane_matches_lambert_polygon_formula() {
 fn sun_shadow_boundary_lands_where_the_geometry_puts_it() {
     let (b, dir) = shadow_edge_scene();
     let tpu = 16.0;
-    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(tpu), bounces: Some(0), ..Default::default() };
+    // The raw estimator: where the geometry puts the edge (the denoiser's own shadow-edge test
+    // is in denoise.rs).
+    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(tpu), bounces: Some(0), denoise: DenoiseMode::Off, ..Default::default() };
     let r = run(&b.scene, &opts);
     // The shadow edge on the floor is at x = 0 + 1 (height 1, 45 degrees).
     let lit = 3.0 * dir.dot(Vec3::NEG_Y) / std::f32::consts::PI;

@@ -90,7 +90,9 @@ fn alpha_masked_leaf_casts_the_shadow_of_its_mask() {
     let lm = b.material(leaf);
     b.floor(-0.5, 0.5, -0.5, 0.5, 1.0, lm, true);
     b.scene.lights.push(sun(Vec3::NEG_Y, 4.0));
-    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(20.0), bounces: Some(0), ..Default::default() };
+    // The raw estimator: exactly zero under the disc (the denoiser's shadow tests are in
+    // denoise.rs).
+    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(20.0), bounces: Some(0), denoise: lightbake_solver::bake::DenoiseMode::Off, ..Default::default() };
     let r = run(&b.scene, &opts);
     assert!(r.plan.alpha_test);
     let lit = 4.0 / std::f32::consts::PI;

@@ -66,6 +66,9 @@ pub struct SolveSettings {
     /// meets the page's target with the fewest samples in all (proportional to its noise to
     /// the 2/3), up to `samples`, the cap.
     pub target_error: Option<f32>,
+    /// The denoiser the bake will run, if any: under a target error, the target is then the
+    /// denoised page's predicted error ([`crate::denoise`]).
+    pub denoise: Option<crate::denoise::DenoiseOptions>,
 }
 
 

@@ -20,7 +20,7 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
         let mut bounce: Vec<Vec<Vec3>> = Vec::new();
         for (pi, page) in texels.iter().enumerate() {
             let w = page.width as usize;
-            let rows: Vec<(Vec<(Vec3, f32)>, u64)> = (0..page.height as usize)
+            let rows: Vec<(Vec<(Vec3, f32, Vec3)>, u64)> = (0..page.height as usize)
                 .into_par_iter()
                 .map(|y| {
                     if hooks.cancel.load(Ordering::Relaxed) {
@@ -32,10 +32,11 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
                             let i = y * w + x;
                             let samples = page.texel(i);
                             if samples.is_empty() || pages[pi].invalid[i] {
-                                return (Vec3::ZERO, 0.0);
+                                return (Vec3::ZERO, 0.0, Vec3::ZERO);
                             }
                             let mut rng = Rng::new(st.seed, pi as u64, i as u64, k as u64);
                             let mut sum = Vec3::ZERO;
+                            let mut half = [Vec3::ZERO; 2];
                             let mut sq = 0.0f64;
                             let n = st.samples.max(1);
                             for j in 0..n as usize {
@@ -60,12 +61,15 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
                                 let lm = bilinear(&prev[hpage as usize], pr.width, pr.height, luv);
                                 let v = ctx.s.albedo(h.triangle, hp.uv0) * lm;
                                 sum += v;
+                                half[super::texel::half_of(j, samples.len())] += v;
                                 sq += (luminance(v) as f64).powi(2);
                             }
                             let mean = sum / n as f32;
                             let m = luminance(mean) as f64;
                             let var = variance_of_mean(sq, m, n);
-                            (mean, var)
+                            // Each half took every other sample: its mean is its sum over n / 2.
+                            let d = if n > 1 { (half[0] - half[1]) / n as f32 } else { Vec3::ZERO };
+                            (mean, var, d)
                         })
                         .collect();
                     (hooks.progress)(1);
@@ -78,10 +82,11 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
             let mut v = Vec::with_capacity(w * page.height as usize);
             for (row, r) in rows {
                 counts.gather += r;
-                for (x, var) in row {
+                for (x, var, d) in row {
                     // Bounce estimates are independent given the previous bounce: variances add.
                     let i = v.len();
                     pages[pi].variance[i] += var;
+                    pages[pi].half_difference[i] += d;
                     v.push(x);
                 }
             }

@@ -18,33 +18,82 @@ pub const ADAPTIVE_PILOT: u32 = 16;
 const ADAPTIVE_ROUNDS: u32 = 3;
 
 
-/// One texel's running estimate: per sample point, the sum, the sum of squared luminances,
-/// the count and the back-face hits; its random stream; samples taken.
+/// One sample point's running sums.
+#[derive(Clone, Copy, Default)]
+struct PointAcc {
+    /// Sum of the samples.
+    sum: Vec3,
+    /// Sum of their squared luminances.
+    sq: f64,
+    /// Samples taken.
+    n: u32,
+    /// Samples whose hemisphere ray hit a back face that does not reflect.
+    back: u32,
+    /// Sums of the two independent halves of the samples (see [`half_of`]).
+    half: [Vec3; 2],
+    /// Sample counts of the halves.
+    half_n: [u32; 2],
+}
+
+impl PointAcc {
+    /// A point with most hemisphere rays on back faces lies inside geometry.
+    fn valid(&self) -> bool {
+        self.n == 0 || (self.back as f32) <= 0.5 * self.n as f32
+    }
+}
+
+/// Which half-buffer sample number `k` of a texel with `points` sample points goes to: the
+/// halves alternate along each sweep over the points and swap between sweeps, so that each
+/// half sees every point after two sweeps (a plain `k % 2` would give each half the same
+/// points for ever when the count is even).
+pub(crate) fn half_of(k: usize, points: usize) -> usize {
+    (k / points.max(1) + k % points.max(1)) % 2
+}
+
+/// What a texel's samples say: the mean, the variance of the mean (luminance), half the
+/// difference of the two half-buffer means (an independent estimate of the mean's error,
+/// for the denoiser's residual error), and whether every sample point is invalid.
+pub(crate) struct TexelSummary {
+    pub mean: Vec3,
+    pub variance: f32,
+    pub half_difference: Vec3,
+    pub invalid: bool,
+}
+
+/// One texel's running estimate: per sample point its sums; its random stream; samples taken.
 struct TexelState {
-    acc: Vec<(Vec3, f64, u32, u32)>,
+    acc: Vec<PointAcc>,
     rng: Rng,
     taken: u32,
 }
 
 impl TexelState {
-    /// Mean, variance of the mean (luminance) and whether every sample point is invalid.
     /// Sample points with most hemisphere rays on back faces are inside geometry: they are
     /// left out unless every point is.
-    fn summary(&self) -> (Vec3, f32, bool) {
+    fn summary(&self) -> TexelSummary {
         let acc = &self.acc;
-        let valid: Vec<bool> = acc.iter().map(|a| a.2 == 0 || (a.3 as f32) <= 0.5 * a.2 as f32).collect();
-        let any_valid = valid.iter().zip(acc).any(|(v, a)| *v && a.2 > 0);
-        let (mut sum, mut sq, mut cnt) = (Vec3::ZERO, 0.0f64, 0u32);
-        for (a, v) in acc.iter().zip(&valid) {
-            if *v || !any_valid {
-                sum += a.0;
-                sq += a.1;
-                cnt += a.2;
+        let any_valid = acc.iter().any(|a| a.valid() && a.n > 0);
+        let mut t = PointAcc::default();
+        for a in acc {
+            if a.valid() || !any_valid {
+                t.sum += a.sum;
+                t.sq += a.sq;
+                t.n += a.n;
+                for h in 0..2 {
+                    t.half[h] += a.half[h];
+                    t.half_n[h] += a.half_n[h];
+                }
             }
         }
-        let mean = sum / cnt.max(1) as f32;
+        let mean = t.sum / t.n.max(1) as f32;
         let m = luminance(mean) as f64;
-        (mean, variance_of_mean(sq, m, cnt), !any_valid)
+        // With a single sample there is no second half: no independent error estimate.
+        let half_difference = if t.half_n[0] > 0 && t.half_n[1] > 0 {
+            0.5 * (t.half[0] / t.half_n[0] as f32 - t.half[1] / t.half_n[1] as f32)
+        } else {
+            Vec3::ZERO
+        };
+        TexelSummary { mean, variance: variance_of_mean(t.sq, m, t.n), half_difference, invalid: !any_valid }
     }
 
     /// Per valid sample point (point index, luminance of its mean, variance of that mean).
@@ -52,10 +101,10 @@ impl TexelState {
         self.acc
             .iter()
             .enumerate()
-            .filter(|(_, a)| a.2 > 1 && (a.3 as f32) <= 0.5 * a.2 as f32)
+            .filter(|(_, a)| a.n > 1 && a.valid())
             .map(|(j, a)| {
-                let m = luminance(a.0 / a.2 as f32) as f64;
-                (j, m, variance_of_mean(a.1, m, a.2) as f64)
+                let m = luminance(a.sum / a.n as f32) as f64;
+                (j, m, variance_of_mean(a.sq, m, a.n) as f64)
             })
             .collect()
     }
@@ -63,17 +112,21 @@ impl TexelState {
     /// Takes samples until `n` are taken, cycling over the texel's sample points.
     fn take(&mut self, ctx: &Ctx, samples: &[crate::texels::TexelSample], bounces: u32, n: u32, counts: &mut RayCounts) {
         while self.taken < n {
-            let j = self.taken as usize % samples.len();
+            let k = self.taken as usize;
+            let j = k % samples.len();
             let smp = samples[j];
             let ng = ctx.s.tris[smp.triangle as usize].ng;
             let sp = ctx.s.point(smp.triangle, smp.b[0], smp.b[1], -ng);
             let (v, back) = ctx.path(&sp, bounces, &mut self.rng, counts);
             let v = if v.is_finite() { v } else { Vec3::ZERO };
             let a = &mut self.acc[j];
-            a.0 += v;
-            a.1 += (luminance(v) as f64).powi(2);
-            a.2 += 1;
-            a.3 += back as u32;
+            a.sum += v;
+            a.sq += (luminance(v) as f64).powi(2);
+            a.n += 1;
+            a.back += back as u32;
+            let h = half_of(k, samples.len());
+            a.half[h] += v;
+            a.half_n[h] += 1;
             self.taken += 1;
         }
     }
@@ -130,6 +183,24 @@ fn adaptive_counts(width: usize, s: &[f64], mu: &[f64], valid: &[bool], target: 
     Some(s_eff.iter().map(|se| k * se.powf(2.0 / 3.0)).collect())
 }
 
+/// The page as the texels' samples so far describe it (`detail` left empty).
+fn snapshot(states: &[Option<TexelState>], page: &PageTexels) -> PageResult {
+    let mut r = PageResult::empty(page.width, page.height);
+    for (i, t) in states.iter().enumerate() {
+        if let Some(t) = t {
+            let sm = t.summary();
+            r.value[i] = sm.mean;
+            r.variance[i] = sm.variance;
+            r.half_difference[i] = sm.half_difference;
+            r.covered[i] = true;
+            r.invalid[i] = sm.invalid;
+            r.samples[i] = t.taken;
+        }
+    }
+    r.detail = Vec::new();
+    r
+}
+
 pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings, bounces: u32, hooks: &Hooks) -> Result<(PageResult, RayCounts), SolverError> {
     let w = page.width as usize;
     let n = w * page.height as usize;
@@ -166,28 +237,38 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
     let mut states: Vec<Option<TexelState>> = (0..n)
         .map(|i| {
             let k = page.texel(i).len();
-            (k > 0).then(|| TexelState { acc: vec![(Vec3::ZERO, 0.0, 0, 0); k], rng: Rng::new(st.seed, page_index, i as u64, 0), taken: 0 })
+            (k > 0).then(|| TexelState { acc: vec![PointAcc::default(); k], rng: Rng::new(st.seed, page_index, i as u64, 0), taken: 0 })
         })
         .collect();
     let mut counts = run_rows(&mut states, &|_| first, st.target_error.is_none());
     if let Some(target) = st.target_error {
         // Then each texel continues its own stream to the count the allocation gives it. The
         // allocation is redone from all samples so far, up to ADAPTIVE_ROUNDS times, topping up
-        // texels whose noise the pilot underestimated (counts only grow).
+        // texels whose noise the pilot underestimated (counts only grow). With the denoiser on,
+        // the target is the denoised page's: each round denoises a copy, and the allocation
+        // aims the raw noise at the target times the noise reduction the denoiser achieved.
+        let features = st.denoise.map(|_| {
+            let r = snapshot(&states, page);
+            crate::denoise::texel_features(ctx.s, page, &r)
+        });
         let mut reported = false;
         for round in 0..ADAPTIVE_ROUNDS {
-            let summaries: Vec<Option<(Vec3, f32, bool)>> = states.iter().map(|t| t.as_ref().map(TexelState::summary)).collect();
-            let valid: Vec<bool> = summaries.iter().map(|s| s.is_some_and(|s| !s.2)).collect();
-            let s: Vec<f64> = states
-                .iter()
-                .zip(&summaries)
-                .map(|(t, sm)| match (t, sm) {
-                    (Some(t), Some(sm)) => (sm.1 as f64 * t.taken as f64).max(0.0).sqrt(),
-                    _ => 0.0,
-                })
-                .collect();
-            let mu: Vec<f64> = summaries.iter().map(|sm| sm.map_or(0.0, |sm| luminance(sm.0) as f64)).collect();
-            let Some(want) = adaptive_counts(w, &s, &mu, &valid, target as f64) else { break };
+            let r = snapshot(&states, page);
+            let mut raw_target = target as f64;
+            if let (Some(o), Some(f)) = (&st.denoise, &features) {
+                let mut d = r.clone();
+                let stats = crate::denoise::denoise(&mut d, f, o);
+                if stats.noise_after <= target as f64 {
+                    break;
+                }
+                if stats.noise_after > 0.0 {
+                    raw_target *= (stats.noise_before / stats.noise_after).max(1.0);
+                }
+            }
+            let valid: Vec<bool> = (0..n).map(|i| r.valid(i)).collect();
+            let s: Vec<f64> = (0..n).map(|i| (r.variance[i] as f64 * r.samples[i] as f64).max(0.0).sqrt()).collect();
+            let mu: Vec<f64> = r.value.iter().map(|v| luminance(*v) as f64).collect();
+            let Some(want) = adaptive_counts(w, &s, &mu, &valid, raw_target) else { break };
             let want: Vec<u32> = want.iter().map(|n| (n.ceil().min(cap as f64) as u32).max(first)).collect();
             let short = states.iter().zip(&want).filter(|(t, n)| t.as_ref().is_some_and(|t| t.taken < **n)).count();
             // Stop when at most 1% of the texels still ask for more.
@@ -204,30 +285,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
     if hooks.cancel.load(Ordering::Relaxed) {
         return Err(SolverError::Interrupted);
     }
-    let mut r = PageResult {
-        width: page.width,
-        height: page.height,
-        value: Vec::with_capacity(n),
-        variance: Vec::with_capacity(n),
-        covered: Vec::with_capacity(n),
-        invalid: Vec::with_capacity(n),
-        samples: Vec::with_capacity(n),
-        detail: Vec::new(),
-    };
-    for t in &states {
-        let (v, var, cov, inv, k) = match t {
-            Some(t) => {
-                let (m, var, inv) = t.summary();
-                (m, var, true, inv, t.taken)
-            }
-            None => (Vec3::ZERO, 0.0, false, false, 0),
-        };
-        r.value.push(v);
-        r.variance.push(var);
-        r.covered.push(cov);
-        r.invalid.push(inv);
-        r.samples.push(k);
-    }
+    let mut r = snapshot(&states, page);
     // Detail: how far the light map, read back bilinearly at each sample point as a render
     // reads it, misses that point's own mean, beyond what noise explains. Gradients across
     // texels are followed by the filter; what it misses is the resolution bias.

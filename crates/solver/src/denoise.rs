@@ -1,0 +1,462 @@
+//! Light-map denoising in texel space, per page, before dilation: an edge-avoiding à-trous
+//! wavelet filter (Dammertz, Sewtz, Hanika and Lensch 2010, "Edge-avoiding À-Trous wavelet
+//! transform for fast global illumination filtering") with the variance-guided luminance edge
+//! stop of SVGF (Schied et al. 2017), run over the surface rather than over the atlas.
+//!
+//! Why this method: a light map is a set of small charts, and its noise is known per texel
+//! (the half-buffer difference). À-trous reaches a footprint of 125 texels in five passes of
+//! 25 taps, so a flat, evenly lit wall averages thousands of texels' samples for about a
+//! second per 250k texels on two cores, while its edge stops keep shadow edges where
+//! neighbours disagree beyond their noise. Non-local means (Rousselle, Knaus and Zwicker 2012) needs
+//! patches, which do not exist across a chart border; NFOR's regressions cost far more per
+//! texel and gain most on camera-space features a light map does not have.
+//!
+//! The rules a light map adds:
+//! - **Neighbours are found on the surface.** A tap at atlas offset `(a, b) 2^k` of texel `p`
+//!   aims at the world point `x_p + 2^k (a du_p + b dv_p)` (`du`, `dv`: the world step of one
+//!   texel along the page's axes). The atlas texel there is used if it lies at that point;
+//!   otherwise (the tap left the chart) the texel nearest that point in a hash grid of all
+//!   valid texels of the page, if one lies within 0.75 texel of it. So taps cross seams into
+//!   the chart that continues the surface, and never into a chart that is merely beside it in
+//!   the atlas.
+//! - **Edge stops**: normals (`max(0, n_p.n_q)^k`), distance from `p`'s tangent plane (so
+//!   the two faces of a thin wall, or a rug and the floor, stay apart), and luminance in units
+//!   of the centre's own filtered noise, as in SVGF but Gaussian
+//!   (`exp(-(l_p - l_q)^2 / (2 (k sigma_p)^2))`), so lighting edges stronger than the noise
+//!   survive. The noise is the half-buffers' (below), never the spread of a texel's samples:
+//!   the stratified points of a texel split by a shadow edge disagree without any noise.
+//! - **A plane, not a mean**: each pass fits a weighted plane through its taps and keeps its
+//!   value at the centre (a first-order regression, as NFOR's, Bitterli et al. 2016, but over
+//!   the tap offsets only). Where the taps are lopsided (a chart border, a contact shadow that
+//!   one side's stop cut off) a weighted mean is biased by the gradient; the plane is not.
+//! - **Only valid texels are inputs**; invalid and uncovered texels keep their values (dilation
+//!   fills them afterwards).
+//! - **Dual buffers** (Rousselle, Manzi and Zwicker 2013, "Robust denoising using feature and
+//!   color information"): each texel's samples are split into two independent halves, and each
+//!   half is denoised on its own, weights and all; the output is their mean.
+//! - **The residual error is measured, not assumed.** The two denoised halves are functions of
+//!   independent samples, so half their difference has exactly the variance of the error of
+//!   their mean, whatever the filter did (including the noise a weight keeps by favouring
+//!   neighbours that share its value's noise). Its square, averaged over the 3x3
+//!   neighbourhood, replaces the texel's variance, so the bake's predicted error describes the
+//!   denoised light map. A bias both halves share (light averaged away across a gradient both
+//!   see) is not in the estimate; the luminance stop keeps it small. Cross-filtering each
+//!   half with the other's weights was tried: it breaks the independence, and on the Cornell
+//!   box it under-predicted the residual 4x (measured against a second seed) for no gain.
+//!
+//! Every texel's output depends only on its page's inputs, in a fixed order: the result is the
+//! same bit for bit whatever the thread count.
+
+use crate::page::{luminance, PageResult};
+use crate::surface::BakeScene;
+use crate::texels::PageTexels;
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+use rustc_hash::FxHashMap;
+
+/// Denoiser settings; every field has a default.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct DenoiseOptions {
+    /// À-trous passes; pass `k` steps `2^k` texels, so the footprint spans
+    /// `4 (2^levels - 1) + 1` texels (default 5: 125 texels).
+    pub levels: u32,
+    /// Luminance edge stop `exp(-(l_p - l_q)^2 / (2 (k sigma_p)^2))`: `k`, in standard
+    /// deviations of the centre's filtered noise (default 2.5). Gaussian rather than SVGF's
+    /// `exp(-|l_p - l_q| / (4 sigma_p))`: measured on a box's contact shadow, the exponential
+    /// still gives a six-sigma difference a fifth of the weight, and its bias doubled the error
+    /// it removed at 64 samples per texel.
+    pub sigma_luminance: f32,
+    /// Exponent of the normal edge stop `max(0, n_p.n_q)^k` (default 64: weight 1/2 at 8.4
+    /// degrees apart).
+    pub normal_power: f32,
+    /// Plane-distance edge stop `exp(-|n_p.(x_q - x_p)| / (plane_scale h_p))`, in texel sizes
+    /// `h_p` (default 0.5).
+    pub plane_scale: f32,
+}
+
+impl Default for DenoiseOptions {
+    fn default() -> Self {
+        DenoiseOptions { levels: 5, sigma_luminance: 2.5, normal_power: 64.0, plane_scale: 0.5 }
+    }
+}
+
+/// What the denoiser did to one page.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct DenoiseStats {
+    /// Mean absolute change of the valid texels' luminance over their mean luminance.
+    pub mean_abs_change: f64,
+    /// Predicted relative L1 of the page before ([`PageResult::noise`] of the input).
+    pub noise_before: f64,
+    /// The residual noise the half-buffers measure after denoising, as a relative L1.
+    pub noise_after: f64,
+}
+
+/// Per-texel surface features of one page: where each texel lies in the world.
+#[derive(Clone, Debug)]
+pub struct TexelFeatures {
+    /// Page width, texels.
+    pub width: u32,
+    /// Page height, texels.
+    pub height: u32,
+    /// Mean world position of the texel's sample points, m.
+    pub position: Vec<Vec3>,
+    /// Unit interpolated vertex normal there (no normal map), world.
+    pub normal: Vec<Vec3>,
+    /// World offset of one texel step along the page's +x and +y, m (zero where the
+    /// triangle's light-map UVs are degenerate).
+    pub du: Vec<Vec3>,
+    /// See `du`.
+    pub dv: Vec<Vec3>,
+    /// World size of the texel, `sqrt(|du x dv|)`, m.
+    pub size: Vec<f32>,
+    /// Texels the filter may read ([`PageResult::valid`]).
+    pub valid: Vec<bool>,
+}
+
+/// The features of the valid texels of `page` (solved as `r`) from their sample points.
+pub fn texel_features(s: &BakeScene, page: &PageTexels, r: &PageResult) -> TexelFeatures {
+    let n = (page.width * page.height) as usize;
+    let per: Vec<(Vec3, Vec3, Vec3, Vec3, f32)> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let smps = page.texel(i);
+            if !r.valid(i) || smps.is_empty() {
+                return (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, 0.0);
+            }
+            let (mut p, mut nrm) = (Vec3::ZERO, Vec3::ZERO);
+            for smp in smps {
+                let t = smp.triangle as usize;
+                let w = Vec3::new(1.0 - smp.b[0] - smp.b[1], smp.b[0], smp.b[1]);
+                let tri = &s.bvh.triangles[t];
+                p += tri[0] * w.x + tri[1] * w.y + tri[2] * w.z;
+                let d = &s.tris[t];
+                nrm += d.ns[0] * w.x + d.ns[1] * w.y + d.ns[2] * w.z;
+            }
+            p /= smps.len() as f32;
+            let t0 = smps[0].triangle as usize;
+            let nrm = nrm.try_normalize().unwrap_or(s.tris[t0].ng);
+            let (du, dv) = match s.tris[t0].lm {
+                Some((_, uv)) => world_per_texel(&s.bvh.triangles[t0], &uv),
+                None => (Vec3::ZERO, Vec3::ZERO),
+            };
+            (p, nrm, du, dv, du.cross(dv).length().sqrt())
+        })
+        .collect();
+    TexelFeatures {
+        width: page.width,
+        height: page.height,
+        position: per.iter().map(|x| x.0).collect(),
+        normal: per.iter().map(|x| x.1).collect(),
+        du: per.iter().map(|x| x.2).collect(),
+        dv: per.iter().map(|x| x.3).collect(),
+        size: per.iter().map(|x| x.4).collect(),
+        valid: (0..n).map(|i| r.valid(i) && per[i].4 > 0.0 && per[i].4.is_finite()).collect(),
+    }
+}
+
+/// Lengyel's tangent solve on light-map UVs: the world offsets of one texel along +x and +y
+/// of the page, for a triangle with world corners `p` and texel-space UVs `uv`. Zero for a
+/// degenerate UV triangle.
+fn world_per_texel(p: &[Vec3; 3], uv: &[Vec2; 3]) -> (Vec3, Vec3) {
+    let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+    let (d1, d2) = (uv[1] - uv[0], uv[2] - uv[0]);
+    let det = d1.perp_dot(d2);
+    if !(det.abs() > 1e-12) {
+        return (Vec3::ZERO, Vec3::ZERO);
+    }
+    let r = 1.0 / det;
+    let du = (e1 * d2.y - e2 * d1.y) * r;
+    let dv = (e2 * d1.x - e1 * d2.x) * r;
+    if du.is_finite() && dv.is_finite() { (du, dv) } else { (Vec3::ZERO, Vec3::ZERO) }
+}
+
+/// A hash grid over the valid texels' world positions, cells of twice the median texel size,
+/// so that a query of radius up to one median texel reads the 2 x 2 x 2 cells around it.
+struct Grid {
+    cell: f32,
+    cells: FxHashMap<(i32, i32, i32), Vec<u32>>,
+}
+
+impl Grid {
+    fn new(f: &TexelFeatures) -> Option<Grid> {
+        let mut sizes: Vec<f32> = f.size.iter().zip(&f.valid).filter(|(_, v)| **v).map(|(s, _)| *s).collect();
+        if sizes.is_empty() {
+            return None;
+        }
+        let mid = sizes.len() / 2;
+        let h = *sizes.select_nth_unstable_by(mid, f32::total_cmp).1;
+        let cell = 2.0 * h;
+        let mut cells: FxHashMap<(i32, i32, i32), Vec<u32>> = FxHashMap::default();
+        for (i, p) in f.position.iter().enumerate() {
+            if f.valid[i] {
+                cells.entry(key(*p, cell, 0.0)).or_default().push(i as u32);
+            }
+        }
+        Some(Grid { cell, cells })
+    }
+
+    /// The valid texel nearest `target` within `radius` whose normal faces `normal`'s side.
+    fn nearest(&self, f: &TexelFeatures, target: Vec3, radius: f32, normal: Vec3) -> Option<u32> {
+        let radius = radius.min(0.5 * self.cell);
+        let base = key(target, self.cell, -0.5);
+        let mut best: Option<(f32, u32)> = None;
+        for dz in 0..2 {
+            for dy in 0..2 {
+                for dx in 0..2 {
+                    let Some(list) = self.cells.get(&(base.0 + dx, base.1 + dy, base.2 + dz)) else { continue };
+                    for &q in list {
+                        let d = f.position[q as usize].distance_squared(target);
+                        if d < radius * radius && f.normal[q as usize].dot(normal) > 0.0 && best.is_none_or(|b| d < b.0) {
+                            best = Some((d, q));
+                        }
+                    }
+                }
+            }
+        }
+        best.map(|b| b.1)
+    }
+}
+
+/// The grid cell of `p` (coordinates shifted by `shift` cells), clamped into `i32`.
+fn key(p: Vec3, cell: f32, shift: f32) -> (i32, i32, i32) {
+    let c = (p / cell + Vec3::splat(shift)).floor();
+    let k = |x: f32| x.clamp(i32::MIN as f32, i32::MAX as f32) as i32;
+    (k(c.x), k(c.y), k(c.z))
+}
+
+/// The cubic B-spline à-trous kernel.
+const B3: [f32; 5] = [1.0 / 16.0, 1.0 / 4.0, 3.0 / 8.0, 1.0 / 4.0, 1.0 / 16.0];
+
+/// The texel that tap `(a, b)` at step `step` of texel `p` reads (see the module docs).
+fn tap(f: &TexelFeatures, grid: &Grid, p: usize, a: i32, b: i32, step: i32) -> Option<u32> {
+    if a == 0 && b == 0 {
+        return Some(p as u32);
+    }
+    let (w, h) = (f.width as i32, f.height as i32);
+    let (x, y) = ((p as i32) % w, (p as i32) / w);
+    let target = f.position[p] + (f.du[p] * a as f32 + f.dv[p] * b as f32) * step as f32;
+    let hp = f.size[p];
+    let (qx, qy) = (x + a * step, y + b * step);
+    if qx >= 0 && qy >= 0 && qx < w && qy < h {
+        let q = (qy * w + qx) as usize;
+        // Conformal charts bend away from the texel's own linear map over long steps: allow
+        // an eighth of a texel per texel of step.
+        let tol = 0.75 * hp * (1.0 + step as f32 / 8.0);
+        if f.valid[q] && f.position[q].distance_squared(target) < tol * tol {
+            return Some(q as u32);
+        }
+    }
+    grid.nearest(f, target, 0.75 * hp, f.normal[p])
+}
+
+/// The 3x3 surface neighbourhood of every valid texel (itself first), with the Gaussian
+/// weights 1/4, 1/8, 1/16, for the variance prefilter and the residual estimate.
+fn neighbourhoods(f: &TexelFeatures, grid: &Grid) -> Vec<Vec<(u32, f32)>> {
+    (0..f.valid.len())
+        .into_par_iter()
+        .map(|p| {
+            if !f.valid[p] {
+                return Vec::new();
+            }
+            let mut out = Vec::with_capacity(9);
+            for b in -1..=1i32 {
+                for a in -1..=1i32 {
+                    if let Some(q) = tap(f, grid, p, a, b, 1) {
+                        let w = [0.25, 0.125, 0.0625][(a.abs() + b.abs()) as usize];
+                        if f.normal[q as usize].dot(f.normal[p]) > 0.5 {
+                            out.push((q, w));
+                        }
+                    }
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// The weighted mean of `x` over each texel's 3x3 neighbourhood.
+fn prefilter(nb: &[Vec<(u32, f32)>], x: &[f32]) -> Vec<f32> {
+    nb.par_iter()
+        .enumerate()
+        .map(|(p, list)| {
+            let (mut s, mut w) = (0.0f32, 0.0f32);
+            for &(q, k) in list {
+                s += k * x[q as usize];
+                w += k;
+            }
+            if w > 0.0 { s / w } else { x[p] }
+        })
+        .collect()
+}
+
+/// The equivalent kernel of a weighted first-order (planar) fit at the centre: per tap, the
+/// factor its value enters the fitted intercept with (they sum to 1). A weighted mean is
+/// biased wherever the light has a gradient and the weights are lopsided (next to a chart's
+/// border, a contact shadow, a stop that cut one side off); a plane through the taps is not.
+/// Where the taps do not span a plane (fewer than three, or collinear), it is the weighted mean.
+fn first_order_weights(taps: &[(usize, f32, f32, f32)], w: &[f32]) -> Vec<f32> {
+    let mut m = [[0.0f64; 3]; 3];
+    let mut sw = 0.0f64;
+    for (&(_, _, x, y), &wi) in taps.iter().zip(w) {
+        let r = [1.0, x as f64, y as f64];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += wi as f64 * r[i] * r[j];
+            }
+        }
+        sw += wi as f64;
+    }
+    let mean = || w.iter().map(|wi| (*wi as f64 / sw) as f32).collect::<Vec<f32>>();
+    // The first row of M^-1 by cofactors; a determinant that is small against the spread of
+    // the taps means a degenerate fit.
+    let c00 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
+    let c01 = m[1][2] * m[2][0] - m[1][0] * m[2][2];
+    let c02 = m[1][0] * m[2][1] - m[1][1] * m[2][0];
+    let det = m[0][0] * c00 + m[0][1] * c01 + m[0][2] * c02;
+    if !(sw > 0.0) || !(det > 1e-6 * sw * sw * sw) {
+        return mean();
+    }
+    let row = [c00 / det, c01 / det, c02 / det];
+    taps.iter().zip(w).map(|(&(_, _, x, y), &wi)| (wi as f64 * (row[0] + row[1] * x as f64 + row[2] * y as f64)) as f32).collect()
+}
+
+/// Denoises a solved page in place: `value` of the valid texels is filtered, `variance`
+/// becomes the residual variance the half-buffers measure, and `half_difference` the filtered
+/// half-difference. Uncovered and invalid texels are left as they were.
+pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> DenoiseStats {
+    let n = r.value.len();
+    let noise_before = r.noise();
+    let Some(grid) = Grid::new(f) else { return DenoiseStats { noise_before, noise_after: noise_before, ..Default::default() } };
+    let nb = neighbourhoods(f, &grid);
+    let (mut lsum, mut lcnt) = (0.0f64, 0usize);
+    for i in 0..n {
+        if f.valid[i] {
+            lsum += luminance(r.value[i]) as f64;
+            lcnt += 1;
+        }
+    }
+    // A floor on the luminance stop's scale, so zero-noise regions still merge equal values
+    // (and never divide by zero); far below any lighting difference a user could see.
+    let eps = (1e-4 * lsum / lcnt.max(1) as f64) as f32 + 1e-30;
+    let input = r.value.clone();
+    // The two half-buffers, each filtered on its own, with its own weights: two independent
+    // denoised estimates, whose difference measures the error of their mean.
+    let mut half: [Vec<Vec3>; 2] = [
+        r.value.iter().zip(&r.half_difference).map(|(v, d)| *v + *d).collect(),
+        r.value.iter().zip(&r.half_difference).map(|(v, d)| *v - *d).collect(),
+    ];
+    // The noise of each half's mean for the luminance stop: twice the mean's, from the
+    // half-buffers' squared difference, tracked through the passes as SVGF does. Not the
+    // samples' variance: a texel split by a shadow edge has a large spread between its
+    // stratified sample points that is not noise (each half sees every point equally), and
+    // taking it for noise would blur the edge.
+    let var0: Vec<f32> = r.half_difference.iter().map(|d| 2.0 * luminance(*d).powi(2)).collect();
+    let mut var: [Vec<f32>; 2] = [var0.clone(), var0];
+    for level in 0..o.levels {
+        let step = 1i32 << level;
+        // The first pass's variances are the half-buffers' single squared differences (one
+        // degree of freedom each): prefilter them twice (a 5x5 footprint, about 20 degrees
+        // of freedom), or texels whose noise happens to read low keep it.
+        let var_g = [0, 1].map(|h| {
+            let g = prefilter(&nb, &var[h]);
+            if level == 0 { prefilter(&nb, &g) } else { g }
+        });
+        // The luminance each half's stop compares. (A 3x3-prefiltered guide keeps less of the
+        // centre's noise but, measured on the Cornell box, swaps it for as much bias, which
+        // the half-buffers cannot see: the plain value keeps the prediction honest.)
+        let guide: [Vec<f32>; 2] = [0, 1].map(|h| half[h].iter().map(|v| luminance(*v)).collect());
+        let next: Vec<[(Vec3, f32); 2]> = (0..n)
+            .into_par_iter()
+            .map(|p| {
+                if !f.valid[p] {
+                    return [(half[0][p], var[0][p]), (half[1][p], var[1][p])];
+                }
+                let (np, xp, hp) = (f.normal[p], f.position[p], f.size[p]);
+                let lp = [guide[0][p], guide[1][p]];
+                // Per half: the sums of weights, weighted values and squared weights times
+                // variances.
+                // The taps that passed the geometric stops: texel, kernel weight times the
+                // geometric stops, and the tap's offset in steps.
+                let mut taps: [(usize, f32, f32, f32); 25] = [(0, 0.0, 0.0, 0.0); 25];
+                let mut nt = 0;
+                for b in -2..=2i32 {
+                    for a in -2..=2i32 {
+                        let Some(q) = tap(f, &grid, p, a, b, step) else { continue };
+                        let q = q as usize;
+                        let k = B3[(a + 2) as usize] * B3[(b + 2) as usize];
+                        let g = if q == p {
+                            k
+                        } else {
+                            let c = np.dot(f.normal[q]);
+                            if c <= 0.0 {
+                                continue;
+                            }
+                            let wn = c.powf(o.normal_power);
+                            let wz = (-(np.dot(f.position[q] - xp)).abs() / (o.plane_scale * hp)).exp();
+                            k * wn * wz
+                        };
+                        taps[nt] = (q, g, a as f32, b as f32);
+                        nt += 1;
+                    }
+                }
+                let taps = &taps[..nt];
+                [0, 1].map(|h| {
+                    // The centre's noise alone (SVGF's form): a noisy neighbour must not
+                    // loosen the stop of a texel that knows its value, or light crosses a
+                    // shadow edge from the texels split by it.
+                    let denom = o.sigma_luminance * var_g[h][p].max(0.0).sqrt() + eps;
+                    let w: Vec<f32> = taps.iter().map(|&(q, g, _, _)| if q == p { g } else { g * (-0.5 * ((lp[h] - guide[h][q]) / denom).powi(2)).exp() }).collect();
+                    let l = first_order_weights(taps, &w);
+                    let (mut v, mut s2) = (Vec3::ZERO, 0.0f32);
+                    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+                    for (&(q, ..), &lq) in taps.iter().zip(&l) {
+                        v += lq * half[h][q];
+                        s2 += lq * lq * var[h][q];
+                        lo = lo.min(half[h][q]);
+                        hi = hi.max(half[h][q]);
+                    }
+                    // A local plane may overshoot where the weights are lopsided: never beyond
+                    // the values it was fitted to.
+                    (v.clamp(lo, hi), s2)
+                })
+            })
+            .collect();
+        for (p, x) in next.into_iter().enumerate() {
+            for h in 0..2 {
+                half[h][p] = x[h].0;
+                var[h][p] = x[h].1;
+            }
+        }
+    }
+    let value: Vec<Vec3> = half[0].iter().zip(&half[1]).map(|(a, b)| 0.5 * (*a + *b)).collect();
+    let diff: Vec<Vec3> = half[0].iter().zip(&half[1]).map(|(a, b)| 0.5 * (*a - *b)).collect();
+    // The residual variance: the filtered half-difference squared, averaged over the 3x3
+    // neighbourhood (one texel's square alone is a chi-square of one degree: its square root
+    // would underestimate the noise by sqrt(2/pi) on average).
+    let d2: Vec<f32> = diff.iter().map(|d| luminance(*d).powi(2)).collect();
+    let residual = prefilter(&nb, &d2);
+    let (mut change, mut base) = (0.0f64, 0.0f64);
+    for p in 0..n {
+        if f.valid[p] {
+            change += (luminance(value[p]) - luminance(input[p])).abs() as f64;
+            base += luminance(input[p]) as f64;
+            r.value[p] = value[p];
+            r.variance[p] = residual[p];
+            r.half_difference[p] = diff[p];
+        }
+    }
+    DenoiseStats { mean_abs_change: if base > 0.0 { change / base } else { 0.0 }, noise_before, noise_after: r.noise() }
+}
+
+/// Features, then [`denoise`], for every page of a bake (pages without valid texels, such as
+/// the other shards' pages, pass through unchanged).
+pub fn denoise_pages(s: &BakeScene, texels: &[PageTexels], pages: &mut [PageResult], o: &DenoiseOptions) -> Vec<DenoiseStats> {
+    pages
+        .iter_mut()
+        .zip(texels)
+        .map(|(r, t)| {
+            let f = texel_features(s, t, r);
+            denoise(r, &f, o)
+        })
+        .collect()
+}

@@ -1,0 +1,219 @@
+//! Seam stitching: where one surface edge lies on two charts (a UV seam of one mesh, or two
+//! meshes that share an edge), the light map read bilinearly on either side of it should give
+//! the same light, or users see a line. After denoising and dilation, the texels under every
+//! seam are solved for in least squares (Iwanicki 2013, "Lighting technology of The Last of
+//! Us"; the method of `ands/seamoptimizer`):
+//!
+//! `min_x sum_seam-samples (bilerp_1(x) - bilerp_2(x))^2 + lambda sum_texels (x - x_0)^2`,
+//!
+//! with the texels' own values `x_0` as the soft constraint, per colour channel. The normal
+//! equations `(A^T A + lambda I) x = lambda x_0` are sparse and positive definite; `sprs-ldl`
+//! solves them (one factorisation, three right-hand sides).
+//!
+//! Which edges are seams: two triangles on the same page share an edge by world position (to
+//! a millionth of the scene's size), their light-map UVs along it differ, and their shading
+//! normals at both ends agree within [`SeamOptions::max_normal_angle`]. A hard edge (a box's
+//! corner, a wall meeting the floor) is not stitched: the irradiance really differs across it.
+//! Seams whose two sides lie on different pages are not stitched (each page stays a function
+//! of its own texels, so page shards still merge into the single bake byte for byte).
+
+use crate::page::{bilinear, bilinear_taps, luminance, PageResult};
+use crate::surface::BakeScene;
+use crate::SolverError;
+use glam::{Vec2, Vec3};
+use rustc_hash::FxHashMap;
+use sprs::TriMat;
+use sprs_ldl::Ldl;
+
+/// Stitching settings; every field has a default.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct SeamOptions {
+    /// Weight of each texel's own value against the seam terms (default 0.1, seamoptimizer's
+    /// usual value: the seams close almost fully while no texel moves further than its
+    /// neighbours across the seam ask).
+    pub lambda: f32,
+    /// Largest angle between the two sides' shading normals at an edge's ends for it to count
+    /// as one smooth surface, degrees (default 30).
+    pub max_normal_angle: f32,
+    /// Seam samples per texel of seam length (default 3).
+    pub samples_per_texel: f32,
+}
+
+impl Default for SeamOptions {
+    fn default() -> Self {
+        SeamOptions { lambda: 0.1, max_normal_angle: 30.0, samples_per_texel: 3.0 }
+    }
+}
+
+/// One seam edge: its page and the light-map UVs (texels) of its two ends on either side.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SeamEdge {
+    /// The page both sides lie on.
+    pub page: u32,
+    /// Side one's UVs at the edge's two ends, texels.
+    pub side1: [Vec2; 2],
+    /// Side two's UVs at the same two ends.
+    pub side2: [Vec2; 2],
+}
+
+/// What stitching did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct SeamStats {
+    /// Seam edges found.
+    pub edges: usize,
+    /// Seam samples (bilinear lookups compared on both sides).
+    pub samples: usize,
+    /// Texels solved for.
+    pub texels: usize,
+    /// Mean |luminance difference| between the two sides over the mean luminance, over every
+    /// seam sample, before stitching.
+    pub mismatch_before: f64,
+    /// The same after stitching.
+    pub mismatch_after: f64,
+}
+
+/// The seam edges of a bake scene (see the module docs for which edges count).
+pub fn find_seams(s: &BakeScene, o: &SeamOptions) -> Vec<SeamEdge> {
+    let quantum = (s.extent.max(1e-30) * 1e-6) as f64;
+    let q = |p: Vec3| -> (i64, i64, i64) {
+        let k = |x: f32| (x as f64 / quantum).round() as i64;
+        (k(p.x), k(p.y), k(p.z))
+    };
+    // Edge key (the two ends, ordered) -> (triangle, corner at the key's first end, corner at
+    // its second end).
+    let mut edges: FxHashMap<((i64, i64, i64), (i64, i64, i64)), Vec<(u32, usize, usize)>> = FxHashMap::default();
+    for (t, d) in s.tris.iter().enumerate() {
+        if d.lm.is_none() || !(d.area > 0.0) {
+            continue;
+        }
+        let p = &s.bvh.triangles[t];
+        for k in 0..3 {
+            let (i, j) = (k, (k + 1) % 3);
+            let (a, b) = (q(p[i]), q(p[j]));
+            if a == b {
+                continue;
+            }
+            let entry = if a < b { ((a, b), (i, j)) } else { ((b, a), (j, i)) };
+            edges.entry(entry.0).or_default().push((t as u32, entry.1 .0, entry.1 .1));
+        }
+    }
+    let cos_max = o.max_normal_angle.to_radians().cos();
+    let mut out: Vec<SeamEdge> = Vec::new();
+    for list in edges.values() {
+        // Only manifold edges: a fin of three or more faces has no one "other side".
+        let [(t1, a1, b1), (t2, a2, b2)] = list[..] else { continue };
+        let (d1, d2) = (&s.tris[t1 as usize], &s.tris[t2 as usize]);
+        let (Some((p1, uv1)), Some((p2, uv2))) = (d1.lm, d2.lm) else { continue };
+        if p1 != p2 {
+            continue;
+        }
+        let side1 = [uv1[a1], uv1[b1]];
+        let side2 = [uv2[a2], uv2[b2]];
+        if side1[0].distance(side2[0]) < 1e-3 && side1[1].distance(side2[1]) < 1e-3 {
+            continue; // the same UVs: bilinear reads already agree
+        }
+        if d1.ns[a1].dot(d2.ns[a2]) < cos_max || d1.ns[b1].dot(d2.ns[b2]) < cos_max {
+            continue; // a hard edge
+        }
+        out.push(SeamEdge { page: p1, side1, side2 });
+    }
+    // The hash map's order is not the scene's: sort for a deterministic system.
+    out.sort_by(|a, b| {
+        let k = |e: &SeamEdge| [e.page as f32, e.side1[0].x, e.side1[0].y, e.side1[1].x, e.side1[1].y, e.side2[0].x, e.side2[0].y];
+        k(a).partial_cmp(&k(b)).unwrap_or(std::cmp::Ordering::Equal)
+    });
+    out
+}
+
+/// The seam samples of `edges`: per sample, its page and the UVs on both sides.
+fn seam_samples(edges: &[SeamEdge], o: &SeamOptions) -> Vec<(u32, Vec2, Vec2)> {
+    let mut out = Vec::new();
+    for e in edges {
+        let len = e.side1[0].distance(e.side1[1]).max(e.side2[0].distance(e.side2[1]));
+        let n = ((len * o.samples_per_texel).ceil() as usize).clamp(2, 1 << 16);
+        for k in 0..n {
+            let t = (k as f32 + 0.5) / n as f32;
+            out.push((e.page, e.side1[0].lerp(e.side1[1], t), e.side2[0].lerp(e.side2[1], t)));
+        }
+    }
+    out
+}
+
+/// Mean |difference| over mean of the bilinear luminance on the two sides of every sample.
+fn mismatch(pages: &[PageResult], samples: &[(u32, Vec2, Vec2)]) -> f64 {
+    let (mut d, mut m) = (0.0f64, 0.0f64);
+    for &(p, a, b) in samples {
+        let pg = &pages[p as usize];
+        let la = luminance(bilinear(&pg.value, pg.width, pg.height, a)) as f64;
+        let lb = luminance(bilinear(&pg.value, pg.width, pg.height, b)) as f64;
+        d += (la - lb).abs();
+        m += 0.5 * (la + lb);
+    }
+    if m > 0.0 { d / m } else { 0.0 }
+}
+
+/// Stitches the seams of dilated pages in place (see the module docs); returns the mismatch
+/// before and after.
+pub fn stitch(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions) -> Result<SeamStats, SolverError> {
+    let samples = seam_samples(edges, o);
+    let before = mismatch(pages, &samples);
+    // Variables: every texel a seam sample reads, numbered in order of first use.
+    let mut index: FxHashMap<(u32, u32), usize> = FxHashMap::default();
+    let mut vars: Vec<(u32, u32)> = Vec::new();
+    let mut rows: Vec<Vec<(usize, f64)>> = Vec::with_capacity(samples.len());
+    for &(p, a, b) in &samples {
+        let pg = &pages[p as usize];
+        let mut row: Vec<(usize, f64)> = Vec::with_capacity(8);
+        for (uv, sign) in [(a, 1.0f64), (b, -1.0)] {
+            for (texel, w) in bilinear_taps(pg.width, pg.height, uv) {
+                if w == 0.0 {
+                    continue;
+                }
+                let v = *index.entry((p, texel)).or_insert_with(|| {
+                    vars.push((p, texel));
+                    vars.len() - 1
+                });
+                row.push((v, sign * w as f64));
+            }
+        }
+        rows.push(row);
+    }
+    let n = vars.len();
+    if n == 0 {
+        return Ok(SeamStats { edges: edges.len(), samples: samples.len(), texels: 0, mismatch_before: before, mismatch_after: before });
+    }
+    let lambda = o.lambda as f64;
+    let mut ata = TriMat::new((n, n));
+    for i in 0..n {
+        ata.add_triplet(i, i, lambda);
+    }
+    for row in &rows {
+        for &(i, wi) in row {
+            for &(j, wj) in row {
+                ata.add_triplet(i, j, wi * wj);
+            }
+        }
+    }
+    let csc: sprs::CsMat<f64> = ata.to_csc();
+    let ldl = Ldl::new()
+        .fill_in_reduction(sprs::FillInReduction::ReverseCuthillMcKee)
+        .check_symmetry(sprs::SymmetryCheck::DontCheckSymmetry)
+        .numeric(csc.view())
+        .map_err(|e| SolverError::Unsupported(format!("seam stitching: the seam system could not be factorised ({e:?})")))?;
+    let mut solved = vec![Vec3::ZERO; n];
+    for c in 0..3 {
+        let rhs: Vec<f64> = vars.iter().map(|&(p, t)| lambda * pages[p as usize].value[t as usize][c] as f64).collect();
+        let x: Vec<f64> = ldl.solve(&rhs);
+        for (v, xi) in solved.iter_mut().zip(&x) {
+            // Least squares can undershoot below zero next to a bright seam: light is never
+            // negative.
+            v[c] = (*xi as f32).max(0.0);
+        }
+    }
+    for (&(p, t), v) in vars.iter().zip(&solved) {
+        if v.is_finite() {
+            pages[p as usize].value[t as usize] = *v;
+        }
+    }
+    Ok(SeamStats { edges: edges.len(), samples: samples.len(), texels: n, mismatch_before: before, mismatch_after: mismatch(pages, &samples) })
+}

@@ -1,0 +1,200 @@
+//! The denoiser and seam stitching against closed forms: a noisy sky over an open plane, a sun
+//! shadow edge, a box lit from inside only, thread-count determinism, the residual error the
+//! half-buffers predict against a converged bake, and seams that close.
+
+use glam::{Mat4, Vec3};
+use lightbake_geometry::unwrap::Density;
+use lightbake_scene::*;
+use lightbake_solver::bake::{BakeOptions, BakeResult, DenoiseMode};
+use lightbake_solver::page::luminance;
+use lightbake_solver::sky::EnvMap;
+use std::sync::Arc;
+
+mod common;
+use common::*;
+
+/// A sky whose radiance runs linearly from `lo` to `hi` and back around the horizon (two
+/// columns, bilinear), the same at every elevation: over an open horizontal plane each cosine
+/// sample sees a radiance uniform on [lo, hi], and E / pi is exactly the mean, (lo + hi) / 2.
+fn striped_sky(lo: f32, hi: f32) -> Arc<EnvMap> {
+    Arc::new(EnvMap { width: 2, height: 1, texels: vec![Vec3::splat(lo), Vec3::splat(hi)] })
+}
+
+/// Over a page's valid texels: (mean relative |error| against `want`, the largest).
+fn errors_against(r: &BakeResult, want: f32) -> (f32, f32) {
+    let p = &r.pages[0];
+    let (mut sum, mut max, mut n) = (0.0f32, 0.0f32, 0);
+    for i in 0..p.value.len() {
+        if p.valid(i) {
+            let e = (luminance(p.value[i]) - want).abs() / want;
+            sum += e;
+            max = max.max(e);
+            n += 1;
+        }
+    }
+    (sum / n as f32, max)
+}
+
+#[test]
+fn noisy_sky_over_an_open_plane_denoises_to_the_closed_form() {
+    let mut b = Builder::new();
+    let m = b.material(mat(0.5, Vec3::ZERO));
+    b.floor(-4.0, 4.0, -4.0, 4.0, 0.0, m, true);
+    // Each sample is uniform on [0.5, 1.5]: a relative standard deviation of 0.29, so 4 samples
+    // per texel leave 14% per texel.
+    let base = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(16.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(0), ..Default::default() };
+    let raw = run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });
+    let den = run(&b.scene, &base);
+    let (raw_mean, raw_max) = errors_against(&raw, 1.0);
+    let (mean, max) = errors_against(&den, 1.0);
+    let predicted = den.page_noise()[0] as f32;
+    eprintln!("raw: mean {raw_mean:.4} max {raw_max:.4}; denoised: mean {mean:.4} max {max:.4}, predicted {predicted:.4}");
+    assert!(raw_mean > 0.10, "the input must be noisy: {raw_mean}");
+    // At 4 samples a texel each half-buffer has 2, so the luminance stop sees a noise estimate
+    // of few degrees of freedom and stays cautious: measured, the mean error falls about 12x
+    // (14% to 1.2%), not the 60x a blind 125-texel B-spline would give on this flat plane.
+    assert!(mean < 0.015, "mean error after denoising {mean}");
+    // The residual the half-buffers predict describes the denoised map (the bar: 2x).
+    assert!(predicted < 2.0 * mean && predicted > 0.5 * mean, "predicted {predicted}, measured {mean}");
+    // No texel is left worse than the raw map's typical one.
+    assert!(max < raw_max, "largest texel error {max} (raw {raw_max})");
+}
+
+/// Luminance profile across x on the floor (instance 0) at z = 0.1, one point per quarter
+/// texel from x0 to x1.
+fn profile(b: &Builder, r: &BakeResult, x0: f32, x1: f32, tpu: f32) -> Vec<(f32, f32)> {
+    let n = ((x1 - x0) * tpu * 4.0) as usize;
+    (0..=n).map(|k| {
+        let x = x0 + (x1 - x0) * k as f32 / n as f32;
+        (x, luminance(value_at(&b.scene, r, 0, Vec3::new(x, 0.0, 0.1))))
+    }).collect()
+}
+
+/// The x at which a rising profile first crosses `f` of the way from `lo` to `hi`.
+fn crossing(p: &[(f32, f32)], lo: f32, hi: f32, f: f32) -> f32 {
+    let t = lo + f * (hi - lo);
+    p.iter().find(|(_, v)| *v >= t).map(|(x, _)| *x).unwrap_or(f32::NAN)
+}
+
+#[test]
+fn a_sun_shadow_edge_stays_where_it_is_and_as_sharp() {
+    // The shared shadow-edge scene (edge at x = 1 on the floor) with a grey floor and a noisy
+    // striped sky added, so that both sides are noisy at 16 samples a texel.
+    let (mut b, _) = shadow_edge_scene();
+    b.scene.materials[0].base_color_factor = glam::Vec4::new(0.5, 0.5, 0.5, 1.0);
+    let tpu = 16.0;
+    let base = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(tpu), sky_map: Some(striped_sky(0.05, 0.25)), bounces: Some(0), ..Default::default() };
+    let reference = run(&b.scene, &BakeOptions { samples: Some(1024), denoise: DenoiseMode::Off, ..base.clone() });
+    let raw = run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });
+    let den = run(&b.scene, &base);
+    let level = |p: &[(f32, f32)], a: f32, c: f32| {
+        let v: Vec<f32> = p.iter().filter(|(x, _)| *x >= a && *x <= c).map(|(_, v)| *v).collect();
+        v.iter().sum::<f32>() / v.len() as f32
+    };
+    let pr = profile(&b, &reference, 0.0, 2.0, tpu);
+    let (lo, hi) = (level(&pr, 0.2, 0.7), level(&pr, 1.3, 1.8));
+    let texel = 1.0 / tpu;
+    let edge = |p: &[(f32, f32)]| crossing(p, lo, hi, 0.5);
+    let width = |p: &[(f32, f32)]| crossing(p, lo, hi, 0.9) - crossing(p, lo, hi, 0.1);
+    let (pd, praw) = (profile(&b, &den, 0.0, 2.0, tpu), profile(&b, &raw, 0.0, 2.0, tpu));
+    eprintln!("edge: reference {:.3} (10-90% {:.3}), raw {:.3} ({:.3}), denoised {:.3} ({:.3}); texel {texel}", edge(&pr), width(&pr), edge(&praw), width(&praw), edge(&pd), width(&pd));
+    assert!((edge(&pr) - 1.0).abs() <= texel, "the reference's edge is at x = 1: {}", edge(&pr));
+    assert!((edge(&pd) - edge(&pr)).abs() <= texel, "edge moved: {} vs {}", edge(&pd), edge(&pr));
+    assert!(width(&pd) <= width(&pr) + texel, "penumbra widened: {} vs {}", width(&pd), width(&pr));
+    // And the noise fell on both sides (least next to the edge, where the stops cut every
+    // tap that crosses it and the footprint is one-sided).
+    let err = |p: &[(f32, f32)], a: f32, c: f32| {
+        let v: Vec<f32> = p.iter().zip(&pr).filter(|((x, _), _)| *x >= a && *x <= c).map(|((_, v), (_, w))| (v - w).abs() / w).collect();
+        v.iter().sum::<f32>() / v.len() as f32
+    };
+    for (a, c) in [(0.2, 0.7), (1.3, 1.8)] {
+        eprintln!("x in [{a}, {c}]: error {:.4} denoised, {:.4} raw", err(&pd, a, c), err(&praw, a, c));
+        assert!(err(&pd, a, c) < err(&praw, a, c), "x in [{a}, {c}]: denoised error {} vs raw {}", err(&pd, a, c), err(&praw, a, c));
+    }
+}
+
+#[test]
+fn a_box_lit_inside_only_stays_black_outside_and_is_not_darkened_at_its_seams() {
+    let mut b = Builder::new();
+    let m = b.material(mat(0.6, Vec3::ZERO));
+    b.boxed(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 2.0, 1.0), m, false); // instances 0..6: outside
+    b.boxed(Vec3::new(-0.98, 0.02, -0.98), Vec3::new(0.98, 1.98, 0.98), m, true); // 6..12: inside
+    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 2.0, range: None, position: Vec3::new(0.2, 1.2, -0.1), direction: Vec3::NEG_Y, node: 0 });
+    let base = BakeOptions { samples: Some(32), density: Density::TexelsPerUnit(12.0), bounces: Some(2), ..Default::default() };
+    let den = run(&b.scene, &base);
+    let reference = run(&b.scene, &BakeOptions { samples: Some(1024), denoise: DenoiseMode::Off, ..base.clone() });
+    // Outside: every texel of the outer faces exactly zero.
+    for (ii, iu) in den.layout.instances.iter().enumerate().take(6) {
+        let p = &den.pages[iu.page];
+        for t in iu.indices.chunks_exact(3) {
+            let c = (iu.uv_texels[t[0] as usize] + iu.uv_texels[t[1] as usize] + iu.uv_texels[t[2] as usize]) / 3.0;
+            let v = p.value[(c.y as u32 * p.width + c.x as u32) as usize];
+            assert_eq!(v, Vec3::ZERO, "outer face {ii} got light");
+        }
+    }
+    // Inside: texels at a chart border (a valid texel with an invalid or uncovered atlas
+    // neighbour) against the converged bake, as a ratio of sums.
+    let (p, q) = (&den.pages[0], &reference.pages[0]);
+    let w = p.width as usize;
+    let (mut sd, mut sr, mut n) = (0.0f64, 0.0f64, 0);
+    for i in 0..p.value.len() {
+        let (x, y) = (i % w, i / w);
+        let border = [(0i64, 1i64), (1, 0), (0, -1), (-1, 0)].iter().any(|(dx, dy)| {
+            let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+            xx < 0 || yy < 0 || xx >= w as i64 || yy >= p.height as i64 || !p.valid((yy as usize) * w + xx as usize)
+        });
+        if p.valid(i) && q.valid(i) && border && luminance(q.value[i]) > 0.0 {
+            sd += luminance(p.value[i]) as f64;
+            sr += luminance(q.value[i]) as f64;
+            n += 1;
+        }
+    }
+    eprintln!("{n} lit border texels: denoised / converged = {:.4}", sd / sr);
+    assert!(n > 100);
+    // The border texels' mean is a mean of hundreds of texels, each within its noise: the
+    // ratio is 1 within 2% unless the filter darkens (or brightens) the seams.
+    assert!((sd / sr - 1.0).abs() < 0.02, "border texels: denoised / converged = {}", sd / sr);
+}
+
+#[test]
+fn denoised_light_maps_are_identical_for_one_and_two_threads() {
+    let mut b = Builder::new();
+    let m = b.material(mat(0.5, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
+    b.boxed(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.6, 0.3), m, false);
+    let o = BakeOptions { samples: Some(8), density: Density::TexelsPerUnit(16.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(1), ..Default::default() };
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run(&b.scene, &o));
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| run(&b.scene, &o));
+    assert!(one.denoise.is_some());
+    for (a, c) in one.pages.iter().zip(&two.pages) {
+        let bits = |v: &Vec<Vec3>| v.iter().flat_map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+        assert_eq!(bits(&a.value), bits(&c.value));
+        assert_eq!(a.variance.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), c.variance.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+    }
+}
+
+#[test]
+fn seams_between_coplanar_meshes_close_and_hard_edges_are_left() {
+    // Two floor quads that share the edge x = 0 (separate meshes, so separate charts), and a
+    // wall standing on the first one's far edge (a hard edge: its light really differs).
+    let mut b = Builder::new();
+    let m = b.material(mat(0.5, Vec3::ZERO));
+    b.floor(-1.0, 0.0, -1.0, 1.0, 0.0, m, true);
+    b.floor(0.0, 1.0, -1.0, 1.0, 0.0, m, true);
+    let wall = [Vec3::new(-1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, -1.0), Vec3::new(0.0, 1.0, -1.0), Vec3::new(-1.0, 1.0, -1.0)];
+    b.add(quad_mesh("wall", wall, m), Mat4::IDENTITY);
+    let o = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(1), ..Default::default() };
+    let stitched = run(&b.scene, &o);
+    let s = stitched.seams.expect("stitching ran");
+    eprintln!("{s:?}");
+    assert_eq!(s.edges, 1, "the shared floor edge only: the wall's edge is hard");
+    assert!(s.mismatch_before > 0.01, "the charts disagree before: {}", s.mismatch_before);
+    assert!(s.mismatch_after < 0.01, "after stitching within 1%: {}", s.mismatch_after);
+    // Stitching moves only what the seam needs: the page's mean is unchanged within 0.5%.
+    let plain = run(&b.scene, &BakeOptions { stitch_seams: false, ..o.clone() });
+    let mean = |r: &BakeResult| {
+        let p = &r.pages[0];
+        (0..p.value.len()).filter(|&i| p.valid(i)).map(|i| luminance(p.value[i]) as f64).sum::<f64>()
+    };
+    assert!((mean(&stitched) / mean(&plain) - 1.0).abs() < 0.005);
+}
