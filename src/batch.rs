@@ -279,7 +279,23 @@ pub fn input_hash(job: &Job) -> Result<String> {
         fnv(&mut h, &std::fs::read(p).unwrap_or_default());
     }
     fnv(&mut h, format!("{:?} {}", job.settings, env!("CARGO_PKG_VERSION")).as_bytes());
+    // The build too: a rebuilt binary of the same version (a changed denoiser, say) must not
+    // skip the rebake.
+    fnv(&mut h, &build_id());
     Ok(format!("{h:016x}"))
+}
+
+/// A fingerprint of the running executable: its bytes, hashed once per process (about 20 ms
+/// for 20 MB); empty if it cannot be read.
+fn build_id() -> Vec<u8> {
+    static ID: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    ID.get_or_init(|| {
+        let Ok(bytes) = std::env::current_exe().and_then(std::fs::read) else { return Vec::new() };
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        fnv(&mut h, &bytes);
+        h.to_le_bytes().to_vec()
+    })
+    .clone()
 }
 
 /// What happened to one scene.

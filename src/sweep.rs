@@ -5,7 +5,7 @@
 
 use anyhow::{bail, Context, Result};
 use lightbake_geometry::unwrap::Density;
-use lightbake_solver::bake::{bake, BakeOptions};
+use lightbake_solver::bake::{bake, BakeOptions, DenoiseMode};
 use lightbake_solver::compare::compare;
 use lightbake_solver::integrator::{Hooks, Solver};
 use lightbake_solver::render::{load_lit, render, render_noise, RenderOptions};
@@ -25,6 +25,8 @@ pub struct Row {
     pub samples: u32,
     /// Adaptive target, if any.
     pub target: Option<f32>,
+    /// Whether the light maps were denoised.
+    pub denoised: bool,
     /// Bake wall time, seconds.
     pub seconds: f64,
     /// Rays traced.
@@ -82,7 +84,7 @@ fn folded_normal_mean(s: f64, d: f64) -> f64 {
 /// Time a fixed-sample bake would take for a light-map error `e`, by log-log interpolation
 /// between the fixed rows bracketing it (error against time), or `None` outside their range.
 fn fixed_time_for(rows: &[Row], solver: Solver, texels: u64, e: f64) -> Option<f64> {
-    let mut pts: Vec<(f64, f64)> = rows.iter().filter(|r| r.target.is_none() && r.solver == solver && r.texels == texels && r.predicted > 0.0).map(|r| (r.predicted, r.seconds)).collect();
+    let mut pts: Vec<(f64, f64)> = rows.iter().filter(|r| r.target.is_none() && r.solver == solver && r.texels == texels && r.predicted > 0.0 && !r.denoised).map(|r| (r.predicted, r.seconds)).collect();
     pts.sort_by(|a, b| b.0.total_cmp(&a.0));
     pts.windows(2).find(|w| w[0].0 >= e && e >= w[1].0).map(|w| {
         let t = (e.ln() - w[0].0.ln()) / (w[1].0.ln() - w[0].0.ln());
@@ -90,10 +92,29 @@ fn fixed_time_for(rows: &[Row], solver: Solver, texels: u64, e: f64) -> Option<f
     })
 }
 
+/// Time the rows picked by `pick` would take to measure `e` against Mitsuba (by `metric`:
+/// full resolution or after 4x4 downsampling), by log-log interpolation of measured error
+/// against time, or `None` outside their range.
+fn time_for_error(rows: &[Row], pick: impl Fn(&Row) -> bool, metric: impl Fn(&Row) -> f64, e: f64) -> Option<(f64, bool)> {
+    let mut pts: Vec<(f64, f64)> = rows.iter().filter(|r| pick(r) && metric(r) > 0.0).map(|r| (metric(r), r.seconds)).collect();
+    pts.sort_by(|a, b| a.1.total_cmp(&b.1));
+    // Along increasing time, the first bracket whose errors straddle e.
+    // The cheapest row already as good: its time is an upper bound.
+    if let Some(p) = pts.first().filter(|p| p.0 <= e) {
+        return Some((p.1, true));
+    }
+    pts.windows(2).find(|w| w[0].0 >= e && e >= w[1].0 && w[0].0 > w[1].0).map(|w| {
+        let t = (e.ln() - w[0].0.ln()) / (w[1].0.ln() - w[0].0.ln());
+        (((w[0].1.ln() + t * (w[1].1.ln() - w[0].1.ln())).exp(), false), false)
+    })
+}
+
 fn label(r: &Row) -> String {
-    let s = match r.solver {
-        Solver::Path => "path",
-        Solver::Radiosity => "radiosity",
+    let s = match (r.solver, r.denoised) {
+        (Solver::Path, true) => "path denoised",
+        (Solver::Path, false) => "path",
+        (Solver::Radiosity, true) => "radiosity denoised",
+        (Solver::Radiosity, false) => "radiosity",
     };
     match r.target {
         Some(t) => format!("{s} {}k texels target {t}", r.texels / 1024),
@@ -158,26 +179,30 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
         let samples: &[u32] = if o.quick { &[4, 16, 64, 256] } else { &[4, 16, 64, 256, 1024] };
         let budgets: &[u64] = if o.quick { &[16 * 1024, 64 * 1024] } else { &[16 * 1024, 64 * 1024, 256 * 1024] };
         let targets: &[f32] = &[0.1, 0.05, 0.02];
-        let mut grid: Vec<(Solver, u64, u32, Option<f32>)> = Vec::new();
-        for &solver in &[Solver::Path, Solver::Radiosity] {
+        // (solver, texel budget, samples, target, denoised): the path solver with and without
+        // the denoiser, radiosity denoised (the default).
+        let mut grid: Vec<(Solver, u64, u32, Option<f32>, bool)> = Vec::new();
+        for &(solver, denoised) in &[(Solver::Path, false), (Solver::Path, true), (Solver::Radiosity, true)] {
             for &b in budgets {
                 for &s in samples {
-                    grid.push((solver, b, s, None));
+                    grid.push((solver, b, s, None, denoised));
                 }
             }
         }
         // The "reference" preset at the density of the adaptive rows, so that the tightest
         // target has a fixed setting to be compared with.
         if o.quick {
-            grid.push((Solver::Path, 64 * 1024, 1024, None));
+            grid.push((Solver::Path, 64 * 1024, 1024, None, false));
+            grid.push((Solver::Path, 64 * 1024, 1024, None, true));
         }
         for &t in targets {
-            grid.push((Solver::Path, 64 * 1024, 4096, Some(t)));
+            grid.push((Solver::Path, 64 * 1024, 4096, Some(t), true));
         }
         let mut rows = Vec::new();
         let mut images = Vec::new();
-        for (k, &(solver, texels, spp, target)) in grid.iter().enumerate() {
-            let opts = BakeOptions { samples: Some(spp), target_error: target, solver, density: Density::TexelBudget(texels), ..Default::default() };
+        for (k, &(solver, texels, spp, target, denoised)) in grid.iter().enumerate() {
+            let denoise = if denoised { DenoiseMode::On } else { DenoiseMode::Off };
+            let opts = BakeOptions { samples: Some(spp), target_error: target, solver, density: Density::TexelBudget(texels), denoise, ..Default::default() };
             let cancel = AtomicBool::new(false);
             let hooks = Hooks { progress: &|_| {}, cancel: &cancel };
             let t = std::time::Instant::now();
@@ -192,8 +217,8 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             let m = compare(o.size, o.size, &img, &ref_img)?;
             let variance: Vec<Vec<f32>> = r.pages.iter().map(|p| p.variance.clone()).collect();
             let detail: Vec<Vec<f32>> = r.pages.iter().map(|p| p.detail.clone()).collect();
-            let noise1 = render_noise(&lit, &variance, &detail, &ropts, 1)?;
-            let noise4 = render_noise(&lit, &variance, &detail, &ropts, 4)?;
+            let noise1 = render_noise(&lit, &variance, &detail, &ropts, 1, r.denoise.is_some())?;
+            let noise4 = render_noise(&lit, &variance, &detail, &ropts, 4, r.denoise.is_some())?;
             let (_, _, img4) = lightbake_solver::compare::downsample(o.size, o.size, &img, 4);
             let predicted_render = expected_rel_l1(&img, &ref_img, &noise1, &ref_draw);
             let predicted_render_4x4 = expected_rel_l1(&img4, &ref_img4, &noise4, &ref_draw4);
@@ -201,7 +226,7 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             let predicted = noise.iter().sum::<f64>() / noise.len().max(1) as f64;
             std::fs::remove_dir_all(&run).ok();
             let texels_used = r.pages.iter().map(|p| p.covered.iter().filter(|c| **c).count() as u64).sum();
-            let row = Row { solver, texels, samples: spp, target, seconds, rays: r.rays.total(), predicted, predicted_render, predicted_render_4x4, vs_mitsuba: m.rel_l1, vs_mitsuba_4x4: m.rel_l1_down4, vs_best: 0.0, texels_used };
+            let row = Row { solver, texels, samples: spp, target, denoised, seconds, rays: r.rays.total(), predicted, predicted_render, predicted_render_4x4, vs_mitsuba: m.rel_l1, vs_mitsuba_4x4: m.rel_l1_down4, vs_best: 0.0, texels_used };
             eprintln!("{name}: {} {spp} spp: {seconds:.2}s, error {:.4} (4x4 {:.4}), predicted {predicted_render:.4} (4x4 {predicted_render_4x4:.4})", label(&row), m.rel_l1, m.rel_l1_down4);
             rows.push(row);
             images.push(img);
@@ -210,7 +235,7 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
         let best = rows
             .iter()
             .enumerate()
-            .filter(|(_, r)| r.solver == Solver::Path && r.target.is_none())
+            .filter(|(_, r)| r.solver == Solver::Path && r.target.is_none() && !r.denoised)
             .max_by_key(|(_, r)| (r.texels, r.samples))
             .map(|(i, _)| i)
             .unwrap_or(0);
@@ -218,12 +243,13 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             rows[i].vs_best = compare(o.size, o.size, &images[i], &images[best])?.rel_l1;
         }
         let ref_noise = expected_rel_l1(&ref_img, &ref_img, &vec![0.0; ref_img.len()], &ref_draw);
-        let _ = writeln!(report, "## {name}\n\n![{name}]({name}/plot.png)\n\nThe reference's own noise: {ref_noise:.4} relative L1 (estimated from its two halves).\n\n| solver | texels | samples/texel | target | time s | rays | light-map error (predicted) | render vs Mitsuba: predicted | measured | ratio | 4x4: predicted | measured | ratio | vs highest |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+        let _ = writeln!(report, "## {name}\n\n![{name}]({name}/plot.png)\n\nThe reference's own noise: {ref_noise:.4} relative L1 (estimated from its two halves).\n\n| solver | denoised | texels | samples/texel | target | time s | rays | light-map error (predicted) | render vs Mitsuba: predicted | measured | ratio | 4x4: predicted | measured | ratio | vs highest |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
         for r in &rows {
             let _ = writeln!(
                 report,
-                "| {:?} | {} | {} | {} | {:.2} | {} | {:.4} | {:.4} | {:.4} | {:.2} | {:.4} | {:.4} | {:.2} | {:.4} |",
+                "| {:?} | {} | {} | {} | {} | {:.2} | {} | {:.4} | {:.4} | {:.4} | {:.2} | {:.4} | {:.4} | {:.2} | {:.4} |",
                 r.solver,
+                if r.denoised { "yes" } else { "no" },
                 r.texels,
                 r.samples,
                 r.target.map_or("-".to_string(), |t| t.to_string()),
@@ -245,13 +271,29 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
         let (lo, hi) = span(&ratios);
         let (lo4, hi4) = span(&ratios4);
         let _ = writeln!(report, "\nMeasured over predicted error: {lo:.2} to {hi:.2} at full resolution, {lo4:.2} to {hi4:.2} after 4x4 downsampling.\n");
+        // Time to the same error with and without the denoiser: for each raw path row, the time
+        // the denoised path rows of the same density take to measure as well against Mitsuba
+        // (4x4), interpolated.
+        let _ = writeln!(report, "Time to the same render error against Mitsuba, path solver, raw against denoised at the same density (interpolated between the denoised rows; `<=` where the cheapest denoised row is already as good):\n\n| texels | samples (raw) | raw s | error | denoised s | speed-up | error 4x4 | denoised s | speed-up |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+        for r in rows.iter().filter(|r| r.solver == Solver::Path && r.target.is_none() && !r.denoised) {
+            let pick = |d: &Row| d.solver == Solver::Path && d.target.is_none() && d.denoised && d.texels == r.texels;
+            let cell = |t: Option<(f64, bool)>| t.map_or(("-".to_string(), "-".to_string()), |(t, bound)| {
+                let le = if bound { "<= " } else { "" };
+                let ge = if bound { ">= " } else { "" };
+                (format!("{le}{t:.2}"), format!("{ge}{:.1}x", r.seconds / t))
+            });
+            let (t1, s1) = cell(time_for_error(&rows, pick, |d| d.vs_mitsuba, r.vs_mitsuba));
+            let (t4, s4) = cell(time_for_error(&rows, pick, |d| d.vs_mitsuba_4x4, r.vs_mitsuba_4x4));
+            let _ = writeln!(report, "| {} | {} | {:.2} | {:.4} | {t1} | {s1} | {:.4} | {t4} | {s4} |", r.texels, r.samples, r.seconds, r.vs_mitsuba, r.vs_mitsuba_4x4);
+        }
+        report.push('\n');
         for r in rows.iter().filter(|r| r.target.is_some()) {
             let mut line = format!("- target {}: light-map noise {:.4}, {} covered texels, render error {:.4} against Mitsuba (4x4: {:.4}), in {:.2} s.", r.target.unwrap_or(0.0), r.predicted, r.texels_used, r.vs_mitsuba, r.vs_mitsuba_4x4, r.seconds);
             // The cheapest fixed setting of the sweep (either solver, any density, 4 to 1024
             // samples: the presets) that measures as well against Mitsuba after 4x4
             // downsampling (where the reference's own noise matters least), and, at the same
             // density, the fixed count that would predict the same light-map noise.
-            let preset = rows.iter().filter(|f| f.target.is_none() && f.vs_mitsuba_4x4 <= r.vs_mitsuba_4x4).min_by(|a, b| a.seconds.total_cmp(&b.seconds));
+            let preset = rows.iter().filter(|f| f.target.is_none() && !f.denoised && f.vs_mitsuba_4x4 <= r.vs_mitsuba_4x4).min_by(|a, b| a.seconds.total_cmp(&b.seconds));
             match preset {
                 Some(f) => line += &format!(" The cheapest fixed setting that measures as well ({:?}, {} texels, {} samples) takes {:.2} s: adaptive takes {:.2}x its time.", f.solver, f.texels, f.samples, f.seconds, r.seconds / f.seconds),
                 None => line += " No fixed setting of the sweep measures as well.",

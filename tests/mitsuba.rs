@@ -80,13 +80,14 @@ fn bundled_scenes_match_mitsuba_references() {
         for (mode, bounces, depth) in [("direct", "0", 2), ("full GI", "auto", -1)] {
             let wdir = work.join(name).join(mode.replace(' ', "_"));
             let reference = reference(&py, &scene, depth, &wdir);
-            for solver in ["path", "radiosity"] {
+            // The denoiser is on by default; the raw path-traced maps are measured beside it.
+            for (solver, denoise) in [("path", "on"), ("path", "off"), ("radiosity", "on")] {
                 if bounces == "0" && solver == "radiosity" {
                     continue; // Direct light is the same code for both solvers.
                 }
-                let out = wdir.join(solver);
+                let out = wdir.join(format!("{solver}-{denoise}"));
                 let t = std::time::Instant::now();
-                lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "medium", "--texel-budget", "65536", "--bounces", bounces, "--solver", solver, "--quiet"]);
+                lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "medium", "--texel-budget", "65536", "--bounces", bounces, "--solver", solver, "--denoise", denoise, "--quiet"]);
                 let secs = t.elapsed().as_secs_f64();
                 let img = out.join("view.exr");
                 let s = SIZE.to_string();
@@ -96,17 +97,17 @@ fn bundled_scenes_match_mitsuba_references() {
                 let m = lightbake_solver::compare::compare(w, h, &t_img, &r_img).unwrap();
                 let pass = m.rel_l1_down4 <= BAR;
                 rows.push(format!(
-                    "| {name} | {mode} | {solver} | {:.4} | {:.4} | {:.4} | {:.2} | {} |",
+                    "| {name} | {mode} | {solver} | {denoise} | {:.4} | {:.4} | {:.4} | {:.2} | {} |",
                     m.rel_l1, m.rel_l1_down4, m.energy_ratio, secs, if pass { "ok" } else { "FAIL" }
                 ));
                 if !pass {
-                    failures.push(format!("{name} {mode} {solver}: {:.4}", m.rel_l1_down4));
+                    failures.push(format!("{name} {mode} {solver} denoise {denoise}: {:.4}", m.rel_l1_down4));
                 }
             }
         }
     }
     let table = format!(
-        "Mitsuba 3 comparison ({SIZE}x{SIZE}, reference {REF_SPP} spp, bake --quality medium --texel-budget 65536, render 64 spp; bar {BAR} on relative L1 after 4x4 downsampling)\n\n| scene | light | solver | rel L1 | rel L1 4x4 | energy ratio | bake s | |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n{}\n",
+        "Mitsuba 3 comparison ({SIZE}x{SIZE}, reference {REF_SPP} spp, bake --quality medium --texel-budget 65536, render 64 spp; bar {BAR} on relative L1 after 4x4 downsampling)\n\n| scene | light | solver | denoise | rel L1 | rel L1 4x4 | energy ratio | bake s | |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n{}\n",
         rows.join("\n")
     );
     std::fs::write(root().join("target/mitsuba-report.md"), &table).unwrap();

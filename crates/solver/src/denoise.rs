@@ -61,10 +61,12 @@ pub struct DenoiseOptions {
     /// `4 (2^levels - 1) + 1` texels (default 5: 125 texels).
     pub levels: u32,
     /// Luminance edge stop `exp(-(l_p - l_q)^2 / (2 (k sigma_p)^2))`: `k`, in standard
-    /// deviations of the centre's filtered noise (default 2.5). Gaussian rather than SVGF's
+    /// deviations of the centre's filtered noise (default 3). Gaussian rather than SVGF's
     /// `exp(-|l_p - l_q| / (4 sigma_p))`: measured on a box's contact shadow, the exponential
     /// still gives a six-sigma difference a fifth of the weight, and its bias doubled the error
-    /// it removed at 64 samples per texel.
+    /// it removed at 64 samples per texel. 3 rather than 2.5 or 4: on the Cornell box at 16
+    /// samples per texel 2.5 left 2.5% RMS error, 3 2.0%, 4 1.7%, but 4 let the contact shadow's
+    /// bias reach twice the predicted error (`tests/adaptive.rs`).
     pub sigma_luminance: f32,
     /// Exponent of the normal edge stop `max(0, n_p.n_q)^k` (default 64: weight 1/2 at 8.4
     /// degrees apart).
@@ -76,7 +78,7 @@ pub struct DenoiseOptions {
 
 impl Default for DenoiseOptions {
     fn default() -> Self {
-        DenoiseOptions { levels: 5, sigma_luminance: 2.5, normal_power: 64.0, plane_scale: 0.5 }
+        DenoiseOptions { levels: 5, sigma_luminance: 3.0, normal_power: 64.0, plane_scale: 0.5 }
     }
 }
 

@@ -175,14 +175,16 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut R
 ///
 /// Noise: each camera sample of [`render`] reads four texels bilinearly times its base colour,
 /// so a block's value is a linear combination of texels whose means have the variances
-/// `variance[page][texel]`, independent between texels. Texels without a variance (padding
-/// filled by dilation) take their covered neighbours' mean, since they copy those values.
+/// `variance[page][texel]`, independent between texels (`correlated: false`, raw maps) or
+/// fully correlated (`correlated: true`: a denoised map, whose residual error is shared across
+/// the filter's footprint). Texels without a variance (padding filled by dilation) take their
+/// covered neighbours' mean, since they copy those values.
 ///
 /// Resolution: `detail[page][texel]` is the variance of the lighting inside each texel (see
 /// [`crate::page::PageResult::detail`]), which the texel's one value cannot follow; a
 /// sample sees it in full (no averaging inside a pixel, which is usually smaller than a
 /// texel), and pixels are taken as independent. Rows of blocks, top first.
-pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], opts: &RenderOptions, block: u32) -> Result<Vec<f32>, SolverError> {
+pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], opts: &RenderOptions, block: u32, correlated: bool) -> Result<Vec<f32>, SolverError> {
     let s = &lit.bake;
     let cam = s.scene.cameras.get(opts.camera).ok_or(SolverError::NoCamera(opts.camera))?;
     let (w, h) = (opts.width.max(1), opts.height.max(1));
@@ -226,7 +228,15 @@ pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], 
                     });
                 }
             }
-            (coef.iter().map(|(&(page, t), c)| c * c * var[page as usize][t as usize]).sum::<f32>() + detail_var).sqrt()
+            // Independent texel errors add in quadrature. A denoised map's errors are shared by
+            // the texels of one filter footprint (125 texels across, far more than a block
+            // reads): they add linearly, the standard deviations of a fully correlated sum.
+            let noise_var = if correlated {
+                coef.iter().map(|(&(page, t), c)| c * var[page as usize][t as usize].max(0.0).sqrt()).sum::<f32>().powi(2)
+            } else {
+                coef.iter().map(|(&(page, t), c)| c * c * var[page as usize][t as usize]).sum::<f32>()
+            };
+            (noise_var + detail_var).sqrt()
         })
         .collect();
     Ok(out)

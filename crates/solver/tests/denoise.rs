@@ -188,8 +188,10 @@ fn seams_between_coplanar_meshes_close_and_hard_edges_are_left() {
     let s = stitched.seams.expect("stitching ran");
     eprintln!("{s:?}");
     assert_eq!(s.edges, 1, "the shared floor edge only: the wall's edge is hard");
-    assert!(s.mismatch_before > 0.01, "the charts disagree before: {}", s.mismatch_before);
-    assert!(s.mismatch_after < 0.01, "after stitching within 1%: {}", s.mismatch_after);
+    // Before: the two charts' independent noise (what is left of it after denoising) and
+    // their one-sided dilation at the border disagree by about 1%.
+    assert!(s.mismatch_before > 0.005, "the charts disagree before: {}", s.mismatch_before);
+    assert!(s.mismatch_after < 0.01 && s.mismatch_after < 0.25 * s.mismatch_before, "after stitching within 1%: {} (before {})", s.mismatch_after, s.mismatch_before);
     // Stitching moves only what the seam needs: the page's mean is unchanged within 0.5%.
     let plain = run(&b.scene, &BakeOptions { stitch_seams: false, ..o.clone() });
     let mean = |r: &BakeResult| {
