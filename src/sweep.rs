@@ -98,14 +98,14 @@ fn fixed_time_for(rows: &[Row], solver: Solver, texels: u64, e: f64) -> Option<f
 fn time_for_error(rows: &[Row], pick: impl Fn(&Row) -> bool, metric: impl Fn(&Row) -> f64, e: f64) -> Option<(f64, bool)> {
     let mut pts: Vec<(f64, f64)> = rows.iter().filter(|r| pick(r) && metric(r) > 0.0).map(|r| (metric(r), r.seconds)).collect();
     pts.sort_by(|a, b| a.1.total_cmp(&b.1));
-    // Along increasing time, the first bracket whose errors straddle e.
     // The cheapest row already as good: its time is an upper bound.
     if let Some(p) = pts.first().filter(|p| p.0 <= e) {
         return Some((p.1, true));
     }
+    // Else, along increasing time, the first bracket whose errors straddle e.
     pts.windows(2).find(|w| w[0].0 >= e && e >= w[1].0 && w[0].0 > w[1].0).map(|w| {
         let t = (e.ln() - w[0].0.ln()) / (w[1].0.ln() - w[0].0.ln());
-        (((w[0].1.ln() + t * (w[1].1.ln() - w[0].1.ln())).exp(), false), false)
+        ((w[0].1.ln() + t * (w[1].1.ln() - w[0].1.ln())).exp(), false)
     })
 }
 
