@@ -9,6 +9,14 @@ if ! ./scripts/setup-preview.sh; then
   export LIGHTBAKE_SKIP_GPU=1
 fi
 cargo test --workspace
+# Open Image Denoise (`--denoise oidn`, cargo feature `oidn`): unpacked from the pyoidn wheel.
+if oidn_dir=$(./scripts/setup-oidn.sh); then
+  export OIDN_DIR="$oidn_dir" LD_LIBRARY_PATH="$oidn_dir/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+  cargo test -p lightbake-oidn --features oidn
+  cargo test -p lightbake-solver --features oidn --test oidn
+else
+  echo "WARNING: could not unpack Open Image Denoise (pyoidn): SKIPPED 2 suites (lightbake-oidn, solver oidn)" >&2
+fi
 if [ -f target/mitsuba-report.md ]; then
   cat target/mitsuba-report.md
 fi

@@ -167,7 +167,8 @@ impl Settings {
                 "auto" => lightbake_solver::bake::DenoiseMode::Auto,
                 "on" => lightbake_solver::bake::DenoiseMode::On,
                 "off" => lightbake_solver::bake::DenoiseMode::Off,
-                other => bail!("denoise must be auto, on or off, got {other:?}"),
+                "oidn" => lightbake_solver::bake::DenoiseMode::Oidn,
+                other => bail!("denoise must be auto, on, off or oidn, got {other:?}"),
             };
         }
         if let Some(d) = &self.seams {

@@ -118,9 +118,10 @@ enum Command {
         /// matches within this relative error (e.g. 0.05); uniform ones become constants.
         #[arg(long)]
         dedup_tolerance: Option<f32>,
-        /// Denoise texture light maps: auto (default: on at every --quality), on, or off. An
-        /// edge-avoiding, variance-guided filter over the surface; report.json's predicted error
-        /// then describes the denoised maps, and --target-error aims at it.
+        /// Denoise texture light maps: auto (default: on at every --quality), on, off, or oidn.
+        /// on: an edge-avoiding, variance-guided filter over the surface; report.json's
+        /// predicted error then describes the denoised maps, and --target-error aims at it.
+        /// oidn: Open Image Denoise's RTLightmap (a build with `--features oidn`).
         #[arg(long)]
         denoise: Option<String>,
         /// Seam stitching after dilation: stitch (default) solves the texels along every smooth

@@ -43,6 +43,9 @@ pub enum DenoiseMode {
     On,
     /// Off: the light maps are the raw Monte Carlo means.
     Off,
+    /// Open Image Denoise's `RTLightmap` filter on each dilated half-buffer (needs the `oidn`
+    /// cargo feature; [`crate::denoise::oidn_pages`]).
+    Oidn,
 }
 
 /// Sample-count presets.
@@ -151,7 +154,7 @@ impl BakeOptions {
     /// The denoiser settings, when texture light maps are denoised.
     pub fn denoiser(&self) -> Option<crate::denoise::DenoiseOptions> {
         match (self.denoise, self.mode) {
-            (DenoiseMode::Off, _) | (_, Mode::Vertex) => None,
+            (DenoiseMode::Off | DenoiseMode::Oidn, _) | (_, Mode::Vertex) => None,
             _ => Some(crate::denoise::DenoiseOptions::default()),
         }
     }
@@ -374,6 +377,16 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
         p.value = crate::dilate::dilated(p, opts.padding.max(1));
     }
     times.dilate = t.elapsed().as_secs_f64();
+    // OIDN reads every texel of a page, so it runs on the dilated page.
+    let denoise = match (opts.denoise, textures) {
+        (DenoiseMode::Oidn, true) => {
+            let t = Instant::now();
+            let d = crate::denoise::oidn_pages(&mut pages, opts.padding.max(1))?;
+            times.denoise = t.elapsed().as_secs_f64();
+            Some(d)
+        }
+        _ => denoise,
+    };
     let t = Instant::now();
     let seams = if opts.stitch_seams && textures {
         let o = crate::seams::SeamOptions::default();
