@@ -47,6 +47,20 @@ fn rel_l1(a: &BakeResult, r: &BakeResult) -> f64 {
     num / den
 }
 
+/// Mean samples per valid texel.
+fn mean_samples(r: &BakeResult) -> f64 {
+    let (mut n, mut k) = (0u64, 0u64);
+    for p in &r.pages {
+        for i in 0..p.value.len() {
+            if p.valid(i) {
+                n += p.samples[i] as u64;
+                k += 1;
+            }
+        }
+    }
+    n as f64 / k as f64
+}
+
 #[test]
 fn target_error_is_met_with_fewer_samples_than_a_uniform_count() {
     let s = scene();
@@ -68,9 +82,7 @@ fn target_error_is_met_with_fewer_samples_than_a_uniform_count() {
     let pilot = run(&s, &opts(16, None));
     let e16 = pilot.page_noise().into_iter().fold(0.0f64, f64::max);
     let uniform = 16.0 * (e16 / predicted).powi(2);
-    let texels: usize = adaptive.pages.iter().map(|p| p.covered.iter().zip(&p.invalid).filter(|(c, i)| **c && !**i).count()).sum();
-    let spent: u64 = adaptive.pages.iter().flat_map(|p| p.samples.iter().zip(p.covered.iter().zip(&p.invalid)).filter(|(_, (c, i))| **c && !**i).map(|(n, _)| *n as u64)).sum();
-    let mean = spent as f64 / texels as f64;
+    let mean = mean_samples(&adaptive);
     eprintln!("adaptive: {mean:.1} samples per texel; uniform for the same predicted error: {uniform:.1}");
     assert!(mean < uniform, "adaptive {mean} samples per texel, uniform {uniform}");
 }
@@ -89,18 +101,7 @@ fn a_denoised_target_is_met_with_fewer_samples_and_its_prediction_holds() {
     let predicted = den.page_noise().into_iter().fold(0.0f64, f64::max);
     let measured = rel_l1(&den, &reference);
     let ref_noise = reference.page_noise().into_iter().fold(0.0f64, f64::max);
-    let spent = |r: &BakeResult| -> f64 {
-        let (mut n, mut k) = (0u64, 0u64);
-        for p in &r.pages {
-            for i in 0..p.value.len() {
-                if p.valid(i) {
-                    n += p.samples[i] as u64;
-                    k += 1;
-                }
-            }
-        }
-        n as f64 / k as f64
-    };
+    let spent = mean_samples;
     eprintln!("denoised target {target}: predicted {predicted:.4}, measured {measured:.4} (reference's own {ref_noise:.4}); samples per texel {:.1} denoised, {:.1} raw", spent(&den), spent(&raw));
     assert!(predicted <= target as f64 * 1.1, "predicted {predicted} over the target {target}");
     let expected = (predicted * predicted + ref_noise * ref_noise).sqrt();

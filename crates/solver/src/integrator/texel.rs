@@ -247,15 +247,14 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
         // texels whose noise the pilot underestimated (counts only grow). With the denoiser on,
         // the target is the denoised page's: each round denoises a copy, and the allocation
         // aims the raw noise at the target times the noise reduction the denoiser achieved.
-        let features = st.denoise.map(|_| {
-            let r = snapshot(&states, page);
-            crate::denoise::texel_features(ctx.s, page, &r)
-        });
+        // The texels' features, from the pilot's validity (taken once: geometry does not move).
+        let mut features: Option<crate::denoise::TexelFeatures> = None;
         let mut reported = false;
         for round in 0..ADAPTIVE_ROUNDS {
             let r = snapshot(&states, page);
             let mut raw_target = target as f64;
-            if let (Some(o), Some(f)) = (&st.denoise, &features) {
+            if let Some(o) = &st.denoise {
+                let f = features.get_or_insert_with(|| crate::denoise::texel_features(ctx.s, page, &r));
                 let mut d = r.clone();
                 let stats = crate::denoise::denoise(&mut d, f, o);
                 if stats.noise_after <= target as f64 {
