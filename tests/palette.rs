@@ -85,3 +85,47 @@ fn vertex_light_maps_match_the_analytic_sky_and_go_into_color_0() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn deduplication_keeps_the_noise_data_the_report_and_masks_read() {
+    // The same yard baked with and without the palette. Before the repack carried them, the
+    // deduplicated pages had zero variance (the report's noise read 0, every page "met" any
+    // target) and every texel valid. The noise estimate is a ratio of sums over texels; the
+    // repack changes which texels carry it (a constant block becomes a 4x4 cell), so the two
+    // agree only to within the texel weighting: 35% allows that, while a page that lost its
+    // variance reads 100% off.
+    let l = lightbake_scene::load(&root().join("scenes/palette.gltf")).unwrap();
+    let base = lightbake_solver::bake::BakeOptions { samples: Some(16), density: lightbake_geometry::unwrap::Density::TexelBudget(16384), ..Default::default() };
+    let hooks = lightbake_solver::integrator::Hooks { progress: &|_| {}, cancel: lightbake_solver::bake::no_cancel() };
+    let plain = lightbake_solver::bake::bake(&l.scene, &base, &hooks).unwrap();
+    let opts = lightbake_solver::bake::BakeOptions { dedup_tolerance: Some(0.1), ..base };
+    let dedup = lightbake_solver::bake::bake(&l.scene, &opts, &hooks).unwrap();
+    let d = dedup.dedup.as_ref().unwrap();
+    assert!(d.blocks_after < d.blocks_before, "the palette merged something: {d:?}");
+    let noise = |r: &lightbake_solver::bake::BakeResult| {
+        let (s, m) = r.pages.iter().map(|p| p.sums(|i| p.variance[i])).fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        s / m
+    };
+    let (a, b) = (noise(&plain), noise(&dedup));
+    eprintln!("noise sum: plain {a:.5}, dedup {b:.5}; resolution {:.5} vs {:.5}", plain.resolution_error(), dedup.resolution_error());
+    assert!(a > 0.0 && (b / a - 1.0).abs() < 0.35, "noise {b} after dedup vs {a} before");
+    let (ra, rb) = (plain.resolution_error(), dedup.resolution_error());
+    assert!(ra > 0.0 && (rb / ra - 1.0).abs() < 0.35, "resolution error {rb} after dedup vs {ra} before");
+    // Every page carries the sample counts the bake took.
+    for p in &dedup.pages {
+        for i in 0..p.value.len() {
+            if p.covered[i] {
+                assert_eq!(p.samples[i], 16, "texel {i} of a {}x{} page", p.width, p.height);
+            }
+        }
+    }
+    // The masks: the crates stand on the ground, so the ground texels under them are invalid.
+    // The ground is one block of its own, kept by the palette, so the deduplicated bake marks
+    // as many texels invalid (up to the resampling at the footprints' rims: 10%), where a
+    // repack that dropped the masks marks none.
+    let (ca, fa) = plain.texel_stats();
+    let (cb, fb) = dedup.texel_stats();
+    let (ia, ib) = (ca as f64 * fa, cb as f64 * fb);
+    eprintln!("invalid texels: plain {ia:.0} of {ca}, dedup {ib:.0} of {cb}");
+    assert!(ia > 0.0 && (ib / ia - 1.0).abs() < 0.1, "{ib} invalid texels after dedup vs {ia}");
+}

@@ -200,7 +200,7 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         })
         .unwrap_or_default();
     let mut new_uv: Vec<Option<InstanceUv>> = vec![None; n];
-    let mut sums: Vec<Vec<(Vec3, u32)>> = pages.iter().map(|p| vec![(Vec3::ZERO, 0); p.value.len()]).collect();
+    let mut sums: Vec<Vec<TexelSum>> = pages.iter().map(|p| vec![TexelSum::default(); p.value.len()]).collect();
     if let Some(u) = &new_layout {
         for (k, &i) in kept.iter().enumerate() {
             let niu = &u.instances[k];
@@ -220,21 +220,16 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
                     let centre = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
                     let b = clamp_bary(centre, q);
                     let uv = o[0] * b[0] + o[1] * b[1] + o[2] * b[2];
-                    let v = bilinear(&old_page.value, old_page.width, old_page.height, uv);
                     let s = &mut sums[niu.page][(y * w + x) as usize];
-                    s.0 += v;
-                    s.1 += 1;
+                    s.add(&resample(old_page, uv));
                 });
             }
             new_uv[i] = Some(niu.clone());
         }
     }
     for (p, s) in pages.iter_mut().zip(&sums) {
-        for (k, (v, c)) in s.iter().enumerate() {
-            if *c > 0 {
-                p.value[k] = *v / *c as f32;
-                p.covered[k] = true;
-            }
+        for (k, t) in s.iter().enumerate() {
+            t.write(p, k);
         }
         p.value = crate::dilate::dilated(p, 2);
     }
@@ -247,10 +242,19 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         let pi = pages.len();
         for (slot, &(i, c)) in consts.iter().enumerate() {
             let (cx, cy) = ((slot as u32 % per_row) * 4, (slot as u32 / per_row) * 4);
+            // The cell stands for the whole block: it carries the block's own noise data (the
+            // mean over its texels of variance, samples and detail), so the report's noise,
+            // `--target-error` and the masks describe it as they described the block.
+            let block = block_summary(&layout.instances[i], &old_pages[layout.instances[i].page], &lattices[i]);
             for y in cy..cy + 4 {
                 for x in cx..cx + 4 {
-                    page.value[(y * w + x) as usize] = c;
-                    page.covered[(y * w + x) as usize] = true;
+                    let k = (y * w + x) as usize;
+                    page.value[k] = c;
+                    page.covered[k] = true;
+                    page.variance[k] = block.variance;
+                    page.samples[k] = block.samples as u32;
+                    page.detail[k] = block.detail;
+                    page.invalid[k] = block.invalid > 0;
                 }
             }
             let mut iu = layout.instances[i].clone();
@@ -295,6 +299,87 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
     };
     *old_pages = pages;
     Ok(stats)
+}
+
+/// What a new texel gathers from the old page at the points it stands for.
+#[derive(Clone, Copy, Default)]
+struct TexelSum {
+    value: Vec3,
+    half_difference: Vec3,
+    variance: f32,
+    detail: f32,
+    samples: u64,
+    invalid: u32,
+    n: u32,
+}
+
+impl TexelSum {
+    fn add(&mut self, o: &TexelSum) {
+        self.value += o.value;
+        self.half_difference += o.half_difference;
+        self.variance += o.variance;
+        self.detail += o.detail;
+        self.samples += o.samples;
+        self.invalid += o.invalid;
+        self.n += o.n;
+    }
+
+    /// Writes the mean into texel `k` of `p` (nothing where no point landed). The texel is
+    /// invalid when most of its points read invalid texels.
+    fn write(&self, p: &mut PageResult, k: usize) {
+        if self.n == 0 {
+            return;
+        }
+        let n = self.n as f32;
+        p.value[k] = self.value / n;
+        p.half_difference[k] = self.half_difference / n;
+        p.variance[k] = self.variance / n;
+        p.detail[k] = self.detail / n;
+        p.samples[k] = (self.samples / self.n as u64) as u32;
+        p.covered[k] = true;
+        p.invalid[k] = 2 * self.invalid > self.n;
+    }
+}
+
+/// The old page read at `uv` (texels): value, half-difference, variance and detail bilinear,
+/// samples and validity from the nearest texel. A resampled texel is (nearly) one old texel
+/// moved, so it keeps that texel's noise: the variance is carried, not divided.
+fn resample(old: &PageResult, uv: Vec2) -> TexelSum {
+    let (w, h) = (old.width, old.height);
+    let splat = |a: &[f32]| -> f32 {
+        crate::page::bilinear_taps(w, h, uv).iter().map(|&(i, wt)| a[i as usize] * wt).sum()
+    };
+    let x = (uv.x.floor().max(0.0) as u32).min(w.saturating_sub(1));
+    let y = (uv.y.floor().max(0.0) as u32).min(h.saturating_sub(1));
+    let near = (y * w + x) as usize;
+    TexelSum {
+        value: bilinear(&old.value, w, h, uv),
+        half_difference: bilinear(&old.half_difference, w, h, uv),
+        variance: splat(&old.variance),
+        detail: splat(&old.detail),
+        samples: old.samples[near] as u64,
+        invalid: (old.covered[near] && old.invalid[near]) as u32,
+        n: 1,
+    }
+}
+
+/// A block's noise data as one constant cell carries it: the means over its lattice samples.
+fn block_summary(iu: &InstanceUv, page: &PageResult, pts: &[(usize, [f32; 3])]) -> TexelSum {
+    let mut t = TexelSum::default();
+    for &(tri, b) in pts {
+        let c = [0, 1, 2].map(|m| iu.uv_texels[iu.indices[3 * tri + m] as usize]);
+        t.add(&resample(page, c[0] * b[0] + c[1] * b[1] + c[2] * b[2]));
+    }
+    let n = t.n.max(1) as f32;
+    TexelSum {
+        value: t.value / n,
+        half_difference: t.half_difference / n,
+        variance: t.variance / n,
+        detail: t.detail / n,
+        samples: t.samples / t.n.max(1) as u64,
+        invalid: (2 * t.invalid > t.n) as u32,
+        n: 1,
+    }
 }
 
 /// Barycentrics of `p` in triangle `q`, clamped into the triangle.
