@@ -65,15 +65,6 @@ impl EmitterTable {
     }
 }
 
-/// Visibility of a segment, honouring alpha cut-outs and stochastic transparency.
-pub fn visible(s: &BakeScene, from: Vec3, dir: Vec3, dist: f32, rng: &mut Rng) -> bool {
-    if s.alpha_test {
-        let u = rng.f32();
-        !s.bvh.occluded(from, dir, dist, |t, b1, b2| s.opacity(t, b1, b2) > u)
-    } else {
-        !s.bvh.occluded(from, dir, dist, |_, _, _| true)
-    }
-}
 
 /// Irradiance from one punctual light at `sp` (with a shadow ray).
 pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, rays: &mut u64) -> Vec3 {
@@ -91,10 +82,11 @@ pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, 
                 return Vec3::ZERO;
             }
             *rays += 1;
-            if !visible(s, origin, dir, f32::INFINITY, rng) {
+            let tr = s.transmittance(origin, dir, f32::INFINITY, rng);
+            if tr == Vec3::ZERO {
                 return Vec3::ZERO;
             }
-            light.color * light.intensity * cos
+            tr * light.color * light.intensity * cos
         }
         LightKind::Point | LightKind::Spot { .. } => {
             let d = light.position - sp.p;
@@ -128,10 +120,11 @@ pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, 
             }
             *rays += 1;
             // Shadow ray to just short of the light (a light on a surface is not self-shadowed).
-            if !visible(s, origin, dir, dist * (1.0 - 1e-4), rng) {
+            let tr = s.transmittance(origin, dir, dist * (1.0 - 1e-4), rng);
+            if tr == Vec3::ZERO {
                 return Vec3::ZERO;
             }
-            light.color * light.intensity * att * cos / dist2
+            tr * light.color * light.intensity * att * cos / dist2
         }
     }
 }
@@ -174,10 +167,11 @@ pub fn emissive(s: &BakeScene, table: &EmitterTable, sp: &SurfacePoint, rng: &mu
     let target_origin = s.offset(q, ng_l);
     let seg = target_origin - origin;
     let seg_len = seg.length();
-    if !visible(s, origin, seg / seg_len.max(1e-30), seg_len * (1.0 - 1e-5), rng) {
+    let tr = s.transmittance(origin, seg / seg_len.max(1e-30), seg_len * (1.0 - 1e-5), rng);
+    if tr == Vec3::ZERO {
         return Vec3::ZERO;
     }
-    let le = s.emission(t, s.uv0_at(t, b1, b2));
+    let le = tr * s.emission(t, s.uv0_at(t, b1, b2));
     let pdf_bsdf = cos / std::f32::consts::PI;
     let w = if mis { power_heuristic(pdf_light, pdf_bsdf) } else { 1.0 };
     le * cos * w / pdf_light

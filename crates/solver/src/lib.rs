@@ -22,6 +22,7 @@ pub mod seams;
 pub mod sky;
 pub mod surface;
 pub mod texels;
+pub mod transparency;
 
 use std::path::PathBuf;
 

@@ -131,15 +131,11 @@ fn for_each_camera_sample(cam: &Camera, w: u32, h: u32, i: u32, seed: u64, n: u3
 }
 
 /// The surface a camera ray sees (alpha-tested and blended surfaces stop it with their
-/// opacity's probability), with the hit's barycentrics of vertices 1 and 2.
-fn visible(s: &BakeScene, o: Vec3, d: Vec3, rng: &mut Rng) -> Option<(SurfacePoint, [f32; 2])> {
-    let u = rng.f32();
-    let hit = if s.alpha_test {
-        s.bvh.closest(o, d, f32::INFINITY, |t, b1, b2| s.opacity(t, b1, b2) > u)
-    } else {
-        s.bvh.closest(o, d, f32::INFINITY, |_, _, _| true)
-    }?;
-    Some((s.point(hit.triangle, hit.uv[0], hit.uv[1], d), hit.uv))
+/// opacity's probability, see [`crate::transparency`]), with the hit's barycentrics of
+/// vertices 1 and 2, and the tint of the surfaces the ray passed on its way.
+fn visible(s: &BakeScene, o: Vec3, d: Vec3, rng: &mut Rng) -> (Option<(SurfacePoint, [f32; 2])>, Vec3) {
+    let (hit, tint) = s.trace(o, d, rng);
+    (hit.map(|hit| (s.point(hit.triangle, hit.uv[0], hit.uv[1], d), hit.uv)), tint)
 }
 
 /// Light-map page and texel coordinates of a point of triangle `t` at barycentrics `b`.
@@ -150,7 +146,8 @@ fn lightmap_uv(s: &BakeScene, t: u32, b: [f32; 2]) -> Option<(u32, Vec2)> {
 
 fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut Rng) -> Vec3 {
     let s = &lit.bake;
-    let Some((sp, hb)) = visible(s, o, d, rng) else { return sky.radiance(d) };
+    let (seen, tint) = visible(s, o, d, rng);
+    let Some((sp, hb)) = seen else { return tint * sky.radiance(d) };
     let t = sp.triangle;
     let mut l = Vec3::ZERO;
     if sp.front {
@@ -167,7 +164,7 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut R
             l += s.base_color(s.material(t), sp.uv0).truncate() * (c[0] * b[0] + c[1] * b[1] + c[2] * b[2]);
         }
     }
-    l
+    tint * l
 }
 
 /// The standard deviation of a render's error from its light maps, per block of
@@ -213,9 +210,10 @@ pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], 
             for py in by * k..(by + 1) * k {
                 for px in bx * k..(bx + 1) * k {
                     for_each_camera_sample(cam, w, h, py * w + px, opts.seed, n, |o, d, rng| {
-                        let Some((sp, hb)) = visible(s, o, d, rng) else { return };
+                        let (seen, tint) = visible(s, o, d, rng);
+                        let Some((sp, hb)) = seen else { return };
                         let Some((page, luv)) = lightmap_uv(s, sp.triangle, hb).filter(|_| s.lit_side(&sp)) else { return };
-                        let base = luminance(s.base_color(s.material(sp.triangle), sp.uv0).truncate());
+                        let base = luminance(tint * s.base_color(s.material(sp.triangle), sp.uv0).truncate());
                         let (pw, ph) = s.pages[page as usize];
                         for (t, wgt) in bilinear_taps(pw, ph, luv) {
                             *coef.entry((page, t)).or_default() += base * wgt * norm;

@@ -167,9 +167,8 @@ impl<'a> BakeScene<'a> {
     }
 
     /// Probability that a ray stops at this hit: 1 for opaque surfaces, the alpha test for
-    /// `MASK`, alpha times (1 - transmission) for `BLEND` and transmissive surfaces (rays pass
-    /// a fraction of the time: an unbiased stochastic transmittance; colour tinting of the
-    /// transmitted light is not modelled).
+    /// `MASK`, alpha times (1 - transmission) for `BLEND` and transmissive surfaces. Rays that
+    /// pass are tinted by [`BakeScene::pass_tint`] ([`crate::transparency`]).
     pub fn opacity(&self, t: u32, b1: f32, b2: f32) -> f32 {
         let m = self.material(t);
         match m.alpha_mode {

@@ -144,14 +144,6 @@ impl Ctx<'_, '_> {
         e
     }
 
-    pub(crate) fn trace(&self, org: Vec3, dir: Vec3, rng: &mut Rng) -> Option<crate::bvh::Hit> {
-        if self.s.alpha_test {
-            let u = rng.f32();
-            self.s.bvh.closest(org, dir, f32::INFINITY, |t, b1, b2| self.s.opacity(t, b1, b2) > u)
-        } else {
-            self.s.bvh.closest(org, dir, f32::INFINITY, |_, _, _| true)
-        }
-    }
 
     pub(crate) fn sky(&self, dir: Vec3) -> Vec3 {
         match self.sky {
@@ -179,7 +171,9 @@ impl Ctx<'_, '_> {
                 break;
             }
             if depth == 0 { c.hemisphere += 1 } else { c.path_bounce += 1 }
-            let Some(h) = self.trace(self.s.offset(cur.p, cur.ng), dir, rng) else {
+            let (hit, tint) = self.s.trace(self.s.offset(cur.p, cur.ng), dir, rng);
+            beta *= tint;
+            let Some(h) = hit else {
                 value += beta * self.sky(dir);
                 break;
             };

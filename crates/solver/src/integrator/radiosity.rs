@@ -48,7 +48,8 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
                                     continue;
                                 }
                                 rays += 1;
-                                let Some(h) = ctx.trace(ctx.s.offset(sp.p, sp.ng), dir, &mut rng) else { continue };
+                                let (hit, tint) = ctx.s.trace(ctx.s.offset(sp.p, sp.ng), dir, &mut rng);
+                                let Some(h) = hit else { continue };
                                 let hp = ctx.s.point(h.triangle, h.uv[0], h.uv[1], dir);
                                 if !ctx.s.lit_side(&hp) {
                                     continue;
@@ -59,7 +60,7 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
                                 let luv = uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2];
                                 let pr = &pages[hpage as usize];
                                 let lm = bilinear(&prev[hpage as usize], pr.width, pr.height, luv);
-                                let v = ctx.s.albedo(h.triangle, hp.uv0) * lm;
+                                let v = tint * ctx.s.albedo(h.triangle, hp.uv0) * lm;
                                 sum += v;
                                 half[super::texel::half_of(j, samples.len())] += v;
                                 sq += (luminance(v) as f64).powi(2);
