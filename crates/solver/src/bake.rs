@@ -366,6 +366,13 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
         None
     };
     times.solve = t.elapsed().as_secs_f64();
+    let bad = rays.non_finite;
+    if bad.total() > 0 {
+        warnings.push(format!(
+            "{} samples were infinite or NaN and were left out (punctual {}, emissive {}, sky {}, gather {}): a light's intensity or a distance exceeds single precision there",
+            bad.total(), bad.punctual, bad.emissive, bad.sky, bad.gather
+        ));
+    }
     let t = Instant::now();
     let denoise = match (opts.denoiser(), textures) {
         (Some(o), true) => Some(crate::denoise::denoise_pages(&bs, &texels, &mut pages, &o)),
@@ -522,6 +529,7 @@ impl BakeResult {
             "stage_seconds": self.times,
             "rays": self.rays,
             "rays_total": self.rays.total(),
+            "non_finite_samples": self.rays.non_finite,
             "texels": {
                 "covered": covered,
                 "invalid_fraction": invalid,

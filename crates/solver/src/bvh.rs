@@ -234,7 +234,10 @@ fn depth(bvh: &CwBvh, node: usize, d: u32) -> u32 {
         if meta == 0 || (n.imask & (1 << ch)) == 0 {
             continue;
         }
-        let slot = (meta & 0b11111) as u32 - 24;
+        // Internal children's meta holds 24 + their slot; anything lower is a leaf's
+        // triangle offset, which `imask` should already have excluded: skip it rather than
+        // underflow.
+        let Some(slot) = ((meta & 0b11111) as u32).checked_sub(24) else { continue };
         let rel = (n.imask as u32 & !(0xffff_ffffu32 << slot)).count_ones();
         best = best.max(depth(bvh, n.child_base_idx as usize + rel as usize, d + 1));
     }

@@ -352,7 +352,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // samples' variance: a texel split by a shadow edge has a large spread between its
     // stratified sample points that is not noise (each half sees every point equally), and
     // taking it for noise would blur the edge.
-    let var0: Vec<f32> = r.half_difference.iter().map(|d| 2.0 * luminance(*d).powi(2)).collect();
+    let var0: Vec<f32> = r.half_difference.iter().map(|d| (2.0 * crate::page::square_saturating(luminance(*d))).min(f32::MAX)).collect();
     let mut var: [Vec<f32>; 2] = [var0.clone(), var0];
     for level in 0..o.levels {
         let step = 1i32 << level;
@@ -435,7 +435,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // The residual variance: the filtered half-difference squared, averaged over the 3x3
     // neighbourhood (one texel's square alone is a chi-square of one degree: its square root
     // would underestimate the noise by sqrt(2/pi) on average).
-    let d2: Vec<f32> = diff.iter().map(|d| luminance(*d).powi(2)).collect();
+    let d2: Vec<f32> = diff.iter().map(|d| crate::page::square_saturating(luminance(*d))).collect();
     let residual = prefilter(&nb, &d2);
     let (mut change, mut base) = (0.0f64, 0.0f64);
     for p in 0..n {
@@ -443,7 +443,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
             change += (luminance(value[p]) - luminance(input[p])).abs() as f64;
             base += luminance(input[p]) as f64;
             r.value[p] = value[p];
-            r.variance[p] = residual[p];
+            r.variance[p] = residual[p].min(f32::MAX);
             r.half_difference[p] = diff[p];
         }
     }
@@ -505,12 +505,12 @@ pub fn oidn_pages(pages: &mut [PageResult], rings: u32) -> Result<Vec<DenoiseSta
                 for xx in (x - 1).max(0)..=(x + 1).min(w - 1) {
                     let j = (yy * w + xx) as usize;
                     if r.valid(j) {
-                        s += luminance(diff[j]).powi(2);
+                        s += crate::page::square_saturating(luminance(diff[j]));
                         k += 1;
                     }
                 }
             }
-            r.variance[i] = s / k.max(1) as f32;
+            r.variance[i] = (s / k.max(1) as f32).min(f32::MAX);
             r.half_difference[i] = diff[i];
             change += (luminance(r.value[i]) - luminance(input[i])).abs() as f64;
             base += luminance(input[i]) as f64;

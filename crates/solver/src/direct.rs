@@ -89,13 +89,16 @@ pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, 
             tr * light.color * light.intensity * cos
         }
         LightKind::Point | LightKind::Spot { .. } => {
-            let d = light.position - sp.p;
+            // In double precision: a light 2e19 m away (or a texel 1e-20 m from one) squares
+            // past the range of f32, which would give 0/inf directions and inf/NaN irradiance.
+            let d = light.position.as_dvec3() - sp.p.as_dvec3();
             let dist2 = d.length_squared();
             if !(dist2 > 0.0) {
                 return Vec3::ZERO;
             }
-            let dist = dist2.sqrt();
-            let dir = d / dist;
+            let dist64 = dist2.sqrt();
+            let dir = (d / dist64).as_vec3();
+            let dist = dist64 as f32;
             let cos = sp.ns.dot(dir);
             if cos <= 0.0 || sp.ng.dot(dir) <= 0.0 {
                 return Vec3::ZERO;
@@ -124,7 +127,11 @@ pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, 
             if tr == Vec3::ZERO {
                 return Vec3::ZERO;
             }
-            tr * light.color * light.intensity * att * cos / dist2
+            // The inverse square in f64, then saturated below f32::MAX / 4 (so that a few
+            // lights' sums stay finite): only a texel nearer than 1e-19 m to a light of
+            // 1e30 W/sr gets there, and it stays a (huge) number rather than inf or NaN.
+            let e = (light.intensity as f64 * (att * cos) as f64 / dist2).min(f32::MAX as f64 / 4.0) as f32;
+            tr * light.color * e
         }
     }
 }

@@ -37,6 +37,13 @@ pub struct PageResult {
     pub half_difference: Vec<Vec3>,
 }
 
+/// `x^2`, saturated at `f32::MAX`: the variances of texels brighter than 1.8e19 (a light of
+/// 1e30 W/sr) are then underestimated rather than infinite, which would turn the denoiser's
+/// weights and the report's noise into NaN.
+pub fn square_saturating(x: f32) -> f32 {
+    ((x as f64) * (x as f64)).min(f32::MAX as f64) as f32
+}
+
 impl PageResult {
     /// A page of `width x height` texels, all zero and uncovered.
     pub fn empty(width: u32, height: u32) -> PageResult {

@@ -63,7 +63,10 @@ proptest! {
             Ok(r) => {
                 for p in &r.pages {
                     prop_assert!(p.value.iter().all(|v| v.is_finite() && v.min_element() >= 0.0));
+                    prop_assert!(p.variance.iter().all(|v| v.is_finite() && *v >= 0.0));
                 }
+                // A non-finite sample is left out of its texel: the count is what shows it.
+                prop_assert_eq!(r.rays.non_finite.total(), 0, "non-finite samples {:?}", r.rays.non_finite);
                 prop_assert!(r.plan.bounces <= 256);
             }
             // Degenerate scenes may be refused, but only with an error, never a panic.

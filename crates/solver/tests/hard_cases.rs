@@ -11,8 +11,12 @@ use lightbake_geometry::unwrap::Density;
 use lightbake_scene::*;
 use lightbake_solver::bake::{BakeOptions, BakeResult};
 
+/// Finite, non-negative texels, and no sample anywhere was infinite or NaN (a non-finite
+/// sample is left out of its texel, so the texels alone would hide it).
 fn all_finite(r: &BakeResult) -> bool {
-    r.pages.iter().all(|p| p.value.iter().all(|v| v.is_finite() && v.min_element() >= 0.0))
+    assert_eq!(r.rays.non_finite.total(), 0, "non-finite samples: {:?}", r.rays.non_finite);
+    r.pages.iter().all(|p| p.value.iter().all(|v| v.is_finite() && v.min_element() >= 0.0) && p.variance.iter().all(|v| v.is_finite()))
+        && r.vertex.iter().flatten().flatten().all(|v| v.is_finite())
 }
 
 fn mean_covered(r: &BakeResult) -> Vec3 {
@@ -263,3 +267,25 @@ fn layout_is_the_same_at_every_scale() {
 
 
 
+
+#[test]
+fn lights_whose_distance_squared_exceeds_single_precision() {
+    // A point light 2e19 m above a black floor, of 1e38 W/sr: d^2 = 4e38 is past f32::MAX
+    // (3.4e38), but E = 1e38 / 4e38 = 0.25 W/m^2 exactly (cos = 1 at the floor's texels to
+    // within 1e-19). The f32 inverse square gave E = 0 (the direction became 0/inf).
+    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(8.0), bounces: Some(0), denoise: lightbake_solver::bake::DenoiseMode::Off, ..Default::default() };
+    let mut b = Builder::new();
+    let m = b.material(mat(0.0, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
+    b.scene.lights.push(Light { name: "far".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 1e38, range: None, position: Vec3::new(0.0, 2e19, 0.0), direction: Vec3::NEG_Y, node: 0 });
+    let r = run(&b.scene, &opts);
+    assert!(all_finite(&r));
+    let got = mean_covered(&r).x;
+    let want = 0.25 / std::f32::consts::PI;
+    assert!((got / want - 1.0).abs() < 1e-5, "far light: {got} vs {want}");
+    // And a light 1e-20 m above the floor's centre: irradiance near it is past f32 (1e30 /
+    // 1e-40); the texel under it saturates instead of going infinite, and no sample is NaN.
+    b.scene.lights[0] = Light { position: Vec3::new(0.0625, 1e-20, 0.0625), intensity: 1e30, ..b.scene.lights[0].clone() };
+    let r = run(&b.scene, &opts);
+    assert!(all_finite(&r));
+}

@@ -72,7 +72,44 @@ pub struct SolveSettings {
 }
 
 
-/// Rays traced, per effect.
+/// Samples that came out infinite or NaN, per effect, before they were left out of the
+/// estimate. Every count is zero unless a light's numbers exceed `f32` (a light of 1e38 W/sr at
+/// a millimetre): the bake warns when one is not, and the tests fail.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct NonFinite {
+    /// From punctual and directional lights.
+    pub punctual: u64,
+    /// From emissive triangles (light samples and hemisphere hits).
+    pub emissive: u64,
+    /// From the sky.
+    pub sky: u64,
+    /// From radiosity gathers.
+    pub gather: u64,
+}
+
+impl NonFinite {
+    /// The sum of two counts.
+    pub fn add(self, o: NonFinite) -> NonFinite {
+        NonFinite { punctual: self.punctual + o.punctual, emissive: self.emissive + o.emissive, sky: self.sky + o.sky, gather: self.gather + o.gather }
+    }
+    /// All non-finite samples.
+    pub fn total(&self) -> u64 {
+        self.punctual + self.emissive + self.sky + self.gather
+    }
+}
+
+/// `v` where finite, else zero with `count` raised: one non-finite contribution must not turn
+/// a texel's whole estimate into NaN, and must not go unseen either.
+pub(crate) fn finite_or_counted(v: Vec3, count: &mut u64) -> Vec3 {
+    if v.is_finite() {
+        v
+    } else {
+        *count += 1;
+        Vec3::ZERO
+    }
+}
+
+/// Rays traced, per effect (and the non-finite samples, per effect).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct RayCounts {
     /// Shadow rays to punctual and directional lights.
@@ -85,6 +122,9 @@ pub struct RayCounts {
     pub path_bounce: u64,
     /// Radiosity gather rays.
     pub gather: u64,
+    /// Non-finite samples, left out of the estimates (reported apart from the rays).
+    #[serde(skip)]
+    pub non_finite: NonFinite,
 }
 
 impl RayCounts {
@@ -95,6 +135,7 @@ impl RayCounts {
         self.hemisphere += o.hemisphere;
         self.path_bounce += o.path_bounce;
         self.gather += o.gather;
+        self.non_finite = self.non_finite.add(o.non_finite);
         self
     }
     /// All rays.
@@ -114,10 +155,11 @@ pub struct Hooks<'a> {
 
 
 /// Estimated variance of a mean of `n` samples, from the sum of their squared luminances and
-/// the mean luminance (the unbiased sample variance divided by `n`).
+/// the mean luminance (the unbiased sample variance divided by `n`), saturated at `f32::MAX`
+/// (see [`crate::page::square_saturating`]).
 pub(crate) fn variance_of_mean(sum_sq: f64, mean: f64, n: u32) -> f32 {
     if n > 1 {
-        ((sum_sq / n as f64 - mean * mean).max(0.0) / (n as f64 - 1.0)) as f32
+        ((sum_sq / n as f64 - mean * mean).max(0.0) / (n as f64 - 1.0)).min(f32::MAX as f64) as f32
     } else {
         0.0
     }
@@ -135,11 +177,11 @@ impl Ctx<'_, '_> {
     pub(crate) fn direct(&self, sp: &SurfacePoint, rng: &mut Rng, mis: bool, c: &mut RayCounts) -> Vec3 {
         let mut e = Vec3::ZERO;
         for l in &self.s.scene.lights {
-            e += punctual(self.s, l, sp, rng, &mut c.shadow_punctual);
+            e += finite_or_counted(punctual(self.s, l, sp, rng, &mut c.shadow_punctual), &mut c.non_finite.punctual);
         }
         if self.plan.emissive_triangles > 0 {
             // Without hemisphere rays the light sample carries all the weight (no MIS).
-            e += emissive(self.s, self.emitters, sp, rng, &mut c.shadow_emissive, mis);
+            e += finite_or_counted(emissive(self.s, self.emitters, sp, rng, &mut c.shadow_emissive, mis), &mut c.non_finite.emissive);
         }
         e
     }
@@ -174,7 +216,7 @@ impl Ctx<'_, '_> {
             let (hit, tint) = self.s.trace(self.s.offset(cur.p, cur.ng), dir, rng);
             beta *= tint;
             let Some(h) = hit else {
-                value += beta * self.sky(dir);
+                value += finite_or_counted(beta * self.sky(dir), &mut c.non_finite.sky);
                 break;
             };
             let hp = self.s.point(h.triangle, h.uv[0], h.uv[1], dir);
@@ -186,14 +228,16 @@ impl Ctx<'_, '_> {
                 let le = self.s.emission(h.triangle, hp.uv0);
                 if le != Vec3::ZERO {
                     let pdf_light = self.emitters.pdf_solid_angle(self.s, h.triangle, cur.p, hp.p, self.s.tris[h.triangle as usize].ng);
-                    value += beta * le * power_heuristic(cos / pi, pdf_light);
+                    value += finite_or_counted(beta * le * power_heuristic(cos / pi, pdf_light), &mut c.non_finite.emissive);
                 }
             }
             if depth == bounces || !reflects {
                 break;
             }
             beta *= self.s.albedo(h.triangle, hp.uv0);
-            value += beta * self.direct(&hp, rng, true, c) / pi;
+            // Each light's contribution is checked where it is made; the product with a large
+            // throughput can still overflow.
+            value += finite_or_counted(beta * self.direct(&hp, rng, true, c) / pi, &mut c.non_finite.punctual);
             cur = hp;
             // Russian roulette as in pbrt-v4: once the throughput is below 1, survive with
             // probability equal to it and renormalise, so survivors never gain weight (with

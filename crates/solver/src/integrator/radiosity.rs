@@ -20,13 +20,14 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
         let mut bounce: Vec<Vec<Vec3>> = Vec::new();
         for (pi, page) in texels.iter().enumerate() {
             let w = page.width as usize;
-            let rows: Vec<(Vec<(Vec3, f32, Vec3)>, u64)> = (0..page.height as usize)
+            let rows: Vec<(Vec<(Vec3, f32, Vec3)>, u64, u64)> = (0..page.height as usize)
                 .into_par_iter()
                 .map(|y| {
                     if hooks.cancel.load(Ordering::Relaxed) {
-                        return (Vec::new(), 0);
+                        return (Vec::new(), 0, 0);
                     }
                     let mut rays = 0u64;
+                    let mut bad = 0u64;
                     let row = (0..w)
                         .map(|x| {
                             let i = y * w + x;
@@ -60,7 +61,7 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
                                 let luv = uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2];
                                 let pr = &pages[hpage as usize];
                                 let lm = bilinear(&prev[hpage as usize], pr.width, pr.height, luv);
-                                let v = tint * ctx.s.albedo(h.triangle, hp.uv0) * lm;
+                                let v = super::finite_or_counted(tint * ctx.s.albedo(h.triangle, hp.uv0) * lm, &mut bad);
                                 sum += v;
                                 half[super::texel::half_of(j, samples.len())] += v;
                                 sq += (luminance(v) as f64).powi(2);
@@ -74,15 +75,16 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
                         })
                         .collect();
                     (hooks.progress)(1);
-                    (row, rays)
+                    (row, rays, bad)
                 })
                 .collect();
             if hooks.cancel.load(Ordering::Relaxed) {
                 return Err(SolverError::Interrupted);
             }
             let mut v = Vec::with_capacity(w * page.height as usize);
-            for (row, r) in rows {
+            for (row, r, bad) in rows {
                 counts.gather += r;
+                counts.non_finite.gather += bad;
                 for (x, var, d) in row {
                     // Bounce estimates are independent given the previous bounce: variances add.
                     let i = v.len();

@@ -118,7 +118,9 @@ impl TexelState {
             let ng = ctx.s.tris[smp.triangle as usize].ng;
             let sp = ctx.s.point(smp.triangle, smp.b[0], smp.b[1], -ng);
             let (v, back) = ctx.path(&sp, bounces, &mut self.rng, counts);
-            let v = if v.is_finite() { v } else { Vec3::ZERO };
+            // Every contribution was checked as it was made (`finite_or_counted`); the sum can
+            // still overflow.
+            let v = super::finite_or_counted(v, &mut counts.non_finite.punctual);
             let a = &mut self.acc[j];
             a.sum += v;
             a.sq += (luminance(v) as f64).powi(2);

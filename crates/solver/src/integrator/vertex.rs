@@ -64,9 +64,7 @@ pub fn solve_vertices(s: &BakeScene, plan: &EffectPlan, settings: &SolveSettings
                 let mut sum = Vec3::ZERO;
                 for _ in 0..settings.samples.max(1) {
                     let (x, _) = ctx.path(&sp, bounces, &mut rng, &mut counts);
-                    if x.is_finite() {
-                        sum += x;
-                    }
+                    sum += super::finite_or_counted(x, &mut counts.non_finite.punctual);
                 }
                 (sum / settings.samples.max(1) as f32, counts)
             })
