@@ -59,6 +59,8 @@ pub struct Settings {
     pub denoise: Option<String>,
     /// stitch or off.
     pub seams: Option<String>,
+    /// fold or clip.
+    pub normal_lobe: Option<String>,
 }
 
 impl Settings {
@@ -82,6 +84,7 @@ impl Settings {
             fixed_density: over.fixed_density.or(self.fixed_density),
             denoise: over.denoise.clone().or(self.denoise.clone()),
             seams: over.seams.clone().or(self.seams.clone()),
+            normal_lobe: over.normal_lobe.clone().or(self.normal_lobe.clone()),
         }
     }
 
@@ -176,6 +179,13 @@ impl Settings {
                 "stitch" => true,
                 "off" => false,
                 other => bail!("seams must be stitch or off, got {other:?}"),
+            };
+        }
+        if let Some(d) = &self.normal_lobe {
+            o.normal_lobe = match d.as_str() {
+                "fold" => lightbake_solver::surface::NormalLobe::Fold,
+                "clip" => lightbake_solver::surface::NormalLobe::Clip,
+                other => bail!("normal-lobe must be fold or clip, got {other:?}"),
             };
         }
         Ok(o)

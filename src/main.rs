@@ -128,6 +128,12 @@ enum Command {
         /// seam so that both sides read the same light; off leaves them.
         #[arg(long)]
         seams: Option<String>,
+        /// How a normal-mapped (or smooth-shaded) surface's cosine lobe meets the geometric
+        /// surface: fold (default) mirrors the part that points into the surface back above
+        /// it, so energy is conserved (a furnace stays a furnace); clip drops it, as Mitsuba 3
+        /// and most offline renderers do, to match their renders.
+        #[arg(long)]
+        normal_lobe: Option<String>,
         /// Rebake scenes whose inputs are unchanged since their last successful bake.
         #[arg(long)]
         force: bool,
@@ -354,7 +360,7 @@ fn run() -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&plan)?);
             Ok(())
         }
-        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, denoise, seams, fixed_density, force, shard, page_shard, memory_limit, quiet } => {
+        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, denoise, seams, normal_lobe, fixed_density, force, shard, page_shard, memory_limit, quiet } => {
             let cli = batch::Settings {
                 quality: quality.map(|q| match q {
                     QualityArg::Draft => "draft",
@@ -383,6 +389,7 @@ fn run() -> Result<()> {
                 fixed_density: fixed_density.then_some(true),
                 denoise,
                 seams,
+                normal_lobe,
             };
             // Fail early on bad flags, before any scene is touched.
             cli.to_options()?;

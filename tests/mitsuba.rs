@@ -81,13 +81,23 @@ fn bundled_scenes_match_mitsuba_references() {
             let wdir = work.join(name).join(mode.replace(' ', "_"));
             let reference = reference(&py, &scene, depth, &wdir);
             // The denoiser is on by default; the raw path-traced maps are measured beside it.
-            for (solver, denoise) in [("path", "on"), ("path", "off"), ("radiosity", "on")] {
+            // Mitsuba's normal-mapped diffuse BSDF drops the part of the shading lobe that
+            // points into the surface: the normal-mapped scene is compared under the same
+            // convention (`--normal-lobe clip`), and the default (fold, energy-conserving) is
+            // measured beside it, outside the bar (it is brighter by design: README).
+            let mut runs = vec![("path", "on", "clip"), ("path", "off", "clip"), ("radiosity", "on", "clip")];
+            if name == "textured" {
+                runs.push(("path", "on", "fold"));
+            } else {
+                runs.iter_mut().for_each(|r| r.2 = "fold");
+            }
+            for (solver, denoise, lobe) in runs {
                 if bounces == "0" && solver == "radiosity" {
                     continue; // Direct light is the same code for both solvers.
                 }
-                let out = wdir.join(format!("{solver}-{denoise}"));
+                let out = wdir.join(format!("{solver}-{denoise}-{lobe}"));
                 let t = std::time::Instant::now();
-                lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "medium", "--texel-budget", "65536", "--bounces", bounces, "--solver", solver, "--denoise", denoise, "--quiet"]);
+                lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "medium", "--texel-budget", "65536", "--bounces", bounces, "--solver", solver, "--denoise", denoise, "--normal-lobe", lobe, "--quiet"]);
                 let secs = t.elapsed().as_secs_f64();
                 let img = out.join("view.exr");
                 let s = SIZE.to_string();
@@ -95,10 +105,13 @@ fn bundled_scenes_match_mitsuba_references() {
                 let (w, h, t_img) = lightbake_solver::output::read_exr(&img).unwrap();
                 let (_, _, r_img) = lightbake_solver::output::read_exr(&reference).unwrap();
                 let m = lightbake_solver::compare::compare(w, h, &t_img, &r_img).unwrap();
-                let pass = m.rel_l1_down4 <= BAR;
+                // The folded lobe on the normal-mapped scene is not Mitsuba's convention: shown,
+                // not held to the bar.
+                let held = !(name == "textured" && lobe == "fold");
+                let pass = !held || m.rel_l1_down4 <= BAR;
                 rows.push(format!(
-                    "| {name} | {mode} | {solver} | {denoise} | {:.4} | {:.4} | {:.4} | {:.2} | {} |",
-                    m.rel_l1, m.rel_l1_down4, m.energy_ratio, secs, if pass { "ok" } else { "FAIL" }
+                    "| {name} | {mode} | {solver} | {denoise} | {lobe} | {:.4} | {:.4} | {:.4} | {:.2} | {} |",
+                    m.rel_l1, m.rel_l1_down4, m.energy_ratio, secs, if !held { "shown" } else if pass { "ok" } else { "FAIL" }
                 ));
                 if !pass {
                     failures.push(format!("{name} {mode} {solver} denoise {denoise}: {:.4}", m.rel_l1_down4));
@@ -107,7 +120,7 @@ fn bundled_scenes_match_mitsuba_references() {
         }
     }
     let table = format!(
-        "Mitsuba 3 comparison ({SIZE}x{SIZE}, reference {REF_SPP} spp, bake --quality medium --texel-budget 65536, render 64 spp; bar {BAR} on relative L1 after 4x4 downsampling)\n\n| scene | light | solver | denoise | rel L1 | rel L1 4x4 | energy ratio | bake s | |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n{}\n",
+        "Mitsuba 3 comparison ({SIZE}x{SIZE}, reference {REF_SPP} spp, bake --quality medium --texel-budget 65536, render 64 spp; bar {BAR} on relative L1 after 4x4 downsampling)\n\n| scene | light | solver | denoise | normal lobe | rel L1 | rel L1 4x4 | energy ratio | bake s | |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n{}\n",
         rows.join("\n")
     );
     std::fs::write(root().join("target/mitsuba-report.md"), &table).unwrap();

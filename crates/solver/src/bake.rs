@@ -102,8 +102,10 @@ pub struct BakeOptions {
     pub bvh_quality: BvhQuality,
     /// Energy fraction under which further bounces are not simulated (default 0.01).
     pub tolerance: f32,
-    /// Adaptive sampling target: relative standard error per texel (`None`: fixed samples).
-    /// The sample count (`samples` or the preset) becomes the cap.
+    /// Adaptive sampling target: each page's predicted relative L1 error over its texels,
+    /// `sqrt(2/pi) sum sigma_i / sum mu_i` ([`BakeResult::page_noise`]; of the denoised page
+    /// when the denoiser is on), not a per-texel bound (`None`: fixed samples). The sample
+    /// count (`samples` or the preset) becomes the cap.
     pub target_error: Option<f32>,
     /// Refuse to bake (before tracing) when the memory estimate exceeds this many bytes.
     pub memory_limit: Option<u64>,
@@ -121,6 +123,9 @@ pub struct BakeOptions {
     pub denoise: DenoiseMode,
     /// Seam stitching after dilation (default true; [`crate::seams`]).
     pub stitch_seams: bool,
+    /// How shading lobes meet the geometric surface (default fold: energy-conserving; see
+    /// [`crate::surface::NormalLobe`]).
+    pub normal_lobe: crate::surface::NormalLobe,
 }
 
 impl Default for BakeOptions {
@@ -146,6 +151,7 @@ impl Default for BakeOptions {
             adapt_density: true,
             denoise: DenoiseMode::Auto,
             stitch_seams: true,
+            normal_lobe: crate::surface::NormalLobe::Fold,
         }
     }
 }
@@ -329,7 +335,8 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
     let t = Instant::now();
     let pages: Vec<(u32, u32)> = layout.pages.iter().map(|p| (p.x, p.y)).collect();
     let lay = if textures { instance_layouts(&layout) } else { vec![None; scene.instances.len()] };
-    let bs = BakeScene::new(scene, &lay, pages, opts.bvh_quality)?;
+    let mut bs = BakeScene::new(scene, &lay, pages, opts.bvh_quality)?;
+    bs.lobe = opts.normal_lobe;
     if bs.tangent_fallbacks > 0 {
         warnings.push(format!("{} vertices of normal-mapped meshes had degenerate UVs: tangent frame from the normal alone", bs.tangent_fallbacks));
     }
@@ -525,6 +532,7 @@ impl BakeResult {
                 "mode": opts.mode,
                 "denoise": opts.denoise,
                 "stitch_seams": opts.stitch_seams,
+                "normal_lobe": opts.normal_lobe,
             },
             "stage_seconds": self.times,
             "rays": self.rays,

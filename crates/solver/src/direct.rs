@@ -77,8 +77,8 @@ pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, 
             } else {
                 to_sun
             };
-            let cos = sp.ns.dot(dir);
-            if cos <= 0.0 || sp.ng.dot(dir) <= 0.0 {
+            let cos = sp.lobe_cos(dir, s.lobe);
+            if cos <= 0.0 {
                 return Vec3::ZERO;
             }
             *rays += 1;
@@ -99,8 +99,8 @@ pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, 
             let dist64 = dist2.sqrt();
             let dir = (d / dist64).as_vec3();
             let dist = dist64 as f32;
-            let cos = sp.ns.dot(dir);
-            if cos <= 0.0 || sp.ng.dot(dir) <= 0.0 {
+            let cos = sp.lobe_cos(dir, s.lobe);
+            if cos <= 0.0 {
                 return Vec3::ZERO;
             }
             let mut att = 1.0;
@@ -161,8 +161,8 @@ pub fn emissive(s: &BakeScene, table: &EmitterTable, sp: &SurfacePoint, rng: &mu
     let dir = d / dist;
     let ng_l = s.tris[t as usize].ng;
     let cos_l = -ng_l.dot(dir);
-    let cos = sp.ns.dot(dir);
-    if cos_l <= 0.0 || cos <= 0.0 || sp.ng.dot(dir) <= 0.0 {
+    let cos = sp.lobe_cos(dir, s.lobe);
+    if cos_l <= 0.0 || cos <= 0.0 {
         return Vec3::ZERO;
     }
     let pdf_light = table.pdf_solid_angle(s, t, sp.p, q, ng_l);

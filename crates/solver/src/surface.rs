@@ -45,6 +45,51 @@ pub struct SurfacePoint {
     pub triangle: u32,
 }
 
+/// How a shading normal's cosine lobe meets the geometric surface, where a normal map (or a
+/// smooth vertex normal) tilts it so part of it points into the surface.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NormalLobe {
+    /// The part below the surface is folded back above it (mirrored through the geometric
+    /// plane): the lobe keeps its integral of pi, so a normal-mapped surface in a furnace reads
+    /// the furnace's radiance (energy-conserving; the default). Without it a strong normal map
+    /// darkens a surface by `(1 - cos tilt) / 2` per bounce: a third in the furnace test.
+    #[default]
+    Fold,
+    /// The part below the surface is dropped (contributes zero), as Mitsuba 3's normal-mapped
+    /// diffuse BSDF and most offline renderers do: energy is lost, but a bake then matches
+    /// their renders. The Mitsuba comparison uses it.
+    Clip,
+}
+
+impl SurfacePoint {
+    /// The shading cosine towards `dir` under `lobe`, zero for directions below the geometric
+    /// surface. [`NormalLobe::Fold`]: `max(0, ns . dir) + max(0, ns . R dir)`, where `R`
+    /// mirrors `dir` through the geometric plane (the energy-conserving intent of Schüssler et
+    /// al. 2017's microfacet normal mapping, with a mirror lobe rather than their second
+    /// facet). [`NormalLobe::Clip`]: `max(0, ns . dir)`. Both equal `ns . dir` where `ns = ng`.
+    pub fn lobe_cos(&self, dir: Vec3, lobe: NormalLobe) -> f32 {
+        let g = self.ng.dot(dir);
+        if g <= 0.0 {
+            return 0.0;
+        }
+        match lobe {
+            NormalLobe::Fold => self.ns.dot(dir).max(0.0) + self.ns.dot(dir - 2.0 * g * self.ng).max(0.0),
+            NormalLobe::Clip => self.ns.dot(dir).max(0.0),
+        }
+    }
+
+    /// A direction with pdf [`SurfacePoint::lobe_cos`] / pi (where that is positive):
+    /// cosine-distributed about the shading normal; under [`NormalLobe::Fold`] mirrored
+    /// through the geometric plane when it points into the surface, under
+    /// [`NormalLobe::Clip`] left there (its `lobe_cos` is zero: the sample counts as black).
+    pub fn sample_lobe(&self, u: Vec2, lobe: NormalLobe) -> Vec3 {
+        let d = crate::sampling::cosine_hemisphere(self.ns, u);
+        let g = self.ng.dot(d);
+        if g < 0.0 && lobe == NormalLobe::Fold { (d - 2.0 * g * self.ng).normalize_or(self.ng) } else { d }
+    }
+}
+
 /// The scene prepared for tracing.
 pub struct BakeScene<'a> {
     /// The source scene.
@@ -61,6 +106,8 @@ pub struct BakeScene<'a> {
     pub tangent_fallbacks: usize,
     /// Size of the scene (bounding-box diagonal, metres), for scale-invariant ray offsets.
     pub extent: f32,
+    /// How shading lobes meet the geometric surface (both solvers, direct light included).
+    pub lobe: NormalLobe,
 }
 
 /// Per instance, the light-map layout the bake uses: for each of the instance's triangles (in
@@ -115,7 +162,7 @@ impl<'a> BakeScene<'a> {
         let alpha_test = scene.materials.iter().any(|m| m.alpha_mode != AlphaMode::Opaque || m.transmission > 0.0);
         let extent = scene.bounds().map_or(1.0, |b| (b.max - b.min).length());
         let bvh = SceneBvh::build(world, quality)?;
-        Ok(BakeScene { scene, bvh, tris, pages, alpha_test, tangent_fallbacks: fallbacks, extent })
+        Ok(BakeScene { scene, bvh, tris, pages, alpha_test, tangent_fallbacks: fallbacks, extent, lobe: NormalLobe::default() })
     }
 
     /// A ray origin just off the surface at `p` on the side of `n` (see

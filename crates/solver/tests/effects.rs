@@ -145,3 +145,69 @@ fn normal_mapped_wall_under_grazing_sun_shows_its_bumps() {
     assert!(hi - lo < 1e-4, "without the map the wall is uniform: {lo}..{hi}");
     let _ = Vec4::ZERO;
 }
+
+/// A normal map of strong ridges in both directions (tilts up to ~60 degrees).
+fn ridged_normal_map(scene: &mut Scene) -> TextureId {
+    let (w, h) = (32usize, 32usize);
+    let heights: Vec<f32> = (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f32 / w as f32, (i / w) as f32 / h as f32);
+            0.5 + 0.25 * (x * std::f32::consts::TAU * 2.0).sin() + 0.25 * (y * std::f32::consts::TAU * 3.0).cos()
+        })
+        .collect();
+    let normals = height_to_normal(&heights, w, h, &NormalMapOptions { strength: 12.0, ..Default::default() });
+    let mean_tilt: f32 = normals.iter().map(|n| n.z.acos().to_degrees()).sum::<f32>() / normals.len() as f32;
+    assert!(mean_tilt > 30.0, "the map is strong: mean tilt {mean_tilt} degrees");
+    texture(scene, w as u32, h as u32, |x, y| {
+        let e = encode_normal(normals[y as usize * w + x as usize]);
+        [e[0], e[1], e[2], 255]
+    })
+}
+
+#[test]
+fn normal_mapped_surfaces_keep_their_energy_in_a_furnace_and_under_a_sky() {
+    // The white furnace: a closed box whose every wall emits 0.5 and reflects 0.5 sees radiance
+    // L = 0.5 / (1 - 0.5) = 1 in every direction, so every texel's E / pi is 1, whatever its
+    // shading normal. With the shading lobe's part below the surface dropped, a map this strong
+    // lost a third (the path tracer read 0.67: it ended those paths, compounding per bounce;
+    // the gatherer counted them as black). Both
+    // solvers must now agree with the furnace within 2% (the estimate's noise here is the
+    // Russian roulette's and the gatherer's, well under 1% over the box's texels).
+    let mut b = Builder::new();
+    let tex = ridged_normal_map(&mut b.scene);
+    let wall = Material { normal_texture: Some(TextureRef { texture: tex, tex_coord: 0 }), normal_scale: 1.0, ..mat(0.5, Vec3::splat(0.5)) };
+    let m = b.material(wall);
+    b.boxed(Vec3::splat(-1.0), Vec3::splat(1.0), m, true);
+    for solver in [lightbake_solver::integrator::Solver::Path, lightbake_solver::integrator::Solver::Radiosity] {
+        let opts = BakeOptions { samples: Some(64), density: Density::TexelsPerUnit(8.0), solver, tolerance: 1e-4, denoise: lightbake_solver::bake::DenoiseMode::Off, ..Default::default() };
+        let r = run(&b.scene, &opts);
+        assert!(r.plan.normal_maps);
+        let (mut s, mut n) = (0.0f64, 0);
+        for p in &r.pages {
+            for i in 0..p.value.len() {
+                if p.valid(i) {
+                    s += p.value[i].x as f64;
+                    n += 1;
+                }
+            }
+        }
+        let mean = s / n as f64;
+        eprintln!("{solver:?} furnace: mean E/pi {mean:.4} over {n} texels (bounces {})", r.bounces);
+        assert!((mean - 1.0).abs() < 0.02, "{solver:?}: furnace mean {mean}, want 1");
+    }
+    // An open plane under a unit sky, direct light only: every folded direction sees the sky,
+    // so every texel is exactly 1 (E / pi = L), bumps or not.
+    let mut b = Builder::new();
+    let tex = ridged_normal_map(&mut b.scene);
+    let m = b.material(Material { normal_texture: Some(TextureRef { texture: tex, tex_coord: 0 }), normal_scale: 1.0, ..mat(0.5, Vec3::ZERO) });
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
+    let opts = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(8.0), sky: Some(Vec3::ONE), bounces: Some(0), denoise: lightbake_solver::bake::DenoiseMode::Off, ..Default::default() };
+    let r = run(&b.scene, &opts);
+    for p in &r.pages {
+        for i in 0..p.value.len() {
+            if p.valid(i) {
+                assert!((p.value[i].x - 1.0).abs() < 1e-4, "texel {i}: {}", p.value[i].x);
+            }
+        }
+    }
+}

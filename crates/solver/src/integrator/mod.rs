@@ -2,8 +2,10 @@
 //!
 //! A texel stores `E / pi` (irradiance over pi), so that a diffuse surface's outgoing radiance
 //! is `albedo x texel + emission`. Per sample, with a cosine-distributed hemisphere direction
-//! (pdf `cos / pi`), the estimate of `E / pi` is `D / pi + L_in(w)`, where D is the direct
-//! irradiance from next-event estimation.
+//! (pdf `cos / pi`, the shading normal's lobe folded above the geometric surface or clipped
+//! there: see [`crate::surface::NormalLobe`]), the estimate of `E / pi` is
+//! `D / pi + L_in(w)`, where D is the direct irradiance from next-event estimation with the
+//! same cosine.
 //!
 //! - [`Solver::Path`]: unbiased path tracing per texel sample: next-event estimation to every
 //!   light at every vertex, emitters hit by hemisphere rays weighted by the power heuristic
@@ -26,7 +28,7 @@ pub use vertex::solve_vertices;
 use crate::direct::{emissive, power_heuristic, punctual, EmitterTable};
 use crate::page::PageResult;
 use crate::plan::EffectPlan;
-use crate::sampling::{cosine_hemisphere, Rng};
+use crate::sampling::Rng;
 use crate::surface::{BakeScene, SurfacePoint};
 use crate::texels::PageTexels;
 use crate::SolverError;
@@ -207,10 +209,13 @@ impl Ctx<'_, '_> {
         let mut cur = *sp;
         let mut backface = false;
         for depth in 0..=bounces {
-            let dir = cosine_hemisphere(cur.ns, rng.vec2());
-            let cos = cur.ns.dot(dir);
-            if cur.ng.dot(dir) <= 0.0 || cos <= 0.0 {
-                break;
+            // The shading lobe as `NormalLobe` has it meet the surface (see
+            // `SurfacePoint::lobe_cos`): its pdf is `cos / pi` with that cosine, so the
+            // estimate stays `L_in`.
+            let dir = cur.sample_lobe(rng.vec2(), self.s.lobe);
+            let cos = cur.lobe_cos(dir, self.s.lobe);
+            if cos <= 0.0 {
+                break; // into the surface under `NormalLobe::Clip` (or exactly grazing)
             }
             if depth == 0 { c.hemisphere += 1 } else { c.path_bounce += 1 }
             let (hit, tint) = self.s.trace(self.s.offset(cur.p, cur.ng), dir, rng);

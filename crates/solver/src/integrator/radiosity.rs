@@ -2,7 +2,7 @@
 
 use super::{variance_of_mean, Ctx, Hooks, RayCounts, SolveSettings};
 use crate::page::{bilinear, luminance, PageResult};
-use crate::sampling::{cosine_hemisphere, Rng};
+use crate::sampling::Rng;
 use crate::texels::PageTexels;
 use crate::SolverError;
 use glam::Vec3;
@@ -44,8 +44,9 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
                                 let smp = samples[j % samples.len()];
                                 let ng = ctx.s.tris[smp.triangle as usize].ng;
                                 let sp = ctx.s.point(smp.triangle, smp.b[0], smp.b[1], -ng);
-                                let dir = cosine_hemisphere(sp.ns, rng.vec2());
-                                if sp.ng.dot(dir) <= 0.0 {
+                                // The same lobe as the path tracer's.
+                                let dir = sp.sample_lobe(rng.vec2(), ctx.s.lobe);
+                                if sp.lobe_cos(dir, ctx.s.lobe) <= 0.0 {
                                     continue;
                                 }
                                 rays += 1;
