@@ -350,6 +350,12 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Opt
             opts.memory_limit = memory_limit;
             opts.page_shard = page_shard;
             let loaded = lightbake_scene::load(&job.scene)?;
+            // A sky map the scene names (`scenes[0].extras.sky_map`, relative to the file),
+            // unless the command line gave a sky.
+            if let (None, None, Some(uri)) = (&opts.sky_map, opts.sky, &loaded.scene.sky_map) {
+                let p = job.scene.parent().unwrap_or(Path::new(".")).join(uri);
+                opts.sky_map = Some(std::sync::Arc::new(lightbake_solver::sky::EnvMap::load(&p).with_context(|| format!("the sky map {uri:?} named by {}", job.scene.display()))?));
+            }
             let hooks = Hooks { progress, cancel };
             let r = bake(&loaded.scene, &opts, &hooks).with_context(|| format!("baking {}", job.scene.display()))?;
             let extra = serde_json::json!({

@@ -455,8 +455,11 @@ fn run() -> Result<()> {
             let (s, _) = load_scene(&baked)?;
             let base = baked.parent().unwrap_or(Path::new("."));
             let lit = lightbake_solver::render::load_lit(&s, base)?;
-            let sky = match sky_map {
-                Some(p) => Some(lightbake_solver::sky::Sky::Map(std::sync::Arc::new(lightbake_solver::sky::EnvMap::load(&p)?))),
+            // The command line's sky, else the one the bake recorded in the glTF (its map,
+            // else its constant, which `render` reads from the scene itself).
+            let recorded_map = if sky.is_none() { s.sky_map.as_ref().map(|u| base.join(u)) } else { None };
+            let sky = match sky_map.or(recorded_map) {
+                Some(p) => Some(lightbake_solver::sky::Sky::Map(std::sync::Arc::new(lightbake_solver::sky::EnvMap::load(&p).with_context(|| format!("sky map of {}", baked.display()))?))),
                 None => sky.map(lightbake_solver::sky::Sky::Constant),
             };
             let opts = lightbake_solver::render::RenderOptions { width, height, spp, camera, sky, seed: 0 };

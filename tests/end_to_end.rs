@@ -135,3 +135,45 @@ fn unwrap_writes_light_map_uvs_and_the_atlas_size() {
     assert!(extras["uv2_atlas"]["width"].as_u64().unwrap() > 0 && extras["uv2_atlas"]["height"].as_u64().unwrap() > 0);
     let _ = std::fs::remove_file(out);
 }
+
+#[test]
+fn the_sky_a_bake_used_is_recorded_and_rendered_without_being_given_again() {
+    // The storage yard is open to the sky: the sky fills the background of its camera view.
+    // Bake it under a sky the command line gives (a constant, then a map), render the baked
+    // glTF without `--sky` and with it: the two renders must be identical. Before the bake
+    // recorded its sky, the first render showed the scene file's own sky instead.
+    let out = tmp("sky");
+    let scene = root().join("scenes/palette.gltf");
+    let render = |baked: &std::path::Path, img: &std::path::Path, extra: &[&str]| -> Vec<glam::Vec3> {
+        let mut a = vec!["render", baked.to_str().unwrap(), "--out", img.to_str().unwrap(), "--width", "32", "--height", "32", "--spp", "2"];
+        a.extend_from_slice(extra);
+        let o = lightbake(&a);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        lightbake_solver::output::read_exr(img).unwrap().2
+    };
+    // A 16 x 8 map: blue above the horizon, rising to the zenith; dark ground.
+    let map = out.join("sky-in.exr");
+    std::fs::create_dir_all(&out).unwrap();
+    let texels: Vec<glam::Vec3> = (0..8).flat_map(|y| (0..16).map(move |_| if y < 4 { glam::Vec3::new(0.2, 0.4, 1.0) * (1.0 + (3 - y) as f32) } else { glam::Vec3::splat(0.05) })).collect();
+    lightbake_solver::output::write_exr(&map, 16, 8, &texels).unwrap();
+    for (name, flags) in [("constant", vec!["--sky", "0.9,0.3,0.1"]), ("map", vec!["--sky-map", map.to_str().unwrap()])] {
+        let dir = out.join(name);
+        let mut a = vec!["bake", scene.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--samples", "4", "--texel-budget", "4096", "--quiet"];
+        a.extend(flags.iter().copied());
+        let o = lightbake(&a);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let baked = dir.join("baked.gltf");
+        let plain = render(&baked, &dir.join("plain.exr"), &[]);
+        let given = render(&baked, &dir.join("given.exr"), &flags);
+        assert_eq!(plain, given, "{name}: the render without --sky shows the bake's sky");
+        // And the scene file's own sky is not what it shows.
+        let original = render(&baked, &dir.join("original.exr"), &["--sky", "0.3,0.4,0.6"]);
+        assert_ne!(plain, original, "{name}");
+        let l = lightbake_scene::load(&baked).unwrap();
+        match name {
+            "constant" => assert_eq!(l.scene.sky, Some(glam::Vec3::new(0.9, 0.3, 0.1))),
+            _ => assert_eq!(l.scene.sky_map.as_deref(), Some("sky.exr")),
+        }
+    }
+    let _ = std::fs::remove_dir_all(out);
+}

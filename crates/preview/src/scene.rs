@@ -94,7 +94,15 @@ impl PreviewScene {
             }
         }
         let mesh_page: Vec<Option<usize>> = loaded.scene.meshes.iter().map(|m| m.lightmap.as_ref().map(|u| page_of[u])).collect();
-        Ok(PreviewScene::new(loaded.scene, pages, &mesh_page))
+        let mut scene = loaded.scene;
+        // The preview's background is one colour: a recorded sky map shows as its mean
+        // radiance (the light maps already hold the light it casts).
+        if let Some(uri) = &scene.sky_map {
+            let p = base.join(uri);
+            let map = lightbake_solver::sky::EnvMap::load(&p).map_err(|e| PreviewError::Lightmap { path: p.clone(), message: format!("sky map: {e}") })?;
+            scene.sky = Some(map.mean());
+        }
+        Ok(PreviewScene::new(scene, pages, &mesh_page))
     }
 
     /// Flattens `scene`, reading mesh `m`'s light map from `pages[mesh_page[m]]` (with its

@@ -88,6 +88,12 @@ pub fn load_from_slice(bytes: &[u8], base_dir: &Path, name: &Path) -> Result<Loa
                 return Err(cx.invalid("scenes[0].extras.sky_radiance", "must be three finite non-negative numbers".into()));
             }
         }
+        if let Some(m) = v.get("sky_map") {
+            match m.as_str() {
+                Some(uri) if !uri.is_empty() => scene.sky_map = Some(uri.to_owned()),
+                _ => return Err(cx.invalid("scenes[0].extras.sky_map", "must be a non-empty URI string".into())),
+            }
+        }
     }
     let roots: Vec<gltf::Node> = match chosen {
         Some(s) => s.nodes().collect(),

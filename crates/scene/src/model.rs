@@ -346,6 +346,10 @@ pub struct Scene {
     /// Constant sky radiance (W sr^-1 m^-2 per channel), from the glTF scene's
     /// `extras.sky_radiance`, if the file gives one. The command line can override it.
     pub sky: Option<Vec3>,
+    /// An equirectangular sky map (linear EXR), from `scenes[0].extras.sky_map`: a URI
+    /// relative to the glTF file (a baked glTF records the map its bake used). It overrides
+    /// `sky` where a reader can load it; the command line overrides both.
+    pub sky_map: Option<String>,
 }
 
 /// Axis-aligned bounds in world space, metres.

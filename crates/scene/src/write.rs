@@ -357,7 +357,10 @@ pub fn write_gltf(scene: &Scene, baked: Option<&BakedOutput>, path: &Path) -> Re
         "nodes": nodes,
     });
     if let Some(sky) = scene.sky {
-        root["scenes"][0]["extras"] = json!({"sky_radiance": sky.to_array()});
+        root["scenes"][0]["extras"]["sky_radiance"] = json!(sky.to_array());
+    }
+    if let Some(map) = &scene.sky_map {
+        root["scenes"][0]["extras"]["sky_map"] = json!(map);
     }
     if let Some(extra) = baked.and_then(|b| b.asset_extras.clone()) {
         root["asset"]["extras"] = extra;

@@ -557,6 +557,25 @@ impl BakeResult {
         });
         let text = serde_json::to_string_pretty(&report).map_err(|e| SolverError::Output { path: dir.join("report.json"), message: e.to_string() })?;
         lightbake_scene::write_atomic(&dir.join("report.json"), text.as_bytes())?;
+        // The glTF records the sky this bake used (the command line's, if it overrode the
+        // scene's), so `render` and `preview` show the same sky through windows and behind
+        // open scenes without being told again. A sky map is written beside the light maps.
+        let mut out_scene;
+        let scene = match (&opts.sky_map, opts.sky) {
+            (None, None) => scene,
+            (map, constant) => {
+                out_scene = scene.clone();
+                if let Some(c) = constant {
+                    out_scene.sky = Some(c);
+                    out_scene.sky_map = None;
+                }
+                if let Some(m) = map {
+                    write_exr(&dir.join("sky.exr"), m.width, m.height, &m.texels)?;
+                    out_scene.sky_map = Some("sky.exr".into());
+                }
+                &out_scene
+            }
+        };
         lightbake_scene::write_gltf(scene, Some(&baked), &dir.join("baked.gltf"))?;
         Ok(())
     }
