@@ -11,9 +11,13 @@
 //! - the traversal stack holds 32 entries: [`SceneBvh::build`] checks the depth and fails
 //!   rather than traverse a BVH that would overflow it.
 //!
-//! Ray origins are offset off surfaces with Waechter and Binder, "A Fast and Robust Method for
-//! Avoiding Self-Intersection" (Ray Tracing Gems, ch. 6), which scales with the magnitude of the
-//! coordinates instead of using a fixed epsilon: [`offset_ray_origin`].
+//! Ray origins are offset off surfaces by a bound on the rounding error of the point itself, as
+//! pbrt-v4 does (Pharr, Jakob and Humphreys, 4th ed., section 6.8): proportional to the
+//! magnitude of its own triangle's coordinates, per axis, then rounded one ULP further
+//! ([`offset_ray_origin`]). Neither a fixed epsilon nor the scene's size enters: a point near
+//! the origin of a 2 km scene moves by micrometres, one 5 km from it by millimetres (a few ULPs,
+//! as in Waechter and Binder, "A Fast and Robust Method for Avoiding Self-Intersection", Ray
+//! Tracing Gems ch. 6, whose per-point integer-ULP idea this keeps).
 
 use crate::SolverError;
 use glam::{Vec3, Vec3A};
@@ -34,10 +38,32 @@ pub enum BvhQuality {
     High,
 }
 
-/// How far behind its origin a ray starts (metres), twice obvhs's absolute box epsilon, so
-/// that no hit in front of the origin is culled by it; hits before the true origin are
-/// rejected.
+/// How far behind its origin a ray's traversal starts (metres): twice obvhs's absolute box
+/// epsilon (it culls boxes that end within 1e-4 of the ray's start), so that no box in front of
+/// the origin is culled. Only the traversal starts there: every candidate triangle is
+/// intersected with the exact ray from the origin, and only hits strictly in front of it count.
 pub const BACKOFF: f32 = 2e-4;
+
+/// The start of the traversal of a ray from `org` along `dir`, and a distance at least the
+/// traversal parameter of `org` itself.
+///
+/// Backing off rounds the start off the exact line by up to half a ULP of its coordinates per
+/// axis, and a traversal along a line that misses the origin's can miss a box that the exact
+/// ray would enter (at a cube's edge, the ray from the origin then finds neither face). So the
+/// backoff is used only where the coordinates resolve it finely: where 8 ULPs of the origin's
+/// largest coordinate exceed [`BACKOFF`] (beyond about 200 m from the origin) the traversal
+/// starts at the origin itself, and what obvhs culls is what lies within 1e-4 m of it, under
+/// a few ULPs there, closer than the coordinates can place anything.
+#[inline]
+pub fn backoff(org: Vec3, dir: Vec3) -> (Vec3, f32) {
+    let m = org.abs().max_element();
+    if 8.0 * f32::EPSILON * m >= BACKOFF {
+        return (org, 0.0);
+    }
+    let start = org - dir * BACKOFF;
+    let slack = ((org.as_dvec3() - start.as_dvec3()).length() + 4.0 * f32::EPSILON as f64 * m as f64) as f32;
+    (start, slack)
+}
 
 /// A closest hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -67,37 +93,33 @@ pub fn sanitize_direction(d: Vec3) -> Vec3 {
     Vec3::new(d.x + 0.0, d.y + 0.0, d.z + 0.0)
 }
 
-/// Offsets `p` along the geometric normal `n` (pointing to the side the ray leaves from) by a
-/// few ULPs of its coordinates, or, near the origin, by a small absolute amount (Waechter and
-/// Binder 2019). `scale` multiplies the paper's near-origin region (1/32) and its absolute
-/// offset (1/65536), which assume scenes of a few units: passing the scene's size over 8 makes
-/// the offset proportional to the scene, so a scene scaled by any factor bakes the same (the
-/// ULP-based offset away from the origin is scale-invariant already). The ULP offset is 32 units
-/// in the last place, not the paper's 256: obvhs culls nothing near the origin any more (see
-/// [`BACKOFF`]), and at 5 km from the origin 256 ULPs are 12 cm, enough to push origins through
-/// the wall at a room's corner.
-#[inline]
-pub fn offset_ray_origin_scaled(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
-    const ORIGIN: f32 = 1.0 / 32.0;
-    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
-    const INT_SCALE: f32 = 32.0;
-    let scale = scale.max(1e-30);
-    let of_i = (n * INT_SCALE).to_array().map(|c| c as i32);
-    let pa = p.to_array();
-    let na = n.to_array();
-    let mut out = [0.0f32; 3];
-    for k in 0..3 {
-        let bits = pa[k].to_bits() as i32;
-        let shifted = f32::from_bits((bits + if pa[k] < 0.0 { -of_i[k] } else { of_i[k] }) as u32);
-        out[k] = if pa[k].abs() < ORIGIN * scale { pa[k] + FLOAT_SCALE * scale * na[k] } else { shifted };
-    }
-    Vec3::from_array(out)
-}
+/// Relative rounding error allowed per term: pbrt-v4 bounds barycentric interpolation of an
+/// intersection by gamma(7) = 7 u / (1 - 7 u) (u = 2^-24) times the vertices' magnitudes;
+/// 4 f32::EPSILON = gamma(8) leaves room for the ray start's own rounding.
+const POINT_ERROR: f32 = 4.0 * f32::EPSILON;
 
-/// [`offset_ray_origin_scaled`] for a unit-sized scene.
+/// Offsets `p`, a point of the triangle `tri` (interpolated from its vertices), along its
+/// geometric normal `n` (pointing to the side the ray leaves from) past the two rounding
+/// errors that could put it behind its own surface, then one ULP further on every axis `n`
+/// moves, so the origin is strictly on `n`'s side whatever was rounded:
+///
+/// - the point's own, per axis: [`POINT_ERROR`] times the largest magnitude of that axis among
+///   `p` and the vertices (pbrt-v4's bound). A wall 5 km from the origin along x moves by
+///   2.4 mm in x; a floor at y = 0 there by nothing in y.
+/// - the intersection test's, which works in coordinates relative to the ray start and so
+///   scales with the triangle's own extent, not its position: [`POINT_ERROR`] times the
+///   triangle's largest extent.
+///
+/// Nothing but the point and its triangle enters: a scene scaled by any factor bakes the same,
+/// a contact shadow under a 1 mm gap holds at 5 km, and no origin steps through a 1 cm wall.
 #[inline]
-pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
-    offset_ray_origin_scaled(p, n, 1.0)
+pub fn offset_ray_origin(p: Vec3, n: Vec3, tri: &[Vec3; 3]) -> Vec3 {
+    let mag = p.abs().max(tri[0].abs()).max(tri[1].abs()).max(tri[2].abs());
+    let extent = (tri[0].max(tri[1]).max(tri[2]) - tri[0].min(tri[1]).min(tri[2])).max_element();
+    let d = POINT_ERROR * (n.abs().dot(mag) + extent);
+    let o = p + n * d;
+    let away = |x: f32, nk: f32| if nk > 0.0 { x.next_up() } else if nk < 0.0 { x.next_down() } else { x };
+    Vec3::new(away(o.x, n.x), away(o.y, n.y), away(o.z, n.z))
 }
 
 /// Woop, Benthin and Wald 2013: watertight ray/triangle intersection. Returns `(t, b1, b2)`
@@ -181,8 +203,8 @@ impl SceneBvh {
     /// `accept(triangle, b1, b2)` may reject a hit (alpha cut-outs).
     pub fn closest(&self, org: Vec3, dir: Vec3, tmax: f32, mut accept: impl FnMut(u32, f32, f32) -> bool) -> Option<Hit> {
         let dir = sanitize_direction(dir);
-        let start = org - dir * BACKOFF;
-        let ray = Ray::new(Vec3A::from(start), Vec3A::from(dir), 0.0, tmax + BACKOFF);
+        let (start, slack) = backoff(org, dir);
+        let ray = Ray::new(Vec3A::from(start), Vec3A::from(dir), 0.0, tmax + slack);
         let mut hit = RayHit::none();
         let mut best: Option<Hit> = None;
         self.bvh.ray_traverse(ray, &mut hit, |r, id| {
@@ -195,28 +217,31 @@ impl SceneBvh {
                 Some(b) => b.t.next_up(),
                 None => r.tmax,
             };
-            match intersect_watertight(start, dir, tri, BACKOFF, tmax) {
+            // The exact ray from `org`: only hits strictly in front of it count.
+            match intersect_watertight(org, dir, tri, 0.0, tmax) {
                 Some((t, b1, b2)) if best.is_none_or(|b| t < b.t || tri_id < b.triangle) && accept(tri_id, b1, b2) => {
                     best = Some(Hit { triangle: tri_id, t, uv: [b1, b2] });
-                    t
+                    // In the traversal's parameter (from `start`), rounded up: it may cull
+                    // only boxes that lie wholly beyond this hit.
+                    t + slack
                 }
                 _ => f32::INFINITY,
             }
         });
-        best.map(|h| Hit { t: (h.t - BACKOFF).max(0.0), ..h })
+        best
     }
 
     /// Whether anything blocks the segment from `org` along `dir` (unit) up to `tmax`; `accept`
     /// as in [`SceneBvh::closest`].
     pub fn occluded(&self, org: Vec3, dir: Vec3, tmax: f32, mut accept: impl FnMut(u32, f32, f32) -> bool) -> bool {
         let dir = sanitize_direction(dir);
-        let start = org - dir * BACKOFF;
-        let ray = Ray::new(Vec3A::from(start), Vec3A::from(dir), 0.0, tmax + BACKOFF);
-        !self.bvh.ray_traverse_miss(ray, |r, id| {
+        let (start, slack) = backoff(org, dir);
+        let ray = Ray::new(Vec3A::from(start), Vec3A::from(dir), 0.0, tmax + slack);
+        !self.bvh.ray_traverse_miss(ray, |_, id| {
             let tri_id = self.bvh.primitive_indices[id];
             let tri = &self.triangles[tri_id as usize];
-            match intersect_watertight(start, dir, tri, BACKOFF, r.tmax) {
-                Some((t, b1, b2)) if accept(tri_id, b1, b2) => t,
+            match intersect_watertight(org, dir, tri, 0.0, tmax) {
+                Some((t, b1, b2)) if accept(tri_id, b1, b2) => t + slack,
                 _ => f32::INFINITY,
             }
         })
@@ -309,7 +334,7 @@ mod tests {
             let tri = [Vec3::new(-1.0, 0.0, -1.0) * scale + Vec3::splat(scale), Vec3::new(1.0, 0.0, -1.0) * scale + Vec3::splat(scale), Vec3::new(0.0, 0.0, 1.0) * scale + Vec3::splat(scale)];
             let bvh = SceneBvh::build(vec![tri], BvhQuality::Medium).unwrap();
             let p = (tri[0] + tri[1] + tri[2]) / 3.0;
-            let o = offset_ray_origin(p, Vec3::Y);
+            let o = offset_ray_origin(p, Vec3::Y, &tri);
             for d in [Vec3::new(1.0, 0.001, 0.0), Vec3::new(0.3, 1.0, 0.2)] {
                 assert!(!bvh.occluded(o, d.normalize(), f32::INFINITY, |_, _, _| true), "scale {scale}");
             }
@@ -342,5 +367,33 @@ mod tests {
             }
             assert_eq!(misses, 0, "scale {scale} offset {offset}");
         }
+    }
+}
+#[cfg(test)]
+mod offset_tests {
+    use super::*;
+
+    /// Origins offset off a plane 14 km from the origin (where a ULP of x and z is 1 mm)
+    /// never hit their own plane: the offset follows the point's own axis magnitudes and the
+    /// hit test runs from the exact origin, so the plane's y (50 m, ULP 4 um) is what counts.
+    #[test]
+    fn offset_origins_never_self_hit_far_from_the_origin() {
+        let o = Vec3::new(1e4, 50.0, -1e4);
+        let v = |x: f32, z: f32| Vec3::new(x, 0.0, z) + o;
+        let tris = vec![[v(0.0, 0.0), v(1.0, 1.0), v(1.0, 0.0)], [v(0.0, 0.0), v(0.0, 1.0), v(1.0, 1.0)]];
+        let bvh = SceneBvh::build(tris.clone(), BvhQuality::Medium).unwrap();
+        let mut rng = crate::sampling::Rng::new(1, 2, 3, 4);
+        let mut hits = 0;
+        for _ in 0..10000 {
+            let b = rng.vec2();
+            let (b1, b2) = if b.x + b.y > 1.0 { (1.0 - b.x, 1.0 - b.y) } else { (b.x, b.y) };
+            let t = &tris[0];
+            let p = t[0] * (1.0 - b1 - b2) + t[1] * b1 + t[2] * b2;
+            let org = offset_ray_origin(p, Vec3::Y, t);
+            assert!(org.y - p.y < 1e-4, "the offset is micrometres, not millimetres: {}", org.y - p.y);
+            let d = crate::sampling::cosine_hemisphere(Vec3::Y, rng.vec2());
+            hits += bvh.closest(org, d, f32::INFINITY, |_, _, _| true).is_some() as u32;
+        }
+        assert_eq!(hits, 0);
     }
 }

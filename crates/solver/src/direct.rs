@@ -68,7 +68,7 @@ impl EmitterTable {
 
 /// Irradiance from one punctual light at `sp` (with a shadow ray).
 pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, rays: &mut u64) -> Vec3 {
-    let origin = s.offset(sp.p, sp.ng);
+    let origin = s.offset(sp.p, sp.ng, sp.triangle);
     match light.kind {
         LightKind::Directional { angular_diameter } => {
             let to_sun = -light.direction;
@@ -170,8 +170,8 @@ pub fn emissive(s: &BakeScene, table: &EmitterTable, sp: &SurfacePoint, rng: &mu
         return Vec3::ZERO;
     }
     *rays += 1;
-    let origin = s.offset(sp.p, sp.ng);
-    let target_origin = s.offset(q, ng_l);
+    let origin = s.offset(sp.p, sp.ng, sp.triangle);
+    let target_origin = s.offset(q, ng_l, t);
     let seg = target_origin - origin;
     let seg_len = seg.length();
     let tr = s.transmittance(origin, seg / seg_len.max(1e-30), seg_len * (1.0 - 1e-5), rng);

@@ -78,7 +78,7 @@ pub fn derive(s: &BakeScene, sky: Option<&crate::sky::Sky>, tolerance: f32, prob
             for side in sides {
                 let sp = s.point(t, b1, b2, -side);
                 let dir = cosine_hemisphere(sp.ng, rng.vec2());
-                if s.bvh.closest(s.offset(sp.p, sp.ng), dir, f32::INFINITY, |_, _, _| true).is_none() {
+                if s.bvh.closest(s.offset(sp.p, sp.ng, sp.triangle), dir, f32::INFINITY, |_, _, _| true).is_none() {
                     sky_visible = true;
                 }
             }

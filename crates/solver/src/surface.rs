@@ -104,7 +104,8 @@ pub struct BakeScene<'a> {
     pub alpha_test: bool,
     /// Vertices whose tangent frame fell back to the normal alone.
     pub tangent_fallbacks: usize,
-    /// Size of the scene (bounding-box diagonal, metres), for scale-invariant ray offsets.
+    /// Size of the scene (bounding-box diagonal, metres), for scale-invariant tolerances (the
+    /// seam finder's position quantum; ray offsets follow each point's own magnitude).
     pub extent: f32,
     /// How shading lobes meet the geometric surface (both solvers, direct light included).
     pub lobe: NormalLobe,
@@ -165,10 +166,10 @@ impl<'a> BakeScene<'a> {
         Ok(BakeScene { scene, bvh, tris, pages, alpha_test, tangent_fallbacks: fallbacks, extent, lobe: NormalLobe::default() })
     }
 
-    /// A ray origin just off the surface at `p` on the side of `n` (see
-    /// [`crate::bvh::offset_ray_origin_scaled`]).
-    pub fn offset(&self, p: Vec3, n: Vec3) -> Vec3 {
-        crate::bvh::offset_ray_origin_scaled(p, n, self.extent / 8.0)
+    /// A ray origin just off the surface at `p`, a point of triangle `t`, on the side of `n`
+    /// (see [`crate::bvh::offset_ray_origin`]: the offset follows the point's own magnitude).
+    pub fn offset(&self, p: Vec3, n: Vec3, t: u32) -> Vec3 {
+        crate::bvh::offset_ray_origin(p, n, &self.bvh.triangles[t as usize])
     }
 
     /// The material of triangle `t`.

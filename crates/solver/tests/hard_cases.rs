@@ -289,3 +289,46 @@ fn lights_whose_distance_squared_exceeds_single_precision() {
     let r = run(&b.scene, &opts);
     assert!(all_finite(&r));
 }
+
+#[test]
+fn thin_walls_and_contact_shadows_hold_near_the_origin_and_at_5_km() {
+    // A 2 km scene (a marker quad 2 km from the rest) holding, at `c`: a 2 x 2 m floor, a wall
+    // 1 cm thick (a closed box, 2 m tall) standing on it, and a thin plate 1 mm above the floor
+    // on the lit side, with a point light on that side only. Direct light: the wall's far face
+    // and the floor under the plate's centre see no light at all, so they are exactly zero.
+    // Ray offsets that followed the scene's size (its diagonal / 8) pushed every origin near
+    // the origin 3.8 mm off its surface here, past the plate; offsets of 32 ULPs were 16 mm at
+    // 5 km, more than the wall is thick.
+    for c in [Vec3::ZERO, Vec3::new(5000.0, 0.0, 3000.0)] {
+        let mut b = Builder::new();
+        let m = b.material(mat(0.5, Vec3::ZERO));
+        b.floor(c.x - 1.0, c.x + 1.0, c.z - 1.0, c.z + 1.0, 0.0, m, true);
+        let first_wall = b.scene.instances.len();
+        b.boxed(c + Vec3::new(-0.005, 0.0, -0.8), c + Vec3::new(0.005, 2.0, 0.8), m, false);
+        let plate = b.scene.instances.len();
+        b.floor(c.x - 0.8, c.x - 0.4, c.z - 0.2, c.z + 0.2, 0.001, m, true);
+        let marker = c + Vec3::new(if c.x > 0.0 { -2000.0 } else { 2000.0 }, 0.0, 0.0);
+        b.floor(marker.x - 0.5, marker.x + 0.5, marker.z - 0.5, marker.z + 0.5, 0.0, m, true);
+        b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 10.0, range: None, position: c + Vec3::new(-0.6, 0.5, 0.0), direction: Vec3::NEG_Y, node: 0 });
+        let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(20.0), bounces: Some(0), denoise: lightbake_solver::bake::DenoiseMode::Off, stitch_seams: false, ..Default::default() };
+        let r = run(&b.scene, &opts);
+        assert!(all_finite(&r));
+        assert!(plate > first_wall);
+        // The wall's +X face is the box's fourth quad.
+        let dark_face = first_wall + 3;
+        for (y, z) in [(0.05, 0.0), (0.5, 0.3), (1.0, -0.5), (1.9, 0.7)] {
+            let v = value_at(&b.scene, &r, dark_face, c + Vec3::new(0.005, y, z));
+            assert_eq!(v, Vec3::ZERO, "c = {c}: the wall's dark face at y {y}, z {z}: {v}");
+        }
+        // The lit face is lit (the test sees the light at all).
+        let lit = value_at(&b.scene, &r, first_wall + 2, c + Vec3::new(-0.005, 0.5, 0.0));
+        assert!(lit.x > 0.5, "c = {c}: lit face {lit}");
+        // Under the plate's centre: the light is 0.5 m up, so no ray from there escapes
+        // through the 1 mm gap within the plate's 0.2 m.
+        let under = value_at(&b.scene, &r, 0, c + Vec3::new(-0.6, 0.0, 0.0));
+        assert_eq!(under, Vec3::ZERO, "c = {c}: the contact shadow under the plate: {under}");
+        // The floor beside the plate is lit.
+        let beside = value_at(&b.scene, &r, 0, c + Vec3::new(-0.6, 0.0, 0.5));
+        assert!(beside.x > 1.0, "c = {c}: floor beside the plate {beside}");
+    }
+}

@@ -218,7 +218,7 @@ impl Ctx<'_, '_> {
                 break; // into the surface under `NormalLobe::Clip` (or exactly grazing)
             }
             if depth == 0 { c.hemisphere += 1 } else { c.path_bounce += 1 }
-            let (hit, tint) = self.s.trace(self.s.offset(cur.p, cur.ng), dir, rng);
+            let (hit, tint) = self.s.trace(self.s.offset(cur.p, cur.ng, cur.triangle), dir, rng);
             beta *= tint;
             let Some(h) = hit else {
                 value += finite_or_counted(beta * self.sky(dir), &mut c.non_finite.sky);

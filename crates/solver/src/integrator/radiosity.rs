@@ -50,7 +50,7 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
                                     continue;
                                 }
                                 rays += 1;
-                                let (hit, tint) = ctx.s.trace(ctx.s.offset(sp.p, sp.ng), dir, &mut rng);
+                                let (hit, tint) = ctx.s.trace(ctx.s.offset(sp.p, sp.ng, sp.triangle), dir, &mut rng);
                                 let Some(h) = hit else { continue };
                                 let hp = ctx.s.point(h.triangle, h.uv[0], h.uv[1], dir);
                                 if !ctx.s.lit_side(&hp) {
