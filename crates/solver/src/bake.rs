@@ -348,6 +348,9 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
     let sky = opts.effective_sky(scene);
     let plan = derive(&bs, sky.as_ref(), opts.tolerance, 2048);
     times.plan = t.elapsed().as_secs_f64();
+    if plan.bounce_cap_binds && opts.bounces.is_none() {
+        warnings.push(format!("bounce cap: {} bounces fall short of the tolerance {} (albedo {:.3}); see the plan", plan.bounces, opts.tolerance, plan.max_albedo));
+    }
     let bounces = opts.bounces.unwrap_or(plan.bounces);
     // Under a target error the cap defaults to 16x the preset (at least 1024).
     let samples = match (opts.samples, opts.target_error) {

@@ -30,8 +30,12 @@ pub struct EffectPlan {
     pub normal_maps: bool,
     /// Largest albedo of any material (after clamping below 1).
     pub max_albedo: f32,
-    /// Bounces the albedos call for: the k at which max_albedo^k falls under the tolerance.
+    /// Bounces the albedos call for: the k at which max_albedo^k falls under the tolerance,
+    /// at most [`BOUNCE_CAP`].
     pub bounces: u32,
+    /// Whether [`BOUNCE_CAP`] cut the bounces short of the tolerance (albedos near 1): the
+    /// light maps then miss the energy of the later bounces, and the bake warns.
+    pub bounce_cap_binds: bool,
     /// One line per decision.
     pub reasons: Vec<String>,
 }
@@ -42,6 +46,9 @@ impl EffectPlan {
         bounces > 0 || (self.sky_visible && self.sky_radiance.max_element() > 0.0) || self.emissive_triangles > 0
     }
 }
+
+/// The most bounces a plan asks for.
+pub const BOUNCE_CAP: u32 = 256;
 
 /// Derives the plan. `tolerance` is the energy fraction below which a bounce is not worth
 /// simulating; `probe_rays` the number of rays cast to decide whether the sky is visible.
@@ -61,14 +68,44 @@ pub fn derive(s: &BakeScene, sky: Option<&crate::sky::Sky>, tolerance: f32, prob
     let sky_map = matches!(sky, Some(crate::sky::Sky::Map(_)));
     let mut sky_visible = false;
     if sky_radiance.max_element() > 0.0 {
-        // Probe from texel-like points spread over the triangles (by index, deterministic).
+        // Probe from texel-like points: first one on every instance (so a small object open
+        // to the sky is not outvoted by a large closed one), then the rest spread over the
+        // surface by area (so a small skylight in a large mesh is found in proportion to its
+        // area, not to its share of the triangle indices). Deterministic: one fixed stream.
         let mut rng = Rng::new(0x5eed, 1, 2, 3);
-        let n = s.tris.len().max(1);
-        for k in 0..probe_rays {
-            let t = ((k as u64 * 2654435761) % n as u64) as u32;
-            if s.tris[t as usize].area <= 0.0 {
-                continue;
+        let mut cdf = Vec::with_capacity(s.tris.len());
+        let mut acc = 0.0f64;
+        for d in &s.tris {
+            acc += d.area.max(0.0) as f64;
+            cdf.push(acc);
+        }
+        let pick_in = |lo: usize, hi: usize, u: f64| -> Option<u32> {
+            let (a, b) = (if lo == 0 { 0.0 } else { cdf[lo - 1] }, cdf.get(hi.wrapping_sub(1)).copied().unwrap_or(0.0));
+            if !(b > a) {
+                return None;
             }
+            let x = a + u * (b - a);
+            Some((cdf[lo..hi].partition_point(|&c| c <= x) + lo).min(hi - 1) as u32)
+        };
+        let mut firsts = Vec::new();
+        let mut start = 0usize;
+        for inst in &sc.instances {
+            let end = start + inst.indices.len() / 3;
+            firsts.push((start, end));
+            start = end;
+        }
+        let mut probes = 0u32;
+        let mut k = 0usize;
+        while probes < probe_rays && !sky_visible {
+            let (lo, hi) = if k < firsts.len() { firsts[k] } else { (0, s.tris.len()) };
+            k += 1;
+            let Some(t) = pick_in(lo, hi, rng.f32() as f64) else {
+                if k > firsts.len() {
+                    break; // no area anywhere
+                }
+                continue;
+            };
+            probes += 1;
             let (b1, b2) = crate::sampling::uniform_triangle(rng.vec2());
             let ng = s.tris[t as usize].ng;
             let mut sides = vec![ng];
@@ -81,9 +118,6 @@ pub fn derive(s: &BakeScene, sky: Option<&crate::sky::Sky>, tolerance: f32, prob
                 if s.bvh.closest(s.offset(sp.p, sp.ng, sp.triangle), dir, f32::INFINITY, |_, _, _| true).is_none() {
                     sky_visible = true;
                 }
-            }
-            if sky_visible {
-                break;
             }
         }
         reasons.push(if sky_visible {
@@ -118,12 +152,17 @@ pub fn derive(s: &BakeScene, sky: Option<&crate::sky::Sky>, tolerance: f32, prob
             c.max_element().clamp(0.0, 0.999)
         })
         .fold(0.0f32, f32::max);
-    let bounces = if max_albedo <= 0.0 {
-        0
+    let wanted = if max_albedo <= 0.0 { 0.0 } else { (tolerance.ln() / max_albedo.ln()).ceil().max(1.0) as f64 };
+    let bounce_cap_binds = wanted > BOUNCE_CAP as f64;
+    let bounces = wanted.min(BOUNCE_CAP as f64) as u32;
+    reasons.push(if bounce_cap_binds {
+        format!(
+            "largest albedo {max_albedo:.3}: the tolerance {tolerance} needs {wanted} bounces; capped at {BOUNCE_CAP}, which miss {:.1}% of the energy",
+            100.0 * (max_albedo as f64).powi(BOUNCE_CAP as i32 + 1)
+        )
     } else {
-        ((tolerance.ln() / max_albedo.ln()).ceil().max(1.0) as u32).min(256)
-    };
-    reasons.push(format!("largest albedo {max_albedo:.3}: {bounces} bounces until {max_albedo:.3}^k < {tolerance}"));
+        format!("largest albedo {max_albedo:.3}: {bounces} bounces until {max_albedo:.3}^k < {tolerance}")
+    });
     EffectPlan {
         punctual_lights: punctual,
         sun_lights: sun,
@@ -136,6 +175,7 @@ pub fn derive(s: &BakeScene, sky: Option<&crate::sky::Sky>, tolerance: f32, prob
         normal_maps,
         max_albedo,
         bounces,
+        bounce_cap_binds,
         reasons,
     }
 }

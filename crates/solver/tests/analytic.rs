@@ -59,11 +59,14 @@ fn sky_over_open_plane_gives_pi_l() {
         if page.covered[i] {
             sum += *v;
             n += 1;
-            assert!((v.y - l.y).abs() < 0.2, "texel {i}: {v}");
+            // Every sample is exactly L (each hemisphere ray and each bounce escapes to the
+            // same sky): the estimator has no variance, so only the rounding of 256-term f32
+            // sums (and the denoiser's weighted means of equal values) remains, ~1e-5.
+            assert!(((*v - l).abs() / l).max_element() < 1e-4, "texel {i}: {v}");
         }
     }
     let mean = sum / n as f32;
-    assert!((mean - l).abs().max_element() < 0.02 * l.max_element(), "mean {mean} vs {l}");
+    assert!(((mean - l).abs() / l).max_element() < 1e-4, "mean {mean} vs {l}");
 }
 
 #[test]

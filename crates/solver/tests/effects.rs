@@ -211,3 +211,53 @@ fn normal_mapped_surfaces_keep_their_energy_in_a_furnace_and_under_a_sky() {
         }
     }
 }
+
+#[test]
+fn sky_probes_find_a_small_opening_by_area_not_by_triangle_index() {
+    // A sealed box of 58,800 small triangles (a 70 x 70 grid on each face) and, outside it, one
+    // small quad open to the sky: 2 triangles of 58,802. Probes chosen by triangle index never
+    // landed on it (the plan dropped the sky); chosen per instance and by area, they do.
+    let mut b = Builder::new();
+    let m = b.material(mat(0.5, Vec3::ZERO));
+    let g = 70usize;
+    let mut positions = Vec::new();
+    let mut indices = Vec::new();
+    // Each face as (origin, u, v), wound so the normal points inwards.
+    let faces = [
+        (Vec3::new(-1.0, -1.0, -1.0), Vec3::X * 2.0, Vec3::Z * 2.0),
+        (Vec3::new(-1.0, 1.0, -1.0), Vec3::Z * 2.0, Vec3::X * 2.0),
+        (Vec3::new(-1.0, -1.0, -1.0), Vec3::Z * 2.0, Vec3::Y * 2.0),
+        (Vec3::new(1.0, -1.0, -1.0), Vec3::Y * 2.0, Vec3::Z * 2.0),
+        (Vec3::new(-1.0, -1.0, -1.0), Vec3::Y * 2.0, Vec3::X * 2.0),
+        (Vec3::new(-1.0, -1.0, 1.0), Vec3::X * 2.0, Vec3::Y * 2.0),
+    ];
+    for (o, v, u) in faces {
+        let base = positions.len() as u32;
+        for j in 0..=g {
+            for i in 0..=g {
+                positions.push(o + u * (i as f32 / g as f32) + v * (j as f32 / g as f32));
+            }
+        }
+        let at = |i: usize, j: usize| base + (j * (g + 1) + i) as u32;
+        for j in 0..g {
+            for i in 0..g {
+                indices.extend([at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+    }
+    let normals = area_weighted_normals(&positions, &indices);
+    let sealed = Mesh { name: "sealed".into(), gltf_mesh: 0, gltf_primitive: 0, positions, normals, tangents: None, uv0: None, uv1: None, colors: None, indices, material: MaterialId(m), lightmap: None };
+    assert!(sealed.normals[g + 2].y > 0.99, "the floor faces into the box");
+    b.add(sealed, Mat4::IDENTITY);
+    b.floor(2.85, 3.15, -0.15, 0.15, -1.0, m, true);
+    assert_eq!(b.scene.triangle_count(), 58_802);
+    let layouts = vec![None; b.scene.instances.len()];
+    let bs = lightbake_solver::surface::BakeScene::new(&b.scene, &layouts, vec![], lightbake_solver::bvh::BvhQuality::Medium).unwrap();
+    let sky = lightbake_solver::sky::Sky::Constant(Vec3::ONE);
+    let plan = lightbake_solver::plan::derive(&bs, Some(&sky), 0.01, 2048);
+    assert!(plan.sky_visible, "{:?}", plan.reasons);
+    // And the box alone is closed: no probe escapes.
+    b.scene.instances.truncate(1);
+    let bs = lightbake_solver::surface::BakeScene::new(&b.scene, &layouts[..1], vec![], lightbake_solver::bvh::BvhQuality::Medium).unwrap();
+    assert!(!lightbake_solver::plan::derive(&bs, Some(&sky), 0.01, 2048).sky_visible);
+}

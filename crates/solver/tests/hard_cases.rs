@@ -53,11 +53,12 @@ fn defect_meshes_under_a_sky_bake_finite_and_close_to_pi_l() {
         let r = run(&b.scene, &opts);
         assert!(all_finite(&r), "{}", m.name);
         let mean = mean_covered(&r);
-        // Coincident flipped faces see each other as occluders: that texel is dark, as it
-        // should be (the upper face is the flipped one). Everything else is open sky.
-        if m.name != "coincident_faces" {
-            assert!((mean.x - 1.0).abs() < 0.05, "{}: mean {mean}", m.name);
-        }
+        eprintln!("{}: mean {mean}", m.name);
+        // Open sky all round (a constant sky surrounds the scene): every sample is exactly L,
+        // so every valid texel reads 1 up to rounding, slivers and zero-area faces included.
+        // Coincident faces facing opposite ways each see the sky on their own side: the other
+        // face lies exactly behind every ray origin, and is not hit.
+        assert!((mean.x - 1.0).abs() < 1e-4, "{}: mean {mean}", m.name);
     }
     for m in defect_corpus().into_iter().filter(|m| m.name == "open_scan" || m.name == "non_manifold_edge") {
         let mut b = Builder::new();
@@ -102,17 +103,27 @@ fn mirrored_and_negative_scale_instances_face_the_same_way() {
 
 #[test]
 fn inverted_normals_face_away_from_the_sky() {
-    // A floor whose winding faces down: its lit side sees only the ground below (nothing), so
-    // the light map is black, not negative or NaN.
+    // A floor whose winding faces down, under a constant unit sky: a constant sky surrounds the
+    // scene, so its lit (lower) side sees the sky below: E / pi = 1 exactly, no more (it must
+    // not see the sky above through itself) and no less.
     let s = floor_scene(Mat4::from_rotation_x(std::f32::consts::PI));
-    let opts = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(8.0), sky: Some(Vec3::ZERO), bounces: Some(0), ..Default::default() };
+    let opts = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(8.0), sky: Some(Vec3::ONE), bounces: Some(0), ..Default::default() };
     let r = run(&s, &opts);
+    assert!(r.plan.sky_visible, "the sky is traced");
     assert!(all_finite(&r));
+    assert!((mean_covered(&r).x - 1.0).abs() < 1e-4, "{}", mean_covered(&r));
+    // The same floor with a sky seen only from above (a map dark below the horizon): nothing.
+    let (w, h) = (16u32, 8u32);
+    let texels: Vec<Vec3> = (0..w * h).map(|i| if i / w < h / 2 { Vec3::ONE } else { Vec3::ZERO }).collect();
+    let map = std::sync::Arc::new(lightbake_solver::sky::EnvMap { width: w, height: h, texels });
+    let r = run(&s, &BakeOptions { sky: None, sky_map: Some(map), ..opts.clone() });
+    assert!(all_finite(&r));
+    assert!(mean_covered(&r).x < 0.02, "a face turned from the lit half of the sky: {}", mean_covered(&r));
     let mut b = Builder::new();
     let m = b.material(mat(0.0, Vec3::ZERO));
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, false);
     b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 5.0, range: None, position: Vec3::ZERO, direction: Vec3::NEG_Y, node: 0 });
-    let r = run(&b.scene, &opts);
+    let r = run(&b.scene, &BakeOptions { sky: Some(Vec3::ZERO), ..opts });
     assert!(all_finite(&r));
     assert_eq!(mean_covered(&r), Vec3::ZERO, "a face turned from the sun gets nothing");
 }
@@ -209,6 +220,9 @@ fn lights_on_surfaces_inside_boxes_zero_and_enormous() {
     b.scene.lights.push(point(Vec3::new(0.1, 0.0, 0.1), 10.0));
     let r = run(&b.scene, &opts);
     assert!(all_finite(&r));
+    // The light lies in the floor's plane: cos = 0 at every texel, and the floor cannot light
+    // itself, so the answer is exactly zero.
+    assert_eq!(mean_covered(&r), Vec3::ZERO, "a light in the plane lights nothing");
     // Inside a sealed box standing on the floor: no light outside it.
     b.boxed(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.5, 0.3), m, false);
     b.boxed(Vec3::new(-0.29, 0.01, -0.29), Vec3::new(0.29, 0.49, 0.29), m, true);
@@ -241,9 +255,18 @@ fn albedo_of_one_and_above_is_clamped_and_stays_finite() {
         let r = run(&b.scene, &opts);
         assert!(all_finite(&r));
         assert!(r.warnings.iter().any(|w| w.contains("clamped")), "{:?}", r.warnings);
-        // Clamped at 0.999: L = 0.1 / 0.001 = 100 at most.
+        // Clamped at 0.999, with the plan's k bounces after the emission seen directly:
+        // E / pi = 0.1 (1 - 0.999^(k+1)) / 0.001 (100 in the limit; about 22.7 at the cap of
+        // 256 bounces). The paths' throughputs are 0.999^j, so Russian roulette almost never
+        // ends one: the estimate's spread is a few tenths of a percent; allow 2%.
+        let k = r.bounces as i32;
+        let want = 0.1 * (1.0 - 0.999f32.powi(k + 1)) / 0.001;
         let m = mean_covered(&r).x;
-        assert!(m <= 101.0 && m > 10.0, "albedo {albedo}: {m}");
+        eprintln!("albedo {albedo}: {m} vs {want} at {k} bounces");
+        assert!((m / want - 1.0).abs() < 0.02, "albedo {albedo}: {m} vs {want} ({k} bounces)");
+        // The bounce cap bound (the tolerance was not reached) and the bake says so.
+        assert_eq!(k, 256);
+        assert!(r.warnings.iter().any(|w| w.contains("bounce cap")), "{:?}", r.warnings);
     }
 }
 
