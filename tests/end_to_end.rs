@@ -39,15 +39,21 @@ fn bake_and_render_cornell_box() {
     let l = lightbake_scene::load(&out.join("baked.gltf")).unwrap();
     assert!(l.scene.meshes.iter().all(|m| m.uv1.is_some() && m.lightmap.is_some()));
     let img = out.join("view.exr");
-    let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", img.to_str().unwrap(), "--width", "32", "--height", "32", "--spp", "4"]);
+    let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", img.to_str().unwrap(), "--width", "32", "--height", "32", "--spp", "64"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (w, h, v) = lightbake_solver::output::read_exr(&img).unwrap();
     assert_eq!((w, h), (32, 32));
     // The lamp (radiance 17, 12, 4) is visible near the top centre; the walls are lit.
     let max_r = v.iter().map(|c| c.x).fold(0.0f32, f32::max);
     assert!(max_r > 5.0, "lamp visible: {max_r}");
+    // The view's mean green radiance against Mitsuba's: 0.1285 W/(sr m^2) in the 512-spp
+    // full-GI reference of this camera (the mean of `tests/mitsuba.rs`'s 128x128 reference;
+    // the mean does not depend on the resolution). A draft bake at 16Ki texels reads 1.9% low
+    // (the 64-spp render's own noise in the lamp's pixels is about 1%): 4% holds that and fails
+    // a lost bounce (~15%) or a unit slip.
     let mean = v.iter().map(|c| c.y).sum::<f32>() / v.len() as f32;
-    assert!(mean > 0.05 && mean < 2.0, "lit interior: {mean}");
+    eprintln!("mean green radiance of the 32x32 view: {mean}");
+    assert!((mean / 0.1285 - 1.0).abs() < 0.04, "lit interior: {mean} vs Mitsuba's 0.1285");
     let _ = std::fs::remove_dir_all(out);
 }
 

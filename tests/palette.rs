@@ -43,7 +43,10 @@ fn deduplicated_yard_renders_within_tolerance_and_saves_memory() {
     let (_, _, r) = lightbake_solver::output::read_exr(&plain.join("view.exr")).unwrap();
     let m = lightbake_solver::compare::compare(w, h, &t, &r).unwrap();
     eprintln!("dedup vs plain render: {m:?}");
-    assert!(m.rel_l1_down4 < 0.1 && (m.energy_ratio - 1.0).abs() < 0.05, "{m:?}");
+    // Measured: 0.35% relative L1 (0.16% after 4x4), energy 1.0005. The bound is the one
+    // the palette promises at the pixel level, not the tolerance itself (0.1 is a per-texel
+    // bound that only the worst merged texel approaches): 1% and 0.5% of the energy.
+    assert!(m.rel_l1 < 0.01 && (m.energy_ratio - 1.0).abs() < 0.005, "{m:?}");
     // The deduplicated glTF round-trips: it loads, every crate has light-map UVs on an existing
     // page, and crates that share a block have identical TEXCOORD_1.
     let l = lightbake_scene::load(&dedup.join("baked.gltf")).unwrap();

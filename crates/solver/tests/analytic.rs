@@ -83,17 +83,7 @@ fn square_emitter_over_parallel_plane_matches_lambert_polygon_formula() {
     let opts = BakeOptions { samples: Some(256), density: Density::TexelsPerUnit(32.0), bounces: Some(0), ..Default::default() };
     let r = run(&b.scene, &opts);
     // Lambert's formula: E = Le/2 * sum_i Theta_i (n . (R_i x R_{i+1}) normalised).
-    let lambert = |p: Vec3| {
-        let c = [Vec3::new(-0.5, h, -0.5), Vec3::new(0.5, h, -0.5), Vec3::new(0.5, h, 0.5), Vec3::new(-0.5, h, 0.5)];
-        let mut e = 0.0;
-        for i in 0..4 {
-            let a = (c[i] - p).normalize();
-            let bb = (c[(i + 1) % 4] - p).normalize();
-            let theta = a.dot(bb).clamp(-1.0, 1.0).acos();
-            e += theta * a.cross(bb).normalize().dot(Vec3::Y);
-        }
-        0.5 * le * e.abs()
-    };
+    let lambert = |p: Vec3| lambert_square(le, h, 0.5, p);
     for x in [0.0f32, 0.6, 1.4] {
         let p = Vec3::new(x, 0.0, 0.1);
         let got = value_at(&b.scene, &r, 0, p).x;

@@ -55,7 +55,11 @@ fn emitters_and_bounces_turn_their_rays_on_and_off() {
     let m = b.material(mat(0.5, Vec3::ZERO));
     b.floor(-2.0, 2.0, -2.0, 2.0, 0.0, m, true);
     b.scene.lights.push(sun(Vec3::new(0.2, -1.0, 0.1), 2.0));
-    let opts = BakeOptions { samples: Some(8), density: Density::TexelsPerUnit(4.0), bounces: Some(0), ..Default::default() };
+    // The raw estimator, with enough samples (1024) that the panel's light at one texel is within 1%
+    // (solid-angle sampling of a square seen from 1.7 m varies little), and texels small
+    // enough (1/16 m) that the light map read bilinearly at a point is its value there to well
+    // under 1% (interpolation between texel centres misses only the curvature).
+    let opts = BakeOptions { samples: Some(1024), density: Density::TexelsPerUnit(16.0), bounces: Some(0), denoise: lightbake_solver::bake::DenoiseMode::Off, ..Default::default() };
     let plain = run(&b.scene, &opts);
     assert_eq!(plain.plan.emissive_triangles, 0);
     assert_eq!((plain.rays.shadow_emissive, plain.rays.hemisphere, plain.rays.path_bounce), (0, 0, 0));
@@ -66,11 +70,14 @@ fn emitters_and_bounces_turn_their_rays_on_and_off() {
     let lit = run(&b.scene, &opts);
     assert_eq!(lit.plan.emissive_triangles, 2);
     assert!(lit.rays.shadow_emissive > 0);
-    // A point outside the panel's sun shadow: the panel adds about E/pi = L A cos^2 / (pi r^2)
-    // = 0.106 there.
-    let q = Vec3::new(1.0, 0.0, -1.0);
-    let (p0, p1) = (value_at(&b.scene, &plain, 0, q), value_at(&b.scene, &lit, 0, q));
-    assert!((p1.x - p0.x - 0.106).abs() < 0.02, "emitter adds light: {p0} -> {p1}");
+    // Points outside the panel's sun shadow: the panel adds its Lambert irradiance over pi,
+    // within 3% (the texel's footprint and noise, ~1% each).
+    for q in [Vec3::new(1.1, 0.0, -1.1), Vec3::new(-1.3, 0.0, -0.9), Vec3::new(-0.2, 0.0, 1.5)] {
+        let (p0, p1) = (value_bilinear(&b.scene, &plain, 0, q), value_bilinear(&b.scene, &lit, 0, q));
+        let want = lambert_square(3.0, 1.0, 0.5, q) / std::f32::consts::PI;
+        eprintln!("{q}: the panel adds {} (Lambert {want})", p1.x - p0.x);
+        assert!(((p1.x - p0.x) / want - 1.0).abs() < 0.03, "{q}: emitter adds light: {p0} -> {p1}, want +{want}");
+    }
     // An opaque scene never needs the opacity callback.
     assert!(!lit.plan.alpha_test);
 }

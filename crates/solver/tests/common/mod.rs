@@ -88,6 +88,21 @@ pub fn shadow_edge_scene() -> (Builder, Vec3) {
     (b, dir)
 }
 
+/// Irradiance (W/m^2) at `p` on an upward-facing plane from a horizontal square emitter of
+/// radiance `le` centred above the origin at height `h` with half-size `half`, facing down:
+/// Lambert's polygon formula, `E = le / 2 sum_i theta_i (n . normalize(R_i x R_i+1))`.
+pub fn lambert_square(le: f32, h: f32, half: f32, p: Vec3) -> f32 {
+    let c = [Vec3::new(-half, h, -half), Vec3::new(half, h, -half), Vec3::new(half, h, half), Vec3::new(-half, h, half)];
+    let mut e = 0.0;
+    for i in 0..4 {
+        let a = (c[i] - p).normalize();
+        let bb = (c[(i + 1) % 4] - p).normalize();
+        let theta = a.dot(bb).clamp(-1.0, 1.0).acos();
+        e += theta * a.cross(bb).normalize().dot(Vec3::Y);
+    }
+    0.5 * le * e.abs()
+}
+
 pub fn run(scene: &Scene, opts: &BakeOptions) -> BakeResult {
     let hooks = Hooks { progress: &|_| {}, cancel: no_cancel() };
     bake(scene, opts, &hooks).expect("bake")
@@ -96,6 +111,17 @@ pub fn run(scene: &Scene, opts: &BakeOptions) -> BakeResult {
 /// Light-map value (irradiance / pi) at world point `p` of instance `inst`, by the texel whose
 /// samples are nearest (the texel containing the point).
 pub fn value_at(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3) -> Vec3 {
+    lookup(scene, r, inst, p, false)
+}
+
+/// The light map read bilinearly at world point `p` of instance `inst`, as a renderer reads
+/// it: between texel centres the error against a smooth field is second order in the texel
+/// size, where the containing texel's value is off by its gradient times up to half a texel.
+pub fn value_bilinear(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3) -> Vec3 {
+    lookup(scene, r, inst, p, true)
+}
+
+fn lookup(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3, bilinear: bool) -> Vec3 {
     let iu = &r.layout.instances[inst];
     let pos = &scene.instances[inst].positions;
     // Find the triangle containing p (in its plane) and interpolate its light-map UV.
@@ -109,6 +135,9 @@ pub fn value_at(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3) -> Vec3 {
         if b1 >= -1e-4 && b2 >= -1e-4 && b1 + b2 <= 1.0 + 1e-4 {
             let uv = iu.uv_texels[v[0]] * (1.0 - b1 - b2) + iu.uv_texels[v[1]] * b1 + iu.uv_texels[v[2]] * b2;
             let page = &r.pages[iu.page];
+            if bilinear {
+                return lightbake_solver::page::bilinear(&page.value, page.width, page.height, uv);
+            }
             let (x, y) = (uv.x.floor() as u32, uv.y.floor() as u32);
             return page.value[(y * page.width + x) as usize];
         }
