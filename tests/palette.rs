@@ -43,9 +43,10 @@ fn deduplicated_yard_renders_within_tolerance_and_saves_memory() {
     let (_, _, r) = lightbake_solver::output::read_exr(&plain.join("view.exr")).unwrap();
     let m = lightbake_solver::compare::compare(w, h, &t, &r).unwrap();
     eprintln!("dedup vs plain render: {m:?}");
-    // Measured: 0.35% relative L1 (0.16% after 4x4), energy 1.0005. The bound is the one
-    // the palette promises at the pixel level, not the tolerance itself (0.1 is a per-texel
-    // bound that only the worst merged texel approaches): 1% and 0.5% of the energy.
+    // Measured: 0.35% relative L1 (0.16% after 4x4), energy 1.0005. The tolerance (0.1) bounds
+    // each merged texel; the crates that merge are lit alike, so the render moves far less:
+    // 1% and 0.5% of the energy hold that with margin and fail a block bound to the wrong
+    // crate or a lost page.
     assert!(m.rel_l1 < 0.01 && (m.energy_ratio - 1.0).abs() < 0.005, "{m:?}");
     // The deduplicated glTF round-trips: it loads, every crate has light-map UVs on an existing
     // page, and crates that share a block have identical TEXCOORD_1.
