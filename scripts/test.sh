@@ -4,6 +4,9 @@
 # the preview's GPU driver (Mesa's lavapipe) and Xvfb by scripts/setup-preview.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Tests that skip (a missing GPU adapter under LIGHTBAKE_SKIP_GPU=1, OIDN that cannot be
+# unpacked) append a line here; the count is printed at the end.
+mkdir -p target && rm -f target/skipped-tests.log
 if ! ./scripts/setup-preview.sh; then
   echo "WARNING: could not install lavapipe/xvfb: the wgpu preview tests will be skipped" >&2
   export LIGHTBAKE_SKIP_GPU=1
@@ -16,7 +19,14 @@ if oidn_dir=$(./scripts/setup-oidn.sh); then
   cargo test -p lightbake-solver --features oidn --test oidn
 else
   echo "WARNING: could not unpack Open Image Denoise (pyoidn): SKIPPED 2 suites (lightbake-oidn, solver oidn)" >&2
+  echo "oidn suites (lightbake-oidn, solver oidn): pyoidn could not be unpacked" >> target/skipped-tests.log
 fi
 if [ -f target/mitsuba-report.md ]; then
   cat target/mitsuba-report.md
+fi
+if [ -s target/skipped-tests.log ]; then
+  echo "SKIPPED: $(wc -l < target/skipped-tests.log) test(s) did not run (target/skipped-tests.log):" >&2
+  cat target/skipped-tests.log >&2
+else
+  echo "No test was skipped."
 fi

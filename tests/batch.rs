@@ -183,3 +183,59 @@ fn page_shards_of_one_scene_merge_into_the_single_bake() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("is in no shard"));
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// Every file under `dir` with its bytes, sorted by path.
+fn snapshot(dir: &std::path::Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((p.clone(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn an_interrupted_bake_leaves_the_previous_result_intact_and_no_temporary_file() {
+    // Bake once, then start a long rebake into the same folder and send it SIGINT while it
+    // traces: it must stop with an error, leave every file of the first bake byte for byte,
+    // and leave no temporary file behind.
+    let dir = tmp("interrupt");
+    let out = dir.join("out");
+    let o = lightbake(&["bake", &scene("cornell_box.gltf"), "--out", out.to_str().unwrap(), "--quality", "draft", "--texel-budget", "4096", "--quiet"], &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let before = snapshot(&out);
+    assert!(before.iter().any(|(p, _)| p.ends_with("baked.gltf")));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lightbake"))
+        .args(["bake", &scene("cornell_box.gltf"), "--out", out.to_str().unwrap(), "--samples", "65536", "--texel-budget", "65536", "--force", "--quiet"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start lightbake");
+    // Loading, unwrapping and building the BVH take well under a second; then it traces for
+    // minutes.
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    assert!(child.try_wait().unwrap().is_none(), "the long bake is still running when interrupted");
+    let st = Command::new("kill").args(["-INT", &child.id().to_string()]).status().expect("kill -INT");
+    assert!(st.success());
+    let t = std::time::Instant::now();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    eprintln!("interrupted after {:.2} s: {err}", t.elapsed().as_secs_f64());
+    assert!(!o.status.success(), "an interrupted bake fails: {err}");
+    // Samples check the flag every 256 (here 0.02 s after the signal); checked only per row
+    // of texels, this bake went on for 50 s.
+    assert!(t.elapsed().as_secs_f64() < 10.0, "it stops promptly");
+    let after = snapshot(&out);
+    let names = |s: &[(PathBuf, Vec<u8>)]| s.iter().map(|(p, _)| p.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&after), names(&before), "no file added (no temporary left) or removed");
+    assert!(after == before, "every file of the previous bake is intact");
+    let _ = std::fs::remove_dir_all(dir);
+}

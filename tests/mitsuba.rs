@@ -2,9 +2,12 @@
 //! 0` against `path` with `max_depth` 2) and full GI (against unlimited depth).
 //!
 //! Mitsuba is installed into `.venv` (project-local) if it is missing. References are cached in
-//! `target/mitsuba-refs/` by a hash of the scene files and render settings. The table is
-//! written to `target/mitsuba-report.md` (the test script prints it) and the test fails if any
-//! scene's relative L1 after 4x4 downsampling exceeds the 5% bar.
+//! `target/mitsuba-refs/` by a hash of the scene files, the render settings, the exporter's
+//! source and the render script. The table is written to `target/mitsuba-report.md` (the test
+//! script prints it). The test fails if any row's relative L1 after 4x4 downsampling exceeds
+//! 1.5x the figure the README's table states for it (or the 5% bar), or its energy ratio
+//! leaves 1 by more than 1% (1.5% on the normal-mapped scene, whose bumps a texel-resolution
+//! light map holds only at its resolution: issue 15's directional maps are what close it).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -51,6 +54,10 @@ fn reference(py: &Path, scene: &Path, max_depth: i32, work: &Path) -> PathBuf {
         fnv(&mut h, &std::fs::read(&bin).unwrap());
     }
     fnv(&mut h, format!("{SIZE} {REF_SPP} {max_depth} {MITSUBA} {}", env!("CARGO_PKG_VERSION")).as_bytes());
+    // The exporter and the render script decide what the reference shows: a change to either
+    // renders it again.
+    fnv(&mut h, include_str!("../crates/scene/src/mitsuba.rs").as_bytes());
+    fnv(&mut h, include_str!("mitsuba_render.py").as_bytes());
     let cache = root().join("target/mitsuba-refs");
     std::fs::create_dir_all(&cache).unwrap();
     let out = cache.join(format!("{h:016x}.exr"));
@@ -127,4 +134,40 @@ fn bundled_scenes_match_mitsuba_references() {
     eprintln!("{table}");
     let _ = std::fs::remove_dir_all(&work);
     assert!(failures.is_empty(), "over the bar: {failures:?}");
+    // The README's table states every row: each measured figure stays within 1.5x of it (the
+    // bake and the render are seeded, so only a change in the code moves them), and the table
+    // lists no row the test does not measure.
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let stated: Vec<Vec<String>> = readme
+        .lines()
+        .skip_while(|l| !l.contains("<!-- mitsuba-table -->"))
+        .take_while(|l| !l.contains("<!-- /mitsuba-table -->"))
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| scene") && !l.starts_with("| ---"))
+        .map(|l| l.split('|').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect())
+        .collect();
+    assert!(!stated.is_empty(), "README.md has no <!-- mitsuba-table --> block");
+    let mut missing = Vec::new();
+    for row in &rows {
+        let c: Vec<String> = row.split('|').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect();
+        let key = &c[..5];
+        let Some(s) = stated.iter().find(|s| s.len() >= 8 && &s[..5] == key) else {
+            missing.push(key.join(" "));
+            continue;
+        };
+        let (got, want): (f64, f64) = (c[6].parse().unwrap(), s[6].parse().unwrap());
+        let energy: f64 = c[7].parse().unwrap();
+        let energy_tol = if key[0] == "textured" { 0.015 } else { 0.01 };
+        if key[4] == "fold" && key[0] == "textured" {
+            continue; // shown beside the bar, not held to Mitsuba's convention
+        }
+        if got > 1.5 * want {
+            failures.push(format!("{}: rel L1 4x4 {got:.4} over 1.5x the README's {want:.4}", key.join(" ")));
+        }
+        if (energy - 1.0).abs() > energy_tol {
+            failures.push(format!("{}: energy ratio {energy:.4} beyond 1 +- {energy_tol}", key.join(" ")));
+        }
+    }
+    assert!(missing.is_empty(), "rows the README's Mitsuba table does not state: {missing:?}");
+    assert_eq!(stated.len(), rows.len(), "the README's Mitsuba table states rows the test no longer measures");
+    assert!(failures.is_empty(), "{failures:?}");
 }

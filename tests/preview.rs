@@ -1,19 +1,16 @@
 //! The wgpu preview against the CPU renderer that bakes are measured with, and a window smoke
 //! test. Both need a wgpu adapter (Mesa's lavapipe, installed by `scripts/setup-preview.sh`),
-//! the window test also `xvfb-run`; without them these fail unless `LIGHTBAKE_SKIP_GPU=1`.
+//! the window test also `xvfb-run`; without them these fail unless `LIGHTBAKE_SKIP_GPU=1`,
+//! and then they say SKIPPED and are counted by `scripts/test.sh`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
-use common::{lightbake, root};
+use common::{lightbake, root, skip_gpu, skipped};
 
 fn tmp(name: &str) -> PathBuf {
     common::tmp("preview", name)
-}
-
-fn skip_gpu() -> bool {
-    std::env::var_os("LIGHTBAKE_SKIP_GPU").is_some()
 }
 
 fn bake(scene: &str, out: &Path) -> PathBuf {
@@ -27,7 +24,7 @@ fn run_ok(args: &[&str]) -> Option<()> {
     if !o.status.success() {
         let err = String::from_utf8_lossy(&o.stderr).to_string();
         if skip_gpu() && err.contains("no wgpu adapter") {
-            eprintln!("skipped: {err}");
+            skipped(&format!("preview ({})", args.first().unwrap_or(&"")), &err);
             return None;
         }
         panic!("lightbake {}: {err}", args.join(" "));
@@ -93,6 +90,7 @@ fn window_opens_draws_and_closes_under_xvfb() {
     let have_xvfb = Command::new("sh").args(["-c", "command -v xvfb-run"]).output().is_ok_and(|o| o.status.success());
     if !have_xvfb {
         assert!(skip_gpu(), "xvfb-run is missing: run scripts/setup-preview.sh");
+        skipped("window_opens_draws_and_closes_under_xvfb", "xvfb-run is missing");
         return;
     }
     let out = tmp("window");
@@ -104,7 +102,7 @@ fn window_opens_draws_and_closes_under_xvfb() {
         .expect("run xvfb-run");
     let err = String::from_utf8_lossy(&o.stderr);
     if !o.status.success() && skip_gpu() && err.contains("no wgpu adapter") {
-        eprintln!("skipped: {err}");
+        skipped("window_opens_draws_and_closes_under_xvfb", &err);
         return;
     }
     assert!(o.status.success(), "window preview failed: {err}");

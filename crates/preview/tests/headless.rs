@@ -10,11 +10,21 @@ use lightbake_preview::headless::{render_linear, Gpu};
 use lightbake_preview::{LightmapPage, PreviewScene, ViewMode, ViewParams};
 use lightbake_scene::*;
 
+/// The GPU, or `None` (the test skips, loudly and counted: `target/skipped-tests.log`, which
+/// `scripts/test.sh` prints) when there is no adapter and `LIGHTBAKE_SKIP_GPU` is set and not
+/// `0`. Without that, no adapter is a failure.
+#[track_caller]
 fn gpu() -> Option<Gpu> {
     match Gpu::new() {
         Ok(g) => Some(g),
-        Err(e) if std::env::var_os("LIGHTBAKE_SKIP_GPU").is_some() => {
-            eprintln!("skipped: {e}");
+        Err(e) if std::env::var("LIGHTBAKE_SKIP_GPU").is_ok_and(|v| v != "0") => {
+            let at = std::panic::Location::caller();
+            eprintln!("SKIPPED headless test at {at}: {e}");
+            let log = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/skipped-tests.log");
+            if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(log) {
+                use std::io::Write;
+                let _ = writeln!(f, "preview headless test at {at}: {e}");
+            }
             None
         }
         Err(e) => panic!("{e}"),

@@ -5,12 +5,17 @@
 //! - materials become `diffuse` BSDFs (inside `twosided` when double-sided) with the base colour
 //!   factor, times a `bitmap` texture when there is one (glTF and Mitsuba both put uv (0,0) at
 //!   the image's top-left, so PLY texture coordinates are written as they are);
-//! - emissive materials give an `area` emitter with `emissiveFactor x strength` as radiance
-//!   (emissive textures are not exported: the factor alone is used);
+//! - emissive materials give an `area` emitter with `emissiveFactor x strength` as radiance;
+//!   an emissive texture is refused (Mitsuba's area emitter cannot multiply a bitmap by the
+//!   factor), as is a light's `range` (Mitsuba's lights have no range window): a reference
+//!   that silently left them out would be wrong;
 //! - point lights: `point` with `intensity` (W/sr); spot lights: `spot` with `cutoff_angle` =
 //!   outer cone and `beam_width` = inner cone (Mitsuba's falloff between them is a smooth
 //!   step, glTF's a squared linear ramp in cosine: they differ inside the penumbra only);
-//!   directional lights: `directional` with `irradiance` (W/m^2); sun discs are not exported;
+//!   directional lights: `directional` with `irradiance` (W/m^2); a sun disc (the light's
+//!   `extras.angular_diameter`) becomes a far `disk` shape with an `area` emitter subtending
+//!   the same cone, of radiance `intensity / (2 pi (1 - cos(angle / 2)))`, which is what the
+//!   bake's uniform cone of directions integrates to;
 //! - the sky is a `constant` emitter of the given radiance;
 //! - the glTF camera becomes a `perspective` sensor with `fov_axis` y; Mitsuba cameras look
 //!   down +Z with +X to the left, glTF's down -Z with +X to the right, so `to_world` is
@@ -100,6 +105,16 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
     if opts.width == 0 || opts.height == 0 || opts.spp == 0 {
         return Err(werr("width, height and spp must be positive".into()));
     }
+    for l in &scene.lights {
+        if let Some(r) = l.range {
+            return Err(werr(format!("light {:?} has a range ({r} m): Mitsuba's lights have no range window, so the reference would be wrong; remove the range to compare", l.name)));
+        }
+    }
+    for m in &scene.materials {
+        if m.emissive_texture.is_some() && m.is_emissive() {
+            return Err(werr(format!("material {:?} has an emissive texture: Mitsuba's area emitter cannot multiply a bitmap by the emissive factor, so the reference would be wrong", m.name)));
+        }
+    }
     let mut x = String::new();
     let _ = writeln!(x, "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<!-- Exported by lightbake {} -->\n<scene version=\"3.0.0\">", env!("CARGO_PKG_VERSION"));
     let _ = writeln!(x, "  <integrator type=\"path\"><integer name=\"max_depth\" value=\"{}\"/></integrator>", opts.max_depth);
@@ -178,6 +193,25 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
                     x,
                     "  <emitter type=\"spot\"><transform name=\"to_world\"><lookat origin=\"{}, {}, {}\" target=\"{}, {}, {}\" up=\"{}, {}, {}\"/></transform><rgb name=\"intensity\" value=\"{}\"/><float name=\"cutoff_angle\" value=\"{}\"/><float name=\"beam_width\" value=\"{}\"/></emitter>",
                     o.x, o.y, o.z, t.x, t.y, t.z, up.x, up.y, up.z, rgb(c), outer_cone_angle.to_degrees(), inner_cone_angle.to_degrees()
+                );
+            }
+            LightKind::Directional { angular_diameter } if angular_diameter > 0.0 => {
+                // A disc far outside the scene, facing it, subtending the sun's cone from the
+                // scene's centre (1000 scene sizes away, the cone varies by 0.1% across it).
+                let b = scene.bounds();
+                let centre = b.map_or(Vec3::ZERO, |b| (b.min + b.max) * 0.5);
+                let size = b.map_or(1.0, |b| (b.max - b.min).length()).max(1.0);
+                let half = 0.5 * angular_diameter;
+                let dist = 1000.0 * size;
+                let radius = dist * half.tan();
+                let pos = centre - l.direction * dist;
+                let target = pos + l.direction;
+                let radiance = c / (std::f32::consts::TAU * (1.0 - half.cos()));
+                let up = if l.direction.y.abs() > 0.99 { Vec3::X } else { Vec3::Y };
+                let _ = writeln!(
+                    x,
+                    "  <shape type=\"disk\"><transform name=\"to_world\"><scale value=\"{radius}\"/><lookat origin=\"{}, {}, {}\" target=\"{}, {}, {}\" up=\"{}, {}, {}\"/></transform><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0\"/></bsdf><emitter type=\"area\"><rgb name=\"radiance\" value=\"{}\"/></emitter></shape>",
+                    pos.x, pos.y, pos.z, target.x, target.y, target.z, up.x, up.y, up.z, rgb(radiance)
                 );
             }
             LightKind::Directional { .. } => {

@@ -109,9 +109,15 @@ impl TexelState {
             .collect()
     }
 
-    /// Takes samples until `n` are taken, cycling over the texel's sample points.
-    fn take(&mut self, ctx: &Ctx, samples: &[crate::texels::TexelSample], bounces: u32, n: u32, counts: &mut RayCounts) {
+    /// Takes samples until `n` are taken, cycling over the texel's sample points, or until
+    /// `cancel` is set (checked every 256 samples, so that an interrupt lands within a fraction
+    /// of a second even at tens of thousands of samples per texel; the result is then
+    /// discarded).
+    fn take(&mut self, ctx: &Ctx, samples: &[crate::texels::TexelSample], bounces: u32, n: u32, counts: &mut RayCounts, cancel: &std::sync::atomic::AtomicBool) {
         while self.taken < n {
+            if self.taken % 256 == 0 && cancel.load(Ordering::Relaxed) {
+                return;
+            }
             let k = self.taken as usize;
             let j = k % samples.len();
             let smp = samples[j];
@@ -226,7 +232,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
                 for (x, st) in row.iter_mut().enumerate() {
                     let i = y * w + x;
                     if let Some(t) = st {
-                        t.take(ctx, page.texel(i), bounces, want(i), &mut counts);
+                        t.take(ctx, page.texel(i), bounces, want(i), &mut counts, hooks.cancel);
                     }
                 }
                 if report {

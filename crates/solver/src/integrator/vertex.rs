@@ -52,6 +52,10 @@ pub fn solve_vertices(s: &BakeScene, plan: &EffectPlan, settings: &SolveSettings
             .enumerate()
             .map(|(v, c)| {
                 let mut counts = RayCounts::default();
+                // Per vertex, so that an interrupt lands promptly inside a large instance.
+                if hooks.cancel.load(Ordering::Relaxed) {
+                    return (Vec3::ZERO, counts);
+                }
                 let Some((tri, b)) = *c else { return (Vec3::ZERO, counts) };
                 let mut rng = Rng::new(settings.seed, 0x7E47 + ii as u64, v as u64, 0);
                 let ng = s.tris[tri as usize].ng;
@@ -69,6 +73,9 @@ pub fn solve_vertices(s: &BakeScene, plan: &EffectPlan, settings: &SolveSettings
                 (sum / settings.samples.max(1) as f32, counts)
             })
             .collect();
+        if hooks.cancel.load(Ordering::Relaxed) {
+            return Err(SolverError::Interrupted);
+        }
         (hooks.progress)(1);
         let mut vals = Vec::with_capacity(rows.len());
         for (x, c) in rows {
