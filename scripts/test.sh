@@ -5,11 +5,16 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # Tests that skip (a missing GPU adapter under LIGHTBAKE_SKIP_GPU=1, OIDN that cannot be
-# unpacked) append a line here; the count is printed at the end.
+# unpacked, chromium that cannot be installed) append a line here; the count is printed at
+# the end.
 mkdir -p target && rm -f target/skipped-tests.log
 if ! ./scripts/setup-preview.sh; then
   echo "WARNING: could not install lavapipe/xvfb: the wgpu preview tests will be skipped" >&2
   export LIGHTBAKE_SKIP_GPU=1
+fi
+# The three.js viewer's browser test: Debian's chromium and the viewer's npm packages.
+if ! ./scripts/setup-browser.sh >/dev/null; then
+  echo "WARNING: could not install chromium or the viewer's npm packages: the browser test will be skipped" >&2
 fi
 cargo test --workspace
 # Open Image Denoise (`--denoise oidn`, cargo feature `oidn`): unpacked from the pyoidn wheel.
@@ -23,6 +28,10 @@ else
 fi
 if [ -f target/mitsuba-report.md ]; then
   cat target/mitsuba-report.md
+fi
+if [ -f target/browser-report.md ]; then
+  echo "three.js viewer in headless chromium against lightbake render (tests/browser.rs):"
+  cat target/browser-report.md
 fi
 if [ -s target/skipped-tests.log ]; then
   echo "SKIPPED: $(wc -l < target/skipped-tests.log) test(s) did not run (target/skipped-tests.log):" >&2

@@ -178,6 +178,11 @@ enum Command {
         /// Equirectangular sky map seen by escaping rays.
         #[arg(long)]
         sky_map: Option<PathBuf>,
+        /// Clamp every sample to [0, 1] before averaging a pixel's samples: what a display-range
+        /// rasteriser's point sample gives on average, to compare with an engine's screenshot
+        /// (without it a pixel is the mean of its samples' HDR radiance).
+        #[arg(long)]
+        clamp_samples: bool,
     },
     /// Preview a baked glTF on the GPU (wgpu): a window with an orbit camera, or with
     /// `--screenshot` an image rendered without one.
@@ -451,7 +456,7 @@ fn run() -> Result<()> {
             }
             Ok(())
         }
-        Command::Render { baked, out, camera, width, height, spp, sky, sky_map } => {
+        Command::Render { baked, out, camera, width, height, spp, sky, sky_map, clamp_samples } => {
             let (s, _) = load_scene(&baked)?;
             let base = baked.parent().unwrap_or(Path::new("."));
             let lit = lightbake_solver::render::load_lit(&s, base)?;
@@ -462,7 +467,7 @@ fn run() -> Result<()> {
                 Some(p) => Some(lightbake_solver::sky::Sky::Map(std::sync::Arc::new(lightbake_solver::sky::EnvMap::load(&p).with_context(|| format!("sky map of {}", baked.display()))?))),
                 None => sky.map(lightbake_solver::sky::Sky::Constant),
             };
-            let opts = lightbake_solver::render::RenderOptions { width, height, spp, camera, sky, seed: 0 };
+            let opts = lightbake_solver::render::RenderOptions { width, height, spp, camera, sky, seed: 0, clamp_samples };
             let img = lightbake_solver::render::render(&lit, &opts)?;
             lightbake_solver::output::write_image(&out, width, height, &img, &Default::default())?;
             println!("wrote {}", out.display());

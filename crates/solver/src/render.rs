@@ -30,11 +30,17 @@ pub struct RenderOptions {
     pub sky: Option<crate::sky::Sky>,
     /// Seed.
     pub seed: u64,
+    /// Clamp every sample's radiance to [0, 1] before the pixel's samples are averaged: the
+    /// expected value of a display-range rasteriser's point sample at the pixel (an emitter's
+    /// edge pixel reads its coverage, not 1 whenever a sample touched it), for comparison with
+    /// an engine's screenshot. Off (the default): the mean of the samples' HDR radiance, as a
+    /// physical camera sees it.
+    pub clamp_samples: bool,
 }
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        RenderOptions { width: 256, height: 256, spp: 16, camera: 0, sky: None, seed: 0 }
+        RenderOptions { width: 256, height: 256, spp: 16, camera: 0, sky: None, seed: 0, clamp_samples: false }
     }
 }
 
@@ -107,7 +113,8 @@ pub fn render(lit: &LitScene, opts: &RenderOptions) -> Result<Vec<Vec3>, SolverE
         .into_par_iter()
         .map(|i| {
             let mut sum = Vec3::ZERO;
-            for_each_camera_sample(cam, w, h, i as u32, opts.seed, n, |o, d, rng| sum += radiance(lit, o, d, &sky, rng));
+            let clamp = if opts.clamp_samples { Vec3::ONE } else { Vec3::INFINITY };
+            for_each_camera_sample(cam, w, h, i as u32, opts.seed, n, |o, d, rng| sum += radiance(lit, o, d, &sky, rng).min(clamp));
             sum / n as f32
         })
         .collect();

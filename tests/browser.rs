@@ -1,0 +1,122 @@
+//! The baked glTF in a real browser: `examples/three/` (three.js with a `MOZ_lightmap` plugin)
+//! in Debian's headless chromium, WebGL on SwiftShader, driven by puppeteer-core, served from a
+//! loopback HTTP server over the repository root as it is. Screenshots of every bundled scene
+//! are compared with `lightbake render` of the same camera and size, which
+//! reads the linear EXR pages: the browser reads the 8-bit sRGB PNG pages times their
+//! `MOZ_lightmap` intensity, so this measures the loader's units and the 8-bit path together.
+//!
+//! `scripts/setup-browser.sh` (run by `scripts/test.sh`) installs chromium and the viewer's npm
+//! packages. Without them the test is skipped loudly and counted, never passed silently.
+
+use std::net::{TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+mod common;
+use common::{lightbake, root, skipped};
+
+/// The HTTP server, stopped when dropped.
+struct Server(Child);
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn chromium() -> Option<PathBuf> {
+    let o = Command::new("sh").args(["-c", "command -v chromium"]).output().ok()?;
+    o.status.success().then(|| PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()))
+}
+
+/// sRGB 8-bit RGB pixels of a PNG.
+fn rgb8(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
+    let img = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgb8();
+    (img.width(), img.height(), img.pixels().map(|p| p.0).collect())
+}
+
+fn linear(c: u8) -> f64 {
+    lightbake_scene::srgb_to_linear(c as f32 / 255.0) as f64
+}
+
+#[test]
+fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
+    let Some(chrome) = chromium() else {
+        skipped("the_three_js_viewer_shows_the_bake_as_lightbake_render_does", "chromium is not installed (scripts/setup-browser.sh)");
+        return;
+    };
+    let viewer = root().join("examples/three");
+    if !viewer.join("node_modules/three/package.json").exists() || !viewer.join("node_modules/puppeteer-core/package.json").exists() {
+        skipped("the_three_js_viewer_shows_the_bake_as_lightbake_render_does", "examples/three/node_modules is missing (scripts/setup-browser.sh)");
+        return;
+    }
+    // Bakes go under the served root, in target/.
+    let work = root().join(format!("target/browser-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&work);
+    std::fs::create_dir_all(&work).unwrap();
+    let port = TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let _server = Server(
+        Command::new("python3")
+            .args(["-m", "http.server", &port.to_string(), "--bind", "127.0.0.1"])
+            .current_dir(root())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start python3 -m http.server"),
+    );
+    let t = std::time::Instant::now();
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(t.elapsed().as_secs() < 20, "the HTTP server did not start");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let (w, h) = (256u32, 256u32);
+    let mut rows = Vec::new();
+    for scene in ["cornell_box", "sunroom", "instances", "textured", "palette"] {
+        let out = work.join(scene);
+        let o = lightbake(&["bake", root().join(format!("scenes/{scene}.gltf")).to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "draft", "--texel-budget", "16384", "--quiet"]);
+        assert!(o.status.success(), "{scene}: {}", String::from_utf8_lossy(&o.stderr));
+        // The CPU render of the EXR pages; every sample clamped to the display range first, as
+        // the browser's rasteriser sees it (an emitter's edge pixel then reads its coverage).
+        let cpu = out.join("cpu.png");
+        let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", cpu.to_str().unwrap(), "--width", &w.to_string(), "--height", &h.to_string(), "--spp", "16", "--clamp-samples"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let rel = out.join("baked.gltf").strip_prefix(root()).unwrap().display().to_string();
+        let url = format!("http://127.0.0.1:{port}/examples/three/index.html?gltf=/{rel}&width={w}&height={h}");
+        let shot = out.join("three.png");
+        let o = Command::new("node")
+            .arg(viewer.join("screenshot.mjs"))
+            .args([url.as_str(), shot.to_str().unwrap(), &w.to_string(), &h.to_string(), chrome.to_str().unwrap()])
+            .output()
+            .expect("run node");
+        assert!(o.status.success(), "{scene}: the viewer failed: {}", String::from_utf8_lossy(&o.stderr));
+        let (bw, bh, browser) = rgb8(&shot);
+        let (cw, ch, reference) = rgb8(&cpu);
+        assert_eq!((bw, bh), (w, h), "the screenshot is the canvas at device pixel ratio 1");
+        assert_eq!((cw, ch), (w, h));
+        let n = browser.len() as f64 * 3.0;
+        let mad = browser.iter().zip(&reference).flat_map(|(a, b)| (0..3).map(move |k| (a[k] as f64 - b[k] as f64).abs())).sum::<f64>() / n;
+        let (ea, eb): (f64, f64) = browser.iter().zip(&reference).fold((0.0, 0.0), |(x, y), (a, b)| (x + a.iter().map(|c| linear(*c)).sum::<f64>(), y + b.iter().map(|c| linear(*c)).sum::<f64>()));
+        let l1 = browser.iter().zip(&reference).map(|(a, b)| (0..3).map(|k| (linear(a[k]) - linear(b[k])).abs()).sum::<f64>()).sum::<f64>() / eb;
+        let energy = ea / eb;
+        eprintln!("{scene}: browser vs lightbake render: mean |difference| {mad:.2} 8-bit steps, relative L1 {l1:.4} (linear), energy ratio {energy:.4}");
+        rows.push(format!("| {scene} | {mad:.2} | {l1:.4} | {energy:.4} |"));
+        // The bar: at most 2 8-bit steps on average and the energy within 2%. What is
+        // left is antialiasing at geometric edges (the browser's 4x multisampling against 16
+        // jittered samples) and texture filtering (mipmaps against supersampling); a loader
+        // that forgot the pi, or read the PNG as linear, is off by 3x or 40%.
+        assert!(mad <= 2.0, "{scene}: mean absolute difference {mad:.2} 8-bit steps");
+        assert!((energy - 1.0).abs() <= 0.02, "{scene}: energy ratio {energy:.4}");
+    }
+    let table = format!("| scene | mean abs. difference (8-bit steps) | relative L1 (linear) | energy ratio |\n| --- | --- | --- | --- |\n{}\n", rows.join("\n"));
+    std::fs::write(root().join("target/browser-report.md"), &table).unwrap();
+    eprintln!("{table}");
+    // Keep the last screenshots for the README (target/browser-shots/).
+    let shots = root().join("target/browser-shots");
+    let _ = std::fs::create_dir_all(&shots);
+    for scene in ["cornell_box", "textured"] {
+        let _ = std::fs::copy(work.join(scene).join("three.png"), shots.join(format!("{scene}_three.png")));
+        let _ = std::fs::copy(work.join(scene).join("cpu.png"), shots.join(format!("{scene}_cpu.png")));
+    }
+    let _ = std::fs::remove_dir_all(&work);
+}
