@@ -61,6 +61,8 @@ pub struct Settings {
     pub seams: Option<String>,
     /// fold or clip.
     pub normal_lobe: Option<String>,
+    /// srgb or rgbm.
+    pub png_encoding: Option<String>,
 }
 
 impl Settings {
@@ -85,6 +87,7 @@ impl Settings {
             denoise: over.denoise.clone().or(self.denoise.clone()),
             seams: over.seams.clone().or(self.seams.clone()),
             normal_lobe: over.normal_lobe.clone().or(self.normal_lobe.clone()),
+            png_encoding: over.png_encoding.clone().or(self.png_encoding.clone()),
         }
     }
 
@@ -186,6 +189,13 @@ impl Settings {
                 "fold" => lightbake_solver::surface::NormalLobe::Fold,
                 "clip" => lightbake_solver::surface::NormalLobe::Clip,
                 other => bail!("normal-lobe must be fold or clip, got {other:?}"),
+            };
+        }
+        if let Some(d) = &self.png_encoding {
+            o.png_encoding = match d.as_str() {
+                "srgb" => lightbake_solver::bake::PngEncoding::Srgb,
+                "rgbm" => lightbake_solver::bake::PngEncoding::Rgbm,
+                other => bail!("png-encoding must be srgb or rgbm, got {other:?}"),
             };
         }
         Ok(o)

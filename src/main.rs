@@ -134,6 +134,12 @@ enum Command {
         /// and most offline renderers do, to match their renders.
         #[arg(long)]
         normal_lobe: Option<String>,
+        /// The 8-bit MOZ_lightmap pages: srgb (default: value / intensity, sRGB, what every
+        /// engine reads) or rgbm (RGBA, value = rgb x a x intensity, flagged in
+        /// MOZ_lightmap.extras.lightbake_encoding: precise in the shadows, for loaders that
+        /// decode it, as examples/three does).
+        #[arg(long)]
+        png_encoding: Option<String>,
         /// Rebake scenes whose inputs are unchanged since their last successful bake.
         #[arg(long)]
         force: bool,
@@ -183,6 +189,10 @@ enum Command {
         /// (without it a pixel is the mean of its samples' HDR radiance).
         #[arg(long)]
         clamp_samples: bool,
+        /// Which light-map pages to read: exr (default, the linear HDR pages) or png (the
+        /// 8-bit sRGB `MOZ_lightmap` pages times their intensity, what engines load).
+        #[arg(long, default_value = "exr")]
+        lightmaps: String,
     },
     /// Preview a baked glTF on the GPU (wgpu): a window with an orbit camera, or with
     /// `--screenshot` an image rendered without one.
@@ -365,7 +375,7 @@ fn run() -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&plan)?);
             Ok(())
         }
-        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, denoise, seams, normal_lobe, fixed_density, force, shard, page_shard, memory_limit, quiet } => {
+        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, denoise, seams, normal_lobe, png_encoding, fixed_density, force, shard, page_shard, memory_limit, quiet } => {
             let cli = batch::Settings {
                 quality: quality.map(|q| match q {
                     QualityArg::Draft => "draft",
@@ -395,6 +405,7 @@ fn run() -> Result<()> {
                 denoise,
                 seams,
                 normal_lobe,
+                png_encoding,
             };
             // Fail early on bad flags, before any scene is touched.
             cli.to_options()?;
@@ -456,10 +467,35 @@ fn run() -> Result<()> {
             }
             Ok(())
         }
-        Command::Render { baked, out, camera, width, height, spp, sky, sky_map, clamp_samples } => {
+        Command::Render { baked, out, camera, width, height, spp, sky, sky_map, clamp_samples, lightmaps } => {
             let (s, _) = load_scene(&baked)?;
             let base = baked.parent().unwrap_or(Path::new("."));
-            let lit = lightbake_solver::render::load_lit(&s, base)?;
+            let lit = match lightmaps.as_str() {
+                "exr" => lightbake_solver::render::load_lit(&s, base)?,
+                "png" => {
+                    let scales = moz_lightmap_scales(&baked)?;
+                    let read = |exr: &Path| -> Result<(u32, u32, Vec<Vec3>), lightbake_solver::SolverError> {
+                        let png = exr.with_extension("png");
+                        let name = png.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+                        let (scale, rgbm) = scales.iter().find(|(uri, _, _)| uri.ends_with(&name)).map(|(_, s, r)| (*s, *r)).ok_or_else(|| lightbake_solver::SolverError::Output { path: png.clone(), message: "no MOZ_lightmap names this page".into() })?;
+                        let img = image::open(&png).map_err(|e| lightbake_solver::SolverError::Output { path: png.clone(), message: e.to_string() })?.to_rgba8();
+                        let v = img
+                            .pixels()
+                            .map(|p| {
+                                let c = p.0;
+                                if rgbm {
+                                    Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) / 255.0 * (c[3] as f32 / 255.0) * scale
+                                } else {
+                                    Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32).map(|x| lightbake_scene::srgb_to_linear(x / 255.0)) * scale
+                                }
+                            })
+                            .collect();
+                        Ok((img.width(), img.height(), v))
+                    };
+                    lightbake_solver::render::load_lit_with(&s, base, &read)?
+                }
+                other => bail!("--lightmaps must be exr or png, got {other:?}"),
+            };
             // The command line's sky, else the one the bake recorded in the glTF (its map,
             // else its constant, which `render` reads from the scene itself).
             let recorded_map = if sky.is_none() { s.sky_map.as_ref().map(|u| base.join(u)) } else { None };
@@ -663,4 +699,21 @@ fn preview_window(preview: lightbake_preview::PreviewScene, width: u32, height: 
 #[allow(clippy::too_many_arguments)]
 fn preview_window(_: lightbake_preview::PreviewScene, _: u32, _: u32, _: usize, _: lightbake_preview::ViewMode, _: f32, _: bool, _: Option<u32>) -> Result<()> {
     bail!("this lightbake was built without the `window` feature: use --screenshot OUT.png, or build with --features window")
+}
+
+/// The `MOZ_lightmap` pages of a baked glTF: (image URI, intensity, RGBM) per page texture.
+fn moz_lightmap_scales(baked: &Path) -> Result<Vec<(String, f32, bool)>> {
+    let text = std::fs::read_to_string(baked).with_context(|| format!("reading {}", baked.display()))?;
+    let j: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", baked.display()))?;
+    let mut out = Vec::new();
+    for m in j["materials"].as_array().into_iter().flatten() {
+        let ext = &m["extensions"]["MOZ_lightmap"];
+        let (Some(t), Some(s)) = (ext["index"].as_u64(), ext["intensity"].as_f64()) else { continue };
+        let src = j["textures"][t as usize]["source"].as_u64();
+        let rgbm = ext["extras"]["lightbake_encoding"].as_str() == Some("rgbm");
+        if let Some(uri) = src.and_then(|i| j["images"][i as usize]["uri"].as_str()) {
+            out.push((uri.to_string(), s as f32, rgbm));
+        }
+    }
+    Ok(out)
 }

@@ -72,9 +72,12 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
     }
     let (w, h) = (256u32, 256u32);
     let mut rows = Vec::new();
-    for scene in ["cornell_box", "sunroom", "instances", "textured", "palette"] {
-        let out = work.join(scene);
-        let o = lightbake(&["bake", root().join(format!("scenes/{scene}.gltf")).to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "draft", "--texel-budget", "16384", "--quiet"]);
+    // Every bundled scene with the default sRGB pages, and the one whose shadows lie furthest
+    // under its peak (a spot light) with RGBM pages too.
+    let cases = [("cornell_box", "srgb"), ("sunroom", "srgb"), ("instances", "srgb"), ("textured", "srgb"), ("palette", "srgb"), ("textured", "rgbm")];
+    for (scene, encoding) in cases {
+        let out = work.join(format!("{scene}-{encoding}"));
+        let o = lightbake(&["bake", root().join(format!("scenes/{scene}.gltf")).to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "draft", "--texel-budget", "16384", "--png-encoding", encoding, "--quiet"]);
         assert!(o.status.success(), "{scene}: {}", String::from_utf8_lossy(&o.stderr));
         // The CPU render of the EXR pages; every sample clamped to the display range first, as
         // the browser's rasteriser sees it (an emitter's edge pixel then reads its coverage).
@@ -99,8 +102,37 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
         let (ea, eb): (f64, f64) = browser.iter().zip(&reference).fold((0.0, 0.0), |(x, y), (a, b)| (x + a.iter().map(|c| linear(*c)).sum::<f64>(), y + b.iter().map(|c| linear(*c)).sum::<f64>()));
         let l1 = browser.iter().zip(&reference).map(|(a, b)| (0..3).map(|k| (linear(a[k]) - linear(b[k])).abs()).sum::<f64>()).sum::<f64>() / eb;
         let energy = ea / eb;
-        eprintln!("{scene}: browser vs lightbake render: mean |difference| {mad:.2} 8-bit steps, relative L1 {l1:.4} (linear), energy ratio {energy:.4}");
-        rows.push(format!("| {scene} | {mad:.2} | {l1:.4} | {energy:.4} |"));
+        // The 8-bit pages alone, on the CPU: the same render from the PNG pages against the EXR
+        // pages (HDR, so the shadows count at their own scale).
+        let hdr = |lm: &str| {
+            let img = out.join(format!("{lm}.exr"));
+            let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", img.to_str().unwrap(), "--width", "128", "--height", "128", "--spp", "16", "--lightmaps", lm]);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            lightbake_solver::output::read_exr(&img).unwrap()
+        };
+        let ((pw, ph, png), (_, _, exr)) = (hdr("png"), hdr("exr"));
+        let page = lightbake_solver::compare::compare(pw, ph, &png, &exr).unwrap();
+        // The darkest quarter of the pixels, where an 8-bit page over one intensity bands.
+        let mut lum: Vec<f32> = exr.iter().map(|v| v.element_sum()).filter(|l| *l > 0.0).collect();
+        lum.sort_by(f32::total_cmp);
+        let q = lum[lum.len() / 4];
+        let (mut dn, mut dd) = (0.0f64, 0.0f64);
+        for (a, b) in png.iter().zip(&exr) {
+            if b.element_sum() > 0.0 && b.element_sum() <= q {
+                dn += (*a - *b).abs().element_sum() as f64;
+                dd += b.element_sum() as f64;
+            }
+        }
+        let dark = dn / dd;
+        eprintln!("{scene} ({encoding}): browser vs lightbake render: mean |difference| {mad:.2} 8-bit steps, relative L1 {l1:.4} (linear), energy ratio {energy:.4}; 8-bit pages vs EXR: relative L1 {:.4}, darkest quarter {dark:.4}", page.rel_l1);
+        rows.push(format!("| {scene} | {encoding} | {mad:.2} | {l1:.4} | {energy:.4} | {:.4} | {dark:.4} |", page.rel_l1));
+        // The 8-bit page's own cost: under 1% everywhere (measured: at most 0.4% with sRGB
+        // pages); in the darkest quarter sRGB pages over one intensity band (1.5% on
+        // `textured`), RGBM pages do not (measured 0.06%): hold RGBM to 0.5%.
+        assert!(page.rel_l1 < 0.01, "{scene} ({encoding}): the 8-bit pages cost {:.4}", page.rel_l1);
+        if encoding == "rgbm" {
+            assert!(dark < 0.005, "{scene} (rgbm): darkest quarter {dark:.4}");
+        }
         // The bar: at most 2 8-bit steps on average and the energy within 2%. What is
         // left is antialiasing at geometric edges (the browser's 4x multisampling against 16
         // jittered samples) and texture filtering (mipmaps against supersampling); a loader
@@ -108,15 +140,15 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
         assert!(mad <= 2.0, "{scene}: mean absolute difference {mad:.2} 8-bit steps");
         assert!((energy - 1.0).abs() <= 0.02, "{scene}: energy ratio {energy:.4}");
     }
-    let table = format!("| scene | mean abs. difference (8-bit steps) | relative L1 (linear) | energy ratio |\n| --- | --- | --- | --- |\n{}\n", rows.join("\n"));
+    let table = format!("| scene | pages | browser: mean abs. difference (8-bit steps) | browser: relative L1 | browser: energy ratio | 8-bit pages vs EXR: relative L1 | darkest quarter |\n| --- | --- | --- | --- | --- | --- | --- |\n{}\n", rows.join("\n"));
     std::fs::write(root().join("target/browser-report.md"), &table).unwrap();
     eprintln!("{table}");
     // Keep the last screenshots for the README (target/browser-shots/).
     let shots = root().join("target/browser-shots");
     let _ = std::fs::create_dir_all(&shots);
     for scene in ["cornell_box", "textured"] {
-        let _ = std::fs::copy(work.join(scene).join("three.png"), shots.join(format!("{scene}_three.png")));
-        let _ = std::fs::copy(work.join(scene).join("cpu.png"), shots.join(format!("{scene}_cpu.png")));
+        let _ = std::fs::copy(work.join(format!("{scene}-srgb")).join("three.png"), shots.join(format!("{scene}_three.png")));
+        let _ = std::fs::copy(work.join(format!("{scene}-srgb")).join("cpu.png"), shots.join(format!("{scene}_cpu.png")));
     }
     let _ = std::fs::remove_dir_all(&work);
 }

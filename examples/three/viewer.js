@@ -25,16 +25,22 @@ class MozLightmapPlugin {
     const ext = def.extensions && def.extensions[this.name];
     if (!ext) return Promise.resolve();
     params.lightMapIntensity = (ext.intensity ?? 1) * Math.PI;
+    // `lightbake bake --png-encoding rgbm`: linear RGBA, value = rgb x a x intensity.
+    const rgbm = ext.extras?.lightbake_encoding === 'rgbm';
     // assignTexture sets texture.channel from texCoord (1: the light-map UVs) and keeps the
     // glTF convention flipY = false.
-    return this.parser.assignTexture(params, 'lightMap', { index: ext.index, texCoord: ext.texCoord ?? 1 }, THREE.SRGBColorSpace);
+    return this.parser
+      .assignTexture(params, 'lightMap', { index: ext.index, texCoord: ext.texCoord ?? 1 }, rgbm ? THREE.NoColorSpace : THREE.SRGBColorSpace)
+      .then((texture) => {
+        if (texture && rgbm) texture.userData.lightbakeRgbm = true;
+      });
   }
 }
 
 /** The same surface as a Lambertian material: base colour (and its texture, alpha and side),
  * light map, emission. */
 function toLambert(m) {
-  return new THREE.MeshLambertMaterial({
+  const out = new THREE.MeshLambertMaterial({
     name: m.name,
     color: m.color,
     map: m.map,
@@ -50,6 +56,17 @@ function toLambert(m) {
     depthWrite: m.depthWrite,
     vertexColors: m.vertexColors,
   });
+  if (m.lightMap?.userData.lightbakeRgbm) {
+    // RGBM: the light map's value is rgb x a (x lightMapIntensity): one changed line of
+    // three's light-map chunk.
+    out.onBeforeCompile = (shader) => {
+      const chunk = THREE.ShaderChunk.lights_fragment_maps.replace(
+        'lightMapTexel.rgb * lightMapIntensity', 'lightMapTexel.rgb * lightMapTexel.a * lightMapIntensity');
+      shader.fragmentShader = shader.fragmentShader.replace('#include <lights_fragment_maps>', chunk);
+    };
+    out.customProgramCacheKey = () => 'lightbake-rgbm';
+  }
+  return out;
 }
 
 async function main() {

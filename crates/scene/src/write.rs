@@ -28,6 +28,11 @@ pub struct LightmapPage {
     pub png_uri: String,
     /// Scale that the PNG's decoded values are multiplied by (`MOZ_lightmap.intensity`).
     pub png_intensity: f32,
+    /// Whether the PNG is RGBM (`--png-encoding rgbm`): linear 8-bit RGBA whose value is
+    /// `rgb x a x intensity`, flagged as `MOZ_lightmap.extras.lightbake_encoding = "rgbm"`
+    /// (a loader that does not know it reads a wrong light map). Otherwise sRGB RGB of
+    /// `value / intensity`.
+    pub png_rgbm: bool,
     /// Page width in texels.
     pub width: u32,
     /// Page height in texels.
@@ -285,6 +290,9 @@ pub fn write_gltf(scene: &Scene, baked: Option<&BakedOutput>, path: &Path) -> Re
                     m["name"] = json!(format!("{}@lightmap{}", scene.materials[mesh.material.0].name, l.page));
                     let ext = m.as_object_mut().unwrap().entry("extensions").or_insert(json!({}));
                     ext["MOZ_lightmap"] = json!({"index": page_texture[l.page], "texCoord": 1, "intensity": b.pages[l.page].png_intensity});
+                    if b.pages[l.page].png_rgbm {
+                        ext["MOZ_lightmap"]["extras"] = json!({"lightbake_encoding": "rgbm"});
+                    }
                     materials.push(m);
                     materials.len() - 1
                 }),

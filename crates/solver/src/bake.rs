@@ -126,6 +126,23 @@ pub struct BakeOptions {
     /// How shading lobes meet the geometric surface (default fold: energy-conserving; see
     /// [`crate::surface::NormalLobe`]).
     pub normal_lobe: crate::surface::NormalLobe,
+    /// How the 8-bit `MOZ_lightmap` PNG pages are encoded (default sRGB over one intensity).
+    pub png_encoding: PngEncoding,
+}
+
+/// The encoding of the 8-bit light-map pages that engines load (the EXR pages are always
+/// written beside them).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PngEncoding {
+    /// sRGB RGB of `value / intensity`, what `MOZ_lightmap` means: every engine reads it; a
+    /// shadow 100x under the page's peak gets only a few codes.
+    #[default]
+    Srgb,
+    /// RGBM ([`crate::output::write_png_rgbm`]): relative precision at every magnitude, decoded
+    /// by a loader that reads `MOZ_lightmap.extras.lightbake_encoding` (the three.js viewer
+    /// does, with one shader line).
+    Rgbm,
 }
 
 impl Default for BakeOptions {
@@ -152,6 +169,7 @@ impl Default for BakeOptions {
             denoise: DenoiseMode::Auto,
             stitch_seams: true,
             normal_lobe: crate::surface::NormalLobe::Fold,
+            png_encoding: PngEncoding::Srgb,
         }
     }
 }
@@ -500,16 +518,23 @@ impl BakeResult {
             // The PNG holds value / scale so the brightest texel is 1; MOZ_lightmap's intensity
             // restores the scale.
             let peak = p.value.iter().map(|v| v.max_element()).fold(0.0f32, f32::max).max(1e-6);
-            let scale = peak.max(1.0);
+            let rgbm = opts.png_encoding == PngEncoding::Rgbm;
+            // RGBM's range is the peak itself; the sRGB page's intensity is at least 1, so a
+            // dim page is not stretched over the 8 bits.
+            let scale = if rgbm { peak } else { peak.max(1.0) };
             let mine = opts.page_shard.is_none_or(|(s, n)| i % n == s);
             if mine {
                 write_exr(&dir.join(&exr), p.width, p.height, &p.value)?;
-                let scaled: Vec<Vec3> = p.value.iter().map(|v| *v / scale).collect();
-                write_png(&dir.join(&png), p.width, p.height, &scaled, &ToneMap::default())?;
+                if rgbm {
+                    crate::output::write_png_rgbm(&dir.join(&png), p.width, p.height, &p.value, scale)?;
+                } else {
+                    let scaled: Vec<Vec3> = p.value.iter().map(|v| *v / scale).collect();
+                    write_png(&dir.join(&png), p.width, p.height, &scaled, &ToneMap::default())?;
+                }
                 write_mask_png(&dir.join(format!("lightmaps/page{i}.mask.png")), p.width, p.height, &p.covered, &p.invalid)?;
                 owned.push(json!({"page": i, "png_intensity": scale}));
             }
-            pages.push(LightmapPage { exr_uri: exr, png_uri: png, png_intensity: scale, width: p.width, height: p.height });
+            pages.push(LightmapPage { exr_uri: exr, png_uri: png, png_intensity: scale, png_rgbm: rgbm, width: p.width, height: p.height });
         }
         let instances = self
             .layout
@@ -536,6 +561,7 @@ impl BakeResult {
                 "denoise": opts.denoise,
                 "stitch_seams": opts.stitch_seams,
                 "normal_lobe": opts.normal_lobe,
+                "png_encoding": opts.png_encoding,
             },
             "stage_seconds": self.times,
             "rays": self.rays,

@@ -99,6 +99,29 @@ pub fn write_png(path: &Path, width: u32, height: u32, v: &[Vec3], tm: &ToneMap)
     std::fs::rename(&tmp, path).map_err(|e| io(path, e))
 }
 
+/// Writes a light-map page as RGBM (linear 8-bit RGBA, value = `rgb x a x range`), atomically:
+/// per texel `a = ceil(255 max(v) / range) / 255` (at least 1/255) and `rgb = v / (a range)`,
+/// so each texel's channels use the full 8 bits at its own magnitude and dark texels keep
+/// their relative precision (an sRGB page divided by one intensity gives a shadow 100x under
+/// the page's peak only a few codes). Bilinear filtering of RGBM interpolates `rgb` and `a`
+/// apart, which errs where neighbours' `a` differ (a few percent at a hard shadow edge).
+pub fn write_png_rgbm(path: &Path, width: u32, height: u32, v: &[Vec3], range: f32) -> Result<(), SolverError> {
+    let mut img = image::RgbaImage::new(width, height);
+    let range = range.max(1e-30);
+    for (i, p) in img.pixels_mut().enumerate() {
+        let c = v[i].max(Vec3::ZERO);
+        let m = ((c.max_element() / range * 255.0).ceil() / 255.0).clamp(1.0 / 255.0, 1.0);
+        let rgb = (c / (m * range)).clamp(Vec3::ZERO, Vec3::ONE);
+        p.0 = [(rgb.x * 255.0).round() as u8, (rgb.y * 255.0).round() as u8, (rgb.z * 255.0).round() as u8, (m * 255.0).round() as u8];
+    }
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(|e| io(path, e))?;
+    }
+    let tmp = tmp_path(path);
+    img.save_with_format(&tmp, image::ImageFormat::Png).map_err(|e| io(path, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| io(path, e))
+}
+
 /// Texel validity of a light-map page, as written beside it (`pageN.mask.png`, 8-bit grey):
 /// covered by a triangle and valid.
 pub const MASK_VALID: u8 = 255;

@@ -56,6 +56,16 @@ pub struct LitScene<'a> {
 
 /// Reads the light maps named by a baked scene's primitives (`extras.lightbake.lightmap`).
 pub fn load_lit<'a>(scene: &'a Scene, base_dir: &Path) -> Result<LitScene<'a>, SolverError> {
+    load_lit_with(scene, base_dir, &read_exr)
+}
+
+/// [`load_lit`] with another reader of the pages: `read(path of the EXR page)` returns the
+/// page's size and linear values (irradiance / pi). `lightbake render --lightmaps png` passes
+/// one that decodes the 8-bit `MOZ_lightmap` PNG beside it instead, to measure that path.
+pub type PageReader<'r> = dyn Fn(&Path) -> Result<(u32, u32, Vec<Vec3>), SolverError> + 'r;
+
+/// See [`load_lit`] and [`PageReader`].
+pub fn load_lit_with<'a>(scene: &'a Scene, base_dir: &Path, read: &PageReader) -> Result<LitScene<'a>, SolverError> {
     let mut page_of: HashMap<String, u32> = HashMap::new();
     let mut sizes = Vec::new();
     let mut pages = Vec::new();
@@ -69,7 +79,7 @@ pub fn load_lit<'a>(scene: &'a Scene, base_dir: &Path) -> Result<LitScene<'a>, S
         let page = match page_of.get(uri) {
             Some(p) => *p,
             None => {
-                let (w, h, v) = read_exr(&base_dir.join(uri))?;
+                let (w, h, v) = read(&base_dir.join(uri))?;
                 sizes.push((w, h));
                 pages.push(v);
                 page_of.insert(uri.clone(), (pages.len() - 1) as u32);
