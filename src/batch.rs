@@ -329,8 +329,12 @@ pub struct Outcome {
     pub seconds: f64,
     /// Texels baked.
     pub texels: usize,
-    /// Predicted relative error.
+    /// Predicted relative L1 error of the light maps, total ([`lightbake_solver::bake::PredictedError`]).
     pub error: f64,
+    /// Its noise part.
+    pub noise: f64,
+    /// Its resolution part.
+    pub resolution: f64,
 }
 
 /// Runs the jobs one after another; a failing scene is reported and the batch goes on, an
@@ -340,7 +344,7 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Opt
     let mut out = Vec::new();
     for job in jobs {
         if cancel.load(Ordering::SeqCst) {
-            out.push(Outcome { scene: job.scene.clone(), status: "not started (interrupted)".into(), seconds: 0.0, texels: 0, error: 0.0 });
+            out.push(Outcome { scene: job.scene.clone(), status: "not started (interrupted)".into(), seconds: 0.0, texels: 0, error: 0.0, noise: 0.0, resolution: 0.0 });
             continue;
         }
         let t = std::time::Instant::now();
@@ -354,7 +358,7 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Opt
             };
             let stamp = job.out.join("inputs.hash");
             if !force && job.out.join("baked.gltf").exists() && std::fs::read_to_string(&stamp).ok().as_deref() == Some(stamped.as_str()) {
-                return Ok(Outcome { scene: job.scene.clone(), status: "skipped (unchanged)".into(), seconds: t.elapsed().as_secs_f64(), texels: 0, error: 0.0 });
+                return Ok(Outcome { scene: job.scene.clone(), status: "skipped (unchanged)".into(), seconds: t.elapsed().as_secs_f64(), texels: 0, error: 0.0, noise: 0.0, resolution: 0.0 });
             }
             let mut opts = job.settings.to_options()?;
             opts.memory_limit = memory_limit;
@@ -391,12 +395,12 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Opt
                     r.rays.total()
                 );
             }
-            let noise = r.page_noise();
-            Ok(Outcome { scene: job.scene.clone(), status: "ok".into(), seconds: t.elapsed().as_secs_f64(), texels, error: noise.iter().sum::<f64>() / noise.len().max(1) as f64 })
+            let e = r.predicted_error().1;
+            Ok(Outcome { scene: job.scene.clone(), status: "ok".into(), seconds: t.elapsed().as_secs_f64(), texels, error: e.total, noise: e.noise, resolution: e.resolution })
         })();
         out.push(match r {
             Ok(o) => o,
-            Err(e) => Outcome { scene: job.scene.clone(), status: format!("FAILED: {e:#}"), seconds: t.elapsed().as_secs_f64(), texels: 0, error: 0.0 },
+            Err(e) => Outcome { scene: job.scene.clone(), status: format!("FAILED: {e:#}"), seconds: t.elapsed().as_secs_f64(), texels: 0, error: 0.0, noise: 0.0, resolution: 0.0 },
         });
     }
     out
@@ -404,9 +408,9 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Opt
 
 /// The summary table.
 pub fn summary(outcomes: &[Outcome]) -> String {
-    let mut s = String::from("| scene | status | time s | texels | predicted error |\n| --- | --- | --- | --- | --- |\n");
+    let mut s = String::from("| scene | status | time s | texels | predicted error (noise, resolution) |\n| --- | --- | --- | --- | --- |\n");
     for o in outcomes {
-        s.push_str(&format!("| {} | {} | {:.2} | {} | {:.4} |\n", o.scene.display(), o.status.replace('\n', " "), o.seconds, o.texels, o.error));
+        s.push_str(&format!("| {} | {} | {:.2} | {} | {:.4} ({:.4}, {:.4}) |\n", o.scene.display(), o.status.replace('\n', " "), o.seconds, o.texels, o.error, o.noise, o.resolution));
     }
     s
 }

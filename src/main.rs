@@ -193,6 +193,14 @@ enum Command {
         /// 8-bit sRGB `MOZ_lightmap` pages times their intensity, what engines load).
         #[arg(long, default_value = "exr")]
         lightmaps: String,
+        /// Print the predicted relative L1 of this image against the converged truth (from the
+        /// texels' variance and detail in `lightmaps/pageN.error.exr`), at full resolution and
+        /// after 4x4 downsampling, as one JSON line.
+        #[arg(long)]
+        predict_error: bool,
+        /// The error map to use instead of `pageN.error.exr` (a bake with one page).
+        #[arg(long)]
+        error_map: Option<PathBuf>,
     },
     /// Preview a baked glTF on the GPU (wgpu): a window with an orbit camera, or with
     /// `--screenshot` an image rendered without one.
@@ -467,7 +475,7 @@ fn run() -> Result<()> {
             }
             Ok(())
         }
-        Command::Render { baked, out, camera, width, height, spp, sky, sky_map, clamp_samples, lightmaps } => {
+        Command::Render { baked, out, camera, width, height, spp, sky, sky_map, clamp_samples, lightmaps, predict_error, error_map } => {
             let (s, _) = load_scene(&baked)?;
             let base = baked.parent().unwrap_or(Path::new("."));
             let lit = match lightmaps.as_str() {
@@ -507,6 +515,9 @@ fn run() -> Result<()> {
             let img = lightbake_solver::render::render(&lit, &opts)?;
             lightbake_solver::output::write_image(&out, width, height, &img, &Default::default())?;
             println!("wrote {}", out.display());
+            if predict_error {
+                println!("{}", predict_render_error(&s, &baked, &lit, &opts, &img, error_map.as_deref())?);
+            }
             Ok(())
         }
         Command::Preview { baked, screenshot, width, height, camera, view, exposure, reinhard, supersample, frames } => {
@@ -716,4 +727,55 @@ fn moz_lightmap_scales(baked: &Path) -> Result<Vec<(String, f32, bool)>> {
         }
     }
     Ok(out)
+}
+
+/// `lightbake render --predict-error`: the predicted relative L1 of a render against the
+/// converged truth, from each page's variance and detail (`pageN.error.exr`), carried through
+/// the camera render (`render_noise`) at full resolution and after 4x4 downsampling. Denoised
+/// texels' errors are correlated between neighbours (the report says whether the bake
+/// denoised).
+fn predict_render_error(s: &lightbake_scene::Scene, baked: &Path, lit: &lightbake_solver::render::LitScene, opts: &lightbake_solver::render::RenderOptions, img: &[Vec3], error_map: Option<&Path>) -> Result<serde_json::Value> {
+    let base = baked.parent().unwrap_or(Path::new("."));
+    // The pages in the order `load_lit` met them.
+    let mut uris: Vec<&String> = Vec::new();
+    for inst in &s.instances {
+        if let Some(u) = &s.meshes[inst.mesh.0].lightmap {
+            if !uris.contains(&u) {
+                uris.push(u);
+            }
+        }
+    }
+    if error_map.is_some() && uris.len() != 1 {
+        bail!("--error-map names one map, but {} has {} pages: leave it out to read each page's pageN.error.exr", baked.display(), uris.len());
+    }
+    let (mut variance, mut detail) = (Vec::new(), Vec::new());
+    for u in &uris {
+        let page = base.join(u);
+        let path = match error_map {
+            Some(p) => p.to_path_buf(),
+            None => page.with_file_name(format!("{}.error.exr", page.file_stem().map(|f| f.to_string_lossy().to_string()).unwrap_or_default())),
+        };
+        let (_, _, v) = lightbake_solver::output::read_exr(&path).with_context(|| format!("the error map of {} (bake again to write it)", page.display()))?;
+        variance.push(v.iter().map(|x| x.x).collect::<Vec<f32>>());
+        detail.push(v.iter().map(|x| x.y).collect::<Vec<f32>>());
+    }
+    let report: serde_json::Value = std::fs::read(base.join("report.json")).ok().and_then(|b| serde_json::from_slice(&b).ok()).unwrap_or_default();
+    let correlated = !report["denoise"].is_null();
+    let n1 = lightbake_solver::render::render_noise(lit, &variance, &detail, opts, 1, correlated)?;
+    let n4 = lightbake_solver::render::render_noise(lit, &variance, &detail, opts, 4, correlated)?;
+    let (w, h) = (opts.width, opts.height);
+    let (_, _, img4) = lightbake_solver::compare::downsample(w, h, img, 4);
+    // E|X| = sigma sqrt(2/pi) per channel, the channel's sigma in proportion to its value.
+    let rel = |im: &[Vec3], sd: &[f32]| {
+        let (mut num, mut den) = (0.0f64, 0.0f64);
+        for (c, s) in im.iter().zip(sd) {
+            let l = lightbake_solver::page::luminance(*c);
+            if l > 0.0 {
+                num += (c.element_sum() * (*s / l)) as f64 * (2.0 / std::f64::consts::PI).sqrt();
+            }
+            den += c.element_sum() as f64;
+        }
+        num / den.max(1e-30)
+    };
+    Ok(serde_json::json!({"predicted_rel_l1": rel(img, &n1), "predicted_rel_l1_down4": rel(&img4, &n4), "denoised": correlated, "pages": uris.len()}))
 }

@@ -130,6 +130,37 @@ pub struct BakeOptions {
     pub png_encoding: PngEncoding,
 }
 
+/// A predicted relative L1 error of light-map texels against the converged truth, by its
+/// parts ([`BakeResult::predicted_error`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct PredictedError {
+    /// From the texels' noise (the denoised residual when the denoiser ran).
+    pub noise: f64,
+    /// From the light maps' resolution (their bilinear miss at the texels' sample points).
+    pub resolution: f64,
+    /// Both, combined per texel (not the sum of the parts: they add in variance).
+    pub total: f64,
+}
+
+impl PredictedError {
+    fn from_sums(k: f64, s: [f64; 4]) -> PredictedError {
+        if s[3] > 0.0 {
+            PredictedError { noise: k * s[0] / s[3], resolution: k * s[1] / s[3], total: k * s[2] / s[3] }
+        } else {
+            PredictedError::default()
+        }
+    }
+
+    /// The `--texels-per-unit` at which the resolution part would fall to the noise part,
+    /// when resolution dominates a total above 2%: the resolution error at a shadow or contact
+    /// edge is proportional to the texel size (`detail` measures the miss at a texel's own
+    /// sample points, which scales with it), so the density scales by `resolution / noise`.
+    /// `None` when the advice does not apply.
+    pub fn density_advice(&self, texels_per_unit: f32) -> Option<f32> {
+        (self.total > 0.02 && self.resolution > self.noise && self.noise > 0.0).then(|| texels_per_unit * (self.resolution / self.noise) as f32)
+    }
+}
+
 /// The encoding of the 8-bit light-map pages that engines load (the EXR pages are always
 /// written beside them).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -297,6 +328,25 @@ pub fn memory_estimate(scene: &Scene, layout: &Unwrapped, opts: &BakeOptions) ->
 /// per step, twice), assuming the error falls linearly with the texel size (as at shadow
 /// edges; smooth variation falls faster). The report names each step.
 pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
+    let mut r = bake_adapted(scene, opts, hooks)?;
+    // Advice with the number: where the resolution part dominates a total above 2%, say which
+    // density would bring it down to the noise part (the plan records it too).
+    let tpu = r.layout.texels_per_unit;
+    if let Some(want) = r.predicted_error().1.density_advice(tpu) {
+        let e = r.predicted_error().1;
+        let line = format!(
+            "predicted error {:.2}% is mostly resolution ({:.2}%, noise {:.2}%): --texels-per-unit {want:.1} (now {tpu:.1}) would bring the resolution part to the noise part",
+            100.0 * e.total,
+            100.0 * e.resolution,
+            100.0 * e.noise
+        );
+        r.plan.reasons.push(line.clone());
+        r.warnings.push(line);
+    }
+    Ok(r)
+}
+
+fn bake_adapted(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
     let mut r = bake_once(scene, opts, hooks)?;
     let Some(target) = opts.target_error else { return Ok(r) };
     if opts.mode == Mode::Vertex || opts.page_shard.is_some() || !opts.adapt_density || target <= 0.0 {
@@ -505,6 +555,38 @@ impl BakeResult {
         if m > 0.0 { (2.0 / std::f64::consts::PI).sqrt() * s / m } else { 0.0 }
     }
 
+    /// The predicted relative L1 error of the light maps, per page and for the whole bake,
+    /// by its parts: `noise` from the texels' variances (after denoising, the residual the
+    /// half-buffers measure), `resolution` from their `detail` (the bilinear miss at their own
+    /// sample points), and `total` from both per texel, `sqrt(2/pi) sum sqrt(var_i +
+    /// detail_i) / sum mu_i` over valid texels (the two are independent, so their variances
+    /// add).
+    pub fn predicted_error(&self) -> (Vec<PredictedError>, PredictedError) {
+        let k = (2.0 / std::f64::consts::PI).sqrt();
+        let mut all = [0.0f64; 4];
+        let pages = self
+            .pages
+            .iter()
+            .map(|p| {
+                let mut s = [0.0f64; 4];
+                for i in 0..p.value.len() {
+                    if p.valid(i) {
+                        let (v, d) = (p.variance[i].max(0.0) as f64, p.detail.get(i).copied().unwrap_or(0.0).max(0.0) as f64);
+                        s[0] += v.sqrt();
+                        s[1] += d.sqrt();
+                        s[2] += (v + d).sqrt();
+                        s[3] += crate::page::luminance(p.value[i]) as f64;
+                    }
+                }
+                for j in 0..4 {
+                    all[j] += s[j];
+                }
+                PredictedError::from_sums(k, s)
+            })
+            .collect();
+        (pages, PredictedError::from_sums(k, all))
+    }
+
     /// Writes `dir/baked.gltf` (+ `.bin`), `dir/lightmaps/page<N>.exr`, `.png` and
     /// `.mask.png` (texel validity, see [`crate::output::MASK_VALID`]), and
     /// `dir/report.json`. Every file is written under a temporary name and renamed; the glTF,
@@ -525,6 +607,10 @@ impl BakeResult {
             let mine = opts.page_shard.is_none_or(|(s, n)| i % n == s);
             if mine {
                 write_exr(&dir.join(&exr), p.width, p.height, &p.value)?;
+                // The error travels with the bake: per texel its variance (R) and detail (G),
+                // luminance of irradiance / pi squared, for `lightbake render --predict-error`.
+                let err: Vec<Vec3> = (0..p.value.len()).map(|k| Vec3::new(p.variance[k], p.detail.get(k).copied().unwrap_or(0.0), 0.0)).collect();
+                write_exr(&dir.join(format!("lightmaps/page{i}.error.exr")), p.width, p.height, &err)?;
                 if rgbm {
                     crate::output::write_png_rgbm(&dir.join(&png), p.width, p.height, &p.value, scale)?;
                 } else {
@@ -573,6 +659,16 @@ impl BakeResult {
                 "pages": self.pages.iter().map(|p| json!({"width": p.width, "height": p.height})).collect::<Vec<_>>(),
             },
             "page_noise_rel_l1": self.page_noise(),
+            "predicted_error": {
+                "bake": self.predicted_error().1,
+                "pages": self.predicted_error().0,
+                "advice_texels_per_unit": self.predicted_error().1.density_advice(self.layout.texels_per_unit),
+                // The sub-texel probe per page (texels, samples, and the relative resolution
+                // error over the probed texels by the strata and by the probe).
+                "probe": self.pages.iter().map(|p| p.probe).collect::<Vec<_>>(),
+                "probe_samples": self.pages.iter().filter_map(|p| p.probe.map(|q| q.samples)).sum::<u64>(),
+                "bake_samples": self.pages.iter().map(|p| p.samples.iter().map(|s| *s as u64).sum::<u64>()).sum::<u64>(),
+            },
             "denoise": self.denoise,
             "seams": self.seams,
             "memory": self.memory(),

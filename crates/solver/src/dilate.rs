@@ -74,6 +74,7 @@ mod tests {
             samples: vec![0; 5],
             detail: vec![0.0; 5],
             half_difference: vec![Vec3::ZERO; 5],
+            probe: None,
         };
         let d = dilated(&p, 1);
         assert_eq!(d[0], Vec3::ONE);

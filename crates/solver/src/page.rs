@@ -35,6 +35,8 @@ pub struct PageResult {
     /// own error that is independent of the mean, which the denoiser filters alongside the
     /// value to estimate its residual error. Zero where a texel has fewer than two samples.
     pub half_difference: Vec<Vec3>,
+    /// What the sub-texel probe saw on this page, when it ran ([`crate::integrator::ProbeStats`]).
+    pub probe: Option<crate::integrator::ProbeStats>,
 }
 
 /// `x^2`, saturated at `f32::MAX`: the variances of texels brighter than 1.8e19 (a light of
@@ -48,7 +50,7 @@ impl PageResult {
     /// A page of `width x height` texels, all zero and uncovered.
     pub fn empty(width: u32, height: u32) -> PageResult {
         let k = (width * height) as usize;
-        PageResult { width, height, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k], detail: vec![0.0; k], half_difference: vec![Vec3::ZERO; k] }
+        PageResult { width, height, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k], detail: vec![0.0; k], half_difference: vec![Vec3::ZERO; k], probe: None }
     }
 
     /// Whether texel `i` has samples and is not invalid: the texels later stages may read.

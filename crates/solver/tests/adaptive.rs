@@ -141,3 +141,66 @@ fn a_target_error_raises_the_density_where_a_shadow_edge_is_under_resolved() {
     assert_eq!(coarse.layout.texels_per_unit, 4.0);
 }
 
+
+/// A slatted grille 0.5 m above a floor, slats 1 cm wide at a 2 cm pitch, under a sun straight
+/// down: the floor's light is a stripe pattern of period 2 cm. Baked at 5 texels per metre
+/// (texels 10x the pitch) the light map shows the stripes' mean only.
+fn grille() -> Scene {
+    let mut b = Builder::new();
+    let black = b.material(mat(0.0, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, black, true);
+    for k in 0..80 {
+        let x = -0.8 + 0.02 * k as f32;
+        b.floor(x, x + 0.01, -0.8, 0.8, 0.5, black, true);
+    }
+    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: Vec3::new(0.0001, -1.0, 0.0).normalize(), node: 0 });
+    b.scene
+}
+
+#[test]
+fn the_predicted_resolution_error_sees_detail_below_the_texel() {
+    // Against the same floor baked at 16x the density (80 texels/m: 4 texels per stripe
+    // period), read at the fine bake's texel centres: the coarse light map's relative L1 there
+    // is the resolution error a render of it would show. The strata see only 2x2 points of
+    // each coarse texel (they alias the 2 cm stripes); the 8x8 probe sees the pattern. Within
+    // 2x of the measured error, or the test fails.
+    let s = grille();
+    let coarse_opts = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(5.0), bounces: Some(0), denoise: DenoiseMode::Off, ..Default::default() };
+    let coarse = run(&s, &coarse_opts);
+    let fine = run(&s, &BakeOptions { density: Density::TexelsPerUnit(80.0), samples: Some(4), ..coarse_opts.clone() });
+    // The floor (instance 0), over the middle of the grille's shadow.
+    let lum = |v: Vec3| lightbake_solver::page::luminance(v) as f64;
+    let (mut num, mut den) = (0.0f64, 0.0f64);
+    let mut k = 0;
+    for ix in 0..100 {
+        for iz in 0..10 {
+            let p = Vec3::new(-0.5 + 0.01 * ix as f32 + 0.0031, 0.0, -0.5 + 0.1 * iz as f32 + 0.0013);
+            let c = value_bilinear(&s, &coarse, 0, p);
+            let f = value_at(&s, &fine, 0, p);
+            num += (lum(c) - lum(f)).abs();
+            den += lum(f);
+            k += 1;
+        }
+    }
+    let measured = num / den;
+    // The prediction over the floor's texels (instance 0's footprint on its page).
+    let iu = &coarse.layout.instances[0];
+    let pg = &coarse.pages[iu.page];
+    let (lo, hi) = iu.uv_texels.iter().fold((glam::Vec2::splat(f32::INFINITY), glam::Vec2::ZERO), |(l, h), v| (l.min(*v), h.max(*v)));
+    let (mut sd, mut sm) = (0.0f64, 0.0f64);
+    for y in lo.y as u32..hi.y.ceil() as u32 {
+        for x in lo.x as u32..hi.x.ceil() as u32 {
+            let i = (y * pg.width + x) as usize;
+            if pg.valid(i) {
+                sd += (pg.detail[i].max(0.0) as f64).sqrt();
+                sm += lum(pg.value[i]);
+            }
+        }
+    }
+    let floor_pred = (2.0 / std::f64::consts::PI).sqrt() * sd / sm;
+    let e = coarse.predicted_error().1;
+    let probe = coarse.pages.iter().filter_map(|p| p.probe).next().unwrap();
+    eprintln!("grille: measured resolution error {measured:.4} over {k} floor points; predicted on the floor {floor_pred:.4}; whole bake {:.4} (noise {:.4}, total {:.4}); probe {probe:?}", e.resolution, e.noise, e.total);
+    assert!(probe.texels > 0, "the probe ran");
+    assert!(floor_pred > measured / 2.0 && floor_pred < measured * 2.0, "predicted resolution error {floor_pred} on the floor against measured {measured}");
+}

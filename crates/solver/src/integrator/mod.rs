@@ -18,10 +18,12 @@
 //!   through bilinear reads at chart borders are held off only by dilation).
 
 
+mod probe;
 mod radiosity;
 mod texel;
 mod vertex;
 
+pub use probe::{ProbeStats, PROBE_EVERY, PROBE_SAMPLES};
 pub use texel::ADAPTIVE_PILOT;
 pub use vertex::solve_vertices;
 

@@ -320,7 +320,13 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
             ((miss - noise) / pts.len() as f64).max(0.0) as f32
         })
         .collect();
-    Ok((r, counts))
+    // The sub-texel probe calibrates `detail` with a denser look at a few texels.
+    let mut pc = RayCounts::default();
+    r.probe = Some(super::probe::probe(ctx, page, page_index, &mut r, &lum_page, st.seed, bounces, &mut pc));
+    if hooks.cancel.load(Ordering::Relaxed) {
+        return Err(SolverError::Interrupted);
+    }
+    Ok((r, counts.add(pc)))
 }
 
 #[cfg(test)]
