@@ -7,11 +7,12 @@
 //! each, through the same light code as the bake. Its detail is the mean squared miss of the
 //! light map, read bilinearly at each point, against that point's mean, less the points' own
 //! noise. Over the probed texels of each instance (of the page, for an instance with too few)
-//! this gives the relative resolution error as the probe sees it; where it exceeds what the
-//! strata saw there, that instance's texels are raised so its resolution error matches the
-//! probe's: their `sqrt(detail)` scaled (where the strata saw a fair part of it, so the detail
-//! stays where they found it) or, where the strata saw almost nothing (a pattern their 2x2
-//! points alias), the missing relative error added in proportion to brightness. Cost: 64 x [`PROBE_SAMPLES`] / [`PROBE_EVERY`] samples per texel on average (5 at
+//! this gives the relative resolution error as the probe sees it, and that instance's texels
+//! are set so their resolution error matches the probe's: their `sqrt(detail)` scaled, up or
+//! down (the strata's detail, clamped at zero texel by texel, errs high where their samples are
+//! noisy), so the detail stays where the strata found it; or, where the strata saw almost
+//! nothing (a pattern their 2x2 points alias), the missing relative error added in proportion
+//! to brightness. Cost: 64 x [`PROBE_SAMPLES`] / [`PROBE_EVERY`] samples per texel on average (5 at
 //! the defaults: 8% of a 64-sample bake), reported as `probe_samples`.
 
 use super::{variance_of_mean, Ctx, RayCounts};
@@ -39,9 +40,9 @@ pub struct ProbeStats {
     pub texels: usize,
     /// Path samples the probe took.
     pub samples: u64,
-    /// Relative resolution error over the probed texels from the bake's 2x2 strata.
+    /// Over the probed texels, the RMS of the strata's detail over their mean brightness.
     pub strata_rel: f64,
-    /// The same from the 8 x 8 probe.
+    /// The same from the 8 x 8 probe (its mean squared miss, less its points' noise).
     pub probe_rel: f64,
 }
 
@@ -99,42 +100,62 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
                     pts += 1;
                 }
             }
-            let d = if pts > 0 { (miss / pts as f64).max(0.0) } else { 0.0 };
+            // Unclamped: summed over texels below, the points' noise (subtracted) cancels; a
+            // per-texel clamp at zero would leave a positive bias where noise dominates.
+            let d = if pts > 0 { miss / pts as f64 } else { 0.0 };
             (d, taken, c)
         })
         .collect();
-    // Per instance (a texel's group is its first sample's instance): the probe's and the
-    // strata's sums over its probed texels. An instance with fewer than MIN_GROUP probed texels
-    // takes the page's gap.
+    // Per instance (a texel's group is its first sample's instance): over its probed texels,
+    // the mean squared miss the probe measured and the strata's detail, and the mean
+    // brightness. An instance with fewer than MIN_GROUP probed texels takes the page's sums.
+    // Means of squares, not of their roots: the probe's points are noisy (8 samples each) and
+    // the noise it subtracts cancels only in a sum.
     let group = |i: usize| page.texel(i).first().map_or(u32::MAX, |s| ctx.s.tris[s.triangle as usize].instance);
-    let mut sums: std::collections::BTreeMap<u32, (f64, f64, f64, usize)> = std::collections::BTreeMap::new();
-    let (mut sp, mut ss, mut mu, mut samples) = (0.0f64, 0.0f64, 0.0f64, 0u64);
+    let mut sums: std::collections::BTreeMap<u32, (f64, f64, f64, usize, f64)> = std::collections::BTreeMap::new();
+    let mut all = (0.0f64, 0.0f64, 0.0f64, 0usize, 0.0f64);
+    let mut samples = 0u64;
     for (&i, (d, taken, c)) in chosen.iter().zip(&results) {
-        let (a, b, m) = (d.sqrt(), (r.detail[i].max(0.0) as f64).sqrt(), luminance(r.value[i]) as f64);
-        sp += a;
-        ss += b;
-        mu += m;
-        let e = sums.entry(group(i)).or_default();
-        e.0 += a;
-        e.1 += b;
-        e.2 += m;
-        e.3 += 1;
+        let (a, b, m) = (*d, r.detail[i].max(0.0) as f64, luminance(r.value[i]) as f64);
+        for e in [sums.entry(group(i)).or_default(), &mut all] {
+            e.0 += a;
+            e.1 += b;
+            e.2 += m;
+            e.3 += 1;
+            e.4 += a * a;
+        }
         samples += taken;
         *counts = counts.add(*c);
     }
-    let stats = ProbeStats { texels: chosen.len(), samples, strata_rel: ss / mu.max(1e-30), probe_rel: sp / mu.max(1e-30) };
-    // How an instance's texels are raised, from the sums over its probed ones: where the
-    // strata saw a fair part of what the probe sees (a quarter), in proportion to what they
-    // saw (the detail is where they found it: uniform texels stay at zero); where they saw
-    // almost nothing (a pattern the 2x2 strata alias, as a grille's stripes), by the missing
-    // relative error in proportion to brightness.
+    // (probe RMS miss, its upper bound, strata RMS detail, mean brightness) of a group. The
+    // bound adds two standard errors of the mean miss (from its spread over the probed
+    // texels): below its noise floor the probe cannot say the detail is smaller.
+    let rms = |v: &(f64, f64, f64, usize, f64)| -> (f64, f64, f64, f64) {
+        let k = v.3.max(1) as f64;
+        let mean = v.0 / k;
+        let se = ((v.4 / k - mean * mean).max(0.0) / k).sqrt();
+        (mean.max(0.0).sqrt(), (mean + 2.0 * se).max(0.0).sqrt(), (v.1 / k).sqrt(), v.2 / k)
+    };
+    let (pa, pa_hi, pb, pm) = rms(&all);
+    let stats = ProbeStats { texels: chosen.len(), samples, strata_rel: pb / pm.max(1e-30), probe_rel: pa / pm.max(1e-30) };
+
+    // How an instance's texels are raised: where the strata saw a fair part of what the probe
+    // sees (a quarter), in proportion to what they saw (the detail stays where they found it:
+    // uniform texels stay at zero); where they saw almost nothing (a pattern their 2x2 points
+    // alias, as a grille's stripes), by the missing relative error in proportion to brightness.
     #[derive(Clone, Copy)]
     enum Raise {
         Scale(f64),
         Add(f64),
     }
-    let raise = |(a, b, m): (f64, f64, f64)| -> Option<Raise> {
-        if a <= b || m <= 0.0 {
+    let raise = |(a, a_hi, b, m): (f64, f64, f64, f64)| -> Option<Raise> {
+        if m <= 0.0 || (a == 0.0 && b == 0.0) {
+            None
+        } else if b > a_hi {
+            // Down, to the probe's upper bound: the strata's detail is clamped at zero texel
+            // by texel, so where their few samples are noisy it errs high.
+            Some(Raise::Scale(a_hi / b))
+        } else if b >= a {
             None
         } else if b > 0.25 * a {
             Some(Raise::Scale(a / b))
@@ -142,8 +163,8 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
             Some(Raise::Add((a - b) / m))
         }
     };
-    let page_raise = raise((sp, ss, mu));
-    let raise_of: std::collections::BTreeMap<u32, Option<Raise>> = sums.iter().filter(|(_, v)| v.3 >= MIN_GROUP).map(|(k, v)| (*k, raise((v.0, v.1, v.2)))).collect();
+    let page_raise = raise((pa, pa_hi, pb, pm));
+    let raise_of: std::collections::BTreeMap<u32, Option<Raise>> = sums.iter().filter(|(_, v)| v.3 >= MIN_GROUP).map(|(k, v)| (*k, raise(rms(v)))).collect();
     for i in 0..n {
         if r.valid(i) {
             let rz = raise_of.get(&group(i)).copied().unwrap_or(page_raise);
