@@ -61,7 +61,8 @@ pub fn backoff(org: Vec3, dir: Vec3) -> (Vec3, f32) {
         return (org, 0.0);
     }
     let start = org - dir * BACKOFF;
-    let slack = ((org.as_dvec3() - start.as_dvec3()).length() + 4.0 * f32::EPSILON as f64 * m as f64) as f32;
+    // |org - start| is BACKOFF up to the start's rounding, half a ULP of m per axis.
+    let slack = BACKOFF * (1.0 + 1e-6) + 4.0 * f32::EPSILON * m;
     (start, slack)
 }
 
