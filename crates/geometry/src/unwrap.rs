@@ -2,7 +2,7 @@
 //! flatten every instance's charts at the scene's texel density in world units, pack all of
 //! them, and split vertices at chart seams.
 
-use crate::chart::{compute_charts, parameterize, ChartOptions, Charts};
+use crate::chart::{compute_charts, parameterize, split_to_fit, ChartOptions, Charts};
 use crate::pack::{pack_charts, ChartShape, PackOptions};
 use crate::GeometryError;
 use glam::{UVec2, Vec2, Vec3};
@@ -90,6 +90,12 @@ pub struct Unwrapped {
     pub overlap_splits: usize,
     /// Whether the density had to be lowered to fit the largest chart on a page.
     pub density_reduced: bool,
+    /// Pieces made by splitting charts larger than a page ([`crate::chart::split_to_fit`]),
+    /// beyond the charts they came from.
+    pub size_splits: usize,
+    /// Where the density had to be lowered: the instance whose single triangle (or whose
+    /// charts together) did not fit a page at the density asked for, and that size in texels.
+    pub lowered_for: Option<(usize, f32)>,
 }
 
 /// Total world surface area of the instances, m^2.
@@ -127,10 +133,28 @@ pub fn unwrap(meshes: &[MeshInput], instances: &[InstanceInput], opts: &UnwrapOp
     // Segmentation depends only on the local mesh: shared by its instances.
     let charts: Vec<Charts> = meshes.par_iter().map(|m| compute_charts(m.positions, m.indices, None, &opts.chart)).collect();
     let mut reduced = false;
+    let mut lowered_for = None;
+    // The largest chart side a page holds with its padding.
+    let limit = (opts.pack.max_atlas_size.saturating_sub(3 * opts.pack.padding + 2)) as f32;
     for _attempt in 0..8 {
+        let mut size_splits = 0;
         let pars: Vec<_> = instances
             .par_iter()
-            .map(|i| parameterize(i.world_positions, i.world_indices, &charts[i.mesh], tpu * i.scale))
+            .map(|i| {
+                let mut p = parameterize(i.world_positions, i.world_indices, &charts[i.mesh], tpu * i.scale);
+                // Keep the density: split a chart that does not fit a page.
+                let before = p.charts.len();
+                p.charts = p.charts.into_iter().flat_map(|c| split_to_fit(c, limit)).collect();
+                let split = p.charts.len() - before;
+                (p, split)
+            })
+            .collect();
+        let pars: Vec<_> = pars
+            .into_iter()
+            .map(|(p, s)| {
+                size_splits += s;
+                p
+            })
             .collect();
         let mut sizes = Vec::new();
         let mut group = Vec::new();
@@ -140,10 +164,13 @@ pub fn unwrap(meshes: &[MeshInput], instances: &[InstanceInput], opts: &UnwrapOp
                 group.push(ii);
             }
         }
-        // Shrink the density if the largest chart cannot fit a page.
-        let limit = (opts.pack.max_atlas_size.saturating_sub(3 * opts.pack.padding + 2)) as f32;
+        // Shrink the density only if a single triangle cannot fit a page (split charts can).
         let largest = sizes.iter().map(|s| s.max_element()).fold(0.0f32, f32::max);
         if largest > limit {
+            if lowered_for.is_none() {
+                let at = group[sizes.iter().position(|s| s.max_element() == largest).unwrap_or(0)];
+                lowered_for = Some((at, largest));
+            }
             tpu *= 0.95 * limit / largest;
             reduced = true;
             continue;
@@ -151,8 +178,12 @@ pub fn unwrap(meshes: &[MeshInput], instances: &[InstanceInput], opts: &UnwrapOp
         let shapes: Vec<ChartShape> = pars.iter().flat_map(|p| p.charts.iter().map(|c| ChartShape { size: c.size, uvs: &c.uvs })).collect();
         let atlas = match pack_charts(&shapes, &group, &opts.pack) {
             Ok(a) => a,
-            Err(GeometryError::ChartTooLarge { .. }) => {
-                // An instance's charts together exceed a page: lower the density.
+            Err(GeometryError::ChartTooLarge { chart, size, .. }) => {
+                // An instance's charts together exceed a page (an instance lives on one page):
+                // lower the density.
+                if lowered_for.is_none() {
+                    lowered_for = Some((group.get(chart).copied().unwrap_or(0), size.max_element()));
+                }
                 tpu *= 0.7;
                 reduced = true;
                 continue;
@@ -211,6 +242,8 @@ pub fn unwrap(meshes: &[MeshInput], instances: &[InstanceInput], opts: &UnwrapOp
             chart_count: sizes.len(),
             overlap_splits: splits,
             density_reduced: reduced,
+            size_splits,
+            lowered_for,
         });
     }
     Err(GeometryError::CannotFit { max_atlas_size: opts.pack.max_atlas_size })

@@ -56,3 +56,51 @@ fn far_from_origin_layout_matches_the_one_at_the_origin() {
     let b = check(&near, 16.0);
     assert!((a.coverage - b.coverage).abs() < 1e-3, "{} vs {}", a.coverage, b.coverage);
 }
+
+/// A wall of `nx x ny` quads spanning `w x h` metres in the XY plane.
+fn tessellated_wall(w: f32, h: f32, nx: usize, ny: usize) -> (Vec<Vec3>, Vec<u32>) {
+    let mut p = Vec::new();
+    for j in 0..=ny {
+        for i in 0..=nx {
+            p.push(Vec3::new(w * i as f32 / nx as f32, h * j as f32 / ny as f32, 0.0));
+        }
+    }
+    let at = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
+    let mut idx = Vec::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            idx.extend([at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+        }
+    }
+    (p, idx)
+}
+
+#[test]
+fn a_chart_larger_than_a_page_is_split_and_the_density_kept() {
+    // A 12 m x 2 m wall of 96 x 16 quads at 128 texels/m is 1536 x 256 texels: wider than a
+    // 1024 page. It used to lower the density of the whole layout to 80 texels/m; its chart is
+    // now split across its length and the density stays 128.
+    let (p, idx) = tessellated_wall(12.0, 2.0, 96, 16);
+    let meshes = [MeshInput { positions: &p, indices: &idx }];
+    let insts = [InstanceInput { mesh: 0, world_positions: &p, world_indices: &idx, scale: 1.0 }];
+    let opts = UnwrapOptions { density: Density::TexelsPerUnit(128.0), ..Default::default() };
+    let u = unwrap(&meshes, &insts, &opts).unwrap();
+    assert_eq!(u.texels_per_unit, 128.0, "the density asked for is kept");
+    assert!(!u.density_reduced && u.lowered_for.is_none());
+    assert!(u.size_splits >= 1, "the wall's chart was split: {} more pieces", u.size_splits);
+    let met = layout_metrics(&insts, &u);
+    assert_eq!(met.shared_texels, 0, "no texel claimed by two pieces");
+    assert_eq!(met.overlapping_pairs, 0);
+    assert!(u.pages.iter().all(|s| s.x <= 1024 && s.y <= 1024));
+    // The same wall as two triangles cannot be split: the density is lowered, and the layout
+    // says which instance needed how much.
+    let quad = [Vec3::ZERO, Vec3::new(12.0, 0.0, 0.0), Vec3::new(12.0, 2.0, 0.0), Vec3::new(0.0, 2.0, 0.0)];
+    let qi = [0u32, 1, 2, 0, 2, 3];
+    let meshes = [MeshInput { positions: &quad, indices: &qi }];
+    let insts = [InstanceInput { mesh: 0, world_positions: &quad, world_indices: &qi, scale: 1.0 }];
+    let u = unwrap(&meshes, &insts, &opts).unwrap();
+    assert!(u.density_reduced && u.texels_per_unit < 128.0);
+    let (i, size) = u.lowered_for.unwrap();
+    assert_eq!(i, 0);
+    assert!(size > 1024.0, "{size}");
+}

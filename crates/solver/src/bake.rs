@@ -388,10 +388,17 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
         layout(scene, opts)?
     } else {
         // Vertex light maps need no charting: an empty layout.
-        Unwrapped { pages: vec![], instances: vec![], texels_per_unit: 0.0, chart_count: 0, overlap_splits: 0, density_reduced: false }
+        Unwrapped { pages: vec![], instances: vec![], texels_per_unit: 0.0, chart_count: 0, overlap_splits: 0, density_reduced: false, size_splits: 0, lowered_for: None }
     };
     if layout.density_reduced {
-        warnings.push(format!("texel density lowered to {:.3} texels/m so the largest chart fits a page", layout.texels_per_unit));
+        let at = layout.lowered_for.map_or(String::new(), |(i, size)| {
+            let name = scene.instances.get(i).map_or("?", |n| n.name.as_str());
+            format!(": instance {i} ({name:?}) needed {size:.0} texels on a side where a page holds {}", opts.max_atlas)
+        });
+        warnings.push(format!("texel density lowered to {:.3} texels/m so the largest chart fits a page{at}", layout.texels_per_unit));
+    }
+    if layout.size_splits > 0 {
+        warnings.push(format!("charts larger than a page were split into {} more pieces to keep {:.3} texels/m", layout.size_splits, layout.texels_per_unit));
     }
     times.unwrap = t.elapsed().as_secs_f64();
     let estimate = memory_estimate(scene, &layout, opts);
