@@ -6,20 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if ! command -v chromium >/dev/null 2>&1; then
-  if ! command -v apt-get >/dev/null 2>&1; then
-    echo "setup-browser: chromium is missing and there is no apt-get to install it" >&2
-    exit 1
-  fi
-  sudo=""
-  if [ "$(id -u)" != 0 ]; then
-    sudo="sudo -n"
-  fi
-  echo "setup-browser: installing chromium" >&2
-  export DEBIAN_FRONTEND=noninteractive
-  if ! $sudo apt-get install -y --no-install-recommends chromium >/dev/null; then
-    $sudo apt-get update >/dev/null
-    $sudo apt-get install -y --no-install-recommends chromium >/dev/null
-  fi
+  ./scripts/apt-install.sh setup-browser chromium
 fi
 if [ ! -f examples/three/node_modules/three/package.json ] || [ ! -f examples/three/node_modules/puppeteer-core/package.json ]; then
   echo "setup-browser: npm ci in examples/three" >&2

@@ -11,17 +11,4 @@ command -v xauth >/dev/null 2>&1 || need+=(xauth)
 if [ ${#need[@]} -eq 0 ]; then
   exit 0
 fi
-if ! command -v apt-get >/dev/null 2>&1; then
-  echo "setup-preview: missing ${need[*]} and no apt-get to install them" >&2
-  exit 1
-fi
-sudo=""
-if [ "$(id -u)" != 0 ]; then
-  sudo="sudo -n"
-fi
-echo "setup-preview: installing ${need[*]}" >&2
-export DEBIAN_FRONTEND=noninteractive
-if ! $sudo apt-get install -y --no-install-recommends "${need[@]}" >/dev/null; then
-  $sudo apt-get update >/dev/null
-  $sudo apt-get install -y --no-install-recommends "${need[@]}" >/dev/null
-fi
+"$(dirname "$0")/apt-install.sh" setup-preview "${need[@]}"
