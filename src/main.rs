@@ -2,6 +2,7 @@
 
 mod batch;
 mod merge;
+mod render_cmd;
 mod sweep;
 
 use anyhow::{bail, Context, Result};
@@ -481,25 +482,7 @@ fn run() -> Result<()> {
             let lit = match lightmaps.as_str() {
                 "exr" => lightbake_solver::render::load_lit(&s, base)?,
                 "png" => {
-                    let scales = moz_lightmap_scales(&baked)?;
-                    let read = |exr: &Path| -> Result<(u32, u32, Vec<Vec3>), lightbake_solver::SolverError> {
-                        let png = exr.with_extension("png");
-                        let name = png.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-                        let (scale, rgbm) = scales.iter().find(|(uri, _, _)| uri.ends_with(&name)).map(|(_, s, r)| (*s, *r)).ok_or_else(|| lightbake_solver::SolverError::Output { path: png.clone(), message: "no MOZ_lightmap names this page".into() })?;
-                        let img = image::open(&png).map_err(|e| lightbake_solver::SolverError::Output { path: png.clone(), message: e.to_string() })?.to_rgba8();
-                        let v = img
-                            .pixels()
-                            .map(|p| {
-                                let c = p.0;
-                                if rgbm {
-                                    Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) / 255.0 * (c[3] as f32 / 255.0) * scale
-                                } else {
-                                    Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32).map(|x| lightbake_scene::srgb_to_linear(x / 255.0)) * scale
-                                }
-                            })
-                            .collect();
-                        Ok((img.width(), img.height(), v))
-                    };
+                    let read = render_cmd::png_page_reader(&baked)?;
                     lightbake_solver::render::load_lit_with(&s, base, &read)?
                 }
                 other => bail!("--lightmaps must be exr or png, got {other:?}"),
@@ -516,7 +499,7 @@ fn run() -> Result<()> {
             lightbake_solver::output::write_image(&out, width, height, &img, &Default::default())?;
             println!("wrote {}", out.display());
             if predict_error {
-                println!("{}", predict_render_error(&s, &baked, &lit, &opts, &img, error_map.as_deref())?);
+                println!("{}", render_cmd::predict_render_error(&s, &baked, &lit, &opts, &img, error_map.as_deref())?);
             }
             Ok(())
         }
@@ -710,72 +693,4 @@ fn preview_window(preview: lightbake_preview::PreviewScene, width: u32, height: 
 #[allow(clippy::too_many_arguments)]
 fn preview_window(_: lightbake_preview::PreviewScene, _: u32, _: u32, _: usize, _: lightbake_preview::ViewMode, _: f32, _: bool, _: Option<u32>) -> Result<()> {
     bail!("this lightbake was built without the `window` feature: use --screenshot OUT.png, or build with --features window")
-}
-
-/// The `MOZ_lightmap` pages of a baked glTF: (image URI, intensity, RGBM) per page texture.
-fn moz_lightmap_scales(baked: &Path) -> Result<Vec<(String, f32, bool)>> {
-    let text = std::fs::read_to_string(baked).with_context(|| format!("reading {}", baked.display()))?;
-    let j: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", baked.display()))?;
-    let mut out = Vec::new();
-    for m in j["materials"].as_array().into_iter().flatten() {
-        let ext = &m["extensions"]["MOZ_lightmap"];
-        let (Some(t), Some(s)) = (ext["index"].as_u64(), ext["intensity"].as_f64()) else { continue };
-        let src = j["textures"][t as usize]["source"].as_u64();
-        let rgbm = ext["extras"]["lightbake_encoding"].as_str() == Some("rgbm");
-        if let Some(uri) = src.and_then(|i| j["images"][i as usize]["uri"].as_str()) {
-            out.push((uri.to_string(), s as f32, rgbm));
-        }
-    }
-    Ok(out)
-}
-
-/// `lightbake render --predict-error`: the predicted relative L1 of a render against the
-/// converged truth, from each page's variance and detail (`pageN.error.exr`), carried through
-/// the camera render (`render_noise`) at full resolution and after 4x4 downsampling. Denoised
-/// texels' errors are correlated between neighbours (the report says whether the bake
-/// denoised).
-fn predict_render_error(s: &lightbake_scene::Scene, baked: &Path, lit: &lightbake_solver::render::LitScene, opts: &lightbake_solver::render::RenderOptions, img: &[Vec3], error_map: Option<&Path>) -> Result<serde_json::Value> {
-    let base = baked.parent().unwrap_or(Path::new("."));
-    // The pages in the order `load_lit` met them.
-    let mut uris: Vec<&String> = Vec::new();
-    for inst in &s.instances {
-        if let Some(u) = &s.meshes[inst.mesh.0].lightmap {
-            if !uris.contains(&u) {
-                uris.push(u);
-            }
-        }
-    }
-    if error_map.is_some() && uris.len() != 1 {
-        bail!("--error-map names one map, but {} has {} pages: leave it out to read each page's pageN.error.exr", baked.display(), uris.len());
-    }
-    let (mut variance, mut detail) = (Vec::new(), Vec::new());
-    for u in &uris {
-        let page = base.join(u);
-        let path = match error_map {
-            Some(p) => p.to_path_buf(),
-            None => page.with_file_name(format!("{}.error.exr", page.file_stem().map(|f| f.to_string_lossy().to_string()).unwrap_or_default())),
-        };
-        let (_, _, v) = lightbake_solver::output::read_exr(&path).with_context(|| format!("the error map of {} (bake again to write it)", page.display()))?;
-        variance.push(v.iter().map(|x| x.x).collect::<Vec<f32>>());
-        detail.push(v.iter().map(|x| x.y).collect::<Vec<f32>>());
-    }
-    let report: serde_json::Value = std::fs::read(base.join("report.json")).ok().and_then(|b| serde_json::from_slice(&b).ok()).unwrap_or_default();
-    let correlated = !report["denoise"].is_null();
-    let n1 = lightbake_solver::render::render_noise(lit, &variance, &detail, opts, 1, correlated)?;
-    let n4 = lightbake_solver::render::render_noise(lit, &variance, &detail, opts, 4, correlated)?;
-    let (w, h) = (opts.width, opts.height);
-    let (_, _, img4) = lightbake_solver::compare::downsample(w, h, img, 4);
-    // E|X| = sigma sqrt(2/pi) per channel, the channel's sigma in proportion to its value.
-    let rel = |im: &[Vec3], sd: &[f32]| {
-        let (mut num, mut den) = (0.0f64, 0.0f64);
-        for (c, s) in im.iter().zip(sd) {
-            let l = lightbake_solver::page::luminance(*c);
-            if l > 0.0 {
-                num += (c.element_sum() * (*s / l)) as f64 * (2.0 / std::f64::consts::PI).sqrt();
-            }
-            den += c.element_sum() as f64;
-        }
-        num / den.max(1e-30)
-    };
-    Ok(serde_json::json!({"predicted_rel_l1": rel(img, &n1), "predicted_rel_l1_down4": rel(&img4, &n4), "denoised": correlated, "pages": uris.len()}))
 }

@@ -10,6 +10,7 @@ pub mod lscm;
 pub mod metrics;
 pub mod normalmap;
 pub mod pack;
+pub mod split;
 pub mod tangent;
 pub mod testmeshes;
 pub mod unwrap;

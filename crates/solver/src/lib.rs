@@ -16,6 +16,7 @@ pub mod output;
 pub mod page;
 pub mod palette;
 pub mod plan;
+pub mod predict;
 pub mod render;
 pub mod sampling;
 pub mod seams;

@@ -1,0 +1,70 @@
+//! The bake's predicted error, by its parts: what `report.json`'s `predicted_error`, the batch
+//! summary and the density advice read (the render-space prediction is
+//! [`crate::render::render_noise`]).
+
+use crate::bake::BakeResult;
+
+/// A predicted relative L1 error of light-map texels against the converged truth, by its
+/// parts ([`BakeResult::predicted_error`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct PredictedError {
+    /// From the texels' noise (the denoised residual when the denoiser ran).
+    pub noise: f64,
+    /// From the light maps' resolution (their bilinear miss at the texels' sample points).
+    pub resolution: f64,
+    /// Both, combined per texel (not the sum of the parts: they add in variance).
+    pub total: f64,
+}
+
+impl PredictedError {
+    fn from_sums(k: f64, s: [f64; 4]) -> PredictedError {
+        if s[3] > 0.0 {
+            PredictedError { noise: k * s[0] / s[3], resolution: k * s[1] / s[3], total: k * s[2] / s[3] }
+        } else {
+            PredictedError::default()
+        }
+    }
+
+    /// The `--texels-per-unit` at which the resolution part would fall to the noise part,
+    /// when resolution dominates a total above 2%: the resolution error at a shadow or contact
+    /// edge is proportional to the texel size (`detail` measures the miss at a texel's own
+    /// sample points, which scales with it), so the density scales by `resolution / noise`.
+    /// `None` when the advice does not apply.
+    pub fn density_advice(&self, texels_per_unit: f32) -> Option<f32> {
+        (self.total > 0.02 && self.resolution > self.noise && self.noise > 0.0).then(|| texels_per_unit * (self.resolution / self.noise) as f32)
+    }
+}
+
+impl BakeResult {
+    /// The predicted relative L1 error of the light maps, per page and for the whole bake,
+    /// by its parts: `noise` from the texels' variances (after denoising, the residual the
+    /// half-buffers measure), `resolution` from their `detail` (the bilinear miss at their own
+    /// sample points), and `total` from both per texel, `sqrt(2/pi) sum sqrt(var_i +
+    /// detail_i) / sum mu_i` over valid texels (the two are independent, so their variances
+    /// add).
+    pub fn predicted_error(&self) -> (Vec<PredictedError>, PredictedError) {
+        let k = (2.0 / std::f64::consts::PI).sqrt();
+        let mut all = [0.0f64; 4];
+        let pages = self
+            .pages
+            .iter()
+            .map(|p| {
+                let mut s = [0.0f64; 4];
+                for i in 0..p.value.len() {
+                    if p.valid(i) {
+                        let (v, d) = (p.variance[i].max(0.0) as f64, p.detail.get(i).copied().unwrap_or(0.0).max(0.0) as f64);
+                        s[0] += v.sqrt();
+                        s[1] += d.sqrt();
+                        s[2] += (v + d).sqrt();
+                        s[3] += crate::page::luminance(p.value[i]) as f64;
+                    }
+                }
+                for j in 0..4 {
+                    all[j] += s[j];
+                }
+                PredictedError::from_sums(k, s)
+            })
+            .collect();
+        (pages, PredictedError::from_sums(k, all))
+    }
+}
