@@ -303,8 +303,8 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResu
     // Advice with the number: where the resolution part dominates a total above 2%, say which
     // density would bring it down to the noise part (the plan records it too).
     let tpu = r.layout.texels_per_unit;
-    if let Some(want) = r.predicted_error().1.density_advice(tpu) {
-        let e = r.predicted_error().1;
+    let e = r.predicted_error().1;
+    if let Some(want) = e.density_advice(tpu) {
         let line = format!(
             "predicted error {:.2}% is mostly resolution ({:.2}%, noise {:.2}%): --texels-per-unit {want:.1} (now {tpu:.1}) would bring the resolution part to the noise part",
             100.0 * e.total,
@@ -577,6 +577,7 @@ impl BakeResult {
         let vertex_colors = self.vertex.clone().map(|v| v.into_iter().map(Some).collect()).unwrap_or_default();
         let baked = BakedOutput { pages, instances, vertex_colors, asset_extras: None };
         let (covered, invalid) = self.texel_stats();
+        let predicted = self.predicted_error();
         let report = json!({
             "lightbake_version": env!("CARGO_PKG_VERSION"),
             "settings": {
@@ -606,9 +607,9 @@ impl BakeResult {
             },
             "page_noise_rel_l1": self.page_noise(),
             "predicted_error": {
-                "bake": self.predicted_error().1,
-                "pages": self.predicted_error().0,
-                "advice_texels_per_unit": self.predicted_error().1.density_advice(self.layout.texels_per_unit),
+                "bake": predicted.1,
+                "pages": predicted.0,
+                "advice_texels_per_unit": predicted.1.density_advice(self.layout.texels_per_unit),
                 // The sub-texel probe per page (texels, samples, and the relative resolution
                 // error over the probed texels by the strata and by the probe).
                 "probe": self.pages.iter().map(|p| p.probe).collect::<Vec<_>>(),
