@@ -44,7 +44,7 @@ fn main() {
     let t = Instant::now();
     let big = terrain(708);
     eprintln!("terrain: {} triangles, built in {:.2}s", big.triangle_count(), t.elapsed().as_secs_f64());
-    let hooks = Hooks { progress: &|_| {}, cancel: no_cancel() };
+    let hooks = Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: no_cancel() };
     println!("| scene | triangles | quality | texels | rays | unwrap s | bvh s | solve s | rays/s/core |");
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     let qualities: &[Quality] = if quick { &[Quality::Draft, Quality::Medium] } else { &[Quality::Draft, Quality::Medium, Quality::High, Quality::Reference] };

@@ -22,7 +22,7 @@ fn stages(c: &mut Criterion) {
         let texels = rasterize(&bs);
         let sky = opts.effective_sky(&scene);
         let plan = derive(&bs, sky.as_ref(), 0.01, 2048);
-        let hooks = Hooks { progress: &|_| {}, cancel: no_cancel() };
+        let hooks = Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: no_cancel() };
         let mut g = c.benchmark_group(name);
         g.sample_size(10);
         g.bench_function("unwrap", |b| b.iter(|| layout(&scene, &opts).unwrap()));

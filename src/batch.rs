@@ -6,6 +6,7 @@ use anyhow::{bail, Context, Result};
 use lightbake_geometry::unwrap::Density;
 use lightbake_solver::bake::{bake, BakeOptions, Quality};
 use lightbake_solver::integrator::{Hooks, Solver};
+use lightbake_solver::progress::{stage, Progress};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -340,9 +341,11 @@ pub struct Outcome {
 /// Runs the jobs one after another; a failing scene is reported and the batch goes on, an
 /// interrupt stops it (finished scenes keep their outputs, the running one leaves its previous
 /// result intact, since outputs are only written after a successful solve).
-pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Option<(usize, usize)>, quiet: bool, cancel: &AtomicBool, progress: &(dyn Fn(u64) + Sync)) -> Vec<Outcome> {
+pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Option<(usize, usize)>, quiet: bool, cancel: &AtomicBool, console: &crate::progress::Console) -> Vec<Outcome> {
     let mut out = Vec::new();
-    for job in jobs {
+    let progress: &dyn Progress = console;
+    for (ji, job) in jobs.iter().enumerate() {
+        console.scene_begin(ji, jobs.len(), &job.scene.display().to_string());
         if cancel.load(Ordering::SeqCst) {
             out.push(Outcome { scene: job.scene.clone(), status: "not started (interrupted)".into(), seconds: 0.0, texels: 0, error: 0.0, noise: 0.0, resolution: 0.0 });
             continue;
@@ -363,7 +366,7 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Opt
             let mut opts = job.settings.to_options()?;
             opts.memory_limit = memory_limit;
             opts.page_shard = page_shard;
-            let loaded = lightbake_scene::load(&job.scene)?;
+            let loaded = stage(progress, "load", 1, "files", || lightbake_scene::load(&job.scene))?;
             // A sky map the scene names (`scenes[0].extras.sky_map`, relative to the file),
             // unless the command line gave a sky.
             if let (None, None, Some(uri)) = (&opts.sky_map, opts.sky, &loaded.scene.sky_map) {
@@ -378,14 +381,14 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Opt
                 "wall_seconds": t.elapsed().as_secs_f64(),
                 "inputs_hash": hash,
             });
-            r.write(&loaded.scene, &opts, &job.out, extra)?;
+            stage(progress, "write", 1, "bakes", || r.write(&loaded.scene, &opts, &job.out, extra))?;
             lightbake_scene::write_atomic(&stamp, stamped.as_bytes())?;
             let (texels, invalid) = r.texel_stats();
             if !quiet {
                 for w in r.warnings.iter().chain(loaded.warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>().iter()) {
-                    eprintln!("warning: {}: {w}", job.scene.display());
+                    console.line(format!("warning: {}: {w}", job.scene.display()));
                 }
-                eprintln!(
+                console.line(format!(
                     "baked {} -> {}: {} pages, {texels} texels ({:.2}% invalid), {} bounces, {} rays",
                     job.scene.display(),
                     job.out.display(),
@@ -393,11 +396,12 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Opt
                     invalid * 100.0,
                     r.bounces,
                     r.rays.total()
-                );
+                ));
             }
             let e = r.predicted_error().1;
             Ok(Outcome { scene: job.scene.clone(), status: "ok".into(), seconds: t.elapsed().as_secs_f64(), texels, error: e.total, noise: e.noise, resolution: e.resolution })
         })();
+        console.scene_end();
         out.push(match r {
             Ok(o) => o,
             Err(e) => Outcome { scene: job.scene.clone(), status: format!("FAILED: {e:#}"), seconds: t.elapsed().as_secs_f64(), texels: 0, error: 0.0, noise: 0.0, resolution: 0.0 },

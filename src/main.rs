@@ -2,13 +2,13 @@
 
 mod batch;
 mod merge;
+mod progress;
 mod render_cmd;
 mod sweep;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use glam::Vec3;
-use indicatif::{ProgressBar, ProgressStyle};
 use lightbake_geometry::unwrap::Density;
 use lightbake_scene::{load, Scene};
 use lightbake_solver::bake::BakeOptions;
@@ -247,7 +247,7 @@ enum Command {
         /// Texel density, texels per metre.
         #[arg(long, conflicts_with = "resolution")]
         texels_per_unit: Option<f32>,
-        /// Texel budget: about N x N texels for the scene.
+        /// One N x N atlas page at the highest density whose charts fit it (xatlas's `resolution`).
         #[arg(long)]
         resolution: Option<u32>,
         /// Padding between charts, texels.
@@ -455,15 +455,9 @@ fn run() -> Result<()> {
                 ctrlc_handler(move || c.store(true, Ordering::SeqCst));
             }
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
-            let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(0) };
-            bar.set_style(ProgressStyle::with_template("{msg:>10} [{bar:40}] {pos} rows {elapsed}").unwrap().progress_chars("=> "));
-            bar.set_message("baking");
-            let progress = |n: u64| {
-                bar.inc_length(n);
-                bar.inc(n);
-            };
-            let outcomes = pool.install(|| batch::run(&jobs, force, memory_limit, page_shard, quiet, &cancel, &progress));
-            bar.finish_and_clear();
+            let console = progress::Console::new(progress::Mode::detect(quiet), jobs.len());
+            let outcomes = pool.install(|| batch::run(&jobs, force, memory_limit, page_shard, quiet, &cancel, &console));
+            console.finish();
             let failed = outcomes.iter().filter(|o| o.status != "ok" && !o.status.starts_with("skipped")).count();
             if !quiet || failed > 0 {
                 print!("{}", batch::summary(&outcomes));
@@ -520,13 +514,14 @@ fn run() -> Result<()> {
         }
         Command::Unwrap { scene, out, texels_per_unit, resolution, padding, max_atlas } => {
             let (s, _) = load_scene(&scene)?;
-            let density = match (texels_per_unit, resolution) {
-                (Some(t), _) => Density::TexelsPerUnit(t),
-                (None, Some(r)) => Density::TexelBudget(r as u64 * r as u64),
-                _ => Density::default(),
+            let density = match texels_per_unit {
+                Some(t) => Density::TexelsPerUnit(t),
+                None => Density::default(),
             };
             let opts = BakeOptions { density, padding, max_atlas, ..Default::default() };
-            let u = lightbake_solver::bake::layout(&s, &opts)?;
+            // --resolution N: one N x N page at the highest density that fits (as xatlas's
+            // `resolution`), unless --texels-per-unit fixes the density.
+            let u = lightbake_solver::bake::layout_with(&s, &opts, if texels_per_unit.is_none() { resolution } else { None })?;
             let baked = lightbake_scene::BakedOutput {
                 pages: vec![],
                 instances: vec![],
@@ -559,7 +554,20 @@ fn run() -> Result<()> {
             }
             s2.meshes = meshes;
             lightbake_scene::write_gltf(&s2, Some(&baked), &out)?;
-            println!("wrote {} ({} charts, {} pages, {:.2} texels/m)", out.display(), u.chart_count, u.pages.len(), u.texels_per_unit);
+            let insts: Vec<lightbake_geometry::unwrap::InstanceInput> =
+                s.instances.iter().map(|i| lightbake_geometry::unwrap::InstanceInput { mesh: i.mesh.0, world_positions: &i.positions, world_indices: &i.indices, scale: 1.0 }).collect();
+            let m = lightbake_geometry::metrics::layout_metrics(&insts, &u);
+            println!(
+                "wrote {} ({} charts, {} pages, {:.2} texels/m, coverage {:.3}, L2 stretch {:.4}, shared texels {}, overlapping pairs {})",
+                out.display(),
+                u.chart_count,
+                u.pages.len(),
+                u.texels_per_unit,
+                m.coverage,
+                m.l2_stretch,
+                m.shared_texels,
+                m.overlapping_pairs
+            );
             Ok(())
         }
         Command::Sweep { scenes, out, python, size, ref_spp, quick } => {

@@ -204,7 +204,7 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             let denoise = if denoised { DenoiseMode::On } else { DenoiseMode::Off };
             let opts = BakeOptions { samples: Some(spp), target_error: target, solver, density: Density::TexelBudget(texels), denoise, ..Default::default() };
             let cancel = AtomicBool::new(false);
-            let hooks = Hooks { progress: &|_| {}, cancel: &cancel };
+            let hooks = Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: &cancel };
             let t = std::time::Instant::now();
             let r = bake(&scene, &opts, &hooks)?;
             let seconds = t.elapsed().as_secs_f64();

@@ -48,6 +48,15 @@ fn a_broken_scene_fails_alone_and_a_second_run_skips_the_rest() {
     assert!(stdout.contains("broken.gltf") && stdout.contains("FAILED"), "summary names the broken scene: {stdout}");
     assert!(stdout.contains("accessor 7 does not exist"), "and the reason: {stdout}");
     assert!(stderr.contains("1 of 3"), "{stderr}");
+    // Progress, with stderr a pipe: plain lines (no bar's escape codes), a header per scene
+    // and one finished line per stage with its time and total.
+    assert!(!stderr.contains('\x1b'), "no terminal codes in a log: {stderr}");
+    assert!(stderr.contains("[2/3]") && stderr.contains("broken.gltf"), "{stderr}");
+    let solve = stderr.lines().find(|l| l.trim_start().starts_with("solve ")).unwrap_or_else(|| panic!("no solve line: {stderr}"));
+    assert!(solve.contains(" s ") && solve.contains("samples"), "{solve}");
+    for stage in ["load", "unwrap", "bvh", "texels", "probe", "dilate", "write"] {
+        assert!(stderr.lines().any(|l| l.trim_start().starts_with(&format!("{stage} "))), "no {stage} line: {stderr}");
+    }
     for s in ["cornell_box", "instances"] {
         assert!(out.join(s).join("baked.gltf").exists(), "{s} still baked");
     }

@@ -97,7 +97,7 @@ fn path_and_radiosity_agree_on_the_cornell_box() {
     use lightbake_solver::bake::{bake, no_cancel, BakeOptions};
     use lightbake_solver::integrator::{Hooks, Solver};
     let scene = lightbake_scene::load(&root().join("scenes/cornell_box.gltf")).unwrap().scene;
-    let hooks = Hooks { progress: &|_| {}, cancel: no_cancel() };
+    let hooks = Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: no_cancel() };
     let mean = |solver| {
         let opts = BakeOptions { samples: Some(64), density: lightbake_geometry::unwrap::Density::TexelBudget(8192), solver, ..Default::default() };
         let r = bake(&scene, &opts, &hooks).unwrap();
@@ -138,7 +138,12 @@ fn unwrap_writes_light_map_uvs_and_the_atlas_size() {
     }
     let g = gltf::Gltf::open(&out).unwrap();
     let extras: serde_json::Value = serde_json::from_str(g.document.as_json().asset.extras.as_ref().unwrap().get()).unwrap();
-    assert!(extras["uv2_atlas"]["width"].as_u64().unwrap() > 0 && extras["uv2_atlas"]["height"].as_u64().unwrap() > 0);
+    // --resolution 256 is one 256 x 256 page (xatlas's meaning), filled at the densest layout
+    // that fits it: the coverage the command prints is against that page.
+    assert_eq!((extras["uv2_atlas"]["width"].as_u64(), extras["uv2_atlas"]["height"].as_u64()), (Some(256), Some(256)), "{extras}");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let cov: f64 = stdout.split("coverage ").nth(1).and_then(|t| t.split(',').next()).and_then(|t| t.parse().ok()).unwrap_or_else(|| panic!("{stdout}"));
+    assert!(cov > 0.4 && cov < 1.0, "{stdout}");
     let _ = std::fs::remove_file(out);
 }
 

@@ -100,7 +100,7 @@ fn deduplication_keeps_the_noise_data_the_report_and_masks_read() {
     // variance reads 100% off.
     let l = lightbake_scene::load(&root().join("scenes/palette.gltf")).unwrap();
     let base = lightbake_solver::bake::BakeOptions { samples: Some(16), density: lightbake_geometry::unwrap::Density::TexelBudget(16384), ..Default::default() };
-    let hooks = lightbake_solver::integrator::Hooks { progress: &|_| {}, cancel: lightbake_solver::bake::no_cancel() };
+    let hooks = lightbake_solver::integrator::Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: lightbake_solver::bake::no_cancel() };
     let plain = lightbake_solver::bake::bake(&l.scene, &base, &hooks).unwrap();
     let opts = lightbake_solver::bake::BakeOptions { dedup_tolerance: Some(0.1), ..base };
     let dedup = lightbake_solver::bake::bake(&l.scene, &opts, &hooks).unwrap();

@@ -11,10 +11,10 @@ use lightbake_geometry::unwrap::{surface_area, unwrap, Density, InstanceInput, M
 use std::time::Instant;
 
 fn main() {
-    let meshes = [cube(), icosphere(5), torus(), capped_cylinder(), room_with_boxes(), noisy_terrain(128), open_scan(316)];
-    let xatlas = [("cube", 0.82, None), ("icosphere", 0.60, Some(3.9)), ("torus", 0.54, None), ("capped_cylinder", 0.74, None), ("room_with_boxes", 0.88, None), ("noisy_terrain", 0.46, Some(8.7)), ("open_scan", 0.55, Some(21.6))];
-    println!("| mesh | triangles | roughness (deg) | charts (conformal) | pages | coverage | xatlas coverage | L2 stretch | shared texels | overlaps | time (s) | xatlas time (s) |");
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    let meshes = [cube(), icosphere(5), torus(), capped_cylinder(), room_with_boxes(), noisy_terrain(128), open_scan(316), boundary_fan_over_2pi()];
+    let xatlas = [("cube", 0.82, None), ("icosphere", 0.60, Some(3.9)), ("torus", 0.54, None), ("capped_cylinder", 0.74, None), ("room_with_boxes", 0.88, None), ("noisy_terrain", 0.46, Some(8.7)), ("open_scan", 0.55, Some(21.6)), ("boundary_fan_over_2pi", 0.5, None)];
+    println!("| mesh | triangles | roughness (deg) | charts (conformal) | pages | coverage | xatlas coverage | L2 stretch | shared texels | overlaps (texel^2) | vertex-joined charts | time (s) | xatlas time (s) |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for (m, x) in meshes.iter().zip(xatlas) {
         let mi = [MeshInput { positions: &m.positions, indices: &m.indices }];
         let ii = [InstanceInput { mesh: 0, world_positions: &m.positions, world_indices: &m.indices, scale: 1.0 }];
@@ -29,7 +29,7 @@ fn main() {
         let rough = lightbake_geometry::chart::roughness(&m.positions, &m.indices).to_degrees();
         let conformal = lightbake_geometry::chart::compute_charts(&m.positions, &m.indices, None, &opts.chart).charts.iter().filter(|c| c.conformal).count();
         println!(
-            "| {} | {} | {:.1} | {} ({}) | {} | {:.3} | {:.2} | {:.4} | {} | {} | {:.3} | {} |",
+            "| {} | {} | {:.1} | {} ({}) | {} | {:.3} | {:.2} | {:.4} | {} | {} ({:.2}) | {} | {:.3} | {} |",
             m.name,
             m.indices.len() / 3,
             rough,
@@ -41,8 +41,25 @@ fn main() {
             met.l2_stretch,
             met.shared_texels,
             met.overlapping_pairs,
+            met.overlap_area,
+            met.vertex_joined_charts,
             secs,
             x.2.map_or("-".to_string(), |v: f64| format!("{v}"))
         );
+    }
+    // What `lightbake unwrap --resolution 1024 --padding 2` runs: the densest layout that fits
+    // one 1024 x 1024 page, coverage against that page (xatlas's `resolution` semantics).
+    println!();
+    println!("| mesh | coverage at --resolution 1024 | xatlas coverage | texels/m | time (s) |");
+    println!("| --- | --- | --- | --- | --- |");
+    for (m, x) in meshes.iter().zip(xatlas) {
+        let mi = [MeshInput { positions: &m.positions, indices: &m.indices }];
+        let ii = [InstanceInput { mesh: 0, world_positions: &m.positions, world_indices: &m.indices, scale: 1.0 }];
+        let opts = UnwrapOptions { pack: PackOptions { padding: 2, max_atlas_size: 1024 }, ..Default::default() };
+        let t = Instant::now();
+        let u = lightbake_geometry::unwrap::unwrap_to_resolution(&mi, &ii, &opts, 1024).unwrap();
+        let secs = t.elapsed().as_secs_f64();
+        let met = layout_metrics(&ii, &u);
+        println!("| {} | {:.3} | {:.2} | {:.2} | {:.3} |", m.name, met.coverage, x.1, u.texels_per_unit, secs);
     }
 }

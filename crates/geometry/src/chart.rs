@@ -279,7 +279,7 @@ impl<'a> Surface<'a> {
             if tris.len() <= MAX_CONFORMAL_TRIANGLES {
                 if let Some(uvs) = conformal_uvs(self.positions, self.indices, &tris, 1.0) {
                     let active = vec![true; tris.len()];
-                    if chart_l2_stretch(self.positions, self.indices, &tris, &uvs) <= opts.max_chart_stretch as f64 && find_overlaps(self.indices, &tris, &uvs, &active).is_empty() {
+                    if chart_l2_stretch(self.positions, self.indices, &tris, &uvs) <= opts.max_chart_stretch as f64 && find_overlaps(&tris, &uvs, &active).is_empty() {
                         out.push(tris);
                         continue;
                     }
@@ -445,34 +445,94 @@ pub struct Parameterization {
     pub charts: Vec<FlatChart>,
     /// Triangles that were split off because their chart overlapped itself.
     pub overlap_splits: usize,
+    /// Charts that came out of flattening as pieces joined only at a vertex (what the overlap
+    /// split can leave) and were made separate charts: in the atlas, such pieces would share
+    /// the texels around that vertex while running off in different directions on the surface.
+    pub piece_splits: usize,
 }
 
 /// Flattens each chart of `charts` for the mesh copy whose world positions are `world_positions`,
 /// at `texels_per_unit` texels per metre, rotated to its smallest bounding box.
 pub fn parameterize(world_positions: &[Vec3], indices: &[u32], charts: &Charts, texels_per_unit: f32) -> Parameterization {
     let mut out = Vec::new();
-    let mut splits = 0;
+    let (mut splits, mut piece_splits) = (0, 0);
+    // Edges over positions, not indices: a vertex split for its normal or UV still joins.
+    let weld = weld_by_position(world_positions);
     let mut queue: Vec<(Vec<u32>, bool)> = charts.charts.iter().map(|c| (c.triangles.clone(), c.conformal)).collect();
     while let Some((tris, conformal)) = queue.pop() {
         let (flat, rest) = flatten(world_positions, indices, &tris, texels_per_unit, conformal);
         if !rest.is_empty() {
             splits += rest.len();
-            // Re-chart the offenders among themselves (they may still be connected), planar.
-            for group in connected_groups(indices, &rest) {
+            // Re-chart the offenders among themselves, planar, by edge-connected piece.
+            for group in edge_connected_groups(indices, &weld, &rest) {
                 queue.push((group, false));
             }
         }
         if let Some(f) = flat {
+            // What the split kept may have come apart into pieces that meet at a vertex: each
+            // becomes a chart of its own (flattened again alone, so it packs tightly).
+            if f.triangles.len() > 1 {
+                let pieces = edge_connected_groups(indices, &weld, &f.triangles);
+                if pieces.len() > 1 {
+                    piece_splits += pieces.len() - 1;
+                    queue.extend(pieces.into_iter().map(|g| (g, conformal)));
+                    continue;
+                }
+            }
             out.push(f);
         }
     }
     // Deterministic order: biggest first, then by first triangle.
     out.sort_by(|a, b| (b.size.x * b.size.y).total_cmp(&(a.size.x * a.size.y)).then(a.triangles[0].cmp(&b.triangles[0])));
-    Parameterization { charts: out, overlap_splits: splits }
+    Parameterization { charts: out, overlap_splits: splits, piece_splits }
 }
 
-fn connected_groups(indices: &[u32], tris: &[u32]) -> Vec<Vec<u32>> {
-    connected_groups_by(indices, tris, |v| v)
+/// A welded id per vertex: vertices with bit-identical positions share one.
+fn weld_by_position(p: &[Vec3]) -> Vec<u32> {
+    let mut weld: HashMap<[u32; 3], u32> = HashMap::new();
+    p.iter()
+        .map(|q| {
+            let key = q.to_array().map(|f| if f == 0.0 { 0 } else { f.to_bits() });
+            let next = weld.len() as u32;
+            *weld.entry(key).or_insert(next)
+        })
+        .collect()
+}
+
+/// Groups of `tris` connected through shared edges (over welded vertices): triangles that
+/// meet only at a vertex are in different groups. Sorted, so the order is deterministic.
+fn edge_connected_groups(indices: &[u32], welded: &[u32], tris: &[u32]) -> Vec<Vec<u32>> {
+    let mut parent: Vec<usize> = (0..tris.len()).collect();
+    fn find(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    let mut by_edge: HashMap<(u32, u32), usize> = HashMap::new();
+    for (k, &t) in tris.iter().enumerate() {
+        let v = tri(indices, t as usize).map(|i| welded[i]);
+        for (a, b) in [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])] {
+            match by_edge.get(&(a.min(b), a.max(b))) {
+                Some(&o) => {
+                    let (x, y) = (find(&mut parent, k), find(&mut parent, o));
+                    parent[x] = y;
+                }
+                None => {
+                    by_edge.insert((a.min(b), a.max(b)), k);
+                }
+            }
+        }
+    }
+    let mut groups: HashMap<usize, Vec<u32>> = HashMap::new();
+    for k in 0..tris.len() {
+        let r = find(&mut parent, k);
+        groups.entry(r).or_default().push(tris[k]);
+    }
+    let mut g: Vec<Vec<u32>> = groups.into_values().collect();
+    g.sort();
+    g
 }
 
 /// Connected groups over welded (position-identical) vertices.
@@ -545,7 +605,7 @@ fn flatten(p: &[Vec3], indices: &[u32], tris: &[u32], tpu: f32, conformal: bool)
             keep[k] = false;
         }
     }
-    let overl = find_overlaps(indices, &kept, &uvs, &keep);
+    let overl = find_overlaps(&kept, &uvs, &keep);
     for k in overl {
         keep[k] = false;
     }
@@ -666,9 +726,11 @@ pub fn triangles_overlap(a: &[Vec2; 3], b: &[Vec2; 3]) -> bool {
 }
 
 /// Indices (into `tris`) of triangles that overlap an earlier triangle of the same set, with a
-/// uniform grid to find candidate pairs. Pairs that share an edge are skipped (consistently
-/// oriented neighbours lie on opposite sides of it).
-fn find_overlaps(indices: &[u32], tris: &[u32], uvs: &[[Vec2; 3]], active: &[bool]) -> Vec<usize> {
+/// uniform grid to find candidate pairs. Every pair counts, whether it shares an edge, a vertex
+/// or nothing, by the exact area of the intersection ([`crate::metrics::overlap_area`]):
+/// neighbours on opposite sides of their shared edge meet in area zero, while a fan wrapped
+/// past 360 degrees or a face duplicated in place does not.
+fn find_overlaps(tris: &[u32], uvs: &[[Vec2; 3]], active: &[bool]) -> Vec<usize> {
     let n = tris.len();
     if n < 2 {
         return vec![];
@@ -679,11 +741,6 @@ fn find_overlaps(indices: &[u32], tris: &[u32], uvs: &[[Vec2; 3]], active: &[boo
     let key = |q: Vec2| (((q.x - lo.x) / cell) as i64, ((q.y - lo.y) / cell) as i64);
     let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
     let mut bad = Vec::new();
-    let shares_edge = |i: usize, j: usize| {
-        let a = tri(indices, tris[i] as usize);
-        let b = tri(indices, tris[j] as usize);
-        a.iter().filter(|v| b.contains(v)).count() >= 2
-    };
     for i in 0..n {
         if !active[i] {
             continue;
@@ -700,7 +757,7 @@ fn find_overlaps(indices: &[u32], tris: &[u32], uvs: &[[Vec2; 3]], active: &[boo
                             continue;
                         }
                         seen.push(j);
-                        if !shares_edge(i, j) && triangles_overlap(&uvs[i], &uvs[j]) {
+                        if crate::metrics::overlap_area(&uvs[i], &uvs[j]) > crate::metrics::OVERLAP_EPS {
                             hit = true;
                             break 'cells;
                         }
@@ -734,6 +791,20 @@ mod tests {
         assert!(triangles_overlap(&a, &over));
         let apart = [Vec2::new(2.0, 2.0), Vec2::new(3.0, 2.0), Vec2::new(2.0, 3.0)];
         assert!(!triangles_overlap(&a, &apart));
+    }
+
+    #[test]
+    fn pieces_joined_at_a_vertex_become_separate_charts() {
+        // A bowtie: two coplanar triangles meeting only at the origin, handed over as one
+        // chart (as an overlap split can leave one). Packed as one, they would share the
+        // texels around that vertex.
+        let v = Vec3::new;
+        let p = vec![v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(1.0, 0.0, -1.0), v(-1.0, 0.0, 0.0), v(-1.0, 0.0, 1.0)];
+        let idx = vec![0, 1, 2, 0, 3, 4];
+        let charts = Charts { charts: vec![Chart { triangles: vec![0, 1], conformal: false }], triangle_chart: vec![Some(ChartId(0)); 2] };
+        let par = parameterize(&p, &idx, &charts, 8.0);
+        assert_eq!(par.charts.len(), 2);
+        assert_eq!(par.piece_splits, 1);
     }
 
     #[test]

@@ -196,5 +196,26 @@ pub fn defect_corpus() -> Vec<TestMesh> {
         // Far from the origin (10 km): precision of projection.
         TestMesh { name: "far_from_origin", positions: [v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(1.0, 0.0, 1.0), v(0.0, 0.0, 1.0)].iter().map(|p| *p + v(1e4, 50.0, -1e4)).collect(), indices: vec![0, 2, 1, 0, 3, 2] },
         open_scan(24),
+        boundary_fan_over_2pi(),
     ]
+}
+
+/// A fan of 60 thin triangles around a boundary vertex whose angles sum to 450 degrees (a
+/// slowly rising helical cone, as the ragged border of a scan can be): every normal is within
+/// a few degrees of +Y, so it is one chart, and any flattening that keeps the angles at the
+/// centre (planar projection, LSCM) wraps the fan onto itself past 360 degrees, with no
+/// triangle flipped and every overlapping pair sharing the centre vertex.
+pub fn boundary_fan_over_2pi() -> TestMesh {
+    let n = 60u32;
+    let sweep = 2.5 * std::f32::consts::PI;
+    let mut positions = vec![Vec3::ZERO];
+    for k in 0..=n {
+        let a = sweep * k as f32 / n as f32;
+        positions.push(Vec3::new(a.cos(), 0.04 * a, -a.sin()));
+    }
+    let mut indices = Vec::new();
+    for k in 0..n {
+        indices.extend([0, k + 1, k + 2]);
+    }
+    TestMesh { name: "boundary_fan_over_2pi", positions, indices }
 }

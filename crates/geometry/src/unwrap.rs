@@ -116,6 +116,66 @@ pub fn surface_area(instances: &[InstanceInput]) -> f64 {
 
 /// Charts every mesh once and lays out every instance.
 pub fn unwrap(meshes: &[MeshInput], instances: &[InstanceInput], opts: &UnwrapOptions) -> Result<Unwrapped, GeometryError> {
+    // Segmentation depends only on the local mesh: shared by its instances.
+    let charts: Vec<Charts> = meshes.par_iter().map(|m| compute_charts(m.positions, m.indices, None, &opts.chart)).collect();
+    layout_charted(&charts, instances, opts)
+}
+
+/// Lays out at the highest density whose atlas fits one `resolution x resolution` page (what
+/// xatlas's `resolution` means): the density is found by bisection to 0.5% (about 8 layouts of
+/// the charts, which are computed once), and the page is reported as `resolution x resolution` with the
+/// UVs normalised to it, so coverage is measured against the atlas the caller asked for.
+/// `opts.density` is ignored and `opts.pack.max_atlas_size` becomes `resolution`. Fails with
+/// [`GeometryError::CannotFit`] when even a tiny density does not fit one page (more
+/// instances than a page can hold).
+pub fn unwrap_to_resolution(meshes: &[MeshInput], instances: &[InstanceInput], opts: &UnwrapOptions, resolution: u32) -> Result<Unwrapped, GeometryError> {
+    let charts: Vec<Charts> = meshes.par_iter().map(|m| compute_charts(m.positions, m.indices, None, &opts.chart)).collect();
+    let area = surface_area(instances);
+    if !(area > 0.0) || resolution == 0 {
+        return Err(GeometryError::BadDensity(0.0));
+    }
+    let mut o = *opts;
+    o.pack.max_atlas_size = resolution;
+    let at = |tpu: f32| -> Option<Unwrapped> {
+        let mut o = o;
+        o.density = Density::TexelsPerUnit(tpu);
+        let u = layout_charted(&charts, instances, &o).ok()?;
+        (u.pages.len() == 1 && !u.density_reduced && u.pages[0].x <= resolution && u.pages[0].y <= resolution).then_some(u)
+    };
+    // Above this density the charts' area alone exceeds the page.
+    let mut hi = (resolution as f64 * resolution as f64 / area).sqrt() as f32;
+    // Coverage rarely passes 0.8 with padding, so start below sqrt(0.8) of that.
+    let mut lo = hi * 0.85;
+    let mut best = None;
+    for _ in 0..16 {
+        if let Some(u) = at(lo) {
+            best = Some(u);
+            break;
+        }
+        hi = lo;
+        lo *= 0.7;
+    }
+    let Some(mut best) = best else { return Err(GeometryError::CannotFit { max_atlas_size: resolution }) };
+    while hi > 1.005 * lo {
+        let mid = 0.5 * (lo + hi);
+        match at(mid) {
+            Some(u) => {
+                lo = mid;
+                best = u;
+            }
+            None => hi = mid,
+        }
+    }
+    let size = Vec2::splat(resolution as f32);
+    best.pages = vec![UVec2::splat(resolution)];
+    for i in &mut best.instances {
+        i.uv = i.uv_texels.iter().map(|q| *q / size).collect();
+    }
+    Ok(best)
+}
+
+/// The layout stage of [`unwrap`] for charts already computed (one [`Charts`] per mesh).
+pub fn layout_charted(charts: &[Charts], instances: &[InstanceInput], opts: &UnwrapOptions) -> Result<Unwrapped, GeometryError> {
     let area = surface_area(instances);
     let mut tpu = match opts.density {
         Density::TexelsPerUnit(t) => t,
@@ -130,8 +190,6 @@ pub fn unwrap(meshes: &[MeshInput], instances: &[InstanceInput], opts: &UnwrapOp
     if !(tpu.is_finite() && tpu > 0.0) {
         return Err(GeometryError::BadDensity(tpu));
     }
-    // Segmentation depends only on the local mesh: shared by its instances.
-    let charts: Vec<Charts> = meshes.par_iter().map(|m| compute_charts(m.positions, m.indices, None, &opts.chart)).collect();
     let mut reduced = false;
     let mut lowered_for = None;
     // The largest chart side a page holds with its padding.

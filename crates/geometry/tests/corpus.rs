@@ -20,7 +20,8 @@ fn check(m: &TestMesh, texels_per_unit: f32) -> lightbake_geometry::metrics::Lay
     }
     let met = layout_metrics(&insts, &u);
     assert_eq!(met.shared_texels, 0, "{}: texels claimed by two charts", m.name);
-    assert_eq!(met.overlapping_pairs, 0, "{}: overlap inside a chart", m.name);
+    assert_eq!(met.overlapping_pairs, 0, "{}: overlap inside a chart ({} texel^2)", m.name, met.overlap_area);
+    assert_eq!(met.vertex_joined_charts, 0, "{}: a chart of pieces joined only at a vertex", m.name);
     // Zero-area faces have no chart (so no texels).
     for t in 0..m.indices.len() / 3 {
         let tri = [0, 1, 2].map(|k| m.indices[3 * t + k] as usize);
@@ -46,6 +47,47 @@ fn smooth_meshes_have_low_stretch_and_no_overlaps() {
         eprintln!("{}: {} charts, coverage {:.3}, L2 {:.4}", m.name, met.charts, met.coverage, met.l2_stretch);
         assert!(met.l2_stretch <= 1.01, "{}: L2 stretch {}", m.name, met.l2_stretch);
     }
+}
+
+#[test]
+fn a_fan_past_two_pi_at_a_boundary_vertex_is_split_until_nothing_overlaps() {
+    // Every flattening that keeps the angles at the centre wraps this fan onto itself (its
+    // angles sum to 450 degrees), and every overlapping pair shares the centre vertex: the
+    // exact overlap area over all pairs of a chart must still be zero.
+    let m = boundary_fan_over_2pi();
+    let charts = lightbake_geometry::chart::compute_charts(&m.positions, &m.indices, None, &Default::default());
+    assert_eq!(charts.charts.len(), 1, "one chart before flattening");
+    let par = lightbake_geometry::chart::parameterize(&m.positions, &m.indices, &charts, 16.0);
+    assert!(par.overlap_splits > 0, "the wrapped part is split off");
+    let met = check(&m, 16.0);
+    assert_eq!(met.overlap_area, 0.0);
+}
+
+#[test]
+fn rough_open_meshes_have_no_fold_overs_nor_vertex_joined_pieces() {
+    // Before charts were split into edge-connected pieces, the layout bench counted 81
+    // (noisy_terrain(128)) and 123 (open_scan(316)) charts of pieces joined at a vertex.
+    for m in [noisy_terrain(48), open_scan(120)] {
+        let met = check(&m, 32.0);
+        eprintln!("{}: {} charts, coverage {:.3}, overlap {} texel^2", m.name, met.charts, met.coverage, met.overlap_area);
+    }
+}
+
+#[test]
+fn at_a_resolution_the_torus_fills_its_page_as_xatlas_does() {
+    // `lightbake unwrap --resolution 1024 --padding 2`: xatlas reaches 0.537 on this torus;
+    // the README states 0.538 (the layout bench). The bisection stops within 0.5% of the
+    // density, so coverage can sit up to 1% under its optimum: assert 0.53.
+    let m = torus();
+    let mi = [MeshInput { positions: &m.positions, indices: &m.indices }];
+    let ii = [InstanceInput { mesh: 0, world_positions: &m.positions, world_indices: &m.indices, scale: 1.0 }];
+    let opts = UnwrapOptions { pack: lightbake_geometry::pack::PackOptions { padding: 2, max_atlas_size: 1024 }, ..Default::default() };
+    let u = lightbake_geometry::unwrap::unwrap_to_resolution(&mi, &ii, &opts, 1024).unwrap();
+    assert_eq!(u.pages, vec![glam::UVec2::splat(1024)]);
+    let met = layout_metrics(&ii, &u);
+    assert!(met.coverage >= 0.53, "coverage {}", met.coverage);
+    assert_eq!((met.shared_texels, met.overlapping_pairs), (0, 0));
+    assert!(u.instances[0].uv.iter().all(|q| q.x >= 0.0 && q.x <= 1.0 && q.y >= 0.0 && q.y <= 1.0));
 }
 
 #[test]

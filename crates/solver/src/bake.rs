@@ -6,6 +6,7 @@ use crate::integrator::{solve, Hooks, RayCounts, SolveSettings, Solver};
 use crate::page::PageResult;
 use crate::output::{write_exr, write_mask_png, write_png, ToneMap};
 use crate::plan::{derive, EffectPlan};
+use crate::progress::stage;
 use crate::surface::{BakeScene, InstanceLayout};
 use crate::texels::rasterize;
 use crate::SolverError;
@@ -255,13 +256,22 @@ pub fn unwrap_options(opts: &BakeOptions) -> UnwrapOptions {
 
 /// Unwraps the scene's instances into light-map UVs.
 pub fn layout(scene: &Scene, opts: &BakeOptions) -> Result<Unwrapped, SolverError> {
+    layout_with(scene, opts, None)
+}
+
+/// [`layout`], or with `resolution`, the densest layout that fits one `resolution x
+/// resolution` page ([`lightbake_geometry::unwrap::unwrap_to_resolution`]).
+pub fn layout_with(scene: &Scene, opts: &BakeOptions, resolution: Option<u32>) -> Result<Unwrapped, SolverError> {
     let meshes: Vec<MeshInput> = scene.meshes.iter().map(|m| MeshInput { positions: &m.positions, indices: &m.indices }).collect();
     let insts: Vec<InstanceInput> = scene
         .instances
         .iter()
         .map(|i| InstanceInput { mesh: i.mesh.0, world_positions: &i.positions, world_indices: &i.indices, scale: 1.0 })
         .collect();
-    Ok(unwrap(&meshes, &insts, &unwrap_options(opts))?)
+    Ok(match resolution {
+        Some(r) => lightbake_geometry::unwrap::unwrap_to_resolution(&meshes, &insts, &unwrap_options(opts), r)?,
+        None => unwrap(&meshes, &insts, &unwrap_options(opts))?,
+    })
 }
 
 /// Per-instance layout for [`BakeScene::new`] from an unwrap.
@@ -355,8 +365,10 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
     }
     let t = Instant::now();
     let textures = opts.mode != Mode::Vertex;
+    let p = hooks.progress;
+    let triangles: u64 = scene.instances.iter().map(|i| (scene.meshes[i.mesh.0].indices.len() / 3) as u64).sum();
     let layout = if textures {
-        layout(scene, opts)?
+        stage(p, "unwrap", triangles, "triangles", || layout(scene, opts))?
     } else {
         // Vertex light maps need no charting: an empty layout.
         Unwrapped { pages: vec![], instances: vec![], texels_per_unit: 0.0, chart_count: 0, overlap_splits: 0, density_reduced: false, size_splits: 0, lowered_for: None }
@@ -381,18 +393,18 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
     let t = Instant::now();
     let pages: Vec<(u32, u32)> = layout.pages.iter().map(|p| (p.x, p.y)).collect();
     let lay = if textures { instance_layouts(&layout) } else { vec![None; scene.instances.len()] };
-    let mut bs = BakeScene::new(scene, &lay, pages, opts.bvh_quality)?;
+    let mut bs = stage(p, "bvh", triangles, "triangles", || BakeScene::new(scene, &lay, pages, opts.bvh_quality))?;
     bs.lobe = opts.normal_lobe;
     if bs.tangent_fallbacks > 0 {
         warnings.push(format!("{} vertices of normal-mapped meshes had degenerate UVs: tangent frame from the normal alone", bs.tangent_fallbacks));
     }
     times.bvh = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let texels = rasterize(&bs);
+    let texels = stage(p, "texels", layout.pages.len() as u64, "pages", || rasterize(&bs));
     times.texels = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let sky = opts.effective_sky(scene);
-    let plan = derive(&bs, sky.as_ref(), opts.tolerance, 2048);
+    let plan = stage(p, "plan", 1, "steps", || derive(&bs, sky.as_ref(), opts.tolerance, 2048));
     times.plan = t.elapsed().as_secs_f64();
     if plan.bounce_cap_binds && opts.bounces.is_none() {
         warnings.push(format!("bounce cap: {} bounces fall short of the tolerance {} (albedo {:.3}); see the plan", plan.bounces, opts.tolerance, plan.max_albedo));
@@ -431,20 +443,22 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
     }
     let t = Instant::now();
     let denoise = match (opts.denoiser(), textures) {
-        (Some(o), true) => Some(crate::denoise::denoise_pages(&bs, &texels, &mut pages, &o)),
+        (Some(o), true) => Some(stage(p, "denoise", pages.len() as u64, "pages", || crate::denoise::denoise_pages(&bs, &texels, &mut pages, &o))),
         _ => None,
     };
     times.denoise = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    for p in pages.iter_mut() {
-        p.value = crate::dilate::dilated(p, opts.padding.max(1));
-    }
+    stage(p, "dilate", pages.len() as u64, "pages", || {
+        for p in pages.iter_mut() {
+            p.value = crate::dilate::dilated(p, opts.padding.max(1));
+        }
+    });
     times.dilate = t.elapsed().as_secs_f64();
     // OIDN reads every texel of a page, so it runs on the dilated page.
     let denoise = match (opts.denoise, textures) {
         (DenoiseMode::Oidn, true) => {
             let t = Instant::now();
-            let d = crate::denoise::oidn_pages(&mut pages, opts.padding.max(1))?;
+            let d = stage(p, "denoise (oidn)", pages.len() as u64, "pages", || crate::denoise::oidn_pages(&mut pages, opts.padding.max(1)))?;
             times.denoise = t.elapsed().as_secs_f64();
             Some(d)
         }
@@ -453,8 +467,10 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
     let t = Instant::now();
     let seams = if opts.stitch_seams && textures {
         let o = crate::seams::SeamOptions::default();
-        let edges = crate::seams::find_seams(&bs, &o);
-        Some(crate::seams::stitch(&mut pages, &edges, &o)?)
+        Some(stage(p, "seams", pages.len() as u64, "pages", || {
+            let edges = crate::seams::find_seams(&bs, &o);
+            crate::seams::stitch(&mut pages, &edges, &o)
+        })?)
     } else {
         None
     };
@@ -464,7 +480,7 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
         if opts.page_shard.is_some() {
             return Err(SolverError::Unsupported("deduplication needs every page: it cannot run on a page shard".into()));
         }
-        let stats = crate::palette::dedup(scene, &mut result.layout, &mut result.pages, &unwrap_options(opts), tol)?;
+        let stats = stage(p, "dedup", scene.instances.len() as u64, "instances", || crate::palette::dedup(scene, &mut result.layout, &mut result.pages, &unwrap_options(opts), tol))?;
         result.dedup = Some(stats);
     }
     Ok(result)

@@ -17,6 +17,7 @@ pub mod page;
 pub mod palette;
 pub mod plan;
 pub mod predict;
+pub mod progress;
 pub mod render;
 pub mod sampling;
 pub mod seams;

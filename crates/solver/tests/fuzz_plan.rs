@@ -58,7 +58,7 @@ proptest! {
             solver: if radiosity { lightbake_solver::integrator::Solver::Radiosity } else { lightbake_solver::integrator::Solver::Path },
             ..Default::default()
         };
-        let hooks = lightbake_solver::integrator::Hooks { progress: &|_| {}, cancel: lightbake_solver::bake::no_cancel() };
+        let hooks = lightbake_solver::integrator::Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: lightbake_solver::bake::no_cancel() };
         match lightbake_solver::bake::bake(&b.scene, &opts, &hooks) {
             Ok(r) => {
                 for p in &r.pages {

@@ -151,8 +151,9 @@ impl RayCounts {
 
 /// Progress and cancellation hooks.
 pub struct Hooks<'a> {
-    /// Called with the number of texel rows finished.
-    pub progress: &'a (dyn Fn(u64) + Sync),
+    /// Told each stage and its total before it starts, then the units done
+    /// ([`crate::progress`]).
+    pub progress: &'a dyn crate::progress::Progress,
     /// Set to stop early with [`SolverError::Interrupted`].
     pub cancel: &'a AtomicBool,
 }
@@ -288,7 +289,9 @@ pub fn solve(
                 continue;
             }
         }
-        let (r, c) = texel::solve_page(&ctx, page, pi as u64, settings, path_bounces, hooks)?;
+        // Stages are named per page where there are several ("solve page 2/3").
+        let label = if texels.len() > 1 { format!(" page {}/{}", pi + 1, texels.len()) } else { String::new() };
+        let (r, c) = texel::solve_page(&ctx, page, pi as u64, settings, path_bounces, hooks, &label)?;
         counts = counts.add(c);
         pages.push(r);
     }

@@ -47,7 +47,10 @@ pub struct ProbeStats {
 }
 
 /// Probes a solved page and raises its `detail` where the probe sees more (module docs).
-pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageResult, lum_page: &[Vec3], seed: u64, bounces: u32, counts: &mut RayCounts) -> ProbeStats {
+///
+/// Reports itself as the stage `probe{label}`, in texels.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageResult, lum_page: &[Vec3], seed: u64, bounces: u32, counts: &mut RayCounts, progress: &dyn crate::progress::Progress, label: &str) -> ProbeStats {
     let w = page.width as usize;
     let n = w * page.height as usize;
     // One in PROBE_EVERY, but at least about MIN_PROBED texels on a small page, or the
@@ -58,6 +61,7 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
     if chosen.is_empty() {
         return ProbeStats::default();
     }
+    progress.begin(&format!("probe{label}"), chosen.len() as u64, "texels");
     let results: Vec<(f64, u64, RayCounts)> = chosen
         .par_iter()
         .map(|&i| {
@@ -103,9 +107,11 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
             // Unclamped: summed over texels below, the points' noise (subtracted) cancels; a
             // per-texel clamp at zero would leave a positive bias where noise dominates.
             let d = if pts > 0 { miss / pts as f64 } else { 0.0 };
+            progress.advance(1);
             (d, taken, c)
         })
         .collect();
+    progress.end();
     // Per instance (a texel's group is its first sample's instance): over its probed texels,
     // the mean squared miss the probe measured and the strata's detail, and the mean
     // brightness. An instance with fewer than MIN_GROUP probed texels takes the page's sums.

@@ -16,7 +16,10 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
     let mut prev: Vec<Vec<Vec3>> = pages.iter().map(|p| crate::dilate::dilated(p, 4)).collect();
     let mut counts = RayCounts::default();
     let mut done = 0;
+    let rows: u64 = texels.iter().map(|p| p.height as u64).sum();
     for k in 1..=max_bounces {
+        // The loop may stop before the cap (converged), so each bounce is a stage of its own.
+        hooks.progress.begin(&format!("bounce {k}"), rows, "rows");
         let mut bounce: Vec<Vec<Vec3>> = Vec::new();
         for (pi, page) in texels.iter().enumerate() {
             let w = page.width as usize;
@@ -75,7 +78,7 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
                             (mean, var, d)
                         })
                         .collect();
-                    (hooks.progress)(1);
+                    hooks.progress.advance(1);
                     (row, rays, bad)
                 })
                 .collect();
@@ -103,6 +106,7 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
                 ek += luminance(*x) as f64;
             }
         }
+        hooks.progress.end();
         done = k;
         prev = bounce
             .into_iter()

@@ -209,7 +209,9 @@ fn snapshot(states: &[Option<TexelState>], page: &PageTexels) -> PageResult {
     r
 }
 
-pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings, bounces: u32, hooks: &Hooks) -> Result<(PageResult, RayCounts), SolverError> {
+/// Solves one page: its stages are `solve{label}` (samples) without a target error, else
+/// `pilot{label}` and `round k{label}`, then `probe{label}`.
+pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings, bounces: u32, hooks: &Hooks, label: &str) -> Result<(PageResult, RayCounts), SolverError> {
     let w = page.width as usize;
     let n = w * page.height as usize;
     let cap = st.samples.max(1);
@@ -218,10 +220,12 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
         Some(_) => ADAPTIVE_PILOT.min(cap),
         None => cap,
     };
-    // Progress is one unit per row: reported in the only pass without a target, in the
-    // second (longer) pass with one.
-    let run_rows = |states: &mut [Option<TexelState>], want: &(dyn Fn(usize) -> u32 + Sync), report: bool| -> RayCounts {
-        states
+    // Progress is in samples, each row reporting those it took; a pass is one stage whose
+    // total (the samples still wanted) is known before it starts.
+    let run_rows = |states: &mut [Option<TexelState>], want: &(dyn Fn(usize) -> u32 + Sync), stage: &str| -> RayCounts {
+        let total: u64 = states.iter().enumerate().filter_map(|(i, t)| t.as_ref().map(|t| want(i).saturating_sub(t.taken) as u64)).sum();
+        hooks.progress.begin(stage, total, "samples");
+        let counts = states
             .par_chunks_mut(w)
             .enumerate()
             .map(|(y, row)| {
@@ -229,18 +233,21 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
                 if hooks.cancel.load(Ordering::Relaxed) {
                     return counts;
                 }
+                let mut taken = 0u64;
                 for (x, st) in row.iter_mut().enumerate() {
                     let i = y * w + x;
                     if let Some(t) = st {
+                        let before = t.taken;
                         t.take(ctx, page.texel(i), bounces, want(i), &mut counts, hooks.cancel);
+                        taken += (t.taken - before) as u64;
                     }
                 }
-                if report {
-                    (hooks.progress)(1);
-                }
+                hooks.progress.advance(taken);
                 counts
             })
-            .reduce(RayCounts::default, |a, b| a.add(b))
+            .reduce(RayCounts::default, |a, b| a.add(b));
+        hooks.progress.end();
+        counts
     };
     let mut states: Vec<Option<TexelState>> = (0..n)
         .map(|i| {
@@ -248,7 +255,8 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
             (k > 0).then(|| TexelState { acc: vec![PointAcc::default(); k], rng: Rng::new(st.seed, page_index, i as u64, 0), taken: 0 })
         })
         .collect();
-    let mut counts = run_rows(&mut states, &|_| first, st.target_error.is_none());
+    let first_stage = if st.target_error.is_some() { format!("pilot{label}") } else { format!("solve{label}") };
+    let mut counts = run_rows(&mut states, &|_| first, &first_stage);
     if let Some(target) = st.target_error {
         // Then each texel continues its own stream to the count the allocation gives it. The
         // allocation is redone from all samples so far, up to ADAPTIVE_ROUNDS times, topping up
@@ -257,7 +265,6 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
         // aims the raw noise at the target times the noise reduction the denoiser achieved.
         // The texels' features, from the pilot's validity (taken once: geometry does not move).
         let mut features: Option<crate::denoise::TexelFeatures> = None;
-        let mut reported = false;
         for round in 0..ADAPTIVE_ROUNDS {
             let r = snapshot(&states, page);
             let mut raw_target = target as f64;
@@ -282,11 +289,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
             if round > 0 && short * 100 <= n {
                 break;
             }
-            counts = counts.add(run_rows(&mut states, &|i| want[i], !reported));
-            reported = true;
-        }
-        if !reported {
-            (hooks.progress)(page.height as u64);
+            counts = counts.add(run_rows(&mut states, &|i| want[i], &format!("round {}{label}", round + 1)));
         }
     }
     if hooks.cancel.load(Ordering::Relaxed) {
@@ -322,7 +325,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
         .collect();
     // The sub-texel probe calibrates `detail` with a denser look at a few texels.
     let mut pc = RayCounts::default();
-    r.probe = Some(super::probe::probe(ctx, page, page_index, &mut r, &lum_page, st.seed, bounces, &mut pc));
+    r.probe = Some(super::probe::probe(ctx, page, page_index, &mut r, &lum_page, st.seed, bounces, &mut pc, hooks.progress, label));
     if hooks.cancel.load(Ordering::Relaxed) {
         return Err(SolverError::Interrupted);
     }

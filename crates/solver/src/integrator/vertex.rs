@@ -28,6 +28,8 @@ pub fn solve_vertices(s: &BakeScene, plan: &EffectPlan, settings: &SolveSettings
     }
     let mut out = Vec::new();
     let mut counts = RayCounts::default();
+    let vertices: u64 = s.scene.instances.iter().map(|i| i.positions.len() as u64).sum();
+    hooks.progress.begin("vertices", vertices, "vertices");
     for (ii, inst) in s.scene.instances.iter().enumerate() {
         if hooks.cancel.load(Ordering::Relaxed) {
             return Err(SolverError::Interrupted);
@@ -76,7 +78,7 @@ pub fn solve_vertices(s: &BakeScene, plan: &EffectPlan, settings: &SolveSettings
         if hooks.cancel.load(Ordering::Relaxed) {
             return Err(SolverError::Interrupted);
         }
-        (hooks.progress)(1);
+        hooks.progress.advance(inst.positions.len() as u64);
         let mut vals = Vec::with_capacity(rows.len());
         for (x, c) in rows {
             counts = counts.add(c);
@@ -84,5 +86,6 @@ pub fn solve_vertices(s: &BakeScene, plan: &EffectPlan, settings: &SolveSettings
         }
         out.push(vals);
     }
+    hooks.progress.end();
     Ok((out, counts))
 }

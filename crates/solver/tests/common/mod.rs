@@ -104,7 +104,7 @@ pub fn lambert_square(le: f32, h: f32, half: f32, p: Vec3) -> f32 {
 }
 
 pub fn run(scene: &Scene, opts: &BakeOptions) -> BakeResult {
-    let hooks = Hooks { progress: &|_| {}, cancel: no_cancel() };
+    let hooks = Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: no_cancel() };
     bake(scene, opts, &hooks).expect("bake")
 }
 
