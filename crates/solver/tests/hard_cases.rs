@@ -38,12 +38,15 @@ fn mesh_of(name: &str, p: Vec<Vec3>, idx: Vec<u32>, material: usize) -> Mesh {
     Mesh { name: name.into(), gltf_mesh: 0, gltf_primitive: 0, positions: p, normals, tangents: None, uv0, uv1: None, colors: None, indices: idx, material: MaterialId(material), lightmap: None }
 }
 
+/// Corpus meshes that shade themselves (the fan past 2 pi winds over its own lower turn).
+const NOT_PLANAR: [&str; 3] = ["open_scan", "non_manifold_edge", "boundary_fan_over_2pi"];
+
 #[test]
 fn defect_meshes_under_a_sky_bake_finite_and_close_to_pi_l() {
     // Every corpus mesh lies in (or near) a horizontal plane facing up, open to the sky, so
     // each valid texel must read E/pi = L (within noise: 64 samples).
     for m in defect_corpus() {
-        if m.name == "open_scan" || m.name == "non_manifold_edge" {
+        if NOT_PLANAR.contains(&m.name) {
             continue; // not planar: checked for finiteness below
         }
         let mut b = Builder::new();
@@ -60,7 +63,7 @@ fn defect_meshes_under_a_sky_bake_finite_and_close_to_pi_l() {
         // face lies exactly behind every ray origin, and is not hit.
         assert!((mean.x - 1.0).abs() < 1e-4, "{}: mean {mean}", m.name);
     }
-    for m in defect_corpus().into_iter().filter(|m| m.name == "open_scan" || m.name == "non_manifold_edge") {
+    for m in defect_corpus().into_iter().filter(|m| NOT_PLANAR.contains(&m.name)) {
         let mut b = Builder::new();
         let mat_id = b.material(mat(0.5, Vec3::ZERO));
         b.add(mesh_of(m.name, m.positions, m.indices, mat_id), Mat4::IDENTITY);
