@@ -55,8 +55,15 @@ PYEOF
   for f in $FACTORS; do
     run=$dir/x$f
     args=("$path" --out "$run" --quiet --force "${extra[@]}")
+    if [ "$f" != 1 ] && [ -z "$tpu" ]; then
+      # The density of this scene's default bake, from an earlier run's report (or a bake now).
+      if [ ! -f "$dir/x1/report.json" ]; then "$LB" bake "$path" --out "$dir/x1" --quiet --force "${extra[@]}"; fi
+      tpu=$(python3 -c "import json; print(json.load(open('$dir/x1/report.json'))['settings']['texels_per_unit'])")
+    fi
     if [ "$f" != 1 ]; then
-      args+=(--texels-per-unit "$(python3 -c "print($tpu * $f)")")
+      # An instance lives on one page: pages up to 4096 wide keep the density asked for (at
+      # 1024 the 4x bakes of the one-instance scenes were lowered to about 2x).
+      args+=(--texels-per-unit "$(python3 -c "print($tpu * $f)")" --max-atlas 4096)
     fi
     start=$(date +%s.%N)
     "$LB" bake "${args[@]}"

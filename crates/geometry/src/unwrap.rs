@@ -122,7 +122,7 @@ pub fn unwrap(meshes: &[MeshInput], instances: &[InstanceInput], opts: &UnwrapOp
 }
 
 /// Lays out at the highest density whose atlas fits one `resolution x resolution` page (what
-/// xatlas's `resolution` means): the density is found by bisection to 0.5% (about 8 layouts of
+/// xatlas's `resolution` means): the density is found by bisection to 0.2% (about 8 layouts of
 /// the charts, which are computed once), and the page is reported as `resolution x resolution` with the
 /// UVs normalised to it, so coverage is measured against the atlas the caller asked for.
 /// `opts.density` is ignored and `opts.pack.max_atlas_size` becomes `resolution`. Fails with
@@ -156,7 +156,7 @@ pub fn unwrap_to_resolution(meshes: &[MeshInput], instances: &[InstanceInput], o
         lo *= 0.7;
     }
     let Some(mut best) = best else { return Err(GeometryError::CannotFit { max_atlas_size: resolution }) };
-    while hi > 1.005 * lo {
+    while hi > 1.002 * lo {
         let mid = 0.5 * (lo + hi);
         match at(mid) {
             Some(u) => {

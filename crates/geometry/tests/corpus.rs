@@ -76,8 +76,9 @@ fn rough_open_meshes_have_no_fold_overs_nor_vertex_joined_pieces() {
 #[test]
 fn at_a_resolution_the_torus_fills_its_page_as_xatlas_does() {
     // `lightbake unwrap --resolution 1024 --padding 2`: xatlas reaches 0.537 on this torus;
-    // the README states 0.538 (the layout bench). The bisection stops within 0.5% of the
-    // density, so coverage can sit up to 1% under its optimum: assert 0.53.
+    // the README states 0.537 (the layout bench). The bisection stops within 0.2% of the
+    // density, and the packer's result is not monotone in it, so coverage can sit a little
+    // under its optimum: assert 0.53.
     let m = torus();
     let mi = [MeshInput { positions: &m.positions, indices: &m.indices }];
     let ii = [InstanceInput { mesh: 0, world_positions: &m.positions, world_indices: &m.indices, scale: 1.0 }];
