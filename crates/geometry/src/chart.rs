@@ -488,7 +488,7 @@ pub fn parameterize(world_positions: &[Vec3], indices: &[u32], charts: &Charts, 
 }
 
 /// A welded id per vertex: vertices with bit-identical positions share one.
-fn weld_by_position(p: &[Vec3]) -> Vec<u32> {
+pub(crate) fn weld_by_position(p: &[Vec3]) -> Vec<u32> {
     let mut weld: HashMap<[u32; 3], u32> = HashMap::new();
     p.iter()
         .map(|q| {
@@ -499,9 +499,9 @@ fn weld_by_position(p: &[Vec3]) -> Vec<u32> {
         .collect()
 }
 
-/// Groups of `tris` connected through shared edges (over welded vertices): triangles that
-/// meet only at a vertex are in different groups. Sorted, so the order is deterministic.
-fn edge_connected_groups(indices: &[u32], welded: &[u32], tris: &[u32]) -> Vec<Vec<u32>> {
+/// Groups of `tris` joined wherever two share a key (union-find), sorted, so the order is
+/// deterministic.
+fn groups_sharing<K: std::hash::Hash + Eq>(tris: &[u32], keys: impl Fn(u32) -> [K; 3]) -> Vec<Vec<u32>> {
     let mut parent: Vec<usize> = (0..tris.len()).collect();
     fn find(p: &mut [usize], mut i: usize) -> usize {
         while p[i] != i {
@@ -510,17 +510,16 @@ fn edge_connected_groups(indices: &[u32], welded: &[u32], tris: &[u32]) -> Vec<V
         }
         i
     }
-    let mut by_edge: HashMap<(u32, u32), usize> = HashMap::new();
+    let mut first: HashMap<K, usize> = HashMap::new();
     for (k, &t) in tris.iter().enumerate() {
-        let v = tri(indices, t as usize).map(|i| welded[i]);
-        for (a, b) in [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])] {
-            match by_edge.get(&(a.min(b), a.max(b))) {
+        for key in keys(t) {
+            match first.get(&key) {
                 Some(&o) => {
                     let (x, y) = (find(&mut parent, k), find(&mut parent, o));
                     parent[x] = y;
                 }
                 None => {
-                    by_edge.insert((a.min(b), a.max(b)), k);
+                    first.insert(key, k);
                 }
             }
         }
@@ -535,41 +534,18 @@ fn edge_connected_groups(indices: &[u32], welded: &[u32], tris: &[u32]) -> Vec<V
     g
 }
 
-/// Connected groups over welded (position-identical) vertices.
-fn connected_groups_welded(indices: &[u32], welded: &[u32], tris: &[u32]) -> Vec<Vec<u32>> {
-    connected_groups_by(indices, tris, |v| welded[v as usize])
+/// Groups of `tris` connected through shared edges (over welded vertices): triangles that
+/// meet only at a vertex are in different groups.
+pub(crate) fn edge_connected_groups(indices: &[u32], welded: &[u32], tris: &[u32]) -> Vec<Vec<u32>> {
+    groups_sharing(tris, |t| {
+        let v = tri(indices, t as usize).map(|i| welded[i]);
+        [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])].map(|(a, b)| (a.min(b), a.max(b)))
+    })
 }
 
-fn connected_groups_by(indices: &[u32], tris: &[u32], key: impl Fn(u32) -> u32) -> Vec<Vec<u32>> {
-    // Union-find over shared vertex keys.
-    let mut parent: Vec<usize> = (0..tris.len()).collect();
-    fn find(p: &mut [usize], mut i: usize) -> usize {
-        while p[i] != i {
-            p[i] = p[p[i]];
-            i = p[i];
-        }
-        i
-    }
-    let mut by_vertex: HashMap<u32, usize> = HashMap::new();
-    for (k, &t) in tris.iter().enumerate() {
-        for c in 0..3 {
-            let v = key(indices[3 * t as usize + c]);
-            if let Some(&o) = by_vertex.get(&v) {
-                let (a, b) = (find(&mut parent, k), find(&mut parent, o));
-                parent[a] = b;
-            } else {
-                by_vertex.insert(v, k);
-            }
-        }
-    }
-    let mut groups: HashMap<usize, Vec<u32>> = HashMap::new();
-    for k in 0..tris.len() {
-        let r = find(&mut parent, k);
-        groups.entry(r).or_default().push(tris[k]);
-    }
-    let mut g: Vec<Vec<u32>> = groups.into_values().collect();
-    g.sort();
-    g
+/// Connected groups over welded (position-identical) vertices.
+fn connected_groups_welded(indices: &[u32], welded: &[u32], tris: &[u32]) -> Vec<Vec<u32>> {
+    groups_sharing(tris, |t| tri(indices, t as usize).map(|i| welded[i]))
 }
 
 /// Flattens one chart, conformally or by projection onto its mean plane; returns the flat

@@ -229,51 +229,20 @@ pub fn overlap_area(a: &[Vec2; 3], b: &[Vec2; 3]) -> f64 {
 /// two share a vertex. Vertices are the same when their positions are bit-identical (as the
 /// charting welds them).
 pub fn pieces_touching_at_a_vertex(tris: impl Iterator<Item = [Vec3; 3]>) -> bool {
-    let tris: Vec<[Vec3; 3]> = tris.collect();
-    let key = |p: Vec3| p.to_array().map(|f| if f == 0.0 { 0 } else { f.to_bits() });
-    let mut ids: HashMap<[u32; 3], usize> = HashMap::new();
-    let v: Vec<[usize; 3]> = tris
-        .iter()
-        .map(|t| {
-            t.map(|p| {
-                let n = ids.len();
-                *ids.entry(key(p)).or_insert(n)
-            })
-        })
-        .collect();
-    let mut parent: Vec<usize> = (0..tris.len()).collect();
-    fn find(p: &mut [usize], mut i: usize) -> usize {
-        while p[i] != i {
-            p[i] = p[p[i]];
-            i = p[i];
-        }
-        i
-    }
-    let mut by_edge: HashMap<(usize, usize), usize> = HashMap::new();
-    for (k, t) in v.iter().enumerate() {
-        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
-            match by_edge.get(&(a.min(b), a.max(b))) {
-                Some(&o) => {
-                    let (x, y) = (find(&mut parent, k), find(&mut parent, o));
-                    parent[x] = y;
-                }
-                None => {
-                    by_edge.insert((a.min(b), a.max(b)), k);
-                }
-            }
-        }
-    }
-    // A vertex used by two pieces.
-    let mut piece_of_vertex: HashMap<usize, usize> = HashMap::new();
-    for (k, t) in v.iter().enumerate() {
-        let r = find(&mut parent, k);
-        for &x in t {
-            if let Some(&o) = piece_of_vertex.get(&x) {
-                if o != r {
+    let corners: Vec<Vec3> = tris.flatten().collect();
+    let welded = crate::chart::weld_by_position(&corners);
+    let indices: Vec<u32> = (0..corners.len() as u32).collect();
+    let all: Vec<u32> = (0..(corners.len() / 3) as u32).collect();
+    let pieces = crate::chart::edge_connected_groups(&indices, &welded, &all);
+    // A (welded) vertex used by two pieces.
+    let mut piece_of_vertex: HashMap<u32, usize> = HashMap::new();
+    for (k, piece) in pieces.iter().enumerate() {
+        for &t in piece {
+            for c in 0..3 {
+                let v = welded[3 * t as usize + c];
+                if *piece_of_vertex.entry(v).or_insert(k) != k {
                     return true;
                 }
-            } else {
-                piece_of_vertex.insert(x, r);
             }
         }
     }

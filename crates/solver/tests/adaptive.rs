@@ -13,12 +13,7 @@ use common::*;
 /// A floor with a box on it under a point light and a sky: sunlit, penumbra-free shadowed and
 /// sky-only texels, whose noise differs by an order of magnitude.
 fn scene() -> Scene {
-    let mut b = Builder::new();
-    let m = b.material(mat(0.6, Vec3::ZERO));
-    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    b.boxed(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.6, 0.3), m, false);
-    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::new(0.6, 1.4, 0.2), direction: Vec3::NEG_Y, node: 0 });
-    b.scene
+    floor_box_point_light()
 }
 
 /// The raw estimator (no denoiser), whose noise the adaptive allocation models.

@@ -145,3 +145,15 @@ fn lookup(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3, bilinear: bool) -
     panic!("point {p} not on instance {inst}");
 }
 
+
+/// A floor with a box on it under a point light (3 W/sr at (0.6, 1.4, 0.2)), albedo 0.6: sunlit,
+/// penumbra-free shadowed and (under a sky) sky-only texels, whose noise differs by an order
+/// of magnitude.
+pub fn floor_box_point_light() -> Scene {
+    let mut b = Builder::new();
+    let m = b.material(mat(0.6, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
+    b.boxed(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.6, 0.3), m, false);
+    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::new(0.6, 1.4, 0.2), direction: Vec3::NEG_Y, node: 0 });
+    b.scene
+}
