@@ -1,0 +1,71 @@
+//! The README's "Predicted against measured" table holds: the Cornell box at the defaults,
+//! baked, rendered from its camera with `--predict-error`, and measured against the committed
+//! 1024-spp Mitsuba reference (`docs/sweep/cornell_box/`, two independent halves), gives the
+//! figures of its `cornell_box | 1x` row, and the prediction stays within 2x of the
+//! measurement. The other rows come from `scripts/predicted-vs-measured.sh` (over an hour);
+//! this one costs one default bake.
+
+use std::path::PathBuf;
+
+mod common;
+use common::{lightbake, root};
+
+/// The README row `| scene | 1x | ...` between the `<!-- predicted-table -->` markers, as
+/// (predicted, floor, measured) percentages at full resolution and after 4x4.
+fn readme_row(scene: &str) -> ([f64; 3], [f64; 3]) {
+    let text = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let table = text.split("<!-- predicted-table -->").nth(1).expect("README has a <!-- predicted-table --> block");
+    let row = table.lines().find(|l| l.starts_with(&format!("| {scene} | 1x |"))).unwrap_or_else(|| panic!("no {scene} 1x row"));
+    let cells: Vec<&str> = row.split('|').map(|c| c.trim()).collect();
+    let pct = |i: usize| cells[i].trim_end_matches('%').parse::<f64>().unwrap_or_else(|_| panic!("cell {i} of {row}")) / 100.0;
+    // | scene | density | texels/m | texels | predicted | floor | measured | ratio | predicted 4x4 | floor 4x4 | measured 4x4 | ratio 4x4 |
+    ([pct(5), pct(6), pct(7)], [pct(9), pct(10), pct(11)])
+}
+
+fn mean_abs(a: &[glam::Vec3], b: &[glam::Vec3]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (*x - *y).abs().element_sum() as f64).sum()
+}
+
+#[test]
+fn the_cornell_box_prediction_holds_against_mitsuba_as_the_readme_states() {
+    let out: PathBuf = common::tmp("predicted", "cornell");
+    let scene = root().join("scenes/cornell_box.gltf");
+    let o = lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--force"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let view = out.join("view.exr");
+    let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", view.to_str().unwrap(), "--width", "128", "--height", "128", "--spp", "64", "--predict-error"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let p: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    let predicted = [p["predicted_rel_l1"].as_f64().unwrap(), p["predicted_rel_l1_down4"].as_f64().unwrap()];
+
+    let read = |f: &str| lightbake_solver::output::read_exr(&root().join("docs/sweep/cornell_box").join(f)).unwrap().2;
+    let (a, b) = (read("mitsuba_seed0.exr"), read("mitsuba_seed1.exr"));
+    let reference: Vec<glam::Vec3> = a.iter().zip(&b).map(|(x, y)| (*x + *y) * 0.5).collect();
+    let (_, _, img) = lightbake_solver::output::read_exr(&view).unwrap();
+    let m = lightbake_solver::compare::compare(128, 128, &img, &reference).unwrap();
+    let measured = [m.rel_l1, m.rel_l1_down4];
+    // The reference's own error: E|mean - truth| = E|a - b| / 2 for independent halves.
+    let down = |x: &[glam::Vec3]| lightbake_solver::compare::downsample(128, 128, x, 4).2;
+    let sum = |x: &[glam::Vec3]| x.iter().map(|v| v.element_sum() as f64).sum::<f64>();
+    let floor = [mean_abs(&a, &b) / 2.0 / sum(&reference), mean_abs(&down(&a), &down(&b)) / 2.0 / sum(&down(&reference))];
+
+    let (full, four) = readme_row("cornell_box");
+    for (k, stated) in [full, four].into_iter().enumerate() {
+        let got = [predicted[k], floor[k], measured[k]];
+        eprintln!("{}: predicted {:.4} floor {:.4} measured {:.4}; README {stated:?}", ["full", "4x4"][k], got[0], got[1], got[2]);
+        // The bake is deterministic (bit for bit, whatever the thread count) and so is the
+        // render, so the figures reproduce unless the code changes; 10% (relative, at least
+        // 0.0005 absolute for the README's two decimals) lets a legitimate change through
+        // only with the README updated.
+        for (g, s) in got.iter().zip(stated) {
+            assert!((g - s).abs() <= (0.1 * s).max(0.0005), "{} {got:?} against the README's {stated:?}", ["full", "4x4"][k]);
+        }
+        // The claim itself: measured within 2x of the prediction combined with the
+        // reference's independent error.
+        let combined = got[0].hypot(got[1]);
+        let ratio = got[2] / combined;
+        assert!((0.5..=2.0).contains(&ratio), "{}: measured / predicted {ratio}", ["full", "4x4"][k]);
+    }
+    let _ = std::fs::remove_dir_all(out);
+}
