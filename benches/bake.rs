@@ -31,7 +31,7 @@ fn terrain(n: usize) -> Scene {
     }
     let normals = area_weighted_normals(&p, &idx);
     let uv0 = Some(p.iter().map(|q| Vec2::new(q.x, q.z)).collect());
-    s.meshes.push(Mesh { name: "terrain".into(), gltf_mesh: 0, gltf_primitive: 0, positions: p, normals, tangents: None, uv0, uv1: None, colors: None, indices: idx, material: MaterialId(0), lightmap: None });
+    s.meshes.push(Mesh { name: "terrain".into(), gltf_mesh: 0, gltf_primitive: 0, positions: p, normals, tangents: None, uv0, uv1: None, colors: None, indices: idx, material: MaterialId(0), lightmap: None, lightmap_directional: None });
     s.instances.push(Instance::new(&s.meshes[0], MeshId(0), 0, "terrain".into(), Mat4::IDENTITY).unwrap());
     s.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: Vec3::new(0.5, -0.4, 0.3).normalize(), node: 0 });
     s

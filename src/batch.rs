@@ -64,6 +64,8 @@ pub struct Settings {
     pub normal_lobe: Option<String>,
     /// srgb or rgbm.
     pub png_encoding: Option<String>,
+    /// auto, none, sh or dominant.
+    pub directional: Option<String>,
 }
 
 impl Settings {
@@ -89,6 +91,7 @@ impl Settings {
             seams: over.seams.clone().or(self.seams.clone()),
             normal_lobe: over.normal_lobe.clone().or(self.normal_lobe.clone()),
             png_encoding: over.png_encoding.clone().or(self.png_encoding.clone()),
+            directional: over.directional.clone().or(self.directional.clone()),
         }
     }
 
@@ -197,6 +200,16 @@ impl Settings {
                 "srgb" => lightbake_solver::bake::PngEncoding::Srgb,
                 "rgbm" => lightbake_solver::bake::PngEncoding::Rgbm,
                 other => bail!("png-encoding must be srgb or rgbm, got {other:?}"),
+            };
+        }
+        if let Some(d) = &self.directional {
+            use lightbake_solver::directional::Directional;
+            o.directional = match d.as_str() {
+                "auto" => None,
+                "none" => Some(Directional::None),
+                "sh" => Some(Directional::Sh),
+                "dominant" => Some(Directional::Dominant),
+                other => bail!("directional must be auto, none, sh or dominant, got {other:?}"),
             };
         }
         Ok(o)

@@ -141,6 +141,12 @@ enum Command {
         /// decode it, as examples/three does).
         #[arg(long)]
         png_encoding: Option<String>,
+        /// Directional light maps, so normal maps still change the baked light at run time:
+        /// auto (default: sh when a material has a normal map, else none), none, sh (L1
+        /// spherical harmonics, RGB: lightmaps/pageN.sh0..sh3.exr) or dominant (dominant
+        /// direction x directionality: pageN.dominant.exr). Texture light maps, path solver.
+        #[arg(long)]
+        directional: Option<String>,
         /// Rebake scenes whose inputs are unchanged since their last successful bake.
         #[arg(long)]
         force: bool,
@@ -384,7 +390,7 @@ fn run() -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&plan)?);
             Ok(())
         }
-        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, denoise, seams, normal_lobe, png_encoding, fixed_density, force, shard, page_shard, memory_limit, quiet } => {
+        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, denoise, seams, normal_lobe, png_encoding, directional, fixed_density, force, shard, page_shard, memory_limit, quiet } => {
             let cli = batch::Settings {
                 quality: quality.map(|q| match q {
                     QualityArg::Draft => "draft",
@@ -415,6 +421,7 @@ fn run() -> Result<()> {
                 seams,
                 normal_lobe,
                 png_encoding,
+                directional,
             };
             // Fail early on bad flags, before any scene is touched.
             cli.to_options()?;

@@ -56,6 +56,14 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<usize> {
             let bytes = std::fs::read(dir.join(&rel)).with_context(|| format!("{}: missing {rel}", dir.display()))?;
             lightbake_scene::write_atomic(&out.join(&rel), &bytes)?;
         }
+        // What travels with a page when the bake wrote it: its error map and its directional
+        // planes (`extras.lightbake.directional`).
+        for ext in ["error.exr", "sh0.exr", "sh1.exr", "sh2.exr", "sh3.exr", "dominant.exr"] {
+            let rel = format!("lightmaps/page{page}.{ext}");
+            if let Ok(bytes) = std::fs::read(dir.join(&rel)) {
+                lightbake_scene::write_atomic(&out.join(&rel), &bytes)?;
+            }
+        }
     }
     // The glTF is the same in every shard but for the intensities of pages it did not own.
     let first = &shards[0];

@@ -77,7 +77,10 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
     let cases = [("cornell_box", "srgb"), ("sunroom", "srgb"), ("instances", "srgb"), ("textured", "srgb"), ("palette", "srgb"), ("textured", "rgbm")];
     for (scene, encoding) in cases {
         let out = work.join(format!("{scene}-{encoding}"));
-        let o = lightbake(&["bake", root().join(format!("scenes/{scene}.gltf")).to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "draft", "--texel-budget", "16384", "--png-encoding", encoding, "--quiet"]);
+        // The viewer reads MOZ_lightmap only (the irradiance page): with directional maps the
+        // CPU render would light the normal map at run time and the two would differ by
+        // design, so these bakes store the plain map (issue 15 names the viewer's gap).
+        let o = lightbake(&["bake", root().join(format!("scenes/{scene}.gltf")).to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "draft", "--texel-budget", "16384", "--png-encoding", encoding, "--directional", "none", "--quiet"]);
         assert!(o.status.success(), "{scene}: {}", String::from_utf8_lossy(&o.stderr));
         // The CPU render of the EXR pages; every sample clamped to the display range first, as
         // the browser's rasteriser sees it (an emitter's edge pixel then reads its coverage).

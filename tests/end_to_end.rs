@@ -188,3 +188,49 @@ fn the_sky_a_bake_used_is_recorded_and_rendered_without_being_given_again() {
     }
     let _ = std::fs::remove_dir_all(out);
 }
+
+#[test]
+fn directional_light_maps_are_written_recorded_and_read_back() {
+    // The normal-mapped scene: `auto` is sh; every mode writes its planes beside the page,
+    // names them in the primitive's extras, and `render` reads them (and refuses a plane of
+    // the wrong size).
+    let scene = root().join("scenes/textured.gltf");
+    for (flag, mode, files) in [("auto", Some("sh"), vec!["sh0", "sh1", "sh2", "sh3"]), ("dominant", Some("dominant"), vec!["dominant"]), ("none", None, vec![])] {
+        let out = tmp(&format!("directional-{flag}"));
+        let o = lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "draft", "--texel-budget", "16384", "--directional", flag, "--quiet"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+        assert_eq!(report["settings"]["directional"].as_str(), Some(mode.unwrap_or("none")), "{flag}");
+        let reasons = report["plan"]["reasons"].to_string();
+        assert!(reasons.contains(&format!("directional light maps: {}", mode.unwrap_or("none"))), "{flag}: {reasons}");
+        let (pw, ph, _) = lightbake_solver::output::read_exr(&out.join("lightmaps/page0.exr")).unwrap();
+        for f in &files {
+            let (w, h, v) = lightbake_solver::output::read_exr(&out.join(format!("lightmaps/page0.{f}.exr"))).unwrap();
+            assert_eq!((w, h), (pw, ph), "{f}");
+            assert!(v.iter().all(|c| c.is_finite()) && v.iter().any(|c| *c != glam::Vec3::ZERO), "{f}");
+        }
+        assert!(!out.join("lightmaps/page0.sh0.exr").exists() || mode == Some("sh"));
+        let l = lightbake_scene::load(&out.join("baked.gltf")).unwrap();
+        for m in &l.scene.meshes {
+            match (mode, &m.lightmap_directional) {
+                (Some(want), Some((got, planes))) => {
+                    assert_eq!(got, want);
+                    assert_eq!(planes.len(), files.len());
+                }
+                (None, None) => {}
+                (want, got) => panic!("{flag}: mesh {} directional {got:?}, want {want:?}", m.name),
+            }
+        }
+        let img = out.join("view.exr");
+        let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", img.to_str().unwrap(), "--width", "32", "--height", "32", "--spp", "4"]);
+        assert!(o.status.success(), "{flag}: {}", String::from_utf8_lossy(&o.stderr));
+        if mode == Some("dominant") {
+            // A plane of the wrong size is an error that names the file, not a panic.
+            lightbake_solver::output::write_exr(&out.join("lightmaps/page0.dominant.exr"), 2, 2, &[glam::Vec3::ZERO; 4]).unwrap();
+            let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", img.to_str().unwrap(), "--width", "8", "--height", "8"]);
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(!o.status.success() && err.contains("page0.dominant.exr") && err.contains("2x2"), "{err}");
+        }
+        let _ = std::fs::remove_dir_all(out);
+    }
+}

@@ -61,7 +61,7 @@ fn mesh(positions: Vec<Vec3>, colors: Option<Vec<Vec4>>, uv1: Option<Vec<Vec2>>,
         colors,
         indices,
         material: MaterialId(0),
-        lightmap: None,
+        lightmap: None, lightmap_directional: None,
     }
 }
 

@@ -478,6 +478,12 @@ impl Loader {
                 let v: serde_json::Value = serde_json::from_str(raw.get()).ok()?;
                 v.get("lightbake")?.get("lightmap")?.as_str().map(str::to_string)
             }),
+            lightmap_directional: prim.extras().as_ref().and_then(|raw| {
+                let v: serde_json::Value = serde_json::from_str(raw.get()).ok()?;
+                let d = v.get("lightbake")?.get("directional")?;
+                let planes = d.get("planes")?.as_array()?.iter().filter_map(|p| p.as_str().map(str::to_string)).collect();
+                Some((d.get("mode")?.as_str()?.to_string(), planes))
+            }),
         }))
     }
 

@@ -153,12 +153,14 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
         if let Some(t) = m.normal_texture.and_then(|r| scene.textures.get(r.texture.0).map(|t| (r, t))) {
             // Mitsuba's normalmap uses the frame (dp/du, n x dp/du): the same as glTF's for
             // unmirrored UVs; it has no handedness, so mirrored UVs and normalTexture.scale are
-            // not reproduced.
+            // not reproduced. Its default shadowing function (Estevez et al. 2019, against the
+            // bump terminator) is turned off: glTF's normal-mapped diffuse has no such term, so
+            // a light map (or any glTF viewer) would be held to a darker reference.
             let file = format!("textures/normal{}.png", t.0.texture.0);
             if !dir.join(&file).exists() {
                 write_atomic(&dir.join(&file), &t.1.encoded)?;
             }
-            bsdf = format!("<bsdf type=\"normalmap\"><texture type=\"bitmap\" name=\"normalmap\"><boolean name=\"raw\" value=\"true\"/><string name=\"filename\" value=\"{file}\"/></texture>{bsdf}</bsdf>");
+            bsdf = format!("<bsdf type=\"normalmap\"><boolean name=\"use_shadowing_function\" value=\"false\"/><texture type=\"bitmap\" name=\"normalmap\"><boolean name=\"raw\" value=\"true\"/><string name=\"filename\" value=\"{file}\"/></texture>{bsdf}</bsdf>");
         }
         if m.double_sided {
             bsdf = format!("<bsdf type=\"twosided\">{bsdf}</bsdf>");

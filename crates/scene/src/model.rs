@@ -56,6 +56,9 @@ pub struct Mesh {
     /// URI of this primitive's baked light-map EXR (`extras.lightbake.lightmap`), relative to
     /// the glTF file, when the file is a lightbake output.
     pub lightmap: Option<String>,
+    /// The directional light map beside it (`extras.lightbake.directional`): its mode (`"sh"`
+    /// or `"dominant"`) and the URIs of its planes, relative to the glTF file.
+    pub lightmap_directional: Option<(String, Vec<String>)>,
 }
 
 impl Mesh {

@@ -37,6 +37,10 @@ pub struct LightmapPage {
     pub width: u32,
     /// Page height in texels.
     pub height: u32,
+    /// Directional light maps beside the EXR, when baked: the mode (`"sh"`, `"dominant"`) and
+    /// the URIs of its planes (linear float EXR, world-space axes), recorded in the
+    /// primitive's `extras.lightbake.directional` as `{"mode", "planes"}`.
+    pub directional: Option<(String, Vec<String>)>,
 }
 
 /// Where one instance's light map lives. Light-map charts split vertices at their seams, so
@@ -303,6 +307,9 @@ pub fn write_gltf(scene: &Scene, baked: Option<&BakedOutput>, path: &Path) -> Re
                 let b = baked.unwrap();
                 push_unique(&mut used, "MOZ_lightmap");
                 prim["extras"] = json!({"lightbake": {"lightmap": b.pages[l.page].exr_uri, "page": l.page}});
+                if let Some((mode, planes)) = &b.pages[l.page].directional {
+                    prim["extras"]["lightbake"]["directional"] = json!({"mode": mode, "planes": planes});
+                }
             }
             meshes.push(json!({"name": mesh.name, "primitives": [prim]}));
             if !own {

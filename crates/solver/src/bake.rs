@@ -2,6 +2,7 @@
 //! output files (`baked.gltf`, `lightmaps/*.exr`, PNG previews, `report.json`).
 
 use crate::bvh::BvhQuality;
+use crate::directional::Directional;
 use crate::integrator::{solve, Hooks, RayCounts, SolveSettings, Solver};
 use crate::page::PageResult;
 use crate::output::{write_exr, write_mask_png, write_png, ToneMap};
@@ -129,6 +130,11 @@ pub struct BakeOptions {
     pub normal_lobe: crate::surface::NormalLobe,
     /// How the 8-bit `MOZ_lightmap` PNG pages are encoded (default sRGB over one intensity).
     pub png_encoding: PngEncoding,
+    /// Directional light maps ([`crate::directional`]); `None` (the default) is auto:
+    /// [`Directional::Sh`] when a material the scene uses has a normal map and the bake makes
+    /// texture light maps with the path solver, else [`Directional::None`]
+    /// ([`BakeOptions::directional_mode`]).
+    pub directional: Option<Directional>,
 }
 
 pub use crate::predict::PredictedError;
@@ -173,6 +179,7 @@ impl Default for BakeOptions {
             stitch_seams: true,
             normal_lobe: crate::surface::NormalLobe::Fold,
             png_encoding: PngEncoding::Srgb,
+            directional: None,
         }
     }
 }
@@ -183,6 +190,23 @@ impl BakeOptions {
         match (self.denoise, self.mode) {
             (DenoiseMode::Off | DenoiseMode::Oidn, _) | (_, Mode::Vertex) => None,
             _ => Some(crate::denoise::DenoiseOptions::default()),
+        }
+    }
+
+    /// The directional mode the bake uses, and why (for the effect plan): the option if given,
+    /// else [`Directional::Sh`] where a used material has a normal map, texture light maps are
+    /// baked and the solver is the path tracer (a normal map can then still change the baked
+    /// light at run time), else none.
+    pub fn directional_mode(&self, scene: &Scene) -> (Directional, String) {
+        if let Some(d) = self.directional {
+            return (d, format!("directional light maps: {d:?} (--directional)").to_lowercase());
+        }
+        let normal_maps = scene.instances.iter().any(|i| scene.materials[scene.meshes[i.mesh.0].material.0].normal_texture.is_some());
+        match (normal_maps, self.mode, self.solver) {
+            (false, _, _) => (Directional::None, "directional light maps: none (no normal maps)".into()),
+            (true, Mode::Vertex, _) => (Directional::None, "directional light maps: none (vertex light maps only)".into()),
+            (true, _, Solver::Radiosity) => (Directional::None, "directional light maps: none (radiosity gathers irradiance only; normal maps baked in at texel resolution)".into()),
+            (true, _, Solver::Path) => (Directional::Sh, "directional light maps: sh (normal maps: L1 SH per texel so the map lights at run time, sampled with the vertex normal)".into()),
         }
     }
 
@@ -297,7 +321,11 @@ pub fn memory_estimate(scene: &Scene, layout: &Unwrapped, opts: &BakeOptions) ->
     let tris = scene.triangle_count() as u64;
     let texels: u64 = layout.pages.iter().map(|p| p.x as u64 * p.y as u64).sum();
     let radiosity = if opts.solver == Solver::Radiosity { 48 } else { 0 };
-    tris * 300 + texels * (4 * 12 + 80 + radiosity)
+    // Directional planes: the running sums of four sample points while solving (4 x 48 bytes)
+    // and the page's planes (12 bytes each).
+    let planes = opts.directional_mode(scene).0.planes() as u64;
+    let directional = if planes > 0 { 4 * 48 + 12 * planes } else { 0 };
+    tris * 300 + texels * (4 * 12 + 80 + radiosity + directional)
 }
 
 /// Bakes a scene in memory.
@@ -417,7 +445,11 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
         (None, None) => opts.quality.samples(),
     }
     .max(1);
-    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance, sky, target_error: opts.target_error, page_shard: opts.page_shard, denoise: opts.denoiser() };
+    let (directional, why) = opts.directional_mode(scene);
+    let mut plan = plan;
+    plan.reasons.push(why);
+    let directional = if textures { directional } else { Directional::None };
+    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance, sky, target_error: opts.target_error, page_shard: opts.page_shard, denoise: opts.denoiser(), directional };
     let t = Instant::now();
     let (mut pages, mut rays, mut done) = if textures { solve(&bs, &plan, &texels, &st, bounces, hooks)? } else { (vec![], RayCounts::default(), bounces) };
     let vertex = if opts.mode != Mode::Texture {
@@ -450,7 +482,12 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
     let t = Instant::now();
     stage(p, "dilate", pages.len() as u64, "pages", || {
         for p in pages.iter_mut() {
-            p.value = crate::dilate::dilated(p, opts.padding.max(1));
+            let rings = opts.padding.max(1);
+            if let Some(d) = &p.directional {
+                let planes = d.planes.iter().map(|v| crate::dilate::dilated_values(p, v, rings)).collect();
+                p.directional.as_mut().unwrap().planes = planes;
+            }
+            p.value = crate::dilate::dilated(p, rings);
         }
     });
     times.dilate = t.elapsed().as_secs_f64();
@@ -580,9 +617,18 @@ impl BakeResult {
                     write_png(&dir.join(&png), p.width, p.height, &scaled, &ToneMap::default())?;
                 }
                 write_mask_png(&dir.join(format!("lightmaps/page{i}.mask.png")), p.width, p.height, &p.covered, &p.invalid)?;
+                if let Some(d) = &p.directional {
+                    for (plane, suffix) in d.stored().iter().zip(d.mode.file_suffixes()) {
+                        write_exr(&dir.join(format!("lightmaps/page{i}.{suffix}.exr")), p.width, p.height, plane)?;
+                    }
+                }
                 owned.push(json!({"page": i, "png_intensity": scale}));
             }
-            pages.push(LightmapPage { exr_uri: exr, png_uri: png, png_intensity: scale, png_rgbm: rgbm, width: p.width, height: p.height });
+            let directional = p.directional.as_ref().map(|d| {
+                let mode = serde_json::to_value(d.mode).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+                (mode, d.mode.file_suffixes().iter().map(|s| format!("lightmaps/page{i}.{s}.exr")).collect())
+            });
+            pages.push(LightmapPage { exr_uri: exr, png_uri: png, png_intensity: scale, png_rgbm: rgbm, width: p.width, height: p.height, directional });
         }
         let instances = self
             .layout
@@ -611,6 +657,7 @@ impl BakeResult {
                 "stitch_seams": opts.stitch_seams,
                 "normal_lobe": opts.normal_lobe,
                 "png_encoding": opts.png_encoding,
+                "directional": opts.directional_mode(scene).0,
             },
             "stage_seconds": self.times,
             "rays": self.rays,

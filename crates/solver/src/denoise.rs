@@ -354,6 +354,8 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // taking it for noise would blur the edge.
     let var0: Vec<f32> = r.half_difference.iter().map(|d| (2.0 * crate::page::square_saturating(luminance(*d))).min(f32::MAX)).collect();
     let mut var: [Vec<f32>; 2] = [var0.clone(), var0];
+    // Directional planes, filtered with the value's weights (they have no half-buffers).
+    let mut planes: Vec<Vec<Vec3>> = r.directional.as_ref().map(|d| d.planes.clone()).unwrap_or_default();
     for level in 0..o.levels {
         let step = 1i32 << level;
         // The first pass's variances are the half-buffers' single squared differences (one
@@ -367,11 +369,11 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
         // centre's noise but, measured on the Cornell box, swaps it for as much bias, which
         // the half-buffers cannot see: the plain value keeps the prediction honest.)
         let guide: [Vec<f32>; 2] = [0, 1].map(|h| half[h].iter().map(|v| luminance(*v)).collect());
-        let next: Vec<[(Vec3, f32); 2]> = (0..n)
+        let next: Vec<([(Vec3, f32); 2], Vec<Vec3>)> = (0..n)
             .into_par_iter()
             .map(|p| {
                 if !f.valid[p] {
-                    return [(half[0][p], var[0][p]), (half[1][p], var[1][p])];
+                    return ([(half[0][p], var[0][p]), (half[1][p], var[1][p])], planes.iter().map(|pl| pl[p]).collect());
                 }
                 let (np, xp, hp) = (f.normal[p], f.position[p], f.size[p]);
                 let lp = [guide[0][p], guide[1][p]];
@@ -402,13 +404,17 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                     }
                 }
                 let taps = &taps[..nt];
-                [0, 1].map(|h| {
+                let mut lw: [Vec<f32>; 2] = [Vec::new(), Vec::new()];
+                let out = [0, 1].map(|h| {
                     // The centre's noise alone (SVGF's form): a noisy neighbour must not
                     // loosen the stop of a texel that knows its value, or light crosses a
                     // shadow edge from the texels split by it.
                     let denom = o.sigma_luminance * var_g[h][p].max(0.0).sqrt() + eps;
                     let w: Vec<f32> = taps.iter().map(|&(q, g, _, _)| if q == p { g } else { g * (-0.5 * ((lp[h] - guide[h][q]) / denom).powi(2)).exp() }).collect();
                     let l = first_order_weights(taps, &w);
+                    if !planes.is_empty() {
+                        lw[h] = l.clone();
+                    }
                     let (mut v, mut s2) = (Vec3::ZERO, 0.0f32);
                     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
                     for (&(q, ..), &lq) in taps.iter().zip(&l) {
@@ -420,13 +426,31 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                     // A local plane may overshoot where the weights are lopsided: never beyond
                     // the values it was fitted to.
                     (v.clamp(lo, hi), s2)
-                })
+                });
+                // The directional planes follow the value: the mean of the two halves'
+                // weights (each sums to one), clamped likewise to the values they blend.
+                let pl = planes
+                    .iter()
+                    .map(|pl| {
+                        let (mut v, mut lo, mut hi) = (Vec3::ZERO, Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+                        for (k, &(q, ..)) in taps.iter().enumerate() {
+                            v += 0.5 * (lw[0][k] + lw[1][k]) * pl[q];
+                            lo = lo.min(pl[q]);
+                            hi = hi.max(pl[q]);
+                        }
+                        v.clamp(lo, hi)
+                    })
+                    .collect();
+                (out, pl)
             })
             .collect();
-        for (p, x) in next.into_iter().enumerate() {
+        for (p, (x, pl)) in next.into_iter().enumerate() {
             for h in 0..2 {
                 half[h][p] = x[h].0;
                 var[h][p] = x[h].1;
+            }
+            for (k, v) in pl.into_iter().enumerate() {
+                planes[k][p] = v;
             }
         }
     }
@@ -438,6 +462,15 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     let d2: Vec<f32> = diff.iter().map(|d| crate::page::square_saturating(luminance(*d))).collect();
     let residual = prefilter(&nb, &d2);
     let (mut change, mut base) = (0.0f64, 0.0f64);
+    if let Some(d) = r.directional.as_mut() {
+        for (k, pl) in planes.into_iter().enumerate() {
+            for p in 0..n {
+                if f.valid[p] {
+                    d.planes[k][p] = pl[p];
+                }
+            }
+        }
+    }
     for p in 0..n {
         if f.valid[p] {
             change += (luminance(value[p]) - luminance(input[p])).abs() as f64;

@@ -6,8 +6,14 @@ use glam::Vec3;
 
 /// Returns the page values with `rings` rings of dilation; invalid texels are refilled first.
 pub fn dilated(p: &PageResult, rings: u32) -> Vec<Vec3> {
+    dilated_values(p, &p.value, rings)
+}
+
+/// [`dilated`] of any per-texel values of the page (its directional planes), filled from the
+/// same texels in the same order as its values.
+pub fn dilated_values(p: &PageResult, values: &[Vec3], rings: u32) -> Vec<Vec3> {
     let (w, h) = (p.width as i64, p.height as i64);
-    let mut val = p.value.clone();
+    let mut val = values.to_vec();
     let mut ok: Vec<bool> = p.covered.iter().zip(&p.invalid).map(|(c, i)| *c && !*i).collect();
     // Invalid texels must be filled whatever the ring count: iterate until none is left
     // (bounded by the page size), then grow `rings` more.
@@ -75,6 +81,7 @@ mod tests {
             detail: vec![0.0; 5],
             half_difference: vec![Vec3::ZERO; 5],
             probe: None,
+            directional: None,
         };
         let d = dilated(&p, 1);
         assert_eq!(d[0], Vec3::ONE);

@@ -3,7 +3,8 @@
 //! proportion to their power with a solid-angle pdf (combined with hemisphere sampling by the
 //! power heuristic, Veach 1997).
 //!
-//! All estimators return irradiance E (W/m^2) at a point with a shading normal.
+//! All estimators return irradiance E (W/m^2) at a point with a shading normal, and the unit
+//! direction the light came from (for directional light maps, [`crate::directional`]).
 
 use crate::sampling::{uniform_cone, uniform_triangle, Rng};
 use crate::surface::{BakeScene, SurfacePoint};
@@ -66,8 +67,9 @@ impl EmitterTable {
 }
 
 
-/// Irradiance from one punctual light at `sp` (with a shadow ray).
-pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, rays: &mut u64) -> Vec3 {
+/// Irradiance from one punctual light at `sp` (with a shadow ray), and the direction towards
+/// the light (zero irradiance: any direction).
+pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, rays: &mut u64) -> (Vec3, Vec3) {
     let origin = s.offset(sp.p, sp.ng, sp.triangle);
     match light.kind {
         LightKind::Directional { angular_diameter } => {
@@ -79,14 +81,14 @@ pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, 
             };
             let cos = sp.lobe_cos(dir, s.lobe);
             if cos <= 0.0 {
-                return Vec3::ZERO;
+                return (Vec3::ZERO, Vec3::ZERO);
             }
             *rays += 1;
             let tr = s.transmittance(origin, dir, f32::INFINITY, rng);
             if tr == Vec3::ZERO {
-                return Vec3::ZERO;
+                return (Vec3::ZERO, Vec3::ZERO);
             }
-            tr * light.color * light.intensity * cos
+            (tr * light.color * light.intensity * cos, dir)
         }
         LightKind::Point | LightKind::Spot { .. } => {
             // In double precision: a light 2e19 m away (or a texel 1e-20 m from one) squares
@@ -94,14 +96,14 @@ pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, 
             let d = light.position.as_dvec3() - sp.p.as_dvec3();
             let dist2 = d.length_squared();
             if !(dist2 > 0.0) {
-                return Vec3::ZERO;
+                return (Vec3::ZERO, Vec3::ZERO);
             }
             let dist64 = dist2.sqrt();
             let dir = (d / dist64).as_vec3();
             let dist = dist64 as f32;
             let cos = sp.lobe_cos(dir, s.lobe);
             if cos <= 0.0 {
-                return Vec3::ZERO;
+                return (Vec3::ZERO, Vec3::ZERO);
             }
             let mut att = 1.0;
             if let LightKind::Spot { inner_cone_angle, outer_cone_angle } = light.kind {
@@ -119,19 +121,19 @@ pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, 
                 att *= (1.0 - q).clamp(0.0, 1.0).powi(2);
             }
             if att <= 0.0 {
-                return Vec3::ZERO;
+                return (Vec3::ZERO, Vec3::ZERO);
             }
             *rays += 1;
             // Shadow ray to just short of the light (a light on a surface is not self-shadowed).
             let tr = s.transmittance(origin, dir, dist * (1.0 - 1e-4), rng);
             if tr == Vec3::ZERO {
-                return Vec3::ZERO;
+                return (Vec3::ZERO, Vec3::ZERO);
             }
             // The inverse square in f64, then saturated below f32::MAX / 4 (so that a few
             // lights' sums stay finite): only a texel nearer than 1e-19 m to a light of
             // 1e30 W/sr gets there, and it stays a (huge) number rather than inf or NaN.
             let e = (light.intensity as f64 * (att * cos) as f64 / dist2).min(f32::MAX as f64 / 4.0) as f32;
-            tr * light.color * e
+            (tr * light.color * e, dir)
         }
     }
 }
@@ -142,11 +144,13 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
     if a2 + b2 > 0.0 { a2 / (a2 + b2) } else { 0.0 }
 }
 
-/// Irradiance from the emissive triangles by one light sample; with `mis`, weighted by the
-/// power heuristic against cosine hemisphere sampling (which then must also run).
-pub fn emissive(s: &BakeScene, table: &EmitterTable, sp: &SurfacePoint, rng: &mut Rng, rays: &mut u64, mis: bool) -> Vec3 {
+/// Irradiance from the emissive triangles by one light sample, and its direction; with `mis`,
+/// weighted by the power heuristic against hemisphere sampling (which then must also run): the
+/// cosine lobe, or with `uniform_mix` = m the mixture `(1 - m) cos / pi + m / 2pi` (the first
+/// ray of a [`crate::directional::Directional::Sh`] texel sample).
+pub fn emissive(s: &BakeScene, table: &EmitterTable, sp: &SurfacePoint, rng: &mut Rng, rays: &mut u64, mis: bool, uniform_mix: f32) -> (Vec3, Vec3) {
     if table.is_empty() {
-        return Vec3::ZERO;
+        return (Vec3::ZERO, Vec3::ZERO);
     }
     let t = table.pick(rng.f32());
     let (b1, b2) = uniform_triangle(rng.vec2());
@@ -155,7 +159,7 @@ pub fn emissive(s: &BakeScene, table: &EmitterTable, sp: &SurfacePoint, rng: &mu
     let d = q - sp.p;
     let dist2 = d.length_squared();
     if !(dist2 > 0.0) {
-        return Vec3::ZERO;
+        return (Vec3::ZERO, Vec3::ZERO);
     }
     let dist = dist2.sqrt();
     let dir = d / dist;
@@ -163,11 +167,11 @@ pub fn emissive(s: &BakeScene, table: &EmitterTable, sp: &SurfacePoint, rng: &mu
     let cos_l = -ng_l.dot(dir);
     let cos = sp.lobe_cos(dir, s.lobe);
     if cos_l <= 0.0 || cos <= 0.0 {
-        return Vec3::ZERO;
+        return (Vec3::ZERO, Vec3::ZERO);
     }
     let pdf_light = table.pdf_solid_angle(s, t, sp.p, q, ng_l);
     if !(pdf_light > 0.0) || !pdf_light.is_finite() {
-        return Vec3::ZERO;
+        return (Vec3::ZERO, Vec3::ZERO);
     }
     *rays += 1;
     let origin = s.offset(sp.p, sp.ng, sp.triangle);
@@ -176,10 +180,11 @@ pub fn emissive(s: &BakeScene, table: &EmitterTable, sp: &SurfacePoint, rng: &mu
     let seg_len = seg.length();
     let tr = s.transmittance(origin, seg / seg_len.max(1e-30), seg_len * (1.0 - 1e-5), rng);
     if tr == Vec3::ZERO {
-        return Vec3::ZERO;
+        return (Vec3::ZERO, Vec3::ZERO);
     }
     let le = tr * s.emission(t, s.uv0_at(t, b1, b2));
-    let pdf_bsdf = cos / std::f32::consts::PI;
+    let pi = std::f32::consts::PI;
+    let pdf_bsdf = if uniform_mix > 0.0 { (1.0 - uniform_mix) * cos / pi + uniform_mix / (2.0 * pi) } else { cos / pi };
     let w = if mis { power_heuristic(pdf_light, pdf_bsdf) } else { 1.0 };
-    le * cos * w / pdf_light
+    (le * cos * w / pdf_light, dir)
 }

@@ -11,6 +11,7 @@ pub mod compare;
 pub mod denoise;
 pub mod dilate;
 pub mod direct;
+pub mod directional;
 pub mod integrator;
 pub mod output;
 pub mod page;

@@ -37,6 +37,9 @@ pub struct PageResult {
     pub half_difference: Vec<Vec3>,
     /// What the sub-texel probe saw on this page, when it ran ([`crate::integrator::ProbeStats`]).
     pub probe: Option<crate::integrator::ProbeStats>,
+    /// Directional data beside `value`, when the bake stores it ([`crate::directional`]):
+    /// denoised, dilated and repacked with `value`.
+    pub directional: Option<crate::directional::DirectionalPage>,
 }
 
 /// `x^2`, saturated at `f32::MAX`: the variances of texels brighter than 1.8e19 (a light of
@@ -50,7 +53,7 @@ impl PageResult {
     /// A page of `width x height` texels, all zero and uncovered.
     pub fn empty(width: u32, height: u32) -> PageResult {
         let k = (width * height) as usize;
-        PageResult { width, height, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k], detail: vec![0.0; k], half_difference: vec![Vec3::ZERO; k], probe: None }
+        PageResult { width, height, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k], detail: vec![0.0; k], half_difference: vec![Vec3::ZERO; k], probe: None, directional: None }
     }
 
     /// Whether texel `i` has samples and is not invalid: the texels later stages may read.

@@ -134,7 +134,8 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
     let mut role = vec![Role::Keep; n];
     let mut max_error = 0.0f32;
     // Buckets by (mesh, handedness, quantised log-mean).
-    let mut buckets: HashMap<(usize, bool, i64), Vec<usize>> = HashMap::new();
+    let mut buckets: HashMap<(usize, bool, u64, i64), Vec<usize>> = HashMap::new();
+    let directional = old_pages.iter().find_map(|p| p.directional.as_ref().map(|d| d.mode));
     let bin = |v: &[Vec3]| {
         let m = v.iter().map(|x| x.max_element()).sum::<f32>() / v.len().max(1) as f32;
         ((m.max(floor)).ln() / (1.0 + tol).ln()).floor() as i64
@@ -151,10 +152,13 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
             continue;
         }
         let inst = &scene.instances[i];
-        let key = (inst.mesh.0, inst.flipped, bin(&values[i]));
+        // Directional planes are world-space: only instances turned the same way may share
+        // them (the orientation, quantised, joins the key; 0 without directional maps).
+        let turn = if directional.is_some() { orientation_key(inst.world_from_local) } else { 0 };
+        let key = (inst.mesh.0, inst.flipped, turn, bin(&values[i]));
         let mut found = None;
         for dk in [0i64, -1, 1, -2, 2] {
-            if let Some(list) = buckets.get(&(key.0, key.1, key.2 + dk)) {
+            if let Some(list) = buckets.get(&(key.0, key.1, key.2, key.3 + dk)) {
                 let fits = |j: usize| {
                     let noise: Vec<f32> = stds[i].iter().zip(&stds[j]).map(|(a, b)| (a * a + b * b).sqrt()).collect();
                     matches_noisy(&values[j], &values[i], &noise, tol, floor)
@@ -195,7 +199,7 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         .map(|u| {
             u.pages
                 .iter()
-                .map(|p| PageResult::empty(p.x, p.y))
+                .map(|p| with_planes(PageResult::empty(p.x, p.y), directional))
                 .collect()
         })
         .unwrap_or_default();
@@ -231,6 +235,10 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         for (k, t) in s.iter().enumerate() {
             t.write(p, k);
         }
+        if let Some(d) = &p.directional {
+            let planes = d.planes.iter().map(|v| crate::dilate::dilated_values(p, v, 2)).collect();
+            p.directional.as_mut().unwrap().planes = planes;
+        }
         p.value = crate::dilate::dilated(p, 2);
     }
     // Constants: 4x4 cells on one more page, filled entirely so bilinear reads are exact.
@@ -238,7 +246,7 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
     if !consts.is_empty() {
         let per_row = ((consts.len() as f32).sqrt().ceil() as u32).max(1);
         let (w, h) = (per_row * 4, (consts.len() as u32).div_ceil(per_row) * 4);
-        let mut page = PageResult::empty(w, h);
+        let mut page = with_planes(PageResult::empty(w, h), directional);
         let pi = pages.len();
         for (slot, &(i, c)) in consts.iter().enumerate() {
             let (cx, cy) = ((slot as u32 % per_row) * 4, (slot as u32 / per_row) * 4);
@@ -255,6 +263,11 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
                     page.samples[k] = block.samples as u32;
                     page.detail[k] = block.detail;
                     page.invalid[k] = block.invalid > 0;
+                    if let Some(d) = page.directional.as_mut() {
+                        for (m, pl) in d.planes.iter_mut().enumerate() {
+                            pl[k] = block.dir[m];
+                        }
+                    }
                 }
             }
             let mut iu = layout.instances[i].clone();
@@ -311,6 +324,8 @@ struct TexelSum {
     samples: u64,
     invalid: u32,
     n: u32,
+    /// Directional planes (bilinear; zero without them).
+    dir: [Vec3; 4],
 }
 
 impl TexelSum {
@@ -322,6 +337,9 @@ impl TexelSum {
         self.samples += o.samples;
         self.invalid += o.invalid;
         self.n += o.n;
+        for m in 0..4 {
+            self.dir[m] += o.dir[m];
+        }
     }
 
     /// Writes the mean into texel `k` of `p` (nothing where no point landed). The texel is
@@ -338,6 +356,11 @@ impl TexelSum {
         p.samples[k] = (self.samples / self.n as u64) as u32;
         p.covered[k] = true;
         p.invalid[k] = 2 * self.invalid > self.n;
+        if let Some(d) = p.directional.as_mut() {
+            for (m, pl) in d.planes.iter_mut().enumerate() {
+                pl[k] = self.dir[m] / n;
+            }
+        }
     }
 }
 
@@ -360,6 +383,15 @@ fn resample(old: &PageResult, uv: Vec2) -> TexelSum {
         samples: old.samples[near] as u64,
         invalid: (old.covered[near] && old.invalid[near]) as u32,
         n: 1,
+        dir: {
+            let mut d = [Vec3::ZERO; 4];
+            if let Some(dp) = &old.directional {
+                for (m, pl) in dp.planes.iter().enumerate() {
+                    d[m] = bilinear(pl, w, h, uv);
+                }
+            }
+            d
+        },
     }
 }
 
@@ -379,7 +411,31 @@ fn block_summary(iu: &InstanceUv, page: &PageResult, pts: &[(usize, [f32; 3])]) 
         samples: t.samples / t.n.max(1) as u64,
         invalid: (2 * t.invalid > t.n) as u32,
         n: 1,
+        dir: t.dir.map(|d| d / n),
     }
+}
+
+/// `p` with zero directional planes of `mode`, when there is one.
+fn with_planes(mut p: PageResult, mode: Option<crate::directional::Directional>) -> PageResult {
+    if let Some(m) = mode {
+        p.directional = Some(crate::directional::DirectionalPage::zeros(m, p.value.len()));
+    }
+    p
+}
+
+/// A hash of an instance's orientation (its linear part, normalised by scale and quantised
+/// to 1e-3): instances turned the same way get the same key.
+fn orientation_key(world_from_local: glam::Mat4) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let m = glam::Mat3::from_mat4(world_from_local);
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    for c in [m.x_axis, m.y_axis, m.z_axis] {
+        let c = c.normalize_or_zero();
+        for x in [c.x, c.y, c.z] {
+            ((x * 1000.0).round() as i64).hash(&mut h);
+        }
+    }
+    h.finish()
 }
 
 /// Barycentrics of `p` in triangle `q`, clamped into the triangle.

@@ -4,6 +4,7 @@
 //! sky radiance. This is how bakes are measured against Mitsuba.
 
 use crate::bvh::BvhQuality;
+use crate::directional::{reconstruct, Directional};
 use crate::page::{bilinear, bilinear_taps, luminance};
 use crate::output::read_exr;
 use crate::sampling::Rng;
@@ -52,6 +53,9 @@ pub struct LitScene<'a> {
     pub pages: Vec<Vec<Vec3>>,
     /// Per triangle, its vertex light map (`COLOR_0`), used where it has no texture light map.
     pub vertex: Vec<Option<[Vec3; 3]>>,
+    /// Per page, its directional light map when the bake wrote one (`extras.lightbake.directional`):
+    /// the mode and the stored planes ([`crate::directional::DirectionalPage::stored`]).
+    pub directional: Vec<Option<(Directional, Vec<Vec<Vec3>>)>>,
 }
 
 /// Reads the light maps named by a baked scene's primitives (`extras.lightbake.lightmap`).
@@ -70,6 +74,7 @@ pub fn load_lit_with<'a>(scene: &'a Scene, base_dir: &Path, read: &PageReader) -
     let mut sizes = Vec::new();
     let mut pages = Vec::new();
     let mut layout: Vec<InstanceLayout> = Vec::new();
+    let mut directional: Vec<Option<(Directional, Vec<Vec<Vec3>>)>> = Vec::new();
     for inst in &scene.instances {
         let mesh = &scene.meshes[inst.mesh.0];
         let (Some(uri), Some(uv1)) = (&mesh.lightmap, &mesh.uv1) else {
@@ -82,6 +87,10 @@ pub fn load_lit_with<'a>(scene: &'a Scene, base_dir: &Path, read: &PageReader) -
                 let (w, h, v) = read(&base_dir.join(uri))?;
                 sizes.push((w, h));
                 pages.push(v);
+                directional.push(match &mesh.lightmap_directional {
+                    Some((mode, uris)) => Some(read_directional(base_dir, mode, uris, (w, h))?),
+                    None => None,
+                });
                 page_of.insert(uri.clone(), (pages.len() - 1) as u32);
                 (pages.len() - 1) as u32
             }
@@ -99,7 +108,30 @@ pub fn load_lit_with<'a>(scene: &'a Scene, base_dir: &Path, read: &PageReader) -
             vertex.push(colors.map(|c| [0, 1, 2].map(|k| c[t[k] as usize].truncate())));
         }
     }
-    Ok(LitScene { bake, pages, vertex })
+    Ok(LitScene { bake, pages, vertex, directional })
+}
+
+/// Reads a page's directional planes (linear EXR, the page's size), checking the mode and the
+/// plane count.
+fn read_directional(base_dir: &Path, mode: &str, uris: &[String], size: (u32, u32)) -> Result<(Directional, Vec<Vec<Vec3>>), SolverError> {
+    let m = match mode {
+        "sh" => Directional::Sh,
+        "dominant" => Directional::Dominant,
+        other => return Err(SolverError::Unsupported(format!("extras.lightbake.directional: unknown mode {other:?} (sh or dominant)"))),
+    };
+    if uris.len() != m.file_suffixes().len() {
+        return Err(SolverError::Unsupported(format!("extras.lightbake.directional: mode {mode} has {} planes, the file names {}", m.file_suffixes().len(), uris.len())));
+    }
+    let mut planes = Vec::new();
+    for u in uris {
+        let path = base_dir.join(u);
+        let (w, h, v) = read_exr(&path)?;
+        if (w, h) != size {
+            return Err(SolverError::Output { path, message: format!("directional plane is {w}x{h}, its page {}x{}", size.0, size.1) });
+        }
+        planes.push(v);
+    }
+    Ok((m, planes))
 }
 
 /// Camera ray direction (world, unit) through image point `(px, py)` in pixels.
@@ -173,7 +205,17 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut R
     if s.lit_side(&sp) {
         if let Some((page, luv)) = lightmap_uv(s, t, hb) {
             let (pw, ph) = s.pages[page as usize];
-            let lm = bilinear(&lit.pages[page as usize], pw, ph, luv);
+            let mut lm = bilinear(&lit.pages[page as usize], pw, ph, luv);
+            if let Some((mode, planes)) = &lit.directional[page as usize] {
+                // The normal map lights here: the stored irradiance is the vertex normal's.
+                let mut pl = [Vec3::ZERO; 4];
+                for (k, p) in planes.iter().enumerate().take(4) {
+                    pl[k] = bilinear(p, pw, ph, luv);
+                }
+                let nv = s.vertex_normal(t, hb[0], hb[1]);
+                let nv = if sp.front { nv } else { -nv };
+                lm = reconstruct(*mode, lm, &pl[..planes.len().min(4)], nv, sp.ns);
+            }
             l += s.base_color(s.material(t), sp.uv0).truncate() * lm;
         } else if let Some(c) = lit.vertex[t as usize] {
             // Gouraud-interpolated vertex light map, multiplied like the texture one.

@@ -66,6 +66,15 @@ pub fn cosine_hemisphere(n: Vec3, u: Vec2) -> Vec3 {
     (t * x + b * y + n * z).normalize_or(n)
 }
 
+/// Uniform direction on the hemisphere about unit `n` (pdf `1 / 2pi`).
+pub fn uniform_hemisphere(n: Vec3, u: Vec2) -> Vec3 {
+    let z = u.x;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = std::f32::consts::TAU * u.y;
+    let (t, b) = lightbake_geometry::tangent::orthonormal_basis(n);
+    (t * (r * phi.cos()) + b * (r * phi.sin()) + n * z).normalize_or(n)
+}
+
 /// Uniform point on a triangle (barycentrics b1, b2), Turk's square-root map.
 pub fn uniform_triangle(u: Vec2) -> (f32, f32) {
     let s = u.x.sqrt();

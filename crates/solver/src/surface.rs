@@ -245,6 +245,13 @@ impl<'a> BakeScene<'a> {
         SurfacePoint { p, ng, ns, uv0, front, triangle: t }
     }
 
+    /// The interpolated vertex normal (unit, world, front side) at barycentrics `(b1, b2)` of
+    /// triangle `t`: the shading normal before the normal map.
+    pub fn vertex_normal(&self, t: u32, b1: f32, b2: f32) -> Vec3 {
+        let d = &self.tris[t as usize];
+        (d.ns[0] * (1.0 - b1 - b2) + d.ns[1] * b1 + d.ns[2] * b2).normalize_or(d.ng)
+    }
+
     /// The shading normal perturbed by the material's normal map through the tangent frame.
     pub fn apply_normal_map(&self, t: u32, ns: Vec3, b0: f32, b1: f32, b2: f32, uv0: Vec2) -> Vec3 {
         let m = self.material(t);

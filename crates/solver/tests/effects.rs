@@ -253,7 +253,7 @@ fn sky_probes_find_a_small_opening_by_area_not_by_triangle_index() {
         }
     }
     let normals = area_weighted_normals(&positions, &indices);
-    let sealed = Mesh { name: "sealed".into(), gltf_mesh: 0, gltf_primitive: 0, positions, normals, tangents: None, uv0: None, uv1: None, colors: None, indices, material: MaterialId(m), lightmap: None };
+    let sealed = Mesh { name: "sealed".into(), gltf_mesh: 0, gltf_primitive: 0, positions, normals, tangents: None, uv0: None, uv1: None, colors: None, indices, material: MaterialId(m), lightmap: None, lightmap_directional: None };
     assert!(sealed.normals[g + 2].y > 0.99, "the floor faces into the box");
     b.add(sealed, Mat4::IDENTITY);
     b.floor(2.85, 3.15, -0.15, 0.15, -1.0, m, true);

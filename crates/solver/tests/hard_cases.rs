@@ -35,7 +35,7 @@ fn mean_covered(r: &BakeResult) -> Vec3 {
 fn mesh_of(name: &str, p: Vec<Vec3>, idx: Vec<u32>, material: usize) -> Mesh {
     let normals = area_weighted_normals(&p, &idx);
     let uv0 = Some(p.iter().map(|q| Vec2::new(q.x, q.z)).collect());
-    Mesh { name: name.into(), gltf_mesh: 0, gltf_primitive: 0, positions: p, normals, tangents: None, uv0, uv1: None, colors: None, indices: idx, material: MaterialId(material), lightmap: None }
+    Mesh { name: name.into(), gltf_mesh: 0, gltf_primitive: 0, positions: p, normals, tangents: None, uv0, uv1: None, colors: None, indices: idx, material: MaterialId(material), lightmap: None, lightmap_directional: None }
 }
 
 /// Corpus meshes that shade themselves (the fan past 2 pi winds over its own lower turn).

@@ -28,6 +28,7 @@ pub use texel::ADAPTIVE_PILOT;
 pub use vertex::solve_vertices;
 
 use crate::direct::{emissive, power_heuristic, punctual, EmitterTable};
+use crate::directional::{self, DirSums, Directional};
 use crate::page::PageResult;
 use crate::plan::EffectPlan;
 use crate::sampling::Rng;
@@ -73,6 +74,10 @@ pub struct SolveSettings {
     /// The denoiser the bake will run, if any: under a target error, the target is then the
     /// denoised page's predicted error ([`crate::denoise`]).
     pub denoise: Option<crate::denoise::DenoiseOptions>,
+    /// Directional data accumulated beside each texel's irradiance ([`crate::directional`];
+    /// texture light maps and the path solver only). Texel samples then use the vertex
+    /// normal, not the normal map.
+    pub directional: Directional,
 }
 
 
@@ -175,22 +180,53 @@ pub(crate) struct Ctx<'a, 'b> {
     plan: &'a EffectPlan,
     emitters: &'a EmitterTable,
     sky: Option<&'a crate::sky::Sky>,
+    /// The directional data texel samples accumulate (path solver only).
+    directional: Directional,
 }
 
 impl Ctx<'_, '_> {
     /// Direct irradiance at a point (all lights, one emitter sample).
     pub(crate) fn direct(&self, sp: &SurfacePoint, rng: &mut Rng, mis: bool, c: &mut RayCounts) -> Vec3 {
+        self.direct_each(sp, rng, mis, 0.0, c, &mut |_, _, _| {})
+    }
+
+    /// [`Ctx::direct`], telling `each` every light's irradiance contribution, its direction and
+    /// whether it came from a punctual light (for directional light maps); `uniform_mix` as in
+    /// [`emissive`].
+    pub(crate) fn direct_each(&self, sp: &SurfacePoint, rng: &mut Rng, mis: bool, uniform_mix: f32, c: &mut RayCounts, each: &mut dyn FnMut(Vec3, Vec3, bool)) -> Vec3 {
         let mut e = Vec3::ZERO;
         for l in &self.s.scene.lights {
-            e += finite_or_counted(punctual(self.s, l, sp, rng, &mut c.shadow_punctual), &mut c.non_finite.punctual);
+            let (x, dir) = punctual(self.s, l, sp, rng, &mut c.shadow_punctual);
+            let x = finite_or_counted(x, &mut c.non_finite.punctual);
+            if x != Vec3::ZERO {
+                each(x, dir, true);
+            }
+            e += x;
         }
         if self.plan.emissive_triangles > 0 {
             // Without hemisphere rays the light sample carries all the weight (no MIS).
-            e += finite_or_counted(emissive(self.s, self.emitters, sp, rng, &mut c.shadow_emissive, mis), &mut c.non_finite.emissive);
+            let (x, dir) = emissive(self.s, self.emitters, sp, rng, &mut c.shadow_emissive, mis, uniform_mix);
+            let x = finite_or_counted(x, &mut c.non_finite.emissive);
+            if x != Vec3::ZERO {
+                each(x, dir, false);
+            }
+            e += x;
         }
         e
     }
 
+
+    /// The surface point of a texel sample at barycentrics `(b1, b2)` of triangle `t`, seen
+    /// from its front: with directional light maps, its shading normal is the vertex normal
+    /// (the normal map is applied when the light map is read, not baked in).
+    pub(crate) fn texel_point(&self, t: u32, b1: f32, b2: f32) -> SurfacePoint {
+        let ng = self.s.tris[t as usize].ng;
+        let mut sp = self.s.point(t, b1, b2, -ng);
+        if self.directional != Directional::None {
+            sp.ns = self.s.vertex_normal(t, b1, b2);
+        }
+        sp
+    }
 
     pub(crate) fn sky(&self, dir: Vec3) -> Vec3 {
         match self.sky {
@@ -202,12 +238,40 @@ impl Ctx<'_, '_> {
     /// One sample of `E / pi` at `sp` with up to `bounces` bounces; returns the estimate and
     /// whether the first hemisphere ray hit a back face that does not reflect.
     pub(crate) fn path(&self, sp: &SurfacePoint, bounces: u32, rng: &mut Rng, c: &mut RayCounts) -> (Vec3, bool) {
+        self.path_directional(sp, bounces, rng, c, None)
+    }
+
+    /// [`Ctx::path`], adding the sample's directional contributions to `dir` under
+    /// `self.directional` (see [`crate::directional`]): each light's at the texel, and the
+    /// first hemisphere ray's, drawn from the cosine/uniform mixture in the SH mode.
+    pub(crate) fn path_directional(&self, sp: &SurfacePoint, bounces: u32, rng: &mut Rng, c: &mut RayCounts, mut dir_sums: Option<&mut DirSums>) -> (Vec3, bool) {
         let pi = std::f32::consts::PI;
+        let mode = if dir_sums.is_some() { self.directional } else { Directional::None };
         let hemi = self.plan.hemisphere_rays(bounces);
-        let mut value = self.direct(sp, rng, hemi, c) / pi;
+        let mix = if hemi && mode.mixes_uniform() { 0.5 } else { 0.0 };
+        let lobe = self.s.lobe;
+        let mut value = match dir_sums.as_deref_mut() {
+            Some(sums) => {
+                let d = self.direct_each(sp, rng, hemi, mix, c, &mut |e, dir, punctual| {
+                    // A light's sample is `L cos / pdf`: its `L / pdf` divides the cosine out.
+                    let cos = sp.lobe_cos(dir, lobe);
+                    if cos > 0.0 {
+                        directional::accumulate(mode, sums, dir, e / cos, e / pi, punctual);
+                    }
+                });
+                d / pi
+            }
+            None => self.direct(sp, rng, hemi, c) / pi,
+        };
         if !hemi {
             return (value, false);
         }
+        // The radiance the first hemisphere ray brings back (beta starts at one), weighted into
+        // `E / pi` at the end by `cos / (pi pdf)`: exactly 1 for the cosine lobe.
+        let mut incoming = Vec3::ZERO;
+        let mut first_weight = 1.0f32;
+        let mut first_pdf = 0.0f32;
+        let mut first_dir = Vec3::ZERO;
         let mut beta = Vec3::ONE;
         let mut cur = *sp;
         let mut backface = false;
@@ -215,16 +279,36 @@ impl Ctx<'_, '_> {
             // The shading lobe as `NormalLobe` has it meet the surface (see
             // `SurfacePoint::lobe_cos`): its pdf is `cos / pi` with that cosine, so the
             // estimate stays `L_in`.
-            let dir = cur.sample_lobe(rng.vec2(), self.s.lobe);
-            let cos = cur.lobe_cos(dir, self.s.lobe);
-            if cos <= 0.0 {
-                break; // into the surface under `NormalLobe::Clip` (or exactly grazing)
+            let (dir, cos, pdf) = if depth == 0 && mix > 0.0 {
+                // The mixture: the lobe, or the uniform hemisphere above the geometric surface.
+                let d = if rng.f32() < 0.5 { cur.sample_lobe(rng.vec2(), lobe) } else { crate::sampling::uniform_hemisphere(cur.ng, rng.vec2()) };
+                if cur.ng.dot(d) <= 0.0 {
+                    break;
+                }
+                let cos = cur.lobe_cos(d, lobe);
+                (d, cos, directional::mixture_pdf(cos))
+            } else {
+                let d = cur.sample_lobe(rng.vec2(), lobe);
+                let cos = cur.lobe_cos(d, lobe);
+                if cos <= 0.0 {
+                    break; // into the surface under `NormalLobe::Clip` (or exactly grazing)
+                }
+                (d, cos, cos / pi)
+            };
+            if depth == 0 {
+                c.hemisphere += 1;
+                if mix > 0.0 {
+                    first_weight = cos / (pi * pdf);
+                }
+                first_pdf = pdf;
+                first_dir = dir;
+            } else {
+                c.path_bounce += 1
             }
-            if depth == 0 { c.hemisphere += 1 } else { c.path_bounce += 1 }
             let (hit, tint) = self.s.trace(self.s.offset(cur.p, cur.ng, cur.triangle), dir, rng);
             beta *= tint;
             let Some(h) = hit else {
-                value += finite_or_counted(beta * self.sky(dir), &mut c.non_finite.sky);
+                incoming += finite_or_counted(beta * self.sky(dir), &mut c.non_finite.sky);
                 break;
             };
             let hp = self.s.point(h.triangle, h.uv[0], h.uv[1], dir);
@@ -236,7 +320,7 @@ impl Ctx<'_, '_> {
                 let le = self.s.emission(h.triangle, hp.uv0);
                 if le != Vec3::ZERO {
                     let pdf_light = self.emitters.pdf_solid_angle(self.s, h.triangle, cur.p, hp.p, self.s.tris[h.triangle as usize].ng);
-                    value += finite_or_counted(beta * le * power_heuristic(cos / pi, pdf_light), &mut c.non_finite.emissive);
+                    incoming += finite_or_counted(beta * le * power_heuristic(pdf, pdf_light), &mut c.non_finite.emissive);
                 }
             }
             if depth == bounces || !reflects {
@@ -245,7 +329,7 @@ impl Ctx<'_, '_> {
             beta *= self.s.albedo(h.triangle, hp.uv0);
             // Each light's contribution is checked where it is made; the product with a large
             // throughput can still overflow.
-            value += finite_or_counted(beta * self.direct(&hp, rng, true, c) / pi, &mut c.non_finite.punctual);
+            incoming += finite_or_counted(beta * self.direct(&hp, rng, true, c) / pi, &mut c.non_finite.punctual);
             cur = hp;
             // Russian roulette as in pbrt-v4: once the throughput is below 1, survive with
             // probability equal to it and renormalise, so survivors never gain weight (with
@@ -258,6 +342,14 @@ impl Ctx<'_, '_> {
                 beta /= m;
             }
         }
+        let e_first = if mix > 0.0 { incoming * first_weight } else { incoming };
+        if let Some(sums) = dir_sums {
+            if first_pdf > 0.0 && incoming != Vec3::ZERO {
+                // `incoming` is radiance (the path's estimate of it along `first_dir`).
+                directional::accumulate(mode, sums, first_dir, incoming / first_pdf, e_first, false);
+            }
+        }
+        value += e_first;
         (value, backface)
     }
 }
@@ -272,7 +364,10 @@ pub fn solve(
     hooks: &Hooks,
 ) -> Result<(Vec<PageResult>, RayCounts, u32), SolverError> {
     let emitters = EmitterTable::new(s);
-    let ctx = Ctx { s, plan, emitters: &emitters, sky: settings.sky.as_ref() };
+    if settings.directional != Directional::None && settings.solver == Solver::Radiosity {
+        return Err(SolverError::Unsupported("directional light maps need the path solver (--solver path): radiosity gathers irradiance, not its direction".into()));
+    }
+    let ctx = Ctx { s, plan, emitters: &emitters, sky: settings.sky.as_ref(), directional: settings.directional };
     let path_bounces = match settings.solver {
         Solver::Path => bounces,
         Solver::Radiosity => 0,

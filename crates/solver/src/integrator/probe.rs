@@ -86,8 +86,7 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
                     }) else {
                         continue;
                     };
-                    let ng = ctx.s.tris[t as usize].ng;
-                    let sp = ctx.s.point(t, b1, b2, -ng);
+                    let sp = ctx.texel_point(t, b1, b2);
                     let (mut sum, mut sq) = (Vec3::ZERO, 0.0f64);
                     for _ in 0..PROBE_SAMPLES {
                         let (v, _) = ctx.path(&sp, bounces, &mut rng, &mut c);

@@ -3,6 +3,7 @@
 //! resolution error) read back from the finished page.
 
 use super::{variance_of_mean, Ctx, Hooks, RayCounts, SolveSettings};
+use crate::directional::{DirSums, Directional};
 use crate::page::{bilinear, luminance, PageResult};
 use crate::sampling::Rng;
 use crate::texels::PageTexels;
@@ -55,6 +56,8 @@ pub(crate) fn half_of(k: usize, points: usize) -> usize {
 /// for the denoiser's residual error), and whether every sample point is invalid.
 pub(crate) struct TexelSummary {
     pub mean: Vec3,
+    /// The mean directional sums (the planes' accumulated form).
+    pub dir: DirSums,
     pub variance: f32,
     pub half_difference: Vec3,
     pub invalid: bool,
@@ -63,6 +66,9 @@ pub(crate) struct TexelSummary {
 /// One texel's running estimate: per sample point its sums; its random stream; samples taken.
 struct TexelState {
     acc: Vec<PointAcc>,
+    /// Per sample point, the sums of its directional contributions ([`crate::directional`]);
+    /// empty without directional light maps (so they cost nothing then).
+    dir: Vec<DirSums>,
     rng: Rng,
     taken: u32,
 }
@@ -74,8 +80,14 @@ impl TexelState {
         let acc = &self.acc;
         let any_valid = acc.iter().any(|a| a.valid() && a.n > 0);
         let mut t = PointAcc::default();
-        for a in acc {
+        let mut dir: DirSums = [Vec3::ZERO; 4];
+        for (j, a) in acc.iter().enumerate() {
             if a.valid() || !any_valid {
+                if let Some(d) = self.dir.get(j) {
+                    for k in 0..4 {
+                        dir[k] += d[k];
+                    }
+                }
                 t.sum += a.sum;
                 t.sq += a.sq;
                 t.n += a.n;
@@ -93,7 +105,8 @@ impl TexelState {
         } else {
             Vec3::ZERO
         };
-        TexelSummary { mean, variance: variance_of_mean(t.sq, m, t.n), half_difference, invalid: !any_valid }
+        let dir = dir.map(|d| d / t.n.max(1) as f32);
+        TexelSummary { mean, dir, variance: variance_of_mean(t.sq, m, t.n), half_difference, invalid: !any_valid }
     }
 
     /// Per valid sample point (point index, luminance of its mean, variance of that mean).
@@ -121,12 +134,19 @@ impl TexelState {
             let k = self.taken as usize;
             let j = k % samples.len();
             let smp = samples[j];
-            let ng = ctx.s.tris[smp.triangle as usize].ng;
-            let sp = ctx.s.point(smp.triangle, smp.b[0], smp.b[1], -ng);
-            let (v, back) = ctx.path(&sp, bounces, &mut self.rng, counts);
+            let sp = ctx.texel_point(smp.triangle, smp.b[0], smp.b[1]);
+            let mut dir: DirSums = [Vec3::ZERO; 4];
+            let (v, back) = if ctx.directional == Directional::None { ctx.path(&sp, bounces, &mut self.rng, counts) } else { ctx.path_directional(&sp, bounces, &mut self.rng, counts, Some(&mut dir)) };
             // Every contribution was checked as it was made (`finite_or_counted`); the sum can
             // still overflow.
             let v = super::finite_or_counted(v, &mut counts.non_finite.punctual);
+            if let Some(d) = self.dir.get_mut(j) {
+                if dir.iter().all(|x| x.is_finite()) {
+                    for k in 0..4 {
+                        d[k] += dir[k];
+                    }
+                }
+            }
             let a = &mut self.acc[j];
             a.sum += v;
             a.sq += (luminance(v) as f64).powi(2);
@@ -192,12 +212,20 @@ fn adaptive_counts(width: usize, s: &[f64], mu: &[f64], valid: &[bool], target: 
 }
 
 /// The page as the texels' samples so far describe it (`detail` left empty).
-fn snapshot(states: &[Option<TexelState>], page: &PageTexels) -> PageResult {
+fn snapshot(states: &[Option<TexelState>], page: &PageTexels, mode: Directional) -> PageResult {
     let mut r = PageResult::empty(page.width, page.height);
+    if mode != Directional::None {
+        r.directional = Some(crate::directional::DirectionalPage::zeros(mode, r.value.len()));
+    }
     for (i, t) in states.iter().enumerate() {
         if let Some(t) = t {
             let sm = t.summary();
             r.value[i] = sm.mean;
+            if let Some(d) = r.directional.as_mut() {
+                for (k, plane) in d.planes.iter_mut().enumerate() {
+                    plane[i] = sm.dir[k];
+                }
+            }
             r.variance[i] = sm.variance;
             r.half_difference[i] = sm.half_difference;
             r.covered[i] = true;
@@ -252,7 +280,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
     let mut states: Vec<Option<TexelState>> = (0..n)
         .map(|i| {
             let k = page.texel(i).len();
-            (k > 0).then(|| TexelState { acc: vec![PointAcc::default(); k], rng: Rng::new(st.seed, page_index, i as u64, 0), taken: 0 })
+            (k > 0).then(|| TexelState { acc: vec![PointAcc::default(); k], dir: if ctx.directional == Directional::None { Vec::new() } else { vec![[Vec3::ZERO; 4]; k] }, rng: Rng::new(st.seed, page_index, i as u64, 0), taken: 0 })
         })
         .collect();
     let first_stage = if st.target_error.is_some() { format!("pilot{label}") } else { format!("solve{label}") };
@@ -266,7 +294,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
         // The texels' features, from the pilot's validity (taken once: geometry does not move).
         let mut features: Option<crate::denoise::TexelFeatures> = None;
         for round in 0..ADAPTIVE_ROUNDS {
-            let r = snapshot(&states, page);
+            let r = snapshot(&states, page, ctx.directional);
             let mut raw_target = target as f64;
             if let Some(o) = &st.denoise {
                 let f = features.get_or_insert_with(|| crate::denoise::texel_features(ctx.s, page, &r));
@@ -295,7 +323,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
     if hooks.cancel.load(Ordering::Relaxed) {
         return Err(SolverError::Interrupted);
     }
-    let mut r = snapshot(&states, page);
+    let mut r = snapshot(&states, page, ctx.directional);
     // Detail: how far the light map, read back bilinearly at each sample point as a render
     // reads it, misses that point's own mean, beyond what noise explains. Gradients across
     // texels are followed by the filter; what it misses is the resolution bias.

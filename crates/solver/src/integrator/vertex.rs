@@ -18,7 +18,7 @@ use std::sync::atomic::Ordering;
 /// not shoot rays along the neighbouring wall's plane.
 pub fn solve_vertices(s: &BakeScene, plan: &EffectPlan, settings: &SolveSettings, bounces: u32, hooks: &Hooks) -> Result<(Vec<Vec<Vec3>>, RayCounts), SolverError> {
     let emitters = EmitterTable::new(s);
-    let ctx = Ctx { s, plan, emitters: &emitters, sky: settings.sky.as_ref() };
+    let ctx = Ctx { s, plan, emitters: &emitters, sky: settings.sky.as_ref(), directional: crate::directional::Directional::None };
     // Global triangle index of each instance's first triangle.
     let mut first = Vec::with_capacity(s.scene.instances.len());
     let mut acc = 0u32;

@@ -21,7 +21,7 @@ pub fn quad_mesh(name: &str, corners: [Vec3; 4], material: usize) -> Mesh {
         colors: None,
         indices: vec![0, 1, 2, 0, 2, 3],
         material: MaterialId(material),
-        lightmap: None,
+        lightmap: None, lightmap_directional: None,
     }
 }
 
