@@ -227,7 +227,8 @@ enum Command {
         /// Camera index (the window starts there).
         #[arg(long, default_value_t = 0)]
         camera: usize,
-        /// View: composite, lightmap, basecolor, grid (texels and chart borders), invalid.
+        /// View: composite, lightmap, basecolor, grid (texels and chart borders), invalid, direction
+        /// (the directional light map's dominant direction as colour).
         #[arg(long, default_value = "composite")]
         view: String,
         /// Exposure in stops (the image is multiplied by 2^EV before the tone curve).
@@ -505,7 +506,7 @@ fn run() -> Result<()> {
             Ok(())
         }
         Command::Preview { baked, screenshot, width, height, camera, view, exposure, reinhard, supersample, frames } => {
-            let mode = lightbake_preview::ViewMode::parse(&view).with_context(|| format!("unknown --view {view:?}: composite, lightmap, basecolor, grid or invalid"))?;
+            let mode = lightbake_preview::ViewMode::parse(&view).with_context(|| format!("unknown --view {view:?}: composite, lightmap, basecolor, grid, invalid or direction"))?;
             let preview = lightbake_preview::PreviewScene::load(&baked)?;
             let exposure = exposure.exp2();
             match screenshot {

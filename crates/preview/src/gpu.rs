@@ -1,5 +1,6 @@
 //! A [`PreviewScene`] uploaded to a device: one vertex and one index buffer for the whole
-//! scene, textures, light-map pages (32-bit float, filtered in the shader) and their masks, and
+//! scene, textures (sRGB, and a linear view for normal maps), light-map pages (32-bit float,
+//! filtered in the shader), their masks and directional planes, and
 //! one bind group per draw item.
 
 use crate::renderer::Renderer;
@@ -19,7 +20,11 @@ struct DrawUniform {
     has_mask: u32,
     alpha_cutoff: f32,
     transmission: f32,
-    pad: [f32; 2],
+    /// 0 none, 1 SH, 2 dominant direction ([`lightbake_solver::directional`]).
+    directional: u32,
+    has_normal_map: u32,
+    normal_scale: f32,
+    pad: [f32; 3],
 }
 
 /// A scene's GPU resources, made for one [`Renderer`]'s bind-group layout.
@@ -93,6 +98,24 @@ impl GpuScene {
             .iter()
             .map(|t| (texture(device, queue, &t.name, wgpu::TextureFormat::Rgba8UnormSrgb, t.width, t.height, 4, bytemuck::cast_slice(&t.rgba8)), linear_sampler(t.wrap_s, t.wrap_t)))
             .collect();
+        // Normal maps are linear data: a UNORM view of the same texels.
+        let normal_textures: Vec<wgpu::TextureView> = scene
+            .scene
+            .textures
+            .iter()
+            .map(|t| texture(device, queue, &format!("{} (linear)", t.name), wgpu::TextureFormat::Rgba8Unorm, t.width, t.height, 4, bytemuck::cast_slice(&t.rgba8)))
+            .collect();
+        let float_texture = |label: &str, w: u32, h: u32, v: &[Vec3]| {
+            let rgba: Vec<f32> = v.iter().flat_map(|v| [v.x, v.y, v.z, 1.0]).collect();
+            texture(device, queue, label, wgpu::TextureFormat::Rgba32Float, w, h, 16, bytemuck::cast_slice(&rgba))
+        };
+        // Per page, its directional planes (as stored: SH a, b_x, b_y, b_z; dominant s d).
+        let planes: Vec<Vec<wgpu::TextureView>> = scene
+            .pages
+            .iter()
+            .enumerate()
+            .map(|(i, p)| p.directional.as_ref().map_or(Vec::new(), |(_, pl)| pl.iter().enumerate().map(|(k, v)| float_texture(&format!("page {i} plane {k}"), p.width, p.height, v)).collect()))
+            .collect();
         let pages: Vec<(wgpu::TextureView, Option<wgpu::TextureView>)> = scene
             .pages
             .iter()
@@ -112,6 +135,9 @@ impl GpuScene {
             let base = m.base_color_texture.and_then(|r| textures.get(r.texture.0));
             let emissive = m.emissive_texture.and_then(|r| textures.get(r.texture.0));
             let page = item.page.and_then(|p| pages.get(p));
+            let page_planes = item.page.and_then(|p| planes.get(p)).map_or(&[][..], |v| v.as_slice());
+            let mode = item.page.and_then(|p| scene.pages.get(p)).and_then(|p| p.directional.as_ref()).map(|d| d.0);
+            let normal_map = m.normal_texture.and_then(|r| normal_textures.get(r.texture.0).map(|v| (v, &textures[r.texture.0].1)));
             let u = DrawUniform {
                 base_color: m.base_color_factor.to_array(),
                 emission: m.emission().extend(0.0).to_array(),
@@ -125,13 +151,22 @@ impl GpuScene {
                 has_mask: page.is_some_and(|p| p.1.is_some()) as u32,
                 alpha_cutoff: m.alpha_cutoff,
                 transmission: m.transmission,
-                pad: [0.0; 2],
+                directional: match mode {
+                    Some(lightbake_solver::directional::Directional::Sh) => 1,
+                    Some(lightbake_solver::directional::Directional::Dominant) => 2,
+                    _ => 0,
+                },
+                has_normal_map: normal_map.is_some() as u32,
+                normal_scale: m.normal_scale,
+                pad: [0.0; 3],
             };
             let ub = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("draw"), contents: bytemuck::bytes_of(&u), usage: wgpu::BufferUsages::UNIFORM });
             let (bt, bs) = base.map_or((&white, &default_sampler), |(v, s)| (v, s));
             let (et, es) = emissive.map_or((&white, &default_sampler), |(v, s)| (v, s));
             let lm = page.map_or(&black, |p| &p.0);
             let mask = page.and_then(|p| p.1.as_ref()).unwrap_or(&all_valid);
+            let plane = |k: usize| page_planes.get(k).unwrap_or(&black);
+            let (nt, ns) = normal_map.unwrap_or((&white, &default_sampler));
             binds.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("draw"),
                 layout: &renderer.draw_layout,
@@ -143,6 +178,12 @@ impl GpuScene {
                     wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::Sampler(es) },
                     wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::TextureView(lm) },
                     wgpu::BindGroupEntry { binding: 6, resource: wgpu::BindingResource::TextureView(mask) },
+                    wgpu::BindGroupEntry { binding: 7, resource: wgpu::BindingResource::TextureView(plane(0)) },
+                    wgpu::BindGroupEntry { binding: 8, resource: wgpu::BindingResource::TextureView(plane(1)) },
+                    wgpu::BindGroupEntry { binding: 9, resource: wgpu::BindingResource::TextureView(plane(2)) },
+                    wgpu::BindGroupEntry { binding: 10, resource: wgpu::BindingResource::TextureView(plane(3)) },
+                    wgpu::BindGroupEntry { binding: 11, resource: wgpu::BindingResource::TextureView(nt) },
+                    wgpu::BindGroupEntry { binding: 12, resource: wgpu::BindingResource::Sampler(ns) },
                 ],
             }));
             if item.blended {

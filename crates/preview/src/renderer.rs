@@ -25,13 +25,17 @@ pub enum ViewMode {
     /// The composite with invalid texels (covered, value dilated) in magenta and uncovered
     /// texels that filtering reads in cyan.
     InvalidTexels,
+    /// The directional light map's dominant direction as colour (`0.5 + 0.5 d`, world axes;
+    /// for SH the direction of `b`, luminance-weighted), grey where the page has none.
+    Direction,
 }
 
 impl ViewMode {
     /// Every mode, in the order the window's number keys select them.
-    pub const ALL: [ViewMode; 5] = [ViewMode::Composite, ViewMode::Lightmap, ViewMode::BaseColor, ViewMode::TexelGrid, ViewMode::InvalidTexels];
+    pub const ALL: [ViewMode; 6] = [ViewMode::Composite, ViewMode::Lightmap, ViewMode::BaseColor, ViewMode::TexelGrid, ViewMode::InvalidTexels, ViewMode::Direction];
 
-    /// Parses the command-line name (`composite`, `lightmap`, `basecolor`, `grid`, `invalid`).
+    /// Parses the command-line name (`composite`, `lightmap`, `basecolor`, `grid`, `invalid`,
+    /// `direction`).
     pub fn parse(s: &str) -> Option<ViewMode> {
         Some(match s.to_ascii_lowercase().as_str() {
             "composite" => ViewMode::Composite,
@@ -39,6 +43,7 @@ impl ViewMode {
             "basecolor" | "base-color" | "base" | "albedo" => ViewMode::BaseColor,
             "grid" | "texels" | "charts" => ViewMode::TexelGrid,
             "invalid" => ViewMode::InvalidTexels,
+            "direction" | "dominant" => ViewMode::Direction,
             _ => return None,
         })
     }
@@ -171,7 +176,22 @@ impl Renderer {
         let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("frame"), entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX_FRAGMENT)] });
         let draw_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("draw"),
-            entries: &[uniform_entry(0, wgpu::ShaderStages::FRAGMENT), texture_entry(1, true), sampler_entry(2), texture_entry(3, true), sampler_entry(4), texture_entry(5, false), texture_entry(6, false)],
+            entries: &[
+                uniform_entry(0, wgpu::ShaderStages::FRAGMENT),
+                texture_entry(1, true),
+                sampler_entry(2),
+                texture_entry(3, true),
+                sampler_entry(4),
+                texture_entry(5, false),
+                texture_entry(6, false),
+                // Directional planes (filtered in the shader, like the page) and the normal map.
+                texture_entry(7, false),
+                texture_entry(8, false),
+                texture_entry(9, false),
+                texture_entry(10, false),
+                texture_entry(11, true),
+                sampler_entry(12),
+            ],
         });
         let tone_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("tone"), entries: &[uniform_entry(0, wgpu::ShaderStages::FRAGMENT), texture_entry(1, false)] });
         let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
@@ -188,7 +208,7 @@ impl Renderer {
             mapped_at_creation: false,
         });
         let surface_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("surface"), bind_group_layouts: &[Some(&frame_layout), Some(&draw_layout)], immediate_size: 0 });
-        let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x2, 2 => Float32x2, 3 => Float32x4];
+        let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x2, 2 => Float32x2, 3 => Float32x4, 4 => Float32x3, 5 => Float32x4];
         let vertex_layout = wgpu::VertexBufferLayout { array_stride: std::mem::size_of::<crate::Vertex>() as u64, step_mode: wgpu::VertexStepMode::Vertex, attributes: &attributes };
         let surface = |label: &str, blend: bool| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {

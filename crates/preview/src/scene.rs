@@ -21,6 +21,11 @@ pub struct Vertex {
     pub uv1: [f32; 2],
     /// `COLOR_0` vertex light map (linear), `w` = 1 where present.
     pub color: [f32; 4],
+    /// Vertex normal, world space (unit).
+    pub normal: [f32; 3],
+    /// Tangent, world space, `w` the handedness (for normal maps; as the solver derives it:
+    /// the file's, else Lengyel's from `TEXCOORD_0`).
+    pub tangent: [f32; 4],
 }
 
 /// One light-map page: linear RGB values (irradiance / pi), row-major, top row first, and the
@@ -36,6 +41,9 @@ pub struct LightmapPage {
     /// `width x height` mask bytes, or `None` when the bake wrote no mask (older bakes): the
     /// debug views then treat every texel as valid.
     pub mask: Option<Vec<u8>>,
+    /// The page's directional planes when the bake stored them (`extras.lightbake.directional`,
+    /// [`lightbake_solver::directional`]): the mode and `width x height` values per plane.
+    pub directional: Option<(lightbake_solver::directional::Directional, Vec<Vec<Vec3>>)>,
 }
 
 /// A run of the index list drawn with one material and one light-map page.
@@ -89,7 +97,11 @@ impl PreviewScene {
             if let Some(uri) = &m.lightmap {
                 if !page_of.contains_key(uri) {
                     page_of.insert(uri.clone(), pages.len());
-                    pages.push(read_page(&base.join(uri))?);
+                    let mut page = read_page(&base.join(uri))?;
+                    if let Some((mode, uris)) = &m.lightmap_directional {
+                        page.directional = Some(read_planes(base, mode, uris, (page.width, page.height))?);
+                    }
+                    pages.push(page);
                 }
             }
         }
@@ -119,11 +131,14 @@ impl PreviewScene {
             }
             let page = mesh_page.get(inst.mesh.0).copied().flatten().filter(|p| *p < pages.len() && mesh.uv1.is_some());
             let base = vertices.len() as u32;
+            let normal_mapped = scene.materials.get(mesh.material.0).is_some_and(|m| m.normal_texture.is_some());
+            let tangents = tangents(inst, mesh.uv0.as_deref(), normal_mapped);
             for (v, p) in inst.positions.iter().enumerate() {
                 let uv0 = mesh.uv0.as_ref().map_or(Vec2::ZERO, |u| u[v]);
                 let uv1 = mesh.uv1.as_ref().map_or(Vec2::ZERO, |u| u[v]);
                 let color = mesh.colors.as_ref().map_or(Vec4::ZERO, |c| c[v].truncate().extend(1.0));
-                vertices.push(Vertex { position: p.to_array(), uv0: uv0.to_array(), uv1: uv1.to_array(), color: color.to_array() });
+                let normal = inst.normals.get(v).copied().unwrap_or(Vec3::Y);
+                vertices.push(Vertex { position: p.to_array(), uv0: uv0.to_array(), uv1: uv1.to_array(), color: color.to_array(), normal: normal.to_array(), tangent: tangents[v].to_array() });
             }
             let first_index = indices.len() as u32;
             indices.extend(inst.indices.iter().map(|i| i + base));
@@ -168,6 +183,43 @@ impl PreviewScene {
     }
 }
 
+/// An instance's world tangents as `solver::surface::BakeScene` derives them, so that the
+/// preview's normal-mapped normal is the CPU renderer's: the file's, else Lengyel's from
+/// `TEXCOORD_0` with v flipped (glTF's bitangent points to decreasing v), else +X.
+fn tangents(inst: &lightbake_scene::Instance, uv0: Option<&[Vec2]>, normal_mapped: bool) -> Vec<Vec4> {
+    match (&inst.tangents, normal_mapped) {
+        (Some(t), _) => t.clone(),
+        (None, true) => {
+            let flipped: Option<Vec<Vec2>> = uv0.map(|u| u.iter().map(|t| Vec2::new(t.x, 1.0 - t.y)).collect());
+            lightbake_geometry::tangent::compute_tangents(&inst.positions, &inst.normals, flipped.as_deref(), &inst.indices, lightbake_geometry::tangent::TangentMethod::Lengyel).tangents
+        }
+        (None, false) => vec![Vec4::X; inst.positions.len()],
+    }
+}
+
+/// A page's directional planes (linear EXR, the page's size).
+fn read_planes(base: &Path, mode: &str, uris: &[String], size: (u32, u32)) -> Result<(lightbake_solver::directional::Directional, Vec<Vec<Vec3>>), PreviewError> {
+    use lightbake_solver::directional::Directional;
+    let m = match mode {
+        "sh" => Directional::Sh,
+        "dominant" => Directional::Dominant,
+        other => return Err(PreviewError::Lightmap { path: base.join(uris.first().map_or("?", |s| s.as_str())), message: format!("unknown directional mode {other:?}") }),
+    };
+    let mut planes = Vec::new();
+    for u in uris.iter().take(4) {
+        let p = base.join(u);
+        let (w, h, v) = lightbake_solver::output::read_exr(&p).map_err(|e| PreviewError::Lightmap { path: p.clone(), message: e.to_string() })?;
+        if (w, h) != size {
+            return Err(PreviewError::Lightmap { path: p, message: format!("directional plane is {w}x{h}, its page {}x{}", size.0, size.1) });
+        }
+        planes.push(v);
+    }
+    if planes.len() != m.file_suffixes().len() {
+        return Err(PreviewError::Lightmap { path: base.to_owned(), message: format!("directional mode {mode} needs {} planes, the file names {}", m.file_suffixes().len(), planes.len()) });
+    }
+    Ok((m, planes))
+}
+
 fn read_page(exr: &Path) -> Result<LightmapPage, PreviewError> {
     let (width, height, values) = lightbake_solver::output::read_exr(exr).map_err(|e| PreviewError::Lightmap { path: exr.to_owned(), message: e.to_string() })?;
     let mask_path = mask_path(exr);
@@ -180,7 +232,7 @@ fn read_page(exr: &Path) -> Result<LightmapPage, PreviewError> {
     } else {
         None
     };
-    Ok(LightmapPage { width, height, values, mask })
+    Ok(LightmapPage { width, height, values, mask, directional: None })
 }
 
 /// `lightmaps/page3.exr` → `lightmaps/page3.mask.png`.

@@ -143,7 +143,7 @@ fn lightmapped(mask: Option<Vec<u8>>) -> PreviewScene {
     let p = vec![Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(-1.0, 1.0, 0.0)];
     let uv1 = vec![Vec2::new(0.0, 1.0), Vec2::new(1.0, 1.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 0.0)];
     let m = Material { base_color_factor: Vec4::new(0.5, 0.5, 0.5, 1.0), emissive_factor: Vec3::splat(0.1), ..Default::default() };
-    let page = LightmapPage { width: 4, height: 4, values: vec![Vec3::splat(0.3); 16], mask };
+    let page = LightmapPage { width: 4, height: 4, values: vec![Vec3::splat(0.3); 16], mask, directional: None };
     PreviewScene::new(scene_of(mesh(p, None, Some(uv1), vec![0, 1, 2, 0, 2, 3]), m), vec![page], &[Some(0)])
 }
 
@@ -191,4 +191,41 @@ fn invalid_and_empty_texels_are_highlighted() {
     assert!((150..=350).contains(&magenta), "{magenta} magenta pixels");
     assert!((150..=350).contains(&cyan), "{cyan} cyan pixels");
     assert!(plain > 10 * magenta, "{plain} plain pixels");
+}
+
+#[test]
+fn directional_pages_relight_the_normal_map_as_the_cpu_renderer_does() {
+    // A camera-facing quad (normal +Z, tangent +X) whose normal map tilts every normal 30
+    // degrees towards +X, under a sun from l, 45 degrees towards +X: a page of 0.3 for the
+    // vertex normal becomes 0.3 cos 15 / cos 45 for the mapped one, in both modes (one sun
+    // is what SH read as a sun plus a sky, and a dominant direction of directionality 1,
+    // describe exactly).
+    let Some(gpu) = gpu() else { return };
+    let l = Vec3::new(45f32.to_radians().sin(), 0.0, 45f32.to_radians().cos());
+    let t = 30f32.to_radians();
+    let want = 0.3 * (45f32 - 30.0).to_radians().cos() / l.z;
+    let u = 0.3 / (4.0 * l.z);
+    let planes = [
+        (lightbake_solver::directional::Directional::Sh, vec![vec![Vec3::splat(u); 16], vec![Vec3::splat(2.0 * u * l.x); 16], vec![Vec3::ZERO; 16], vec![Vec3::splat(2.0 * u * l.z); 16]]),
+        (lightbake_solver::directional::Directional::Dominant, vec![vec![l; 16]]),
+    ];
+    for (mode, pl) in planes {
+        let p = vec![Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(-1.0, 1.0, 0.0)];
+        let uv1 = vec![Vec2::new(0.0, 1.0), Vec2::new(1.0, 1.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 0.0)];
+        let mut m = mesh(p, None, Some(uv1), vec![0, 1, 2, 0, 2, 3]);
+        m.tangents = Some(vec![Vec4::new(1.0, 0.0, 0.0, 1.0); 4]);
+        let e = lightbake_geometry::normalmap::encode_normal(Vec3::new(t.sin(), 0.0, t.cos()));
+        let mut s = scene_of(m, Material { base_color_factor: Vec4::new(0.5, 0.5, 0.5, 1.0), normal_texture: Some(TextureRef { texture: TextureId(0), tex_coord: 0 }), normal_scale: 1.0, ..Default::default() });
+        s.textures.push(Texture { name: "n".into(), width: 1, height: 1, rgba8: vec![[e[0], e[1], e[2], 255]], wrap_s: Wrap::Repeat, wrap_t: Wrap::Repeat, encoded: vec![], mime_type: "image/png".into() });
+        let page = LightmapPage { width: 4, height: 4, values: vec![Vec3::splat(0.3); 16], mask: None, directional: Some((mode, pl)) };
+        let scene = PreviewScene::new(s, vec![page], &[Some(0)]);
+        let mut v = view_from(Vec3::new(0.0, 0.0, 4.0));
+        v.mode = ViewMode::Lightmap;
+        let got = center(&render_linear(&gpu, &scene, &v, 32, 32, 1).unwrap(), 32, 32);
+        // The 8-bit normal map is within one code (1/255 of the tilt's sine) of 30 degrees.
+        assert!((got.x / want - 1.0).abs() < 0.01, "{mode:?}: {got} against {want}");
+        v.mode = ViewMode::Direction;
+        let dir = center(&render_linear(&gpu, &scene, &v, 32, 32, 1).unwrap(), 32, 32);
+        assert!(dir.abs_diff_eq(Vec3::splat(0.5) + 0.5 * l, 1e-3), "{mode:?}: direction view {dir}");
+    }
 }
