@@ -53,7 +53,7 @@ impl B {
             colors: None,
             indices: idx,
             material: MaterialId(material),
-            lightmap: None,
+            lightmap: None, lightmap_directional: None,
         });
         MeshId(self.s.meshes.len() - 1)
     }

@@ -235,3 +235,27 @@ fn auto_picks_sh_for_normal_maps_and_radiosity_refuses_an_explicit_mode() {
     let err = lightbake_solver::bake::bake(&scene, &BakeOptions { directional: Some(Directional::Sh), bounces: Some(1), ..radiosity }, &hooks).err().expect("radiosity with sh must fail");
     assert!(err.to_string().contains("path solver"), "{err}");
 }
+
+#[test]
+fn deduplication_carries_the_planes() {
+    // The striped plane and two more instances of its mesh (one moved, one turned a quarter
+    // about +Y), evenly lit: the palette makes them constant cells. The cells carry the
+    // planes' means, so the camera's view of the first plane (its bumps lit by the sun) is
+    // unchanged within 1%; planes lost in the repack would read as no direction at all (the
+    // plain irradiance: the stripes 25-50% off).
+    let mut scene = plane(Some(stripes), false);
+    add_sun(&mut scene);
+    for (name, world) in [("moved", Mat4::from_translation(Vec3::new(3.0, 0.0, 0.0))), ("turned", Mat4::from_translation(Vec3::new(-3.0, 0.0, 0.0)) * Mat4::from_rotation_y(std::f32::consts::FRAC_PI_2))] {
+        let inst = Instance::new(&scene.meshes[0], MeshId(0), 0, name.into(), world).unwrap();
+        scene.instances.push(inst);
+    }
+    let plain = run(&scene, &opts(Directional::Sh));
+    let dedup = run(&scene, &BakeOptions { dedup_tolerance: Some(0.05), ..opts(Directional::Sh) });
+    let stats = dedup.dedup.as_ref().expect("dedup ran");
+    assert!(stats.constants == 3 && stats.bytes_after < stats.bytes_before, "{stats:?}");
+    assert!(dedup.pages.iter().all(|p| p.directional.is_some()));
+    let (a, b) = (view(&lit(&scene, &plain, true)), view(&lit(&scene, &dedup, true)));
+    let px = pixels(false);
+    let worst = px.iter().map(|&(i, _)| (a[i].x - b[i].x).abs() / a[i].x).fold(0.0f32, f32::max);
+    assert!(worst < 0.01, "dedup changed the re-lit view by {worst}");
+}
