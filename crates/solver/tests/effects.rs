@@ -11,6 +11,9 @@ use lightbake_geometry::unwrap::Density;
 use lightbake_scene::*;
 use lightbake_solver::bake::BakeOptions;
 
+/// The normal map baked in at the texels' sample points, which these tests are about.
+const NO_DIRECTIONAL: lightbake_solver::directional::Directional = lightbake_solver::directional::Directional::None;
+
 fn texture(scene: &mut Scene, w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 4]) -> TextureId {
     let rgba8 = (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).map(|(x, y)| f(x, y)).collect();
     scene.textures.push(Texture { name: "t".into(), width: w, height: h, rgba8, wrap_s: Wrap::Repeat, wrap_t: Wrap::Repeat, encoded: vec![], mime_type: "image/png".into() });
@@ -138,7 +141,10 @@ fn normal_mapped_wall_under_grazing_sun_shows_its_bumps() {
     assert!(mesh.normals[0].z > 0.99);
     b.add(mesh, Mat4::IDENTITY);
     b.scene.lights.push(sun(Vec3::new(0.0, -1.0, -0.25), 3.0));
-    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(32.0), bounces: Some(0), ..Default::default() };
+    // The normal map baked in at the texels' sample points (`--directional none`; the
+    // directional modes bake with the vertex normal and light the map when it is read:
+    // tests/directional.rs).
+    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(32.0), bounces: Some(0), directional: Some(NO_DIRECTIONAL), ..Default::default() };
     let r = run(&b.scene, &opts);
     assert!(r.plan.normal_maps);
     let column: Vec<f32> = (0..40).map(|k| value_at(&b.scene, &r, 0, Vec3::new(0.1, 0.95 - k as f32 * 0.0475, 0.0)).x).collect();
@@ -186,7 +192,8 @@ fn normal_mapped_surfaces_keep_their_energy_in_a_furnace_and_under_a_sky() {
     let m = b.material(wall);
     b.boxed(Vec3::splat(-1.0), Vec3::splat(1.0), m, true);
     for solver in [lightbake_solver::integrator::Solver::Path, lightbake_solver::integrator::Solver::Radiosity] {
-        let opts = BakeOptions { samples: Some(64), density: Density::TexelsPerUnit(8.0), solver, tolerance: 1e-4, denoise: lightbake_solver::bake::DenoiseMode::Off, ..Default::default() };
+        // The shading lobe under the normal map is what is tested: baked in (`none`).
+        let opts = BakeOptions { samples: Some(64), density: Density::TexelsPerUnit(8.0), solver, tolerance: 1e-4, denoise: lightbake_solver::bake::DenoiseMode::Off, directional: Some(NO_DIRECTIONAL), ..Default::default() };
         let r = run(&b.scene, &opts);
         assert!(r.plan.normal_maps);
         let (mut s, mut n) = (0.0f64, 0);
@@ -208,7 +215,7 @@ fn normal_mapped_surfaces_keep_their_energy_in_a_furnace_and_under_a_sky() {
     let tex = ridged_normal_map(&mut b.scene);
     let m = b.material(Material { normal_texture: Some(TextureRef { texture: tex, tex_coord: 0 }), normal_scale: 1.0, ..mat(0.5, Vec3::ZERO) });
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    let opts = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(8.0), sky: Some(Vec3::ONE), bounces: Some(0), denoise: lightbake_solver::bake::DenoiseMode::Off, ..Default::default() };
+    let opts = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(8.0), sky: Some(Vec3::ONE), bounces: Some(0), denoise: lightbake_solver::bake::DenoiseMode::Off, directional: Some(NO_DIRECTIONAL), ..Default::default() };
     let r = run(&b.scene, &opts);
     for p in &r.pages {
         for i in 0..p.value.len() {
