@@ -72,15 +72,17 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
     }
     let (w, h) = (256u32, 256u32);
     let mut rows = Vec::new();
+    let mut failures: Vec<String> = Vec::new();
     // Every bundled scene with the default sRGB pages, and the one whose shadows lie furthest
     // under its peak (a spot light) with RGBM pages too.
-    let cases = [("cornell_box", "srgb"), ("sunroom", "srgb"), ("instances", "srgb"), ("textured", "srgb"), ("palette", "srgb"), ("textured", "rgbm")];
-    for (scene, encoding) in cases {
-        let out = work.join(format!("{scene}-{encoding}"));
-        // The viewer reads MOZ_lightmap only (the irradiance page): with directional maps the
-        // CPU render would light the normal map at run time and the two would differ by
-        // design, so these bakes store the plain map (issue 15 names the viewer's gap).
-        let o = lightbake(&["bake", root().join(format!("scenes/{scene}.gltf")).to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "draft", "--texel-budget", "16384", "--png-encoding", encoding, "--directional", "none", "--quiet"]);
+    // Every bake at the default directional mode (sh on the normal-mapped scene, whose planes
+    // the viewer reads from `extras.lightbake.directional`), and that scene also with the
+    // dominant direction and with none (the plain irradiance page, what any MOZ_lightmap
+    // loader shows).
+    let cases = [("cornell_box", "srgb", "auto"), ("sunroom", "srgb", "auto"), ("instances", "srgb", "auto"), ("textured", "srgb", "auto"), ("palette", "srgb", "auto"), ("textured", "rgbm", "auto"), ("textured", "srgb", "dominant"), ("textured", "srgb", "none")];
+    for (scene, encoding, directional) in cases {
+        let out = work.join(format!("{scene}-{encoding}-{directional}"));
+        let o = lightbake(&["bake", root().join(format!("scenes/{scene}.gltf")).to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "draft", "--texel-budget", "16384", "--png-encoding", encoding, "--directional", directional, "--quiet"]);
         assert!(o.status.success(), "{scene}: {}", String::from_utf8_lossy(&o.stderr));
         // The CPU render of the EXR pages; every sample clamped to the display range first, as
         // the browser's rasteriser sees it (an emitter's edge pixel then reads its coverage).
@@ -105,6 +107,23 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
         let (ea, eb): (f64, f64) = browser.iter().zip(&reference).fold((0.0, 0.0), |(x, y), (a, b)| (x + a.iter().map(|c| linear(*c)).sum::<f64>(), y + b.iter().map(|c| linear(*c)).sum::<f64>()));
         let l1 = browser.iter().zip(&reference).map(|(a, b)| (0..3).map(|k| (linear(a[k]) - linear(b[k])).abs()).sum::<f64>()).sum::<f64>() / eb;
         let energy = ea / eb;
+        // The same after 4x4 block averaging (linear): what is left of a low-frequency error
+        // (a plane read upside down, a wrong light map) once per-pixel shading differences
+        // average out.
+        let down = |img: &[[u8; 3]]| -> Vec<f64> {
+            let (bw4, bh4) = (w as usize / 4, h as usize / 4);
+            let mut o = vec![0.0f64; bw4 * bh4 * 3];
+            for y in 0..bh4 * 4 {
+                for x in 0..bw4 * 4 {
+                    for k in 0..3 {
+                        o[((y / 4) * bw4 + x / 4) * 3 + k] += linear(img[y * w as usize + x][k]) / 16.0;
+                    }
+                }
+            }
+            o
+        };
+        let (da, db) = (down(&browser), down(&reference));
+        let l1_down4 = da.iter().zip(&db).map(|(a, b)| (a - b).abs()).sum::<f64>() / db.iter().sum::<f64>();
         // The 8-bit pages alone, on the CPU: the same render from the PNG pages against the EXR
         // pages (HDR, so the shadows count at their own scale).
         let hdr = |lm: &str| {
@@ -127,8 +146,8 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
             }
         }
         let dark = dn / dd;
-        eprintln!("{scene} ({encoding}): browser vs lightbake render: mean |difference| {mad:.2} 8-bit steps, relative L1 {l1:.4} (linear), energy ratio {energy:.4}; 8-bit pages vs EXR: relative L1 {:.4}, darkest quarter {dark:.4}", page.rel_l1);
-        rows.push(format!("| {scene} | {encoding} | {mad:.2} | {l1:.4} | {energy:.4} | {:.4} | {dark:.4} |", page.rel_l1));
+        eprintln!("{scene} ({encoding}, directional {directional}): browser vs lightbake render: mean |difference| {mad:.2} 8-bit steps, relative L1 {l1:.4} (linear; 4x4 {l1_down4:.4}), energy ratio {energy:.4}; 8-bit pages vs EXR: relative L1 {:.4}, darkest quarter {dark:.4}", page.rel_l1);
+        rows.push(format!("| {scene} | {encoding} | {directional} | {mad:.2} | {l1:.4} | {l1_down4:.4} | {energy:.4} | {:.4} | {dark:.4} |", page.rel_l1));
         // The 8-bit page's own cost: under 1% everywhere (measured: at most 0.4% with sRGB
         // pages); in the darkest quarter sRGB pages over one intensity band (1.5% on
         // `textured`), RGBM pages do not (measured 0.06%): hold RGBM to 0.5%.
@@ -140,18 +159,34 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
         // left is antialiasing at geometric edges (the browser's 4x multisampling against 16
         // jittered samples) and texture filtering (mipmaps against supersampling); a loader
         // that forgot the pi, or read the PNG as linear, is off by 3x or 40%.
-        assert!(mad <= 2.0, "{scene}: mean absolute difference {mad:.2} 8-bit steps");
-        assert!((energy - 1.0).abs() <= 0.02, "{scene}: energy ratio {energy:.4}");
+        // With directional planes the normal map is shaded per pixel: the browser shades once
+        // per pixel (its multisampling resolves coverage, not shading) from a mipmapped normal
+        // map, the CPU render averages 16 shaded samples of the full-resolution map, and the
+        // bumps on `textured`'s wall are about two pixels wide here. That aliasing is held to
+        // 2.5 steps; a real error would also show after 4x4 averaging, held to 1.5%.
+        let directional_on = std::fs::read_to_string(out.join("report.json")).unwrap().contains("\"directional\": \"sh\"") || directional == "dominant";
+        let bar = if directional_on { 2.5 } else { 2.0 };
+        if mad > bar {
+            failures.push(format!("{scene} ({encoding}, {directional}): mean absolute difference {mad:.2} 8-bit steps"));
+        }
+        if l1_down4 > 0.015 {
+            failures.push(format!("{scene} ({encoding}, {directional}): relative L1 after 4x4 {l1_down4:.4}"));
+        }
+        if (energy - 1.0).abs() > 0.02 {
+            failures.push(format!("{scene} ({encoding}, {directional}): energy ratio {energy:.4}"));
+        }
     }
-    let table = format!("| scene | pages | browser: mean abs. difference (8-bit steps) | browser: relative L1 | browser: energy ratio | 8-bit pages vs EXR: relative L1 | darkest quarter |\n| --- | --- | --- | --- | --- | --- | --- |\n{}\n", rows.join("\n"));
+    let table = format!("| scene | pages | directional | browser: mean abs. difference (8-bit steps) | browser: relative L1 | browser: relative L1 4x4 | browser: energy ratio | 8-bit pages vs EXR: relative L1 | darkest quarter |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n{}\n", rows.join("\n"));
     std::fs::write(root().join("target/browser-report.md"), &table).unwrap();
     eprintln!("{table}");
     // Keep the last screenshots for the README (target/browser-shots/).
     let shots = root().join("target/browser-shots");
     let _ = std::fs::create_dir_all(&shots);
     for scene in ["cornell_box", "textured"] {
-        let _ = std::fs::copy(work.join(format!("{scene}-srgb")).join("three.png"), shots.join(format!("{scene}_three.png")));
-        let _ = std::fs::copy(work.join(format!("{scene}-srgb")).join("cpu.png"), shots.join(format!("{scene}_cpu.png")));
+        let _ = std::fs::copy(work.join(format!("{scene}-srgb-auto")).join("three.png"), shots.join(format!("{scene}_three.png")));
+        let _ = std::fs::copy(work.join(format!("{scene}-srgb-auto")).join("cpu.png"), shots.join(format!("{scene}_cpu.png")));
     }
+    // Kept on failure, to look at.
+    assert!(failures.is_empty(), "{failures:?} (screenshots in {})", work.display());
     let _ = std::fs::remove_dir_all(&work);
 }

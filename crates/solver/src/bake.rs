@@ -657,7 +657,7 @@ impl BakeResult {
                 "stitch_seams": opts.stitch_seams,
                 "normal_lobe": opts.normal_lobe,
                 "png_encoding": opts.png_encoding,
-                "directional": opts.directional_mode(scene).0,
+                "directional": if opts.mode == Mode::Vertex { Directional::None } else { opts.directional_mode(scene).0 },
             },
             "stage_seconds": self.times,
             "rays": self.rays,
