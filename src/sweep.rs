@@ -148,13 +148,28 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
         // The Mitsuba reference, as two independent halves: their mean is the reference, their
         // difference measures its own noise.
         let halves = [dir.join("mitsuba_seed0.exr"), dir.join("mitsuba_seed1.exr")];
+        // Cached halves are reused only for the same exported scene: a change to the exporter
+        // (or the scene, or the settings) renders them again. The key is a hash of the XML.
+        let mdir = dir.join("mitsuba");
+        let mo = lightbake_scene::MitsubaOptions { width: o.size, height: o.size, spp: o.ref_spp, ..Default::default() };
+        lightbake_scene::export_mitsuba(&scene, &mdir, &mo)?;
+        let key = {
+            let mut h = 0xcbf2_9ce4_8422_2325u64;
+            for b in std::fs::read(mdir.join("scene.xml"))? {
+                h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
+            }
+            format!("{h:016x}")
+        };
+        let key_path = dir.join("mitsuba_key.txt");
+        if std::fs::read_to_string(&key_path).ok().as_deref() != Some(key.as_str()) {
+            for half in &halves {
+                let _ = std::fs::remove_file(half);
+            }
+        }
         for (seed, half) in halves.iter().enumerate() {
             if half.exists() {
                 continue;
             }
-            let mdir = dir.join("mitsuba");
-            let mo = lightbake_scene::MitsubaOptions { width: o.size, height: o.size, spp: o.ref_spp, ..Default::default() };
-            lightbake_scene::export_mitsuba(&scene, &mdir, &mo)?;
             let script = mdir.join("render.py");
             std::fs::write(&script, MITSUBA_SCRIPT)?;
             let st = Command::new(&o.python)
@@ -169,6 +184,7 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
                 bail!("the Mitsuba render of {} failed (is mitsuba installed for {}?)", scene_path.display(), o.python.display());
             }
         }
+        lightbake_scene::write_atomic(&key_path, key.as_bytes())?;
         let (_, _, ref_a) = lightbake_solver::output::read_exr(&halves[0])?;
         let (_, _, ref_b) = lightbake_solver::output::read_exr(&halves[1])?;
         let ref_img: Vec<glam::Vec3> = ref_a.iter().zip(&ref_b).map(|(a, b)| (*a + *b) * 0.5).collect();
