@@ -99,7 +99,8 @@ impl PreviewScene {
                     page_of.insert(uri.clone(), pages.len());
                     let mut page = read_page(&base.join(uri))?;
                     if let Some((mode, uris)) = &m.lightmap_directional {
-                        page.directional = Some(read_planes(base, mode, uris, (page.width, page.height))?);
+                        let planes = lightbake_solver::render::read_directional(base, mode, uris, (page.width, page.height)).map_err(|e| PreviewError::Lightmap { path: base.join(uris.first().map_or("", |u| u.as_str())), message: e.to_string() })?;
+                        page.directional = Some(planes);
                     }
                     pages.push(page);
                 }
@@ -132,7 +133,7 @@ impl PreviewScene {
             let page = mesh_page.get(inst.mesh.0).copied().flatten().filter(|p| *p < pages.len() && mesh.uv1.is_some());
             let base = vertices.len() as u32;
             let normal_mapped = scene.materials.get(mesh.material.0).is_some_and(|m| m.normal_texture.is_some());
-            let tangents = tangents(inst, mesh.uv0.as_deref(), normal_mapped);
+            let (tangents, _) = lightbake_solver::surface::instance_tangents(inst, mesh.uv0.as_deref(), normal_mapped);
             for (v, p) in inst.positions.iter().enumerate() {
                 let uv0 = mesh.uv0.as_ref().map_or(Vec2::ZERO, |u| u[v]);
                 let uv1 = mesh.uv1.as_ref().map_or(Vec2::ZERO, |u| u[v]);
@@ -181,43 +182,6 @@ impl PreviewScene {
             node: 0,
         })
     }
-}
-
-/// An instance's world tangents as `solver::surface::BakeScene` derives them, so that the
-/// preview's normal-mapped normal is the CPU renderer's: the file's, else Lengyel's from
-/// `TEXCOORD_0` with v flipped (glTF's bitangent points to decreasing v), else +X.
-fn tangents(inst: &lightbake_scene::Instance, uv0: Option<&[Vec2]>, normal_mapped: bool) -> Vec<Vec4> {
-    match (&inst.tangents, normal_mapped) {
-        (Some(t), _) => t.clone(),
-        (None, true) => {
-            let flipped: Option<Vec<Vec2>> = uv0.map(|u| u.iter().map(|t| Vec2::new(t.x, 1.0 - t.y)).collect());
-            lightbake_geometry::tangent::compute_tangents(&inst.positions, &inst.normals, flipped.as_deref(), &inst.indices, lightbake_geometry::tangent::TangentMethod::Lengyel).tangents
-        }
-        (None, false) => vec![Vec4::X; inst.positions.len()],
-    }
-}
-
-/// A page's directional planes (linear EXR, the page's size).
-fn read_planes(base: &Path, mode: &str, uris: &[String], size: (u32, u32)) -> Result<(lightbake_solver::directional::Directional, Vec<Vec<Vec3>>), PreviewError> {
-    use lightbake_solver::directional::Directional;
-    let m = match mode {
-        "sh" => Directional::Sh,
-        "dominant" => Directional::Dominant,
-        other => return Err(PreviewError::Lightmap { path: base.join(uris.first().map_or("?", |s| s.as_str())), message: format!("unknown directional mode {other:?}") }),
-    };
-    let mut planes = Vec::new();
-    for u in uris.iter().take(4) {
-        let p = base.join(u);
-        let (w, h, v) = lightbake_solver::output::read_exr(&p).map_err(|e| PreviewError::Lightmap { path: p.clone(), message: e.to_string() })?;
-        if (w, h) != size {
-            return Err(PreviewError::Lightmap { path: p, message: format!("directional plane is {w}x{h}, its page {}x{}", size.0, size.1) });
-        }
-        planes.push(v);
-    }
-    if planes.len() != m.file_suffixes().len() {
-        return Err(PreviewError::Lightmap { path: base.to_owned(), message: format!("directional mode {mode} needs {} planes, the file names {}", m.file_suffixes().len(), planes.len()) });
-    }
-    Ok((m, planes))
 }
 
 fn read_page(exr: &Path) -> Result<LightmapPage, PreviewError> {

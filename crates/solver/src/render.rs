@@ -111,9 +111,10 @@ pub fn load_lit_with<'a>(scene: &'a Scene, base_dir: &Path, read: &PageReader) -
     Ok(LitScene { bake, pages, vertex, directional })
 }
 
-/// Reads a page's directional planes (linear EXR, the page's size), checking the mode and the
-/// plane count.
-fn read_directional(base_dir: &Path, mode: &str, uris: &[String], size: (u32, u32)) -> Result<(Directional, Vec<Vec<Vec3>>), SolverError> {
+/// Reads a page's directional planes (`extras.lightbake.directional`: the mode and the URIs,
+/// relative to `base_dir`; linear EXR, the page's `size`), checking the mode, the plane count
+/// and each plane's size.
+pub fn read_directional(base_dir: &Path, mode: &str, uris: &[String], size: (u32, u32)) -> Result<(Directional, Vec<Vec<Vec3>>), SolverError> {
     let m = match mode {
         "sh" => Directional::Sh,
         "dominant" => Directional::Dominant,

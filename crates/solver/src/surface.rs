@@ -111,6 +111,23 @@ pub struct BakeScene<'a> {
     pub lobe: NormalLobe,
 }
 
+/// An instance's world tangents (`w` the handedness) as the bake and every renderer of its
+/// light maps use them, and how many vertices fell back to a frame from the normal alone: the
+/// file's `TANGENT`, else, for a normal-mapped material, Lengyel's from `TEXCOORD_0` (glTF's
+/// bitangent, the normal map's +Y, points towards decreasing v, as MikkTSpace gives it on
+/// `(u, 1 - v)`: v is flipped so the handedness sign means the same), else +X.
+pub fn instance_tangents(inst: &lightbake_scene::Instance, uv0: Option<&[Vec2]>, normal_mapped: bool) -> (Vec<Vec4>, usize) {
+    match (&inst.tangents, normal_mapped) {
+        (Some(t), _) => (t.clone(), 0),
+        (None, true) => {
+            let flipped: Option<Vec<Vec2>> = uv0.map(|u| u.iter().map(|t| Vec2::new(t.x, 1.0 - t.y)).collect());
+            let f = compute_tangents(&inst.positions, &inst.normals, flipped.as_deref(), &inst.indices, TangentMethod::Lengyel);
+            (f.tangents, f.fallback_vertices)
+        }
+        (None, false) => (vec![Vec4::X; inst.positions.len()], 0),
+    }
+}
+
 /// Per instance, the light-map layout the bake uses: for each of the instance's triangles (in
 /// `Instance::indices` order), the page and the three corner UVs in texels.
 pub type InstanceLayout = Option<(u32, Vec<[Vec2; 3]>)>;
@@ -127,19 +144,8 @@ impl<'a> BakeScene<'a> {
             let mat = &scene.materials[mesh.material.0];
             let uv0 = mesh.uv0.as_deref();
             // Tangents: the file's, else Lengyel's from TEXCOORD_0 (only needed for normal maps).
-            let tangents: Vec<Vec4> = match (&inst.tangents, mat.normal_texture) {
-                (Some(t), _) => t.clone(),
-                (None, Some(_)) => {
-                    // glTF's bitangent (the normal map's +Y, "up" in the image) points towards
-                    // decreasing v, as MikkTSpace gives it on (u, 1 - v): flip v so Lengyel's
-                    // handedness sign means the same.
-                    let flipped: Option<Vec<Vec2>> = uv0.map(|u| u.iter().map(|t| Vec2::new(t.x, 1.0 - t.y)).collect());
-                    let f = compute_tangents(&inst.positions, &inst.normals, flipped.as_deref(), &inst.indices, TangentMethod::Lengyel);
-                    fallbacks += f.fallback_vertices;
-                    f.tangents
-                }
-                (None, None) => vec![Vec4::X; inst.positions.len()],
-            };
+            let (tangents, f) = instance_tangents(inst, uv0, mat.normal_texture.is_some());
+            fallbacks += f;
             let lay = layout.get(ii).and_then(|l| l.as_ref());
             for (t, c) in inst.indices.chunks_exact(3).enumerate() {
                 let v = [c[0] as usize, c[1] as usize, c[2] as usize];
