@@ -20,6 +20,7 @@ pub mod plan;
 pub mod predict;
 pub mod progress;
 pub mod render;
+pub mod report;
 pub mod sampling;
 pub mod seams;
 pub mod sky;

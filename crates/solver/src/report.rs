@@ -1,0 +1,200 @@
+//! A bake's results as the user receives them: the texel statistics, the predicted error and
+//! `BakeResult::write`, which writes the light-map files, `report.json` and the baked glTF
+//! (every file atomically, the glTF last).
+
+use crate::bake::{BakeOptions, BakeResult, Mode, PngEncoding};
+use crate::directional::Directional;
+use crate::output::{write_exr, write_mask_png, write_png, ToneMap};
+use crate::page::PageResult;
+use crate::SolverError;
+use glam::Vec3;
+use lightbake_scene::{BakedOutput, InstanceLightmap, LightmapPage, Scene};
+use serde_json::json;
+use std::path::Path;
+
+impl BakeResult {
+    /// Total texels with samples, and the fraction of them that were invalid.
+    pub fn texel_stats(&self) -> (usize, f64) {
+        let covered: usize = self.pages.iter().map(|p| p.covered.iter().filter(|c| **c).count()).sum();
+        let invalid: usize = self.pages.iter().map(|p| p.invalid.iter().filter(|c| **c).count()).sum();
+        (covered, if covered > 0 { invalid as f64 / covered as f64 } else { 0.0 })
+    }
+
+    /// Bytes of the baked lighting: light-map texels (RGB f32, the EXR payload before
+    /// compression) and vertex colours (RGBA f32 in COLOR_0).
+    pub fn memory(&self) -> serde_json::Value {
+        let texel_bytes: u64 = self.pages.iter().map(|p| p.width as u64 * p.height as u64 * 12).sum();
+        let vertex_bytes: u64 = self.vertex.as_ref().map_or(0, |v| v.iter().map(|x| x.len() as u64 * 16).sum());
+        json!({"texture_bytes": texel_bytes, "vertex_bytes": vertex_bytes})
+    }
+
+    /// Under a target error: per page the predicted error against the target, how many texels
+    /// got the samples the allocation asked for (the others stopped at the cap), and mean
+    /// samples per texel.
+    pub fn adaptive_stats(&self, opts: &BakeOptions) -> serde_json::Value {
+        let Some(target) = opts.target_error else { return serde_json::Value::Null };
+        let pages: Vec<serde_json::Value> = self
+            .pages
+            .iter()
+            .zip(self.page_noise())
+            .map(|(p, noise)| {
+                let (mut reached, mut n, mut total) = (0usize, 0usize, 0u64);
+                for i in 0..p.value.len() {
+                    if p.covered[i] && !p.invalid[i] {
+                        n += 1;
+                        total += p.samples[i] as u64;
+                        if p.samples[i] < self.samples {
+                            reached += 1;
+                        }
+                    }
+                }
+                json!({"predicted_error": noise, "met_target": noise <= target as f64, "texels": n, "reached_target": reached, "at_sample_cap": n - reached, "mean_samples": total as f64 / n.max(1) as f64})
+            })
+            .collect();
+        json!({"target_error": target, "sample_cap": self.samples, "resolution_error": self.resolution_error(), "texels_per_unit": self.layout.texels_per_unit, "pages": pages})
+    }
+
+    /// Per page, the predicted relative L1 error of its texels from their own noise
+    /// ([`PageResult::noise`]; after denoising, the residual noise the denoiser estimates).
+    pub fn page_noise(&self) -> Vec<f64> {
+        self.pages.iter().map(PageResult::noise).collect()
+    }
+
+    /// The light maps' resolution error over all pages: `sqrt(2/pi) sum sqrt(detail_i) /
+    /// sum mu_i` over valid texels, the relative L1 by which the light maps, read back
+    /// bilinearly, miss the lighting at their own sample points (see
+    /// [`crate::page::PageResult::detail`]).
+    pub fn resolution_error(&self) -> f64 {
+        let (s, m) = self.pages.iter().map(|p| p.sums(|i| p.detail.get(i).copied().unwrap_or(0.0))).fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        if m > 0.0 { (2.0 / std::f64::consts::PI).sqrt() * s / m } else { 0.0 }
+    }
+
+    /// Writes `dir/baked.gltf` (+ `.bin`), `dir/lightmaps/page<N>.exr`, `.png` and
+    /// `.mask.png` (texel validity, see [`crate::output::MASK_VALID`]), and
+    /// `dir/report.json`. Every file is written under a temporary name and renamed; the glTF,
+    /// which references the rest, last.
+    pub fn write(&self, scene: &Scene, opts: &BakeOptions, dir: &Path, extra_report: serde_json::Value) -> Result<(), SolverError> {
+        let mut pages = Vec::new();
+        let mut owned = Vec::new();
+        for (i, p) in self.pages.iter().enumerate() {
+            let exr = format!("lightmaps/page{i}.exr");
+            let png = format!("lightmaps/page{i}.png");
+            // The PNG holds value / scale so the brightest texel is 1; MOZ_lightmap's intensity
+            // restores the scale.
+            let peak = p.value.iter().map(|v| v.max_element()).fold(0.0f32, f32::max).max(1e-6);
+            let rgbm = opts.png_encoding == PngEncoding::Rgbm;
+            // RGBM's range is the peak itself; the sRGB page's intensity is at least 1, so a
+            // dim page is not stretched over the 8 bits.
+            let scale = if rgbm { peak } else { peak.max(1.0) };
+            let mine = opts.page_shard.is_none_or(|(s, n)| i % n == s);
+            if mine {
+                write_exr(&dir.join(&exr), p.width, p.height, &p.value)?;
+                // The error travels with the bake: per texel its variance (R) and detail (G),
+                // luminance of irradiance / pi squared, for `lightbake render --predict-error`.
+                let err: Vec<Vec3> = (0..p.value.len()).map(|k| Vec3::new(p.variance[k], p.detail.get(k).copied().unwrap_or(0.0), 0.0)).collect();
+                write_exr(&dir.join(format!("lightmaps/page{i}.error.exr")), p.width, p.height, &err)?;
+                if rgbm {
+                    crate::output::write_png_rgbm(&dir.join(&png), p.width, p.height, &p.value, scale)?;
+                } else {
+                    let scaled: Vec<Vec3> = p.value.iter().map(|v| *v / scale).collect();
+                    write_png(&dir.join(&png), p.width, p.height, &scaled, &ToneMap::default())?;
+                }
+                write_mask_png(&dir.join(format!("lightmaps/page{i}.mask.png")), p.width, p.height, &p.covered, &p.invalid)?;
+                if let Some(d) = &p.directional {
+                    for (plane, suffix) in d.stored().iter().zip(d.mode.file_suffixes()) {
+                        write_exr(&dir.join(format!("lightmaps/page{i}.{suffix}.exr")), p.width, p.height, plane)?;
+                    }
+                }
+                owned.push(json!({"page": i, "png_intensity": scale}));
+            }
+            let directional = p.directional.as_ref().map(|d| {
+                let mode = serde_json::to_value(d.mode).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+                (mode, d.mode.file_suffixes().iter().map(|s| format!("lightmaps/page{i}.{s}.exr")).collect())
+            });
+            pages.push(LightmapPage { exr_uri: exr, png_uri: png, png_intensity: scale, png_rgbm: rgbm, width: p.width, height: p.height, directional });
+        }
+        let instances = self
+            .layout
+            .instances
+            .iter()
+            .map(|iu| Some(InstanceLightmap { page: iu.page, vertex_xref: iu.vertex_xref.clone(), indices: iu.indices.clone(), uv1: iu.uv.clone() }))
+            .collect();
+        let vertex_colors = self.vertex.clone().map(|v| v.into_iter().map(Some).collect()).unwrap_or_default();
+        let baked = BakedOutput { pages, instances, vertex_colors, asset_extras: None };
+        let (covered, invalid) = self.texel_stats();
+        let predicted = self.predicted_error();
+        let report = json!({
+            "lightbake_version": env!("CARGO_PKG_VERSION"),
+            "settings": {
+                "quality": opts.quality,
+                "samples_per_texel": self.samples,
+                "solver": opts.solver,
+                "bounces": self.bounces,
+                "seed": opts.seed,
+                "texels_per_unit": self.layout.texels_per_unit,
+                "max_atlas": opts.max_atlas,
+                "padding": opts.padding,
+                "tolerance": opts.tolerance,
+                "mode": opts.mode,
+                "denoise": opts.denoise,
+                "stitch_seams": opts.stitch_seams,
+                "normal_lobe": opts.normal_lobe,
+                "png_encoding": opts.png_encoding,
+                "directional": if opts.mode == Mode::Vertex { Directional::None } else { opts.directional_mode(scene).0 },
+            },
+            "stage_seconds": self.times,
+            "rays": self.rays,
+            "rays_total": self.rays.total(),
+            "non_finite_samples": self.rays.non_finite,
+            "texels": {
+                "covered": covered,
+                "invalid_fraction": invalid,
+                "pages": self.pages.iter().map(|p| json!({"width": p.width, "height": p.height})).collect::<Vec<_>>(),
+            },
+            "page_noise_rel_l1": self.page_noise(),
+            "predicted_error": {
+                "bake": predicted.1,
+                "pages": predicted.0,
+                "advice_texels_per_unit": predicted.1.density_advice(self.layout.texels_per_unit),
+                // The sub-texel probe per page (texels, samples, and the relative resolution
+                // error over the probed texels by the strata and by the probe).
+                "probe": self.pages.iter().map(|p| p.probe).collect::<Vec<_>>(),
+                "probe_samples": self.pages.iter().filter_map(|p| p.probe.map(|q| q.samples)).sum::<u64>(),
+                "bake_samples": self.pages.iter().map(|p| p.samples.iter().map(|s| *s as u64).sum::<u64>()).sum::<u64>(),
+            },
+            "denoise": self.denoise,
+            "seams": self.seams,
+            "memory": self.memory(),
+            "dedup": self.dedup,
+            "page_shard": opts.page_shard.map(|(i, n)| json!({"index": i, "count": n, "pages": owned})),
+            "adaptive": self.adaptive_stats(opts),
+            "plan": self.plan,
+            "charts": self.layout.chart_count,
+            "warnings": self.warnings,
+            "extra": extra_report,
+        });
+        let text = serde_json::to_string_pretty(&report).map_err(|e| SolverError::Output { path: dir.join("report.json"), message: e.to_string() })?;
+        lightbake_scene::write_atomic(&dir.join("report.json"), text.as_bytes())?;
+        // The glTF records the sky this bake used (the command line's, if it overrode the
+        // scene's), so `render` and `preview` show the same sky through windows and behind
+        // open scenes without being told again. A sky map is written beside the light maps.
+        let mut out_scene;
+        let scene = match (&opts.sky_map, opts.sky) {
+            (None, None) => scene,
+            (map, constant) => {
+                out_scene = scene.clone();
+                if let Some(c) = constant {
+                    out_scene.sky = Some(c);
+                    out_scene.sky_map = None;
+                }
+                if let Some(m) = map {
+                    write_exr(&dir.join("sky.exr"), m.width, m.height, &m.texels)?;
+                    out_scene.sky_map = Some("sky.exr".into());
+                }
+                &out_scene
+            }
+        };
+        lightbake_scene::write_gltf(scene, Some(&baked), &dir.join("baked.gltf"))?;
+        Ok(())
+    }
+}
