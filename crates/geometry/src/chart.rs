@@ -173,8 +173,12 @@ impl<'a> Surface<'a> {
             local.insert(t, k);
         }
         let mut taken = vec![false; set.len()];
-        let cos_dev = opts.max_normal_deviation.cos();
-        let cos_hard = opts.hard_edge_angle.cos();
+        // Thresholds a thousandth of a cosine looser than asked: a regular mesh (a cylinder's
+        // segments, a sphere's rings) puts normals exactly on the cone, where rounding alone
+        // (positions far from the origin) would decide, and congruent geometry must chart
+        // alike wherever it is.
+        let cos_dev = opts.max_normal_deviation.cos() - 1e-3;
+        let cos_hard = opts.hard_edge_angle.cos() - 1e-3;
         let (normals, areas, unit) = (&self.normals, &self.areas, &self.unit);
         let mut out = Vec::new();
         for (k0, &seed) in set.iter().enumerate() {
@@ -335,7 +339,13 @@ pub fn compute_charts(positions: &[Vec3], indices: &[u32], material_of: Option<&
     }
     let opts = &opts;
     let mut order: Vec<u32> = (0..nt as u32).filter(|&t| !degenerate[t as usize]).collect();
-    order.sort_by(|&a, &b| surf.areas[b as usize].total_cmp(&surf.areas[a as usize]).then(a.cmp(&b)));
+    // Seeds largest first, by area in 1% steps and then by index: the areas of congruent
+    // triangles differ by rounding where a mesh lies far from its origin (0.1% at 1 km for
+    // 10 cm triangles), and an exact comparison would let that rounding pick the seeds, so the
+    // same geometry would chart differently at different places (which the palette, sharing
+    // congruent charts, relies on not happening).
+    let area_step = |t: u32| -> i64 { (surf.areas[t as usize].max(f32::MIN_POSITIVE).ln() / 0.01).round() as i64 };
+    order.sort_by(|&a, &b| area_step(b).cmp(&area_step(a)).then(a.cmp(&b)));
     let planar = surf.grow(&order, opts, Some(opts.max_chart_stretch));
     let found: Vec<(Vec<u32>, bool)> = if opts.conformal {
         let mut planar_of = vec![usize::MAX; nt];

@@ -147,3 +147,49 @@ fn a_chart_larger_than_a_page_is_split_and_the_density_kept() {
     assert_eq!(i, 0);
     assert!(size > 1024.0, "{size}");
 }
+
+/// Per triangle of one instance's layout: its chart (renumbered by first appearance) and its
+/// light-map UV edge lengths, texels.
+fn chart_signature(u: &lightbake_geometry::unwrap::Unwrapped, inst: usize) -> (Vec<Option<u32>>, Vec<[f32; 3]>) {
+    let iu = &u.instances[inst];
+    let mut renumber = std::collections::HashMap::new();
+    let charts = iu.triangle_chart.iter().map(|c| c.map(|c| { let n = renumber.len() as u32; *renumber.entry(c).or_insert(n) })).collect();
+    let lengths = iu
+        .indices
+        .chunks_exact(3)
+        .map(|t| {
+            let q = [0, 1, 2].map(|k| iu.uv_texels[t[k] as usize]);
+            [(q[1] - q[0]).length(), (q[2] - q[1]).length(), (q[0] - q[2]).length()]
+        })
+        .collect();
+    (charts, lengths)
+}
+
+#[test]
+fn congruent_meshes_get_the_same_charts_and_raster_wherever_they_are() {
+    // The chart-level palette can share only what the unwrapper makes alike: the same
+    // geometry, as separate meshes moved far away, turned or mixed with other meshes, must give
+    // the same charts (triangle for triangle) and the same UV shapes (edge lengths in texels
+    // within 1e-3), so that the packer's placement (a shift and maybe a quarter turn) is the
+    // only difference between their rasters.
+    let m = capped_cylinder();
+    let turn = glam::Mat3::from_rotation_y(0.7) * glam::Mat3::from_rotation_x(0.3);
+    let copies: Vec<Vec<Vec3>> = vec![
+        m.positions.clone(),
+        m.positions.iter().map(|p| *p + Vec3::new(1000.0, -20.0, 700.0)).collect(),
+        m.positions.iter().map(|p| turn * *p + Vec3::new(3.0, 0.0, 0.0)).collect(),
+    ];
+    let other = torus();
+    let mut meshes: Vec<MeshInput> = copies.iter().map(|p| MeshInput { positions: p, indices: &m.indices }).collect();
+    meshes.insert(1, MeshInput { positions: &other.positions, indices: &other.indices });
+    let insts: Vec<InstanceInput> = meshes.iter().enumerate().map(|(k, mi)| InstanceInput { mesh: k, world_positions: mi.positions, world_indices: mi.indices, scale: 1.0 }).collect();
+    let u = unwrap(&meshes, &insts, &UnwrapOptions { density: Density::TexelsPerUnit(24.0), ..Default::default() }).unwrap();
+    let (charts0, len0) = chart_signature(&u, 0);
+    assert!(charts0.iter().flatten().max().unwrap() >= &2, "the cylinder has several charts");
+    for inst in [2, 3] {
+        let (charts, len) = chart_signature(&u, inst);
+        assert_eq!(charts, charts0, "copy {inst}: a different chart partition");
+        let worst = len.iter().zip(&len0).flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs())).fold(0.0f32, f32::max);
+        assert!(worst < 1e-3, "copy {inst}: UV edge lengths differ by {worst} texels");
+    }
+}

@@ -236,6 +236,8 @@ pub struct StageTimes {
     pub dilate: f64,
     /// Seam stitching.
     pub stitch: f64,
+    /// Palette deduplication (0 when it did not run).
+    pub dedup: f64,
 }
 
 /// The result of [`bake`], before it is written.
@@ -514,7 +516,9 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
         if opts.page_shard.is_some() {
             return Err(SolverError::Unsupported("deduplication needs every page: it cannot run on a page shard".into()));
         }
+        let t = Instant::now();
         let stats = stage(p, "dedup", scene.instances.len() as u64, "instances", || crate::palette::dedup(scene, &mut result.layout, &mut result.pages, &unwrap_options(opts), tol))?;
+        result.times.dedup = t.elapsed().as_secs_f64();
         result.dedup = Some(stats);
     }
     Ok(result)

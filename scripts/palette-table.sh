@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# Regenerates docs/palette.md, the README's "Light-map memory against error" palette table: for
+# every bundled scene and the breakfast room in ../shared/scenes/, bakes at the default settings
+# without the palette and with `--dedup-tolerance` 0.02, 0.05 and 0.1 (same seed, so the solves
+# are identical and only the palette differs), renders the scene camera (128 x 128, 64 spp,
+# same seed) and compares each render with the undeduplicated one and with the 1024-spp Mitsuba
+# reference of docs/sweep/<scene>/ (the mean of its halves; run the sweep first where missing).
+# A benchmark, not a test: about 15 minutes on two cores, most of it the breakfast room's four
+# bakes. SCENES and TOLS choose a subset.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --quiet
+PY=${PYTHON:-.venv/bin/python}
+if [ ! -x "$PY" ]; then
+  python3 -m venv .venv && .venv/bin/python -m pip install --quiet mitsuba==3.9.1 numpy
+fi
+OUT=${OUT:-target/palette}
+SCENES=${SCENES:-"breakfast_room cornell_box sunroom instances textured palette"}
+TOLS=${TOLS:-"0.02 0.05 0.1"}
+mkdir -p "$OUT"
+cp target/release/lightbake "$OUT/lightbake"
+LB=$OUT/lightbake
+rows="$OUT/rows.jsonl"
+if [ "${APPEND:-0}" != 1 ]; then : > "$rows"; fi
+for name in $SCENES; do
+  if [ "$name" = breakfast_room ]; then path=../shared/scenes/breakfast_room/scene.glb; else path=scenes/$name.gltf; fi
+  ref=docs/sweep/$name
+  if [ ! -f "$path" ] || [ ! -f "$ref/mitsuba_seed0.exr" ] || [ ! -f "$ref/mitsuba_seed1.exr" ]; then
+    echo "skipping $name: $path or its Mitsuba halves in $ref are missing" >&2
+    continue
+  fi
+  dir=$OUT/$name
+  mkdir -p "$dir"
+  "$PY" - "$ref/mitsuba_seed0.exr" "$ref/mitsuba_seed1.exr" "$dir/ref.exr" <<'PYEOF'
+import sys, numpy as np, mitsuba as mi
+mi.set_variant('scalar_rgb')
+a = np.array(mi.Bitmap(sys.argv[1]), dtype=np.float64)[..., :3]
+b = np.array(mi.Bitmap(sys.argv[2]), dtype=np.float64)[..., :3]
+mi.util.write_bitmap(sys.argv[3], (0.5 * (a + b)).astype(np.float32))
+PYEOF
+  for tol in none $TOLS; do
+    run=$dir/$tol
+    args=("$path" --out "$run" --quiet --force)
+    if [ "$tol" != none ]; then args+=(--dedup-tolerance "$tol"); fi
+    start=$(date +%s.%N)
+    "$LB" bake "${args[@]}"
+    secs=$(python3 -c "import time; print(round(time.time() - $start, 1))")
+    "$LB" render "$run/baked.gltf" --out "$run/view.exr" --width 128 --height 128 --spp 64 > /dev/null
+    vs_ref=$("$LB" compare "$run/view.exr" "$dir/ref.exr" --json)
+    vs_plain=$("$LB" compare "$run/view.exr" "$dir/none/view.exr" --json)
+    python3 - "$name" "$tol" "$secs" "$run/report.json" "$vs_ref" "$vs_plain" >> "$rows" <<'PYEOF'
+import sys, json, os
+name, tol, secs, rep, ref, plain = sys.argv[1:]
+r = json.load(open(rep)); d = r.get("dedup") or {}
+lm = os.path.join(os.path.dirname(rep), "lightmaps")
+exr = sum(os.path.getsize(os.path.join(lm, f)) for f in os.listdir(lm) if f.endswith(".exr") and f.count(".") == 1)
+print(json.dumps({"scene": name, "tolerance": tol, "seconds": float(secs), "dedup_seconds": r["stage_seconds"].get("dedup", 0.0),
+  "bytes": sum(q["width"] * q["height"] * 12 for q in r["texels"]["pages"]), "exr_bytes": exr,
+  "charts_before": d.get("charts_before", r["charts"]), "charts_after": d.get("charts_after", r["charts"]),
+  "shared": d.get("charts_shared", 0), "constant": d.get("charts_constant", 0),
+  "vs_mitsuba": json.loads(ref), "vs_plain": json.loads(plain)}))
+PYEOF
+    tail -1 "$rows" >&2
+  done
+done
+python3 scripts/palette-table.py "$rows" > docs/palette.md
+cat docs/palette.md
