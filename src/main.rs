@@ -115,8 +115,9 @@ enum Command {
         /// texture (light maps on TEXCOORD_1, default), vertex (COLOR_0, no charting) or both.
         #[arg(long)]
         mode: Option<String>,
-        /// Reuse one instance's light map for another of the same mesh wherever every texel
-        /// matches within this relative error (e.g. 0.05); uniform ones become constants.
+        /// Palette: a chart reads a congruent chart's texels (any mesh or instance, mirrored
+        /// included, same page) where their light matches within this relative error (e.g.
+        /// 0.05, noise allowed); uniform charts share constant cells; pages are repacked.
         #[arg(long)]
         dedup_tolerance: Option<f32>,
         /// Denoise texture light maps: auto (default: on at every --quality), on, off, or oidn.

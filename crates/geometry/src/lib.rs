@@ -6,6 +6,7 @@
 //! for a scene of instanced meshes, and [`metrics::layout_metrics`] measures the result.
 
 pub mod chart;
+pub mod flatten;
 pub mod lscm;
 pub mod metrics;
 pub mod normalmap;
