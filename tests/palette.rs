@@ -32,7 +32,7 @@ fn deduplicated_yard_renders_within_tolerance_and_saves_memory() {
     lightbake(&b);
     let d = &report(&dedup)["dedup"];
     eprintln!("dedup: {d}");
-    assert!(d["blocks_after"].as_u64().unwrap() < d["blocks_before"].as_u64().unwrap() / 2, "most crates share a block: {d}");
+    assert!(d["blocks_after"].as_u64().unwrap() < d["blocks_before"].as_u64().unwrap() / 2, "most crates own no texels (their charts read others' or constant cells): {d}");
     assert!(d["bytes_after"].as_u64().unwrap() < d["bytes_before"].as_u64().unwrap(), "the atlas shrinks: {d}");
     assert!(d["texels_after"].as_u64().unwrap() < d["texels_before"].as_u64().unwrap());
     // Renders of the two bakes agree within the tolerance.
@@ -95,7 +95,7 @@ fn deduplication_keeps_the_noise_data_the_report_and_masks_read() {
     // The same yard baked with and without the palette. Before the repack carried them, the
     // deduplicated pages had zero variance (the report's noise read 0, every page "met" any
     // target) and every texel valid. The noise estimate is a ratio of sums over texels; the
-    // repack changes which texels carry it (a constant block becomes a 4x4 cell), so the two
+    // repack changes which texels carry it (a uniform chart becomes a shared 2x2-texel cell), so the two
     // agree only to within the texel weighting: 35% allows that, while a page that lost its
     // variance reads 100% off.
     let l = lightbake_scene::load(&root().join("scenes/palette.gltf")).unwrap();
@@ -124,7 +124,7 @@ fn deduplication_keeps_the_noise_data_the_report_and_masks_read() {
         }
     }
     // The masks: the crates stand on the ground, so the ground texels under them are invalid.
-    // The ground is one block of its own, kept by the palette, so the deduplicated bake marks
+    // The ground is one chart of its own, kept by the palette (its texels copied), so the deduplicated bake marks
     // as many texels invalid (up to the resampling at the footprints' rims: 10%), where a
     // repack that dropped the masks marks none.
     let (ca, fa) = plain.texel_stats();
@@ -132,4 +132,32 @@ fn deduplication_keeps_the_noise_data_the_report_and_masks_read() {
     let (ia, ib) = (ca as f64 * fa, cb as f64 * fb);
     eprintln!("invalid texels: plain {ia:.0} of {ca}, dedup {ib:.0} of {cb}");
     assert!(ia > 0.0 && (ib / ia - 1.0).abs() < 0.1, "{ib} invalid texels after dedup vs {ia}");
+}
+
+#[test]
+fn the_readme_palette_row_for_the_yard_holds() {
+    // The README's palette table (between `<!-- palette-table -->` markers, made by
+    // scripts/palette-table.sh) states what the default bake of the yard saves at tolerance
+    // 0.05. The layout is deterministic, so the bytes saved are reproduced to within a couple
+    // of points (a changed packer or a palette that stopped matching moves them further), and
+    // the distinct charts to within 20% (the matching reads noisy light).
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let block = readme.split("<!-- palette-table -->").nth(1).expect("the README has a palette table");
+    let row = block.lines().find(|l| l.starts_with("| palette | 0.05 |")).expect("a row for the yard at 0.05");
+    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+    let saved: f64 = cells[4].trim_end_matches('%').parse().unwrap();
+    let charts_after: f64 = cells[5].split("->").nth(1).unwrap().trim().parse().unwrap();
+    let dir = std::env::temp_dir().join(format!("lb-palette-readme-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let scene = root().join("scenes/palette.gltf");
+    let (plain, dedup) = (dir.join("plain"), dir.join("dedup"));
+    lightbake(&["bake", scene.to_str().unwrap(), "--out", plain.to_str().unwrap(), "--quiet"]);
+    lightbake(&["bake", scene.to_str().unwrap(), "--out", dedup.to_str().unwrap(), "--quiet", "--dedup-tolerance", "0.05"]);
+    let bytes = |d: &std::path::Path| -> f64 { report(d)["texels"]["pages"].as_array().unwrap().iter().map(|p| p["width"].as_f64().unwrap() * p["height"].as_f64().unwrap() * 12.0).sum() };
+    let measured = 100.0 * (1.0 - bytes(&dedup) / bytes(&plain));
+    let after = report(&dedup)["dedup"]["charts_after"].as_f64().unwrap();
+    eprintln!("yard at 0.05: {measured:.1}% saved (README {saved}%), {after} charts after (README {charts_after})");
+    assert!((measured - saved).abs() <= 2.0, "{measured:.1}% saved, the README says {saved}%");
+    assert!((after / charts_after - 1.0).abs() <= 0.2, "{after} charts after, the README says {charts_after}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -63,8 +63,14 @@ pub struct DedupStats {
     pub bytes_before: u64,
     /// Page bytes after.
     pub bytes_after: u64,
-    /// Largest relative error introduced (merging, constants and resampling).
+    /// Largest relative difference at one sample point between what a chart reads after and
+    /// what it baked itself, noise included (a noisy texel standing for its noisy twin differs
+    /// by both noises: this is not bounded by the tolerance, the noise-free part is).
     pub max_error: f32,
+    /// The mean change: sum over every chart's sample points of `|after - before|` over the
+    /// sum of `before` (max channel), noise included; kept charts contribute zero (their
+    /// texels are copied).
+    pub mean_change: f32,
     /// Pages left as they were because their kept charts did not repack onto one page.
     pub pages_unchanged: usize,
 }
@@ -153,6 +159,13 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
     let mut role = vec![Role::Keep; charts.len()];
     let mut cells: Vec<Cell> = Vec::new();
     let mut max_error = 0.0f32;
+    // Sums of |after - before| and of |before| over every chart's samples (the mean change).
+    let (mut change, mut reference) = (0.0f64, 0.0f64);
+    let mut add_change = |after: &[Vec3], before: &[Vec3]| {
+        for (a, b) in after.iter().zip(before) {
+            change += (*a - *b).abs().max_element() as f64;
+        }
+    };
     // Kept charts by (page, triangles, vertices, perimeter bin, light bin); cells by (page, light bin).
     let mut buckets: HashMap<(usize, usize, u32, i64, i64), Vec<usize>> = HashMap::new();
     let mut cell_buckets: HashMap<(usize, i64), Vec<usize>> = HashMap::new();
@@ -161,6 +174,7 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         if cb.values.is_empty() {
             continue;
         }
+        reference += cb.values.iter().map(|v| v.max_element() as f64).sum::<f64>();
         let m = mean(&cb.values);
         let lb = light_bin(m.max_element());
         let iu_b = &layout.instances[cb.inst];
@@ -188,6 +202,7 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
                 }
             };
             max_error = max_error.max(error(&vec![cells[c].value; cb.values.len()], &cb.values, floor));
+            add_change(&vec![cells[c].value; cb.values.len()], &cb.values);
             role[b] = Role::Constant(c);
             continue;
         }
@@ -205,6 +220,7 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
                     let noise: Vec<f32> = ca.stds.iter().zip(&sb).map(|(x, y)| (x * x + y * y).sqrt()).collect();
                     if matches_grouped(&ca.values, &vb, &noise, &ca.groups, tol, floor) {
                         max_error = max_error.max(error(&ca.values, &vb, floor));
+                        add_change(&ca.values, &vb);
                         found = Some((a, sigma));
                         break 'search;
                     }
@@ -313,6 +329,7 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         bytes_before,
         bytes_after,
         max_error,
+        mean_change: if reference > 0.0 { (change / reference) as f32 } else { 0.0 },
         pages_unchanged,
     };
     layout.pages = pages.iter().map(|p| UVec2::new(p.width, p.height)).collect();
