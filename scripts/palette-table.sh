@@ -9,11 +9,7 @@
 # bakes. SCENES and TOLS choose a subset.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --quiet
-PY=${PYTHON:-.venv/bin/python}
-if [ ! -x "$PY" ]; then
-  python3 -m venv .venv && .venv/bin/python -m pip install --quiet mitsuba==3.9.1 numpy
-fi
+. scripts/bench-env.sh
 OUT=${OUT:-target/palette}
 SCENES=${SCENES:-"breakfast_room cornell_box sunroom instances textured palette"}
 TOLS=${TOLS:-"0.02 0.05 0.1"}
@@ -31,13 +27,7 @@ for name in $SCENES; do
   fi
   dir=$OUT/$name
   mkdir -p "$dir"
-  "$PY" - "$ref/mitsuba_seed0.exr" "$ref/mitsuba_seed1.exr" "$dir/ref.exr" <<'PYEOF'
-import sys, numpy as np, mitsuba as mi
-mi.set_variant('scalar_rgb')
-a = np.array(mi.Bitmap(sys.argv[1]), dtype=np.float64)[..., :3]
-b = np.array(mi.Bitmap(sys.argv[2]), dtype=np.float64)[..., :3]
-mi.util.write_bitmap(sys.argv[3], (0.5 * (a + b)).astype(np.float32))
-PYEOF
+  "$PY" scripts/reference-mean.py "$ref/mitsuba_seed0.exr" "$ref/mitsuba_seed1.exr" "$dir/ref.exr" > /dev/null
   for tol in none $TOLS; do
     run=$dir/$tol
     args=("$path" --out "$run" --quiet --force)
@@ -63,5 +53,7 @@ PYEOF
     tail -1 "$rows" >&2
   done
 done
-python3 scripts/palette-table.py "$rows" > docs/palette.md
-cat docs/palette.md
+# DOC: where the table goes (a subset's run can write elsewhere).
+DOC=${DOC:-docs/palette.md}
+python3 scripts/palette-table.py "$rows" > "$DOC"
+cat "$DOC"

@@ -8,12 +8,7 @@
 # the breakfast room's alone is about half an hour). SCENES and FACTORS choose a subset.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --quiet
-PY=${PYTHON:-.venv/bin/python}
-if [ ! -x "$PY" ]; then
-  # The project-local Mitsuba the comparison test installs (tests/mitsuba.rs), plus numpy.
-  python3 -m venv .venv && .venv/bin/python -m pip install --quiet mitsuba==3.9.1 numpy
-fi
+. scripts/bench-env.sh
 OUT=${OUT:-target/predicted}
 SCENES=${SCENES:-"breakfast_room cornell_box sunroom instances textured palette"}
 FACTORS=${FACTORS:-"1 2 4"}
@@ -38,19 +33,7 @@ for name in $SCENES; do
   dir=$OUT/$name
   mkdir -p "$dir"
   # The reference (mean of the halves) and its own error floor (E|mean - truth| = E|a - b| / 2).
-  floor=$("$PY" - "$ref/mitsuba_seed0.exr" "$ref/mitsuba_seed1.exr" "$dir/ref.exr" <<'PYEOF'
-import sys, json, numpy as np, mitsuba as mi
-mi.set_variant('scalar_rgb')
-a = np.array(mi.Bitmap(sys.argv[1]), dtype=np.float64)[..., :3]
-b = np.array(mi.Bitmap(sys.argv[2]), dtype=np.float64)[..., :3]
-m = 0.5 * (a + b)
-mi.util.write_bitmap(sys.argv[3], m.astype(np.float32))
-def down(x):
-    h, w = x.shape[0] // 4 * 4, x.shape[1] // 4 * 4
-    return x[:h, :w].reshape(h // 4, 4, w // 4, 4, 3).mean(axis=(1, 3))
-print(json.dumps({"floor": float(np.abs(a - b).sum() / 2 / m.sum()), "floor_down4": float(np.abs(down(a) - down(b)).sum() / 2 / down(m).sum())}))
-PYEOF
-)
+  floor=$("$PY" scripts/reference-mean.py "$ref/mitsuba_seed0.exr" "$ref/mitsuba_seed1.exr" "$dir/ref.exr")
   tpu=""
   for f in $FACTORS; do
     run=$dir/x$f
