@@ -10,21 +10,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/bench-env.sh
-OUT=${OUT:-target/palette}
 SCENES=${SCENES:-"breakfast_room cornell_box sunroom instances textured palette"}
 TOLS=${TOLS:-"0.02 0.05 0.1"}
-mkdir -p "$OUT"
-cp target/release/lightbake "$OUT/lightbake"
-LB=$OUT/lightbake
-rows="$OUT/rows.jsonl"
-if [ "${APPEND:-0}" != 1 ]; then : > "$rows"; fi
+bench_out target/palette
 for name in $SCENES; do
-  if [ "$name" = breakfast_room ]; then path=../shared/scenes/breakfast_room/scene.glb; else path=scenes/$name.gltf; fi
-  ref=docs/sweep/$name
-  if [ ! -f "$path" ] || [ ! -f "$ref/mitsuba_seed0.exr" ] || [ ! -f "$ref/mitsuba_seed1.exr" ]; then
-    echo "skipping $name: $path or its Mitsuba halves in $ref are missing" >&2
-    continue
-  fi
+  scene_inputs "$name" || continue
   dir=$OUT/$name
   mkdir -p "$dir"
   "$PY" scripts/reference-mean.py "$ref/mitsuba_seed0.exr" "$ref/mitsuba_seed1.exr" "$dir/ref.exr" > /dev/null

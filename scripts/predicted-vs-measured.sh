@@ -9,27 +9,15 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/bench-env.sh
-OUT=${OUT:-target/predicted}
 SCENES=${SCENES:-"breakfast_room cornell_box sunroom instances textured palette"}
 FACTORS=${FACTORS:-"1 2 4"}
-mkdir -p "$OUT"
-# A copy, so a rebuild during the run does not change the baker half way.
-cp target/release/lightbake "$OUT/lightbake"
-LB=$OUT/lightbake
-rows="$OUT/rows.jsonl"
-# APPEND=1 keeps the rows of an earlier run (to add scenes or densities to the table).
-if [ "${APPEND:-0}" != 1 ]; then : > "$rows"; fi
+bench_out target/predicted
 for name in $SCENES; do
   # NAME+clip: the scene baked with --normal-lobe clip (Mitsuba's normal-map convention).
   base=${name%+clip}
   extra=()
   if [ "$base" != "$name" ]; then extra=(--normal-lobe clip); fi
-  if [ "$base" = breakfast_room ]; then path=../shared/scenes/breakfast_room/scene.glb; else path=scenes/$base.gltf; fi
-  ref=docs/sweep/$base
-  if [ ! -f "$path" ] || [ ! -f "$ref/mitsuba_seed0.exr" ] || [ ! -f "$ref/mitsuba_seed1.exr" ]; then
-    echo "skipping $name: $path or its Mitsuba halves in $ref are missing" >&2
-    continue
-  fi
+  scene_inputs "$base" || continue
   dir=$OUT/$name
   mkdir -p "$dir"
   # The reference (mean of the halves) and its own error floor (E|mean - truth| = E|a - b| / 2).
