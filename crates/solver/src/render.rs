@@ -238,9 +238,13 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut R
 /// covered neighbours' mean, since they copy those values.
 ///
 /// Resolution: `detail[page][texel]` is the variance of the lighting inside each texel (see
-/// [`crate::page::PageResult::detail`]), which the texel's one value cannot follow; a
-/// sample sees it in full (no averaging inside a pixel, which is usually smaller than a
-/// texel), and pixels are taken as independent. Rows of blocks, top first.
+/// [`crate::page::PageResult::detail`]), which the texel's one value cannot follow: one
+/// error per texel cell (the texel nearest the sample), shared by every sample of the block
+/// that lies in it and independent between cells, so a block's resolution variance is
+/// `sum over cells (c_cell^2 d_cell)` with `c_cell` the cell's share of the block. Before,
+/// pixels were independent and a pixel's samples saw one error whatever the texels under it:
+/// where a pixel spans several texels that over-predicted (`instances` after 4x4: 2.3x).
+/// Rows of blocks, top first.
 pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], opts: &RenderOptions, block: u32, correlated: bool) -> Result<Vec<f32>, SolverError> {
     let s = &lit.bake;
     let cam = s.scene.cameras.get(opts.camera).ok_or(SolverError::NoCamera(opts.camera))?;
@@ -266,7 +270,9 @@ pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], 
         .map(|b| {
             let (bx, by) = (b as u32 % bw, b as u32 / bw);
             let mut coef: HashMap<(u32, u32), f32> = HashMap::new();
-            let mut detail_var = 0.0f32;
+            // Per texel cell a sample lies in (its nearest texel): the sum of the samples'
+            // coefficients and of coefficient x detail.
+            let mut cells: HashMap<(u32, u32), (f32, f32)> = HashMap::new();
             for py in by * k..(by + 1) * k {
                 for px in bx * k..(bx + 1) * k {
                     for_each_camera_sample(cam, w, h, py * w + px, opts.seed, n, |o, d, rng| {
@@ -275,14 +281,18 @@ pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], 
                         let Some((page, luv)) = lightmap_uv(s, sp.triangle, hb).filter(|_| s.lit_side(&sp)) else { return };
                         let base = luminance(tint * s.base_color(s.material(sp.triangle), sp.uv0).truncate());
                         let (pw, ph) = s.pages[page as usize];
+                        let mut d_here = 0.0f32;
                         for (t, wgt) in bilinear_taps(pw, ph, luv) {
                             *coef.entry((page, t)).or_default() += base * wgt * norm;
                             if let Some(d) = detail.get(page as usize).and_then(|d| d.get(t as usize)) {
-                                // Mean over the pixel's samples, and pixels independent:
-                                // the block mean's variance is the pixels' sum over k^4.
-                                detail_var += base * base * wgt * d / (n as f32 * (k * k * k * k) as f32);
+                                d_here += wgt * d;
                             }
                         }
+                        let cx = (luv.x.max(0.0) as u32).min(pw.saturating_sub(1));
+                        let cy = (luv.y.max(0.0) as u32).min(ph.saturating_sub(1));
+                        let c = cells.entry((page, cy * pw + cx)).or_default();
+                        c.0 += base * norm;
+                        c.1 += base * norm * d_here;
                     });
                 }
             }
@@ -294,6 +304,11 @@ pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], 
             } else {
                 coef.iter().map(|(&(page, t), c)| c * c * var[page as usize][t as usize]).sum::<f32>()
             };
+            // The light map's miss at sub-texel detail is one error per texel cell, shared by
+            // every sample in it (a shadow edge through the texel misses the same way for all
+            // of them) and independent between cells: a block reading many small texels
+            // averages it down, one inside a large texel does not.
+            let detail_var: f32 = cells.values().map(|&(c, cd)| if c > 0.0 { c * cd } else { 0.0 }).sum();
             (noise_var + detail_var).sqrt()
         })
         .collect();
