@@ -242,7 +242,8 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         return Ok(DedupStats { blocks_before, blocks_after: blocks_before, charts_before: k, charts_after: k, texels_before, texels_after: texels_before, bytes_before, bytes_after: bytes_before, ..Default::default() });
     }
     // Repack each page.
-    let mut new_uv: Vec<InstanceUvEdit> = layout.instances.iter().map(|iu| InstanceUvEdit { uv_texels: iu.uv_texels.clone() }).collect();
+    // Per instance, its new light-map UVs (page texels), written chart by chart below.
+    let mut new_uv: Vec<Vec<Vec2>> = layout.instances.iter().map(|iu| iu.uv_texels.clone()).collect();
     let mut pages = Vec::with_capacity(old_pages.len());
     let mut placed_of: Vec<Option<repack::Placed>> = vec![None; charts.len()];
     let mut cell_at: Vec<Option<lightbake_geometry::pack::Placement>> = vec![None; cells.len()];
@@ -276,7 +277,7 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
     // New UVs, chart by chart (vertices are split per chart, so no vertex is written twice).
     for (b, cb) in charts.iter().enumerate() {
         let iu = &layout.instances[cb.inst];
-        let out = &mut new_uv[cb.inst].uv_texels;
+        let out = &mut new_uv[cb.inst];
         for (k, &t) in cb.tris.iter().enumerate() {
             for m in 0..3 {
                 let v = iu.indices[3 * t as usize + m] as usize;
@@ -311,8 +312,8 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
     for (iu, e) in layout.instances.iter_mut().zip(new_uv) {
         let size = pages[iu.page].width.max(1) as f32;
         let size = Vec2::new(size, pages[iu.page].height.max(1) as f32);
-        iu.uv = e.uv_texels.iter().map(|q| *q / size).collect();
-        iu.uv_texels = e.uv_texels;
+        iu.uv = e.iter().map(|q| *q / size).collect();
+        iu.uv_texels = e;
     }
     let texels_after: usize = pages.iter().map(|p| p.covered.iter().filter(|c| **c).count()).sum();
     let bytes_after: u64 = pages.iter().map(|p| p.width as u64 * p.height as u64 * 12).sum();
@@ -338,10 +339,6 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
     Ok(stats)
 }
 
-/// The part of an instance's light-map UVs the palette rewrites.
-struct InstanceUvEdit {
-    uv_texels: Vec<Vec2>,
-}
 
 #[cfg(test)]
 mod tests {
