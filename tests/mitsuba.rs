@@ -204,3 +204,88 @@ fn bundled_scenes_match_mitsuba_references() {
     assert_eq!(stated.len(), rows.len(), "the README's Mitsuba table states rows the test no longer measures");
     assert!(failures.is_empty(), "{failures:?}");
 }
+
+/// The exporter's spot light against glTF's falloff, in closed form: a spot 2 m above a white
+/// plane, pointing down, inner cone 0.3 rad, outer 0.6 rad (a penumbra 0.75 m wide on the
+/// plane), direct light only, seen from 6 m straight above. Each pixel's radiance is
+/// `(1 / pi) I t(cos)^2 cos / d^2` (glTF's squared ramp `t`, linear in the cosine between the
+/// cones), read at the pixel's centre. With Mitsuba's own spot falloff (linear in angle, the
+/// exporter's old mapping) the reference read 17% off over the image and 39% in the penumbra;
+/// the exporter now projects glTF's profile as the spot's texture (measured 0.37% / 0.68%).
+#[test]
+fn the_exported_spot_light_follows_gltf_falloff() {
+    use glam::{Mat4, Vec2, Vec3, Vec4};
+    use lightbake_scene::*;
+    let py = python();
+    let dir = std::env::temp_dir().join(format!("lb-mitsuba-spot-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut scene = Scene::default();
+    scene.materials.push(Material { base_color_factor: Vec4::ONE, ..Default::default() });
+    let c = [Vec3::new(-4.0, 0.0, -4.0), Vec3::new(-4.0, 0.0, 4.0), Vec3::new(4.0, 0.0, 4.0), Vec3::new(4.0, 0.0, -4.0)];
+    scene.meshes.push(Mesh {
+        name: "plane".into(),
+        gltf_mesh: 0,
+        gltf_primitive: 0,
+        positions: c.to_vec(),
+        normals: vec![Vec3::Y; 4],
+        tangents: None,
+        uv0: Some(vec![Vec2::ZERO; 4]),
+        uv1: None,
+        colors: None,
+        indices: vec![0, 1, 2, 0, 2, 3],
+        material: MaterialId(0),
+        lightmap: None,
+        lightmap_directional: None,
+    });
+    scene.instances.push(Instance::new(&scene.meshes[0], MeshId(0), 0, "plane".into(), Mat4::IDENTITY).unwrap());
+    let (inner, outer, intensity, height) = (0.3f32, 0.6f32, 10.0f32, 2.0f32);
+    scene.lights.push(Light {
+        name: "spot".into(),
+        kind: LightKind::Spot { inner_cone_angle: inner, outer_cone_angle: outer },
+        color: Vec3::ONE,
+        intensity,
+        range: None,
+        position: Vec3::new(0.0, height, 0.0),
+        direction: -Vec3::Y,
+        node: 0,
+    });
+    // Camera 6 m up looking down -Y (its -Z), its up along world -Z; 3.2 m across.
+    let (cam_h, half) = (6.0f32, 1.6f32);
+    let world_from_camera = Mat4::from_translation(Vec3::new(0.0, cam_h, 0.0)) * Mat4::from_rotation_x(-std::f32::consts::FRAC_PI_2);
+    scene.cameras.push(Camera { name: "top".into(), yfov: 2.0 * (half / cam_h).atan(), aspect_ratio: Some(1.0), znear: 0.1, zfar: None, world_from_camera, node: 0 });
+    let n = 64u32;
+    lightbake_scene::export_mitsuba(&scene, &dir, &MitsubaOptions { width: n, height: n, spp: 64, max_depth: 2, ..Default::default() }).unwrap();
+    let img = dir.join("spot.exr");
+    let st = Command::new(&py).arg(root().join("tests/mitsuba_render.py")).arg(dir.join("scene.xml")).arg(&img).status().unwrap();
+    assert!(st.success(), "mitsuba render failed");
+    let (w, h, m) = lightbake_solver::output::read_exr(&img).unwrap();
+    assert_eq!((w, h), (n, n));
+    let (mut num, mut den, mut pnum, mut pden) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for j in 0..n {
+        for i in 0..n {
+            // Pixel centre -> camera ray (x, y, -1) * tan -> world (x, -1, -y): the plane point.
+            let x = (2.0 * (i as f32 + 0.5) / n as f32 - 1.0) * half;
+            let z = -(1.0 - 2.0 * (j as f32 + 0.5) / n as f32) * half;
+            let r2 = x * x + z * z;
+            let d2 = height * height + r2;
+            let cos = height / d2.sqrt();
+            let want = (intensity * spot_attenuation(cos, inner, outer) * cos / d2 / std::f32::consts::PI) as f64;
+            let got = m[(j * n + i) as usize].y as f64;
+            num += (got - want).abs();
+            den += want;
+            let r = r2.sqrt();
+            // The penumbra, a pixel's width inside its borders.
+            if r > height * inner.tan() + 0.05 && r < height * outer.tan() - 0.05 {
+                pnum += (got - want).abs();
+                pden += want;
+            }
+        }
+    }
+    let (all, pen) = (num / den, pnum / pden);
+    eprintln!("spot against glTF's falloff: rel L1 {all:.5} over the image, {pen:.5} in the penumbra");
+    let _ = std::fs::remove_dir_all(&dir);
+    // Direct light from a point with a pixel's box filter: what is left is the curvature of the
+    // profile across a pixel (5 cm, against the centre value) and across a texel of the
+    // 1024-texel profile, and Mitsuba's jitter noise: each well under 1%.
+    assert!(all < 0.01 && pen < 0.01, "Mitsuba's spot reads {all:.4} / {pen:.4} (penumbra) off glTF's falloff");
+}

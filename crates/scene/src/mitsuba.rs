@@ -10,8 +10,11 @@
 //!   factor), as is a light's `range` (Mitsuba's lights have no range window): a reference
 //!   that silently left them out would be wrong;
 //! - point lights: `point` with `intensity` (W/sr); spot lights: `spot` with `cutoff_angle` =
-//!   outer cone and `beam_width` = inner cone (Mitsuba's falloff between them is a smooth
-//!   step, glTF's a squared linear ramp in cosine: they differ inside the penumbra only);
+//!   outer cone and glTF's falloff between the cones (a squared linear ramp in cosine) as the
+//!   spot's projected `texture` (`textures/spotN.exr`, see [`spot_profile`]), with `beam_width`
+//!   equal to the cutoff so that Mitsuba's own falloff (linear in angle) does not apply: with
+//!   `beam_width` = inner cone the reference was up to twice as bright in the penumbra, which on
+//!   `scenes/textured.gltf`'s grazing spot was most of the render's error against it;
 //!   directional lights: `directional` with `irradiance` (W/m^2); a sun disc (the light's
 //!   `extras.angular_diameter`) becomes a far `disk` shape with an `area` emitter subtending
 //!   the same cone, of radiance `intensity / (2 pi (1 - cos(angle / 2)))`, which is what the
@@ -181,7 +184,7 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
         };
         let _ = writeln!(x, "  <shape type=\"ply\"><string name=\"filename\" value=\"{file}\"/><ref id=\"mat{}\"/>{emitter}</shape>", mesh.material.0);
     }
-    for l in &scene.lights {
+    for (li, l) in scene.lights.iter().enumerate() {
         let c = l.color * l.intensity;
         match l.kind {
             LightKind::Point => {
@@ -191,10 +194,13 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
             LightKind::Spot { inner_cone_angle, outer_cone_angle } => {
                 let (o, t) = (l.position, l.position + l.direction);
                 let up = if l.direction.y.abs() > 0.99 { Vec3::X } else { Vec3::Y };
+                let file = format!("textures/spot{li}.exr");
+                let profile = spot_profile(inner_cone_angle, outer_cone_angle, SPOT_PROFILE_SIZE);
+                write_atomic(&dir.join(&file), &grey_exr(SPOT_PROFILE_SIZE, &profile).map_err(|e| SceneError::Write { path: dir.join(&file), message: e })?)?;
                 let _ = writeln!(
                     x,
-                    "  <emitter type=\"spot\"><transform name=\"to_world\"><lookat origin=\"{}, {}, {}\" target=\"{}, {}, {}\" up=\"{}, {}, {}\"/></transform><rgb name=\"intensity\" value=\"{}\"/><float name=\"cutoff_angle\" value=\"{}\"/><float name=\"beam_width\" value=\"{}\"/></emitter>",
-                    o.x, o.y, o.z, t.x, t.y, t.z, up.x, up.y, up.z, rgb(c), outer_cone_angle.to_degrees(), inner_cone_angle.to_degrees()
+                    "  <emitter type=\"spot\"><transform name=\"to_world\"><lookat origin=\"{}, {}, {}\" target=\"{}, {}, {}\" up=\"{}, {}, {}\"/></transform><rgb name=\"intensity\" value=\"{}\"/><float name=\"cutoff_angle\" value=\"{}\"/><float name=\"beam_width\" value=\"{}\"/><texture type=\"bitmap\" name=\"texture\"><string name=\"filename\" value=\"{file}\"/><boolean name=\"raw\" value=\"true\"/><string name=\"filter_type\" value=\"bilinear\"/><string name=\"wrap_mode\" value=\"clamp\"/></texture></emitter>",
+                    o.x, o.y, o.z, t.x, t.y, t.z, up.x, up.y, up.z, rgb(c), outer_cone_angle.to_degrees(), outer_cone_angle.to_degrees()
                 );
             }
             LightKind::Directional { angular_diameter } if angular_diameter > 0.0 => {
@@ -227,4 +233,84 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
     }
     x.push_str("</scene>\n");
     write_atomic(&dir.join("scene.xml"), x.as_bytes())
+}
+
+/// Width and height of a spot light's profile texture, texels: glTF's penumbra between cones
+/// 0.04 rad apart at 0.8 rad spans about 40 of them, so bilinear reads follow the ramp to well
+/// under 0.1%.
+pub const SPOT_PROFILE_SIZE: usize = 1024;
+
+/// glTF's spot attenuation (KHR_lights_punctual's recommended smooth falloff: `t^2`, with `t`
+/// linear in the cosine from the outer cone (0) to the inner cone (1)), for the direction at
+/// cosine `cos_angle` from the spot's axis. Unitless, in [0, 1]; the same formula as the
+/// solver's direct light.
+pub fn spot_attenuation(cos_angle: f32, inner_cone_angle: f32, outer_cone_angle: f32) -> f32 {
+    let (ci, co) = (inner_cone_angle.cos(), outer_cone_angle.cos());
+    let t = ((cos_angle - co) / (ci - co).max(1e-4)).clamp(0.0, 1.0);
+    t * t
+}
+
+/// The spot's falloff as Mitsuba's `spot` projects a `texture`: `size x size` texels, row-major,
+/// where texel centre `(u, v)` looks along the local direction `((2u - 1) tan(outer),
+/// (2v - 1) tan(outer), 1)` (Mitsuba's `direction_to_uv`), holding [`spot_attenuation`] there.
+/// Radially symmetric, so Mitsuba's orientation of its local x and y does not matter.
+pub fn spot_profile(inner_cone_angle: f32, outer_cone_angle: f32, size: usize) -> Vec<f32> {
+    let tan_outer = outer_cone_angle.tan() as f64;
+    let mut v = Vec::with_capacity(size * size);
+    for j in 0..size {
+        let y = (2.0 * (j as f64 + 0.5) / size as f64 - 1.0) * tan_outer;
+        for i in 0..size {
+            let x = (2.0 * (i as f64 + 0.5) / size as f64 - 1.0) * tan_outer;
+            let cos = 1.0 / (1.0 + x * x + y * y).sqrt();
+            v.push(spot_attenuation(cos as f32, inner_cone_angle, outer_cone_angle));
+        }
+    }
+    v
+}
+
+/// A square single-value image as the bytes of an RGB float EXR (ZIP, scan lines in order: the
+/// same bytes every time).
+fn grey_exr(size: usize, v: &[f32]) -> std::result::Result<Vec<u8>, String> {
+    use exr::prelude::*;
+    let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
+        let g = v[y * size + x];
+        (g, g, g)
+    });
+    let encoding = Encoding { compression: Compression::ZIP16, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
+    let layer = Layer::new((size, size), LayerAttributes::default(), encoding, channels);
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    Image::from_layer(layer).write().non_parallel().to_buffered(&mut bytes).map_err(|e| e.to_string())?;
+    Ok(bytes.into_inner())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_spot_profile_is_gltf_falloff_at_each_texel_direction() {
+        let (inner, outer, n) = (0.3f32, 0.6f32, 64usize);
+        let p = spot_profile(inner, outer, n);
+        // The centre texels look down the axis: full intensity; the corners lie outside the cone.
+        assert_eq!(p[(n / 2) * n + n / 2], 1.0);
+        assert_eq!(p[0], 0.0);
+        // Texel (i, j) looks along ((2u - 1) tan(outer), (2v - 1) tan(outer), 1): its angle
+        // from the axis gives glTF's t^2, in f64 here.
+        let tan = (outer as f64).tan();
+        let (ci, co) = ((inner as f64).cos(), (outer as f64).cos());
+        let mut penumbra = 0;
+        for j in 0..n {
+            for i in 0..n {
+                let (x, y) = ((2.0 * (i as f64 + 0.5) / n as f64 - 1.0) * tan, (2.0 * (j as f64 + 0.5) / n as f64 - 1.0) * tan);
+                let cos = 1.0 / (1.0 + x * x + y * y).sqrt();
+                let t = ((cos - co) / (ci - co)).clamp(0.0, 1.0);
+                let got = p[j * n + i] as f64;
+                assert!((got - t * t).abs() < 1e-5, "texel ({i}, {j}): {got} against {}", t * t);
+                penumbra += (got > 0.0 && got < 1.0) as usize;
+            }
+        }
+        assert!(penumbra > n, "only {penumbra} texels in the penumbra");
+        // Inner == outer: a hard cone, no NaN.
+        assert!(spot_profile(0.5, 0.5, 8).iter().all(|v| v.is_finite()));
+    }
 }

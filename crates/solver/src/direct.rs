@@ -107,12 +107,9 @@ pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, 
             }
             let mut att = 1.0;
             if let LightKind::Spot { inner_cone_angle, outer_cone_angle } = light.kind {
-                // glTF's smooth falloff: linear in cos between the cone angles.
-                let cd = light.direction.dot(-dir);
-                let (ci, co) = (inner_cone_angle.cos(), outer_cone_angle.cos());
-                let scale = 1.0 / (ci - co).max(1e-4);
-                let x = ((cd - co) * scale).clamp(0.0, 1.0);
-                att = x * x;
+                // glTF's smooth falloff (squared, linear in cos between the cones): the same
+                // function the Mitsuba exporter projects, so the reference sees this falloff.
+                att = lightbake_scene::spot_attenuation(light.direction.dot(-dir), inner_cone_angle, outer_cone_angle);
             }
             if let Some(r) = light.range {
                 // glTF's recommended window: clamp(1 - (d/r)^4, 0, 1)^2 ... kept physical
