@@ -478,6 +478,10 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
         _ => None,
     };
     times.denoise = t.elapsed().as_secs_f64();
+    // The punctual part was the denoiser's alone: later stages see the page's value only.
+    for p in pages.iter_mut() {
+        p.punctual = None;
+    }
     let t = Instant::now();
     stage(p, "dilate", pages.len() as u64, "pages", || {
         for p in pages.iter_mut() {

@@ -29,6 +29,14 @@
 //!   value at the centre (a first-order regression, as NFOR's, Bitterli et al. 2016, but over
 //!   the tap offsets only). Where the taps are lopsided (a chart border, a contact shadow that
 //!   one side's stop cut off) a weighted mean is biased by the gradient; the plane is not.
+//! - **Punctual light at the texel's own points is not filtered.** A point, spot or
+//!   directional light's shadow ray from a fixed sample point gives the same answer every
+//!   sample, so that part of a texel ([`crate::page::PunctualPart`], kept apart by the path
+//!   solver) has no noise to remove, only edges to lose; the filter runs on the rest (sky,
+//!   emissive surfaces, bounces) and the punctual part is added back. Before, the breakfast
+//!   room's sun stripes through the blinds, a few texels wide, were softened wherever their
+//!   contrast was under about three sigma of the texel noise, and the denoised bake measured
+//!   worse against Mitsuba than the raw one.
 //! - **Only valid texels are inputs**; invalid and uncovered texels keep their values (dilation
 //!   fills them afterwards).
 //! - **Dual buffers** (Rousselle, Manzi and Zwicker 2013, "Robust denoising using feature and
@@ -226,6 +234,18 @@ fn key(p: Vec3, cell: f32, shift: f32) -> (i32, i32, i32) {
     (k(c.x), k(c.y), k(c.z))
 }
 
+/// The luminance edge stop for a difference of `z` stop widths: Gaussian, cut to exactly zero
+/// beyond [`STOP_CUT`] widths. A neighbour that far off (12 sigma of the centre's noise at the
+/// default width) lies across a lighting edge, never within the noise; without the cut its
+/// weight, under 1e-3 but not zero, let a sealed box's lit inside reach the unlit floor outside
+/// by 3e-10 once the punctual part was kept out of the filter.
+fn luminance_stop(z: f32) -> f32 {
+    if z.abs() > STOP_CUT { 0.0 } else { (-0.5 * z * z).exp() }
+}
+
+/// Where [`luminance_stop`] is cut, in stop widths (weight `exp(-8)` = 3.4e-4 there).
+const STOP_CUT: f32 = 4.0;
+
 /// The cubic B-spline à-trous kernel.
 const B3: [f32; 5] = [1.0 / 16.0, 1.0 / 4.0, 3.0 / 8.0, 1.0 / 4.0, 1.0 / 16.0];
 
@@ -341,18 +361,24 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // (and never divide by zero); far below any lighting difference a user could see.
     let eps = (1e-4 * lsum / lcnt.max(1) as f64) as f32 + 1e-30;
     let input = r.value.clone();
+    // The punctual lights' part, where the solver kept it apart, is not filtered (see
+    // `PunctualPart`): the filter sees the rest (sky, emitters, bounces), which is where the
+    // noise is, and its stops are not confused by a sun pattern that has no noise.
+    let zeros = vec![Vec3::ZERO; n];
+    let (kept, kept_half) = match r.punctual.as_ref().filter(|p| p.value.len() == n) {
+        Some(p) => (&p.value, &p.half_difference),
+        None => (&zeros, &zeros),
+    };
     // The two half-buffers, each filtered on its own, with its own weights: two independent
     // denoised estimates, whose difference measures the error of their mean.
-    let mut half: [Vec<Vec3>; 2] = [
-        r.value.iter().zip(&r.half_difference).map(|(v, d)| *v + *d).collect(),
-        r.value.iter().zip(&r.half_difference).map(|(v, d)| *v - *d).collect(),
-    ];
+    let filtered_half = |sign: f32| -> Vec<Vec3> { (0..n).map(|i| ((r.value[i] - kept[i]) + sign * (r.half_difference[i] - kept_half[i])).max(Vec3::ZERO)).collect() };
+    let mut half: [Vec<Vec3>; 2] = [filtered_half(1.0), filtered_half(-1.0)];
     // The noise of each half's mean for the luminance stop: twice the mean's, from the
     // half-buffers' squared difference, tracked through the passes as SVGF does. Not the
     // samples' variance: a texel split by a shadow edge has a large spread between its
     // stratified sample points that is not noise (each half sees every point equally), and
     // taking it for noise would blur the edge.
-    let var0: Vec<f32> = r.half_difference.iter().map(|d| (2.0 * crate::page::square_saturating(luminance(*d))).min(f32::MAX)).collect();
+    let var0: Vec<f32> = (0..n).map(|i| (2.0 * crate::page::square_saturating(luminance(r.half_difference[i] - kept_half[i]))).min(f32::MAX)).collect();
     let mut var: [Vec<f32>; 2] = [var0.clone(), var0];
     // Directional planes, filtered with the value's weights (they have no half-buffers).
     let mut planes: Vec<Vec<Vec3>> = r.directional.as_ref().map(|d| d.planes.clone()).unwrap_or_default();
@@ -410,7 +436,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                     // loosen the stop of a texel that knows its value, or light crosses a
                     // shadow edge from the texels split by it.
                     let denom = o.sigma_luminance * var_g[h][p].max(0.0).sqrt() + eps;
-                    let w: Vec<f32> = taps.iter().map(|&(q, g, _, _)| if q == p { g } else { g * (-0.5 * ((lp[h] - guide[h][q]) / denom).powi(2)).exp() }).collect();
+                    let w: Vec<f32> = taps.iter().map(|&(q, g, _, _)| if q == p { g } else { g * luminance_stop((lp[h] - guide[h][q]) / denom) }).collect();
                     let l = first_order_weights(taps, &w);
                     if !planes.is_empty() {
                         lw[h] = l.clone();
@@ -454,8 +480,10 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
             }
         }
     }
-    let value: Vec<Vec3> = half[0].iter().zip(&half[1]).map(|(a, b)| 0.5 * (*a + *b)).collect();
-    let diff: Vec<Vec3> = half[0].iter().zip(&half[1]).map(|(a, b)| 0.5 * (*a - *b)).collect();
+    // Each denoised half plus its own unfiltered punctual part: still two independent
+    // estimates, so half their difference is the residual error of the sum.
+    let value: Vec<Vec3> = (0..n).map(|i| 0.5 * (half[0][i] + half[1][i]) + kept[i]).collect();
+    let diff: Vec<Vec3> = (0..n).map(|i| 0.5 * (half[0][i] - half[1][i]) + kept_half[i]).collect();
     // The residual variance: the filtered half-difference squared, averaged over the 3x3
     // neighbourhood (one texel's square alone is a chi-square of one degree: its square root
     // would underestimate the noise by sqrt(2/pi) on average).

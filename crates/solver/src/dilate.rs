@@ -82,6 +82,7 @@ mod tests {
             half_difference: vec![Vec3::ZERO; 5],
             probe: None,
             directional: None,
+            punctual: None,
         };
         let d = dilated(&p, 1);
         assert_eq!(d[0], Vec3::ONE);

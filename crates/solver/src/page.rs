@@ -40,6 +40,29 @@ pub struct PageResult {
     /// Directional data beside `value`, when the bake stores it ([`crate::directional`]):
     /// denoised, dilated and repacked with `value`.
     pub directional: Option<crate::directional::DirectionalPage>,
+    /// The part of `value` that punctual lights (point, spot, directional) give at the texel's
+    /// own sample points, when the path solver keeps it apart for the denoiser (which filters
+    /// only the rest); the bake drops it after denoising, so later stages never see it.
+    pub punctual: Option<PunctualPart>,
+}
+
+/// The part of a page's texels that punctual lights give at their own sample points: a
+/// delta light's shadow at a fixed point has no noise (only the sun disc and stochastic
+/// opacity add any), so its sharp edges (a sun pattern through blinds, a contact shadow) are
+/// resolved exactly by the raw texels, and any filtering could only blur them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PunctualPart {
+    /// Irradiance / pi per texel from punctual lights, linear; at most `value`.
+    pub value: Vec<Vec3>,
+    /// Half the difference of its two half-buffer means (as [`PageResult::half_difference`]).
+    pub half_difference: Vec<Vec3>,
+}
+
+impl PunctualPart {
+    /// `n` zero texels.
+    pub fn zeros(n: usize) -> PunctualPart {
+        PunctualPart { value: vec![Vec3::ZERO; n], half_difference: vec![Vec3::ZERO; n] }
+    }
 }
 
 /// `x^2`, saturated at `f32::MAX`: the variances of texels brighter than 1.8e19 (a light of
@@ -53,7 +76,7 @@ impl PageResult {
     /// A page of `width x height` texels, all zero and uncovered.
     pub fn empty(width: u32, height: u32) -> PageResult {
         let k = (width * height) as usize;
-        PageResult { width, height, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k], detail: vec![0.0; k], half_difference: vec![Vec3::ZERO; k], probe: None, directional: None }
+        PageResult { width, height, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k], detail: vec![0.0; k], half_difference: vec![Vec3::ZERO; k], probe: None, directional: None, punctual: None }
     }
 
     /// Whether texel `i` has samples and is not invalid: the texels later stages may read.

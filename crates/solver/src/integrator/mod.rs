@@ -238,31 +238,36 @@ impl Ctx<'_, '_> {
     /// One sample of `E / pi` at `sp` with up to `bounces` bounces; returns the estimate and
     /// whether the first hemisphere ray hit a back face that does not reflect.
     pub(crate) fn path(&self, sp: &SurfacePoint, bounces: u32, rng: &mut Rng, c: &mut RayCounts) -> (Vec3, bool) {
-        self.path_directional(sp, bounces, rng, c, None)
+        self.path_directional(sp, bounces, rng, c, None, None)
     }
 
     /// [`Ctx::path`], adding the sample's directional contributions to `dir` under
     /// `self.directional` (see [`crate::directional`]): each light's at the texel, and the
-    /// first hemisphere ray's, drawn from the cosine/uniform mixture in the SH mode.
-    pub(crate) fn path_directional(&self, sp: &SurfacePoint, bounces: u32, rng: &mut Rng, c: &mut RayCounts, mut dir_sums: Option<&mut DirSums>) -> (Vec3, bool) {
+    /// first hemisphere ray's, drawn from the cosine/uniform mixture in the SH mode. `delta`,
+    /// when given, receives the part of the estimate that punctual lights (point, spot,
+    /// directional) give at `sp` itself, `E / pi` (the part the denoiser leaves unfiltered).
+    pub(crate) fn path_directional(&self, sp: &SurfacePoint, bounces: u32, rng: &mut Rng, c: &mut RayCounts, mut dir_sums: Option<&mut DirSums>, delta: Option<&mut Vec3>) -> (Vec3, bool) {
         let pi = std::f32::consts::PI;
         let mode = if dir_sums.is_some() { self.directional } else { Directional::None };
         let hemi = self.plan.hemisphere_rays(bounces);
         let mix = if hemi && mode.mixes_uniform() { 0.5 } else { 0.0 };
         let lobe = self.s.lobe;
-        let mut value = match dir_sums.as_deref_mut() {
-            Some(sums) => {
-                let d = self.direct_each(sp, rng, hemi, mix, c, &mut |e, dir, punctual| {
-                    // A light's sample is `L cos / pdf`: its `L / pdf` divides the cosine out.
-                    let cos = sp.lobe_cos(dir, lobe);
-                    if cos > 0.0 {
-                        directional::accumulate(mode, sums, dir, e / cos, e / pi, punctual);
-                    }
-                });
-                d / pi
+        let mut punctual_e = Vec3::ZERO;
+        let mut value = self.direct_each(sp, rng, hemi, mix, c, &mut |e, dir, punctual| {
+            if punctual {
+                punctual_e += e;
             }
-            None => self.direct(sp, rng, hemi, c) / pi,
-        };
+            if let Some(sums) = dir_sums.as_deref_mut() {
+                // A light's sample is `L cos / pdf`: its `L / pdf` divides the cosine out.
+                let cos = sp.lobe_cos(dir, lobe);
+                if cos > 0.0 {
+                    directional::accumulate(mode, sums, dir, e / cos, e / pi, punctual);
+                }
+            }
+        }) / pi;
+        if let Some(out) = delta {
+            *out = punctual_e / pi;
+        }
         if !hemi {
             return (value, false);
         }

@@ -34,6 +34,9 @@ struct PointAcc {
     half: [Vec3; 2],
     /// Sample counts of the halves.
     half_n: [u32; 2],
+    /// The halves' sums of the part punctual lights give at the point itself
+    /// ([`PageResult::punctual`]).
+    punctual_half: [Vec3; 2],
 }
 
 impl PointAcc {
@@ -60,6 +63,9 @@ pub(crate) struct TexelSummary {
     pub dir: DirSums,
     pub variance: f32,
     pub half_difference: Vec3,
+    /// The punctual lights' part of `mean`, and half the difference of its half-buffer means.
+    pub punctual: Vec3,
+    pub punctual_half_difference: Vec3,
     pub invalid: bool,
 }
 
@@ -94,19 +100,19 @@ impl TexelState {
                 for h in 0..2 {
                     t.half[h] += a.half[h];
                     t.half_n[h] += a.half_n[h];
+                    t.punctual_half[h] += a.punctual_half[h];
                 }
             }
         }
         let mean = t.sum / t.n.max(1) as f32;
         let m = luminance(mean) as f64;
         // With a single sample there is no second half: no independent error estimate.
-        let half_difference = if t.half_n[0] > 0 && t.half_n[1] > 0 {
-            0.5 * (t.half[0] / t.half_n[0] as f32 - t.half[1] / t.half_n[1] as f32)
-        } else {
-            Vec3::ZERO
-        };
+        let halves = |x: &[Vec3; 2]| if t.half_n[0] > 0 && t.half_n[1] > 0 { 0.5 * (x[0] / t.half_n[0] as f32 - x[1] / t.half_n[1] as f32) } else { Vec3::ZERO };
+        let half_difference = halves(&t.half);
+        let punctual = (t.punctual_half[0] + t.punctual_half[1]) / t.n.max(1) as f32;
+        let punctual_half_difference = halves(&t.punctual_half);
         let dir = dir.map(|d| d / t.n.max(1) as f32);
-        TexelSummary { mean, dir, variance: variance_of_mean(t.sq, m, t.n), half_difference, invalid: !any_valid }
+        TexelSummary { mean, dir, variance: variance_of_mean(t.sq, m, t.n), half_difference, punctual, punctual_half_difference, invalid: !any_valid }
     }
 
     /// Per valid sample point (point index, luminance of its mean, variance of that mean).
@@ -136,10 +142,13 @@ impl TexelState {
             let smp = samples[j];
             let sp = ctx.texel_point(smp.triangle, smp.b[0], smp.b[1]);
             let mut dir: DirSums = [Vec3::ZERO; 4];
-            let (v, back) = if ctx.directional == Directional::None { ctx.path(&sp, bounces, &mut self.rng, counts) } else { ctx.path_directional(&sp, bounces, &mut self.rng, counts, Some(&mut dir)) };
+            let mut punctual = Vec3::ZERO;
+            let sums = if ctx.directional == Directional::None { None } else { Some(&mut dir) };
+            let (v, back) = ctx.path_directional(&sp, bounces, &mut self.rng, counts, sums, Some(&mut punctual));
             // Every contribution was checked as it was made (`finite_or_counted`); the sum can
-            // still overflow.
+            // still overflow (then the sample is zero, and so is its punctual part).
             let v = super::finite_or_counted(v, &mut counts.non_finite.punctual);
+            let punctual = if v == Vec3::ZERO { Vec3::ZERO } else { punctual.min(v) };
             if let Some(d) = self.dir.get_mut(j) {
                 if dir.iter().all(|x| x.is_finite()) {
                     for k in 0..4 {
@@ -155,6 +164,7 @@ impl TexelState {
             let h = half_of(k, samples.len());
             a.half[h] += v;
             a.half_n[h] += 1;
+            a.punctual_half[h] += punctual;
             self.taken += 1;
         }
     }
@@ -212,8 +222,11 @@ fn adaptive_counts(width: usize, s: &[f64], mu: &[f64], valid: &[bool], target: 
 }
 
 /// The page as the texels' samples so far describe it (`detail` left empty).
-fn snapshot(states: &[Option<TexelState>], page: &PageTexels, mode: Directional) -> PageResult {
+fn snapshot(states: &[Option<TexelState>], page: &PageTexels, mode: Directional, punctual: bool) -> PageResult {
     let mut r = PageResult::empty(page.width, page.height);
+    if punctual {
+        r.punctual = Some(crate::page::PunctualPart::zeros(r.value.len()));
+    }
     if mode != Directional::None {
         r.directional = Some(crate::directional::DirectionalPage::zeros(mode, r.value.len()));
     }
@@ -228,6 +241,10 @@ fn snapshot(states: &[Option<TexelState>], page: &PageTexels, mode: Directional)
             }
             r.variance[i] = sm.variance;
             r.half_difference[i] = sm.half_difference;
+            if let Some(p) = r.punctual.as_mut() {
+                p.value[i] = sm.punctual;
+                p.half_difference[i] = sm.punctual_half_difference;
+            }
             r.covered[i] = true;
             r.invalid[i] = sm.invalid;
             r.samples[i] = t.taken;
@@ -283,6 +300,8 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
             (k > 0).then(|| TexelState { acc: vec![PointAcc::default(); k], dir: if ctx.directional == Directional::None { Vec::new() } else { vec![[Vec3::ZERO; 4]; k] }, rng: Rng::new(st.seed, page_index, i as u64, 0), taken: 0 })
         })
         .collect();
+    // The punctual lights' part is kept apart for the denoiser (which leaves it unfiltered).
+    let punctual = st.denoise.is_some() && !ctx.s.scene.lights.is_empty();
     let first_stage = if st.target_error.is_some() { format!("pilot{label}") } else { format!("solve{label}") };
     let mut counts = run_rows(&mut states, &|_| first, &first_stage);
     if let Some(target) = st.target_error {
@@ -294,7 +313,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
         // The texels' features, from the pilot's validity (taken once: geometry does not move).
         let mut features: Option<crate::denoise::TexelFeatures> = None;
         for round in 0..ADAPTIVE_ROUNDS {
-            let r = snapshot(&states, page, ctx.directional);
+            let r = snapshot(&states, page, ctx.directional, punctual);
             let mut raw_target = target as f64;
             if let Some(o) = &st.denoise {
                 let f = features.get_or_insert_with(|| crate::denoise::texel_features(ctx.s, page, &r));
@@ -323,7 +342,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
     if hooks.cancel.load(Ordering::Relaxed) {
         return Err(SolverError::Interrupted);
     }
-    let mut r = snapshot(&states, page, ctx.directional);
+    let mut r = snapshot(&states, page, ctx.directional, punctual);
     // Detail: how far the light map, read back bilinearly at each sample point as a render
     // reads it, misses that point's own mean, beyond what noise explains. Gradients across
     // texels are followed by the filter; what it misses is the resolution bias.
