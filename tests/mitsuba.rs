@@ -6,8 +6,8 @@
 //! source and the render script. The table is written to `target/mitsuba-report.md` (the test
 //! script prints it). The test fails if any row's relative L1 after 4x4 downsampling exceeds
 //! 1.5x the figure the README's table states for it (or the 5% bar), or its energy ratio
-//! leaves 1 by more than 1% (2.5% on the normal-mapped scene, whose floor reads 3% dark against
-//! Mitsuba whatever the light map's mode). The normal-mapped scene also runs each directional
+//! leaves 1 by more than 1% (2.5% on the normal-mapped scene, whose directional rows at a
+//! sixteenth of the budget read up to 1.5% dark). The normal-mapped scene also runs each directional
 //! mode at 1/16 of the budget, and the test holds them to issue 15's bars.
 
 use std::path::{Path, PathBuf};
@@ -186,9 +186,9 @@ fn bundled_scenes_match_mitsuba_references() {
         };
         let (got, want): (f64, f64) = (c[8].parse().unwrap(), s[8].parse().unwrap());
         let energy: f64 = c[9].parse().unwrap();
-        // The normal-mapped scene's floor reads 3-3.5% under Mitsuba in every mode (2.9% against
-        // the references with Mitsuba's bump-terminator shadowing, which the exporter now turns
-        // off): not the bumps, an open gap; its whole-image energy leaves 1 by up to 2.1%.
+        // The normal-mapped scene's directional rows at 4096 texels read up to 1.5% dark (a
+        // texel holds many bumps there); the rest of it within 0.5% since the exporter gives the
+        // spot glTF's falloff (before, the whole scene read 1-2% dark).
         let energy_tol = if key[0] == "textured" { 0.025 } else { 0.01 };
         if key[4] == "fold" && key[0] == "textured" {
             continue; // shown beside the bar, not held to Mitsuba's convention
