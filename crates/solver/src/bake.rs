@@ -324,7 +324,10 @@ pub fn memory_estimate(scene: &Scene, layout: &Unwrapped, opts: &BakeOptions) ->
     // and the page's planes (12 bytes each).
     let planes = opts.directional_mode(scene).0.planes() as u64;
     let directional = if planes > 0 { 4 * 48 + 12 * planes } else { 0 };
-    tris * 300 + texels * (4 * 12 + 80 + radiosity + directional)
+    // The punctual part kept apart for the denoiser: two half sums at four sample points while
+    // solving (4 x 24 bytes) and the page's value and half-difference (24 bytes).
+    let punctual = if opts.denoiser().is_some() && !scene.lights.is_empty() { 4 * 24 + 24 } else { 0 };
+    tris * 300 + texels * (4 * 12 + 80 + radiosity + directional + punctual)
 }
 
 /// Bakes a scene in memory.
