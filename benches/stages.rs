@@ -29,10 +29,10 @@ fn stages(c: &mut Criterion) {
         g.bench_function("bvh_build", |b| b.iter(|| SceneBvh::build(bs.bvh.triangles.clone(), BvhQuality::Medium).unwrap()));
         g.bench_function("texel_rasterisation", |b| b.iter(|| rasterize(&bs)));
         for (label, solver, bounces) in [("direct_16spp", Solver::Path, 0), ("path_1_bounce_16spp", Solver::Path, 1), ("radiosity_1_bounce_16spp", Solver::Radiosity, 1)] {
-            let st = SolveSettings { samples: 16, seed: 0, solver, tolerance: 0.0, sky: sky.clone(), target_error: None, page_shard: None, denoise: None, directional: Default::default() };
+            let st = SolveSettings { samples: 16, seed: 0, solver, tolerance: 0.0, sky: sky.clone(), target_error: None, page_shard: None, denoise: None, keep_punctual: false, directional: Default::default() };
             g.bench_function(label, |b| b.iter(|| solve(&bs, &plan, &texels, &st, bounces, &hooks).unwrap()));
         }
-        let st = SolveSettings { samples: 4, seed: 0, solver: Solver::Path, tolerance: 0.0, sky: sky.clone(), target_error: None, page_shard: None, denoise: None, directional: Default::default() };
+        let st = SolveSettings { samples: 4, seed: 0, solver: Solver::Path, tolerance: 0.0, sky: sky.clone(), target_error: None, page_shard: None, denoise: None, keep_punctual: false, directional: Default::default() };
         let (pages_r, _, _) = solve(&bs, &plan, &texels, &st, 0, &hooks).unwrap();
         g.bench_function("dilation", |b| b.iter(|| pages_r.iter().map(|p| lightbake_solver::dilate::dilated(p, 2)).count()));
         g.finish();

@@ -182,6 +182,12 @@ impl Default for BakeOptions {
 }
 
 impl BakeOptions {
+    /// Whether a denoiser runs that leaves the punctual lights' part of each texel unfiltered
+    /// (both do: the built-in filter and OIDN), so the solver keeps that part apart.
+    pub fn keeps_punctual(&self) -> bool {
+        self.denoiser().is_some() || (self.denoise == DenoiseMode::Oidn && self.mode != Mode::Vertex)
+    }
+
     /// The denoiser settings, when texture light maps are denoised.
     pub fn denoiser(&self) -> Option<crate::denoise::DenoiseOptions> {
         match (self.denoise, self.mode) {
@@ -326,7 +332,7 @@ pub fn memory_estimate(scene: &Scene, layout: &Unwrapped, opts: &BakeOptions) ->
     let directional = if planes > 0 { 4 * 48 + 12 * planes } else { 0 };
     // The punctual part kept apart for the denoiser: two half sums at four sample points while
     // solving (4 x 24 bytes) and the page's value and half-difference (24 bytes).
-    let punctual = if opts.denoiser().is_some() && !scene.lights.is_empty() { 4 * 24 + 24 } else { 0 };
+    let punctual = if opts.keeps_punctual() && !scene.lights.is_empty() { 4 * 24 + 24 } else { 0 };
     tris * 300 + texels * (4 * 12 + 80 + radiosity + directional + punctual)
 }
 
@@ -451,7 +457,7 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
     let mut plan = plan;
     plan.reasons.push(why);
     let directional = if textures { directional } else { Directional::None };
-    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance, sky, target_error: opts.target_error, page_shard: opts.page_shard, denoise: opts.denoiser(), directional };
+    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance, sky, target_error: opts.target_error, page_shard: opts.page_shard, denoise: opts.denoiser(), keep_punctual: textures && opts.keeps_punctual(), directional };
     let t = Instant::now();
     let (mut pages, mut rays, mut done) = if textures { solve(&bs, &plan, &texels, &st, bounces, hooks)? } else { (vec![], RayCounts::default(), bounces) };
     let vertex = if opts.mode != Mode::Texture {
@@ -481,9 +487,12 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
         _ => None,
     };
     times.denoise = t.elapsed().as_secs_f64();
-    // The punctual part was the denoiser's alone: later stages see the page's value only.
-    for p in pages.iter_mut() {
-        p.punctual = None;
+    // The punctual part is the denoiser's alone: later stages see the page's value only (OIDN,
+    // which runs after dilation, drops it itself).
+    if opts.denoise != DenoiseMode::Oidn {
+        for p in pages.iter_mut() {
+            p.punctual = None;
+        }
     }
     let t = Instant::now();
     stage(p, "dilate", pages.len() as u64, "pages", || {

@@ -525,7 +525,8 @@ pub fn denoise_pages(s: &BakeScene, texels: &[PageTexels], pages: &mut [PageResu
 }
 
 /// `--denoise oidn`: Open Image Denoise's `RTLightmap` filter on each page, after dilation
-/// (it reads every texel). Both half-buffers are dilated and filtered on their own, and the
+/// (it reads every texel), on what is left of each texel after its punctual part
+/// ([`crate::page::PunctualPart`], unfiltered and added back). Both half-buffers are dilated and filtered on their own, and the
 /// page is their mean, so that, as for [`denoise`], half their difference measures the error
 /// that is left (its square averaged over the valid texels of the 3x3 atlas neighbourhood
 /// becomes the texel's variance). Errors from OIDN, or a build without the `oidn` feature, are
@@ -536,20 +537,35 @@ pub fn oidn_pages(pages: &mut [PageResult], rings: u32) -> Result<Vec<DenoiseSta
         let noise_before = r.noise();
         let n = r.value.len();
         if !(0..n).any(|i| r.valid(i)) {
+            r.punctual = None;
             out.push(DenoiseStats { noise_before, noise_after: noise_before, ..Default::default() });
             continue;
         }
+        // The punctual part, where the solver kept it apart, is not filtered (as in
+        // [`denoise`]): OIDN sees the rest, dilated on its own, and each half gets its own
+        // punctual half back (the padding the dilated punctual value).
+        let punctual = r.punctual.take().filter(|p| p.value.len() == n);
+        let kept_padding = punctual.as_ref().map(|p| crate::dilate::dilated_values(r, &p.value, rings));
         let mut halves: Vec<Vec<Vec3>> = Vec::with_capacity(2);
         for sign in [1.0f32, -1.0] {
+            let kept = |i: usize| punctual.as_ref().map_or(Vec3::ZERO, |p| p.value[i] + sign * p.half_difference[i]);
             let mut h = r.clone();
             for i in 0..n {
                 if r.valid(i) {
-                    h.value[i] = r.value[i] + sign * r.half_difference[i];
+                    h.value[i] = (r.value[i] + sign * r.half_difference[i] - kept(i)).max(Vec3::ZERO);
                 }
             }
             let mut flat: Vec<f32> = crate::dilate::dilated(&h, rings).iter().flat_map(|v| v.to_array()).collect();
             lightbake_oidn::denoise_lightmap(r.width, r.height, &mut flat).map_err(|e| crate::SolverError::Unsupported(e.to_string()))?;
-            halves.push(flat.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2]).max(Vec3::ZERO)).collect());
+            halves.push(
+                flat.chunks_exact(3)
+                    .enumerate()
+                    .map(|(i, c)| {
+                        let back = if r.valid(i) { kept(i) } else { kept_padding.as_ref().map_or(Vec3::ZERO, |k| k[i]) };
+                        Vec3::new(c[0], c[1], c[2]).max(Vec3::ZERO) + back
+                    })
+                    .collect(),
+            );
         }
         let input = r.value.clone();
         let diff: Vec<Vec3> = halves[0].iter().zip(&halves[1]).map(|(a, b)| 0.5 * (*a - *b)).collect();

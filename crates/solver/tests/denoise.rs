@@ -203,78 +203,18 @@ fn seams_between_coplanar_meshes_close_and_hard_edges_are_left() {
 
 #[test]
 fn sun_stripes_through_slats_survive_denoising_beside_a_noisy_sky() {
-    // A grille of black slats 8 cm wide at a 16 cm pitch, 0.5 m above a grey floor, under a
-    // sun straight down and a noisy striped sky: the floor gets stripes of sun 4 texels wide
-    // (at 25 texels/m) whose contrast, E/pi = 0.16, is about two standard deviations of a
-    // texel's sky noise at 16 samples: the case where a luminance stop cannot tell the
-    // stripes from noise. The sun's part at a texel's fixed sample points has no noise, so the
-    // denoiser leaves it as it is and filters the sky's part alone (`PunctualPart`); before,
-    // it filtered both together and softened the stripes.
-    let mut b = Builder::new();
-    let grey = b.material(mat(0.5, Vec3::ZERO));
-    let black = b.material(mat(0.0, Vec3::ZERO));
-    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, grey, true);
-    for k in 0..10 {
-        let x = -0.8 + 0.16 * k as f32;
-        // Facing down too, so the sky does not light their tops into the floor (black anyway).
-        b.floor(x, x + 0.08, -0.8, 0.8, 0.5, black, false);
-    }
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 0.5, range: None, position: Vec3::ZERO, direction: Vec3::new(0.0001, -1.0, 0.0).normalize(), node: 0 });
-    let base = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(25.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(0), ..Default::default() };
-    let reference = run(&b.scene, &BakeOptions { samples: Some(2048), denoise: DenoiseMode::Off, ..base.clone() });
-    let raw = run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });
-    let den = run(&b.scene, &base);
-    // Texel by texel over the floor under the grille (the same layout in every bake): the
-    // relative L1 against the converged bake, and the stripes' contrast (the mean of texels the
-    // converged bake has above the middle of its range minus the mean of those below).
-    let iu = &reference.layout.instances[0];
-    let (lo, hi) = iu.uv_texels.iter().fold((glam::Vec2::splat(f32::INFINITY), glam::Vec2::ZERO), |(l, h), v| (l.min(*v), h.max(*v)));
-    let pg = |r: &BakeResult| -> Vec<(usize, f32)> {
-        let p = &r.pages[iu.page];
-        let mut v = Vec::new();
-        // The middle 60% of the floor, well inside the grille's shadow.
-        let (x0, x1) = (lo.x + 0.2 * (hi.x - lo.x), lo.x + 0.8 * (hi.x - lo.x));
-        let (y0, y1) = (lo.y + 0.2 * (hi.y - lo.y), lo.y + 0.8 * (hi.y - lo.y));
-        for y in y0 as u32..y1 as u32 {
-            for x in x0 as u32..x1 as u32 {
-                let i = (y * p.width + x) as usize;
-                if p.valid(i) {
-                    v.push((i, luminance(p.value[i])));
-                }
-            }
-        }
-        v
-    };
-    let want = pg(&reference);
-    let (wmin, wmax) = want.iter().fold((f32::INFINITY, 0.0f32), |(a, c), (_, v)| (a.min(*v), c.max(*v)));
-    let mid = 0.5 * (wmin + wmax);
-    let stats = |r: &BakeResult| {
-        let p = &r.pages[iu.page];
-        let (mut num, mut den, mut lit, mut nl, mut dark, mut nd) = (0.0f64, 0.0f64, 0.0f64, 0, 0.0f64, 0);
-        for (i, w) in &want {
-            let g = luminance(p.value[*i]);
-            num += (g - w).abs() as f64;
-            den += *w as f64;
-            if *w > mid {
-                lit += g as f64;
-                nl += 1;
-            } else {
-                dark += g as f64;
-                nd += 1;
-            }
-        }
-        (num / den, lit / nl as f64 - dark / nd as f64)
-    };
-    let (e_ref, c_ref) = stats(&reference);
-    let (e_raw, c_raw) = stats(&raw);
-    let (e_den, c_den) = stats(&den);
-    eprintln!("stripes: contrast converged {c_ref:.4} (error {e_ref}), raw {c_raw:.4} (error {e_raw:.4}), denoised {c_den:.4} (error {e_den:.4}); {} texels", want.len());
-    assert!(c_ref > 0.1 && e_raw > 0.03, "the set-up: stripes {c_ref}, raw noise {e_raw}");
+    // The sun's part at a texel's fixed sample points has no noise, so the denoiser leaves it
+    // as it is and filters the sky's part alone (`PunctualPart`); before, it filtered both
+    // together and softened the stripes (`common::sun_through_slats`).
+    let (scene, base) = sun_through_slats();
+    let s = stripe_stats(&scene, &base, DenoiseMode::On);
+    eprintln!("stripes: contrast converged {:.4}, raw {:.4} (error {:.4}), denoised {:.4} (error {:.4}); {} texels", s.contrast_converged, s.contrast_raw, s.error_raw, s.contrast, s.error, s.texels);
+    assert!(s.contrast_converged > 0.1 && s.error_raw > 0.03, "the set-up: stripes {}, raw noise {}", s.contrast_converged, s.error_raw);
     // The stripes keep their contrast, within 3% (measured 1.4%; the raw map's is unbiased but
     // noisy: 8% off, two standard errors of 900 texels at 14%). Filtering the sun's part with
     // the rest, as before, kept 38% of it (0.0436 against 0.1144) and left 6.4% error.
-    assert!((c_den - c_ref).abs() < 0.03 * c_ref, "denoised stripe contrast {c_den} against {c_ref}");
+    assert!((s.contrast - s.contrast_converged).abs() < 0.03 * s.contrast_converged, "denoised stripe contrast {} against {}", s.contrast, s.contrast_converged);
     // And the noise is removed: at most half the raw map's error, texel by texel (measured
     // 2.4% against 13.8%).
-    assert!(e_den < 0.5 * e_raw, "denoised error {e_den} against raw {e_raw}");
+    assert!(s.error < 0.5 * s.error_raw, "denoised error {} against raw {}", s.error, s.error_raw);
 }

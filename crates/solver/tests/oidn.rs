@@ -32,3 +32,16 @@ fn oidn_denoises_a_noisy_sky_over_a_plane_and_states_its_residual() {
     assert!(err(&den) < 0.3 * err(&raw), "OIDN left {} of {}", err(&den), err(&raw));
     assert!(predicted < 2.0 * err(&den) && predicted > 0.5 * err(&den), "predicted {predicted}, measured {}", err(&den));
 }
+
+#[test]
+fn oidn_keeps_sun_stripes_through_slats_beside_a_noisy_sky() {
+    // As `tests/denoise.rs`'s built-in filter: OIDN filters what is left after the punctual
+    // part, so the sun's stripes are not its to blur (measured: contrast 0.6% off the converged
+    // bake's, error 1.75% against raw 13.8%; run on the whole texel, OIDN kept 36% of the
+    // contrast and left 5.9%).
+    let (scene, base) = sun_through_slats();
+    let s = stripe_stats(&scene, &base, DenoiseMode::Oidn);
+    eprintln!("OIDN stripes: contrast converged {:.4}, raw {:.4} (error {:.4}), denoised {:.4} (error {:.4})", s.contrast_converged, s.contrast_raw, s.error_raw, s.contrast, s.error);
+    assert!((s.contrast - s.contrast_converged).abs() < 0.03 * s.contrast_converged, "OIDN stripe contrast {} against {}", s.contrast, s.contrast_converged);
+    assert!(s.error < 0.5 * s.error_raw, "OIDN error {} against raw {}", s.error, s.error_raw);
+}

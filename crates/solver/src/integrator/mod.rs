@@ -74,6 +74,9 @@ pub struct SolveSettings {
     /// The denoiser the bake will run, if any: under a target error, the target is then the
     /// denoised page's predicted error ([`crate::denoise`]).
     pub denoise: Option<crate::denoise::DenoiseOptions>,
+    /// Keep the punctual lights' part of each texel apart ([`crate::page::PunctualPart`]), for
+    /// a denoiser (built-in or OIDN) that leaves it unfiltered.
+    pub keep_punctual: bool,
     /// Directional data accumulated beside each texel's irradiance ([`crate::directional`];
     /// texture light maps and the path solver only). Texel samples then use the vertex
     /// normal, not the normal map.

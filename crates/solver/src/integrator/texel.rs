@@ -301,7 +301,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
         })
         .collect();
     // The punctual lights' part is kept apart for the denoiser (which leaves it unfiltered).
-    let punctual = st.denoise.is_some() && !ctx.s.scene.lights.is_empty();
+    let punctual = st.keep_punctual && !ctx.s.scene.lights.is_empty();
     let first_stage = if st.target_error.is_some() { format!("pilot{label}") } else { format!("solve{label}") };
     let mut counts = run_rows(&mut states, &|_| first, &first_stage);
     if let Some(target) = st.target_error {

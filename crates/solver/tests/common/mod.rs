@@ -157,3 +157,84 @@ pub fn floor_box_point_light() -> Scene {
     b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::new(0.6, 1.4, 0.2), direction: Vec3::NEG_Y, node: 0 });
     b.scene
 }
+
+/// A grille of black slats 8 cm wide at a 16 cm pitch, 0.5 m above a grey floor, under a sun
+/// straight down and a noisy sky (radiance uniform on [0.5, 1.5] over the horizon): the floor
+/// gets stripes of sun 4 texels wide at the returned options' 25 texels/m, whose contrast,
+/// E/pi = 0.16, is about two standard deviations of a texel's sky noise at 16 samples: the
+/// case where a denoiser's luminance stop cannot tell the stripes from noise.
+pub fn sun_through_slats() -> (Scene, BakeOptions) {
+    let mut b = Builder::new();
+    let grey = b.material(mat(0.5, Vec3::ZERO));
+    let black = b.material(mat(0.0, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, grey, true);
+    for k in 0..10 {
+        let x = -0.8 + 0.16 * k as f32;
+        // Facing down too, so the sky does not light their tops into the floor (black anyway).
+        b.floor(x, x + 0.08, -0.8, 0.8, 0.5, black, false);
+    }
+    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 0.5, range: None, position: Vec3::ZERO, direction: Vec3::new(0.0001, -1.0, 0.0).normalize(), node: 0 });
+    let sky = std::sync::Arc::new(lightbake_solver::sky::EnvMap { width: 2, height: 1, texels: vec![Vec3::splat(0.5), Vec3::splat(1.5)] });
+    let opts = BakeOptions { samples: Some(16), density: lightbake_geometry::unwrap::Density::TexelsPerUnit(25.0), sky_map: Some(sky), bounces: Some(0), ..Default::default() };
+    (b.scene, opts)
+}
+
+/// What [`stripe_stats`] measures, over the floor's middle 60% under the grille.
+pub struct StripeStats {
+    pub texels: usize,
+    /// Lit-stripe texels' mean minus shadowed ones' (split at the middle of the converged
+    /// bake's range), in the converged (2048 raw samples), raw and denoised bakes.
+    pub contrast_converged: f64,
+    pub contrast_raw: f64,
+    pub contrast: f64,
+    /// Texel by texel relative L1 against the converged bake.
+    pub error_raw: f64,
+    pub error: f64,
+}
+
+/// Bakes `scene` converged, raw and with `denoise`, and compares them texel by texel (the
+/// same layout in every bake).
+pub fn stripe_stats(scene: &Scene, base: &BakeOptions, denoise: lightbake_solver::bake::DenoiseMode) -> StripeStats {
+    use lightbake_solver::bake::DenoiseMode;
+    use lightbake_solver::page::luminance;
+    let reference = run(scene, &BakeOptions { samples: Some(2048), denoise: DenoiseMode::Off, ..base.clone() });
+    let raw = run(scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });
+    let den = run(scene, &BakeOptions { denoise, ..base.clone() });
+    let iu = &reference.layout.instances[0];
+    let (lo, hi) = iu.uv_texels.iter().fold((Vec2::splat(f32::INFINITY), Vec2::ZERO), |(l, h), v| (l.min(*v), h.max(*v)));
+    let p = &reference.pages[iu.page];
+    let (x0, x1) = (lo.x + 0.2 * (hi.x - lo.x), lo.x + 0.8 * (hi.x - lo.x));
+    let (y0, y1) = (lo.y + 0.2 * (hi.y - lo.y), lo.y + 0.8 * (hi.y - lo.y));
+    let mut want = Vec::new();
+    for y in y0 as u32..y1 as u32 {
+        for x in x0 as u32..x1 as u32 {
+            let i = (y * p.width + x) as usize;
+            if p.valid(i) {
+                want.push((i, luminance(p.value[i])));
+            }
+        }
+    }
+    let (wmin, wmax) = want.iter().fold((f32::INFINITY, 0.0f32), |(a, c), (_, v)| (a.min(*v), c.max(*v)));
+    let mid = 0.5 * (wmin + wmax);
+    let stats = |r: &BakeResult| {
+        let p = &r.pages[iu.page];
+        let (mut num, mut den, mut lit, mut nl, mut dark, mut nd) = (0.0f64, 0.0f64, 0.0f64, 0, 0.0f64, 0);
+        for (i, w) in &want {
+            let g = luminance(p.value[*i]);
+            num += (g - w).abs() as f64;
+            den += *w as f64;
+            if *w > mid {
+                lit += g as f64;
+                nl += 1;
+            } else {
+                dark += g as f64;
+                nd += 1;
+            }
+        }
+        (num / den, lit / nl as f64 - dark / nd as f64)
+    };
+    let (_, c_ref) = stats(&reference);
+    let (e_raw, c_raw) = stats(&raw);
+    let (e_den, c_den) = stats(&den);
+    StripeStats { texels: want.len(), contrast_converged: c_ref, contrast_raw: c_raw, contrast: c_den, error_raw: e_raw, error: e_den }
+}
