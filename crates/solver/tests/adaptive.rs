@@ -141,15 +141,7 @@ fn a_target_error_raises_the_density_where_a_shadow_edge_is_under_resolved() {
 /// down: the floor's light is a stripe pattern of period 2 cm. Baked at 5 texels per metre
 /// (texels 10x the pitch) the light map shows the stripes' mean only.
 fn grille() -> Scene {
-    let mut b = Builder::new();
-    let black = b.material(mat(0.0, Vec3::ZERO));
-    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, black, true);
-    for k in 0..80 {
-        let x = -0.8 + 0.02 * k as f32;
-        b.floor(x, x + 0.01, -0.8, 0.8, 0.5, black, true);
-    }
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: Vec3::new(0.0001, -1.0, 0.0).normalize(), node: 0 });
-    b.scene
+    slatted_grille(0.0, 80, 0.02, 0.01, true, 3.0)
 }
 
 #[test]

@@ -164,19 +164,27 @@ pub fn floor_box_point_light() -> Scene {
 /// E/pi = 0.16, is about two standard deviations of a texel's sky noise at 16 samples: the
 /// case where a denoiser's luminance stop cannot tell the stripes from noise.
 pub fn sun_through_slats() -> (Scene, BakeOptions) {
-    let mut b = Builder::new();
-    let grey = b.material(mat(0.5, Vec3::ZERO));
-    let black = b.material(mat(0.0, Vec3::ZERO));
-    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, grey, true);
-    for k in 0..10 {
-        let x = -0.8 + 0.16 * k as f32;
-        // Facing down too, so the sky does not light their tops into the floor (black anyway).
-        b.floor(x, x + 0.08, -0.8, 0.8, 0.5, black, false);
-    }
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 0.5, range: None, position: Vec3::ZERO, direction: Vec3::new(0.0001, -1.0, 0.0).normalize(), node: 0 });
+    // Slats facing down, so the sky does not light their tops into the floor (black anyway).
+    let scene = slatted_grille(0.5, 10, 0.16, 0.08, false, 0.5);
     let sky = std::sync::Arc::new(lightbake_solver::sky::EnvMap { width: 2, height: 1, texels: vec![Vec3::splat(0.5), Vec3::splat(1.5)] });
     let opts = BakeOptions { samples: Some(16), density: lightbake_geometry::unwrap::Density::TexelsPerUnit(25.0), sky_map: Some(sky), bounces: Some(0), ..Default::default() };
-    (b.scene, opts)
+    (scene, opts)
+}
+
+/// A floor of albedo `floor_albedo` over [-1, 1]^2 and, 0.5 m above it, `count` black slats
+/// `width` wide at `pitch` from x = -0.8 (1.6 m long, facing up or down), under a sun of
+/// `sun` W/m^2 straight down (a hair off the vertical, so no ray runs along a slat's edge).
+pub fn slatted_grille(floor_albedo: f32, count: usize, pitch: f32, width: f32, slats_up: bool, sun: f32) -> Scene {
+    let mut b = Builder::new();
+    let floor = b.material(mat(floor_albedo, Vec3::ZERO));
+    let black = b.material(mat(0.0, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, floor, true);
+    for k in 0..count {
+        let x = -0.8 + pitch * k as f32;
+        b.floor(x, x + width, -0.8, 0.8, 0.5, black, slats_up);
+    }
+    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: sun, range: None, position: Vec3::ZERO, direction: Vec3::new(0.0001, -1.0, 0.0).normalize(), node: 0 });
+    b.scene
 }
 
 /// What [`stripe_stats`] measures, over the floor's middle 60% under the grille.
