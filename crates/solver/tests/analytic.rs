@@ -97,7 +97,7 @@ fn sun_shadow_boundary_lands_where_the_geometry_puts_it() {
     let (b, dir) = shadow_edge_scene();
     let tpu = 16.0;
     // The raw estimator: where the geometry puts the edge (the denoiser's own shadow-edge test
-    // is in denoise.rs).
+    // is in denoise/mod.rs).
     let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(tpu), bounces: Some(0), denoise: DenoiseMode::Off, ..Default::default() };
     let r = run(&b.scene, &opts);
     // The shadow edge on the floor is at x = 0 + 1 (height 1, 45 degrees).

@@ -101,7 +101,7 @@ fn alpha_masked_leaf_casts_the_shadow_of_its_mask() {
     b.floor(-0.5, 0.5, -0.5, 0.5, 1.0, lm, true);
     b.scene.lights.push(sun(Vec3::NEG_Y, 4.0));
     // The raw estimator: exactly zero under the disc (the denoiser's shadow tests are in
-    // denoise.rs).
+    // denoise/mod.rs).
     let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(20.0), bounces: Some(0), denoise: lightbake_solver::bake::DenoiseMode::Off, ..Default::default() };
     let r = run(&b.scene, &opts);
     assert!(r.plan.alpha_test);
