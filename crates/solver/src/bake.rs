@@ -341,18 +341,22 @@ pub fn memory_estimate(scene: &Scene, layout: &Unwrapped, opts: &BakeOptions) ->
 /// Under a target error ([`BakeOptions::target_error`]), adaptive sampling holds each page's
 /// noise to the target, and the density is raised where the light maps cannot resolve the
 /// lighting: when the resolution error ([`BakeResult::resolution_error`]) exceeds the target
-/// by more than a quarter, the bake is redone at `resolution_error / target` times the texels per metre (at most 4x
-/// per step, twice), assuming the error falls linearly with the texel size (as at shadow
-/// edges; smooth variation falls faster). The report names each step.
+/// by more than a quarter, the bake is redone at `(resolution_error / target)^(1 / exponent)`
+/// times the texels per metre (at most 4x per step, twice), with the exponent the sub-texel
+/// probe measured ([`BakeResult::resolution_exponent`]; linear where it saw too little). The
+/// report names each step.
 pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
     let mut r = bake_adapted(scene, opts, hooks)?;
     // Advice with the number: where the resolution part dominates a total above 2%, say which
     // density would bring it down to the noise part (the plan records it too).
     let tpu = r.layout.texels_per_unit;
     let e = r.predicted_error().1;
-    if let Some(want) = e.density_advice(tpu) {
+    let x = r.resolution_exponent();
+    let exponent = x.exponent;
+    if let Some(want) = e.density_advice(tpu, exponent) {
+        let how = if x.measured { "as the probe measured it falling" } else { "assuming it falls" };
         let line = format!(
-            "predicted error {:.2}% is mostly resolution ({:.2}%, noise {:.2}%): --texels-per-unit {want:.1} (now {tpu:.1}) would bring the resolution part to the noise part",
+            "predicted error {:.2}% is mostly resolution ({:.2}%, noise {:.2}%): --texels-per-unit {want:.1} (now {tpu:.1}) would bring the resolution part to the noise part ({how} as texel size^{exponent:.2})",
             100.0 * e.total,
             100.0 * e.resolution,
             100.0 * e.noise
@@ -377,9 +381,17 @@ fn bake_adapted(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<Bake
         if res <= 1.25 * target as f64 || r.layout.texels_per_unit <= 0.0 {
             break;
         }
-        let factor = (res / target as f64).min(4.0) as f32;
+        // As the probe measured the resolution error falling with the texel size (linear
+        // where it could not tell).
+        let x = r.resolution_exponent();
+        let factor = (res / target as f64).powf(1.0 / x.exponent).min(4.0) as f32;
         let tpu = r.layout.texels_per_unit * factor;
-        steps.push(format!("resolution error {res:.4} over the target {target}: texel density raised from {:.3} to {tpu:.3} texels/m", r.layout.texels_per_unit));
+        steps.push(format!(
+            "resolution error {res:.4} over the target {target}: texel density raised from {:.3} to {tpu:.3} texels/m (the error {} as texel size^{:.2})",
+            r.layout.texels_per_unit,
+            if x.measured { "measured falling" } else { "assumed to fall" },
+            x.exponent
+        ));
         let mut o = opts.clone();
         o.density = Density::TexelsPerUnit(tpu);
         let rays = r.rays;

@@ -26,16 +26,46 @@ impl PredictedError {
     }
 
     /// The `--texels-per-unit` at which the resolution part would fall to the noise part,
-    /// when resolution dominates a total above 2%: the resolution error at a shadow or contact
-    /// edge is proportional to the texel size (`detail` measures the miss at a texel's own
-    /// sample points, which scales with it), so the density scales by `resolution / noise`.
-    /// `None` when the advice does not apply.
-    pub fn density_advice(&self, texels_per_unit: f32) -> Option<f32> {
-        (self.total > 0.02 && self.resolution > self.noise && self.noise > 0.0).then(|| texels_per_unit * (self.resolution / self.noise) as f32)
+    /// when resolution dominates a total above 2%. `exponent` is how the resolution part
+    /// falls with the texel size (a doubling of the density divides it by `2^exponent`:
+    /// [`BakeResult::resolution_exponent`]), so the density scales by
+    /// `(resolution / noise)^(1 / exponent)`. `None` when the advice does not apply.
+    pub fn density_advice(&self, texels_per_unit: f32, exponent: f64) -> Option<f32> {
+        (self.total > 0.02 && self.resolution > self.noise && self.noise > 0.0 && exponent > 0.0)
+            .then(|| texels_per_unit * (self.resolution / self.noise).powf(1.0 / exponent) as f32)
     }
 }
 
+/// How the resolution part falls with the density: a doubling of the texels per metre divides
+/// it by `2^exponent` (`report.json`'s `predicted_error.resolution_exponent`).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ResolutionExponent {
+    /// The exponent of the texel size.
+    pub exponent: f64,
+    /// Its standard error from the probed texels; `None` when only a bound was measured (the
+    /// finer level's miss lost in its noise) or nothing was.
+    pub standard_error: Option<f64>,
+    /// Whether the probe measured it (else [`ASSUMED_EXPONENT`]).
+    pub measured: bool,
+}
+
+/// The exponent the density advice assumes when the probe measured too little detail to
+/// say: linear in the texel size, as the resolution error's L1 at a shadow edge.
+pub const ASSUMED_EXPONENT: f64 = 1.0;
+
 impl BakeResult {
+    /// How the resolution part falls with the density, as the sub-texel probe measured it
+    /// over every page ([`crate::integrator::ProbeStats::resolution_exponent`], its sums
+    /// pooled); [`ASSUMED_EXPONENT`] with `measured = false` where the probe did not run or
+    /// saw too little detail.
+    pub fn resolution_exponent(&self) -> ResolutionExponent {
+        let pooled = crate::integrator::ProbeStats::pooled(self.pages.iter().filter_map(|p| p.probe.as_ref()));
+        match pooled.resolution_exponent() {
+            Some((exponent, se)) => ResolutionExponent { exponent, standard_error: se.is_finite().then_some(se), measured: true },
+            None => ResolutionExponent { exponent: ASSUMED_EXPONENT, standard_error: None, measured: false },
+        }
+    }
+
     /// The predicted relative L1 error of the light maps, per page and for the whole bake,
     /// by its parts: `noise` from the texels' variances (after denoising, the residual the
     /// half-buffers measure), `resolution` from their `detail` (the bilinear miss at their own

@@ -123,6 +123,7 @@ impl BakeResult {
         let baked = BakedOutput { pages, instances, vertex_colors, asset_extras: None };
         let (covered, invalid) = self.texel_stats();
         let predicted = self.predicted_error();
+        let exponent = self.resolution_exponent();
         let report = json!({
             "lightbake_version": env!("CARGO_PKG_VERSION"),
             "settings": {
@@ -155,7 +156,10 @@ impl BakeResult {
             "predicted_error": {
                 "bake": predicted.1,
                 "pages": predicted.0,
-                "advice_texels_per_unit": predicted.1.density_advice(self.layout.texels_per_unit),
+                "advice_texels_per_unit": predicted.1.density_advice(self.layout.texels_per_unit, exponent.exponent),
+                // How the resolution part falls per doubling of the density (`2^-exponent`),
+                // and whether the probe measured it (else the linear assumption).
+                "resolution_exponent": exponent,
                 // The sub-texel probe per page (texels, samples, and the relative resolution
                 // error over the probed texels by the strata and by the probe).
                 "probe": self.pages.iter().map(|p| p.probe).collect::<Vec<_>>(),

@@ -119,7 +119,8 @@ fn adaptive_light_maps_are_identical_for_one_and_two_threads() {
 
 /// A sun's shadow edge at 4 texels per metre is under-resolved: the light map misses the
 /// lighting at its own sample points by more than the target, so a target error raises the
-/// density until the resolution error falls (linear in the texel size at an edge).
+/// density until the resolution error falls (as the probe measures it falling with the texel
+/// size: about as its square root at an edge).
 #[test]
 fn a_target_error_raises_the_density_where_a_shadow_edge_is_under_resolved() {
     let (b, _) = shadow_edge_scene();

@@ -23,7 +23,7 @@ mod radiosity;
 mod texel;
 mod vertex;
 
-pub use probe::{ProbeStats, PROBE_EVERY, PROBE_SAMPLES};
+pub use probe::{ProbeStats, MAX_EXPONENT, MIN_EXPONENT, PROBE_EVERY, PROBE_SAMPLES};
 pub use texel::ADAPTIVE_PILOT;
 pub use vertex::solve_vertices;
 

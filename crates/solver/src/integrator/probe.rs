@@ -44,6 +44,105 @@ pub struct ProbeStats {
     pub strata_rel: f64,
     /// The same from the 8 x 8 probe (its mean squared miss, less its points' noise).
     pub probe_rel: f64,
+    /// How the miss falls with the texel size, measured on the probe's own points: level `l`
+    /// regroups a probed texel's 8 x 8 points into cells of `8 >> l` points a side (a light
+    /// map at 1x, 2x and 4x the density, each cell read as its points' mean) and sums, over
+    /// the probed texels, the mean squared miss of the points against their cell (less their
+    /// noise: `sum (m - c)^2 - (1 - 1/n) sum var` per cell of `n` points), in luminance^2.
+    pub cell_miss: [f64; 3],
+    /// The sums of squares of the probed texels' level misses, for their standard errors.
+    pub cell_miss_sq: [f64; 3],
+    /// The sum of the products of the probed texels' level 0 and level 1 misses (the two are
+    /// measured on the same points, so their ratio is known better than either).
+    pub cell_miss_cross: f64,
+}
+
+impl ProbeStats {
+    /// The same counts over several pages (their sums add).
+    pub fn pooled<'a>(stats: impl IntoIterator<Item = &'a ProbeStats>) -> ProbeStats {
+        let mut all = ProbeStats::default();
+        for s in stats {
+            all.texels += s.texels;
+            all.samples += s.samples;
+            for l in 0..3 {
+                all.cell_miss[l] += s.cell_miss[l];
+                all.cell_miss_sq[l] += s.cell_miss_sq[l];
+            }
+            all.cell_miss_cross += s.cell_miss_cross;
+        }
+        all
+    }
+
+    /// The measured exponent of the resolution error against the texel size: a doubling of
+    /// the density divides the RMS miss by `2^exponent`, from the probe's levels 0 and 1
+    /// (`log2(miss_0 / miss_1) / 2`, the miss being a mean square). It is the scaling of
+    /// `detail` (an RMS miss, which is what the probe matches the texels to): 1/2 at a sharp
+    /// shadow edge (the cells it crosses miss by a constant, their share of the area falls as
+    /// `h`), 1 for a smooth gradient read cell by cell (a bilinear read falls faster there, so
+    /// this errs towards more density). Level 2 (2 points a side) is kept in the report but not
+    /// used: it resolves an edge too coarsely (a step between its two points reads as a
+    /// quarter miss, not the mean 1/6), which would raise the exponent. The ratio of the two
+    /// levels is a ratio estimator over the probed texels, paired (both levels read the same
+    /// points), whose standard error comes with it: `(exponent, standard error)`, the exponent
+    /// clamped to [[`MIN_EXPONENT`], [`MAX_EXPONENT`]]. `None` when level 0's miss is not two
+    /// standard errors above zero (too little detail measured to say).
+    pub fn resolution_exponent(&self) -> Option<(f64, f64)> {
+        let k = self.texels as f64;
+        if k < 2.0 {
+            return None;
+        }
+        let mean = |l: usize| self.cell_miss[l] / k;
+        let se = |l: usize| ((self.cell_miss_sq[l] / k - mean(l).powi(2)).max(0.0) / k).sqrt();
+        let (a0, a1) = (mean(0), mean(1));
+        if !(a0 > 2.0 * se(0)) {
+            return None;
+        }
+        if !(a1 > 2.0 * se(1)) {
+            // Level 1's miss is lost in its noise: the detail falls faster than the probe can
+            // tell, as far as its two standard errors bound it.
+            let r = a0 / (a1.max(0.0) + 2.0 * se(1)).max(1e-300);
+            return Some(((0.5 * r.log2()).clamp(MIN_EXPONENT, MAX_EXPONENT), f64::INFINITY));
+        }
+        // R = sum x / sum y, var(R) ~ var(x - R y) / (k mean(y)^2); the exponent is
+        // log2(R) / 2, so its standard error is se(R) / (2 R ln 2).
+        let r = a0 / a1;
+        let var_d = ((self.cell_miss_sq[0] - 2.0 * r * self.cell_miss_cross + r * r * self.cell_miss_sq[1]) / k).max(0.0);
+        let se_r = (var_d / k).sqrt() / a1;
+        Some(((0.5 * r.log2()).clamp(MIN_EXPONENT, MAX_EXPONENT), se_r / (2.0 * r * std::f64::consts::LN_2)))
+    }
+}
+
+/// The smallest resolution exponent [`ProbeStats::resolution_exponent`] states: below it,
+/// detail finer than a quarter texel (a grille's stripes) dominates and would advise
+/// densities without bound.
+pub const MIN_EXPONENT: f64 = 0.25;
+/// The largest: a bilinear read of smooth light falls as `h^2`.
+pub const MAX_EXPONENT: f64 = 2.0;
+
+/// The misses of one probed texel's points against cells of 8, 4 and 2 points a side (see
+/// [`ProbeStats::cell_miss`]): `points` are `(x, y, mean, variance of the mean)` on the 8 x 8
+/// grid, each level's miss a mean over the points.
+fn cell_levels(points: &[(u32, u32, f64, f64)]) -> [f64; 3] {
+    let mut out = [0.0; 3];
+    if points.is_empty() {
+        return out;
+    }
+    for (l, o) in out.iter_mut().enumerate() {
+        let side = GRID >> l;
+        let cells = (GRID / side) as usize;
+        // (points, sum, sum of squares, sum of variances) per cell.
+        let mut c = vec![(0u32, 0.0f64, 0.0f64, 0.0f64); cells * cells];
+        for &(x, y, m, v) in points {
+            let e = &mut c[(y / side) as usize * cells + (x / side) as usize];
+            e.0 += 1;
+            e.1 += m;
+            e.2 += m * m;
+            e.3 += v;
+        }
+        let miss: f64 = c.iter().filter(|e| e.0 > 0).map(|&(n, s, sq, v)| (sq - s * s / n as f64) - (1.0 - 1.0 / n as f64) * v).sum();
+        *o = miss / points.len() as f64;
+    }
+    out
 }
 
 /// Probes a solved page and raises its `detail` where the probe sees more (module docs).
@@ -62,7 +161,7 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
         return ProbeStats::default();
     }
     progress.begin(&format!("probe{label}"), chosen.len() as u64, "texels");
-    let results: Vec<(f64, u64, RayCounts)> = chosen
+    let results: Vec<(f64, [f64; 3], u64, RayCounts)> = chosen
         .par_iter()
         .map(|&i| {
             let mut c = RayCounts::default();
@@ -70,6 +169,7 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
             let samples = page.texel(i);
             let mut rng = Rng::new(seed, page_index, i as u64, 0x9A0B);
             let (mut miss, mut pts, mut taken) = (0.0f64, 0u32, 0u64);
+            let mut points = Vec::with_capacity((GRID * GRID) as usize);
             for gy in 0..GRID {
                 for gx in 0..GRID {
                     let uv = Vec2::new(x + (gx as f32 + 0.5) / GRID as f32, y + (gy as f32 + 0.5) / GRID as f32);
@@ -97,9 +197,11 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
                     taken += PROBE_SAMPLES as u64;
                     let m = luminance(sum / PROBE_SAMPLES as f32) as f64;
                     let rec = luminance(bilinear(lum_page, page.width, page.height, uv)) as f64;
+                    let var = variance_of_mean(sq, m, PROBE_SAMPLES) as f64;
+                    points.push((gx, gy, m, var));
                     // Less the point's own noise and the light map's (4/9 of a texel's, as for
                     // the strata).
-                    miss += (rec - m).powi(2) - variance_of_mean(sq, m, PROBE_SAMPLES) as f64 - 4.0 / 9.0 * r.variance[i] as f64;
+                    miss += (rec - m).powi(2) - var - 4.0 / 9.0 * r.variance[i] as f64;
                     pts += 1;
                 }
             }
@@ -107,7 +209,7 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
             // per-texel clamp at zero would leave a positive bias where noise dominates.
             let d = if pts > 0 { miss / pts as f64 } else { 0.0 };
             progress.advance(1);
-            (d, taken, c)
+            (d, cell_levels(&points), taken, c)
         })
         .collect();
     progress.end();
@@ -120,7 +222,13 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
     let mut sums: std::collections::BTreeMap<u32, (f64, f64, f64, usize, f64)> = std::collections::BTreeMap::new();
     let mut all = (0.0f64, 0.0f64, 0.0f64, 0usize, 0.0f64);
     let mut samples = 0u64;
-    for (&i, (d, taken, c)) in chosen.iter().zip(&results) {
+    let (mut cell_miss, mut cell_miss_sq, mut cell_miss_cross) = ([0.0f64; 3], [0.0f64; 3], 0.0f64);
+    for (&i, (d, levels, taken, c)) in chosen.iter().zip(&results) {
+        for l in 0..3 {
+            cell_miss[l] += levels[l];
+            cell_miss_sq[l] += levels[l] * levels[l];
+        }
+        cell_miss_cross += levels[0] * levels[1];
         let (a, b, m) = (*d, r.detail[i].max(0.0) as f64, luminance(r.value[i]) as f64);
         for e in [sums.entry(group(i)).or_default(), &mut all] {
             e.0 += a;
@@ -142,7 +250,7 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
         (mean.max(0.0).sqrt(), (mean + 2.0 * se).max(0.0).sqrt(), (v.1 / k).sqrt(), v.2 / k)
     };
     let (pa, pa_hi, pb, pm) = rms(&all);
-    let stats = ProbeStats { texels: chosen.len(), samples, strata_rel: pb / pm.max(1e-30), probe_rel: pa / pm.max(1e-30) };
+    let stats = ProbeStats { texels: chosen.len(), samples, strata_rel: pb / pm.max(1e-30), probe_rel: pa / pm.max(1e-30), cell_miss, cell_miss_sq, cell_miss_cross };
 
     // How an instance's texels are raised: where the strata saw a fair part of what the probe
     // sees (a quarter), in proportion to what they saw (the detail stays where they found it:
@@ -183,4 +291,63 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
         }
     }
     stats
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cell_levels_of_a_step_are_its_closed_form() {
+        // A noise-free step between columns 2 and 3 of the 8 x 8 grid: level 0 misses by
+        // f(1 - f) = (3/8)(5/8); level 1's left cell (3 lit of 4) by (3/4)(1/4) on half the
+        // points; level 2's cells of columns 2-3 by (1/2)(1/2) on a quarter of them.
+        let pts: Vec<(u32, u32, f64, f64)> = (0..64).map(|i| (i % 8, i / 8, if i % 8 < 3 { 1.0 } else { 0.0 }, 0.0)).collect();
+        let l = cell_levels(&pts);
+        for (got, want) in l.iter().zip([15.0 / 64.0, 3.0 / 32.0, 1.0 / 16.0]) {
+            assert!((got - want).abs() < 1e-12, "{l:?}");
+        }
+    }
+
+    #[test]
+    fn cell_levels_subtract_the_points_noise() {
+        // Uniform truth, each point's mean off by +-s with the variance s^2 it states: the sum
+        // of squared deviations from a cell's mean is (1 - 1/n) of the summed variances in
+        // expectation, which the level subtracts. Alternating signs in every cell make the
+        // deviations exact: level 0 and 1 come out at 0 (their cells hold as many + as -).
+        let s = 0.3;
+        let pts: Vec<(u32, u32, f64, f64)> = (0..64u32).map(|i| (i % 8, i / 8, 1.0 + if (i % 8 + i / 8) % 2 == 0 { s } else { -s }, s * s)).collect();
+        let l = cell_levels(&pts);
+        // Per cell of n points: sum (m - c)^2 = n s^2, less (1 - 1/n) n s^2 = s^2: per point s^2 / n.
+        for (k, n) in [64.0, 16.0, 4.0].into_iter().enumerate() {
+            assert!((l[k] - s * s / n).abs() < 1e-12, "level {k}: {l:?}");
+        }
+    }
+
+    #[test]
+    fn the_exponent_is_the_ratio_of_the_levels_and_none_without_detail() {
+        let stats = |texels: &[[f64; 3]]| {
+            let mut p = ProbeStats { texels: texels.len(), ..Default::default() };
+            for t in texels {
+                for l in 0..3 {
+                    p.cell_miss[l] += t[l];
+                    p.cell_miss_sq[l] += t[l] * t[l];
+                }
+                p.cell_miss_cross += t[0] * t[1];
+            }
+            p
+        };
+        // Every texel halves its mean square miss per level: RMS / sqrt(2), exponent 1/2, known
+        // exactly (no spread between texels).
+        let (e, se) = stats(&[[0.2, 0.1, 0.05]; 10]).resolution_exponent().unwrap();
+        assert!((e - 0.5).abs() < 1e-12 && se < 1e-9, "{e} {se}");
+        // Texels of different detail but the same ratio (4: exponent 1): still exact.
+        let (e, se) = stats(&[[0.4, 0.1, 0.0], [0.08, 0.02, 0.0], [1.2, 0.3, 0.0]]).resolution_exponent().unwrap();
+        assert!((e - 1.0).abs() < 1e-12 && se < 1e-9, "{e} {se}");
+        // Misses that are noise around zero: nothing to say.
+        assert_eq!(stats(&[[0.01, 0.01, 0.0], [-0.01, -0.01, 0.0], [0.005, 0.0, 0.0], [-0.006, 0.0, 0.0]]).resolution_exponent(), None);
+        // Falling faster than the clamp allows: clamped.
+        let (e, _) = stats(&[[1.0, 1e-6, 0.0], [1.0, 2e-6, 0.0]]).resolution_exponent().unwrap();
+        assert_eq!(e, MAX_EXPONENT);
+    }
 }
