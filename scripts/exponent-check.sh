@@ -41,13 +41,13 @@ import sys, json, math
 print("# How the resolution part falls with the density\n")
 print("Written by `scripts/exponent-check.sh`. `probe` is the exponent the sub-texel probe measured within the")
 print("bake (a doubling of the texels per metre divides the resolution part by 2^exponent; +- one standard")
-print("error; `assumed` where it saw too little detail and the linear default stands); `observed` is")
+print("error; `assumed` where it saw too little detail and the default 0.5 of a sharp edge stands); `observed` is")
 print("log2(resolution 1x / resolution 2x) of the two bakes' own predicted resolution parts.\n")
 print("| scene | texels/m | probe 1x | probe 2x | resolution 1x | resolution 2x | observed | noise 1x | advice 1x |")
 print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
 def ex(e):
     if not e["measured"]:
-        return "assumed 1"
+        return f"assumed {e['exponent']:g}"
     se = e["standard_error"]
     return f'{e["exponent"]:.2f}' + (f' +- {se:.2f}' if se is not None else ' (bound)')
 for line in open(sys.argv[1]):

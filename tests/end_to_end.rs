@@ -234,3 +234,33 @@ fn directional_light_maps_are_written_recorded_and_read_back() {
         let _ = std::fs::remove_dir_all(out);
     }
 }
+
+#[test]
+fn a_bake_split_across_pages_renders_as_the_unsplit_one() {
+    // The Cornell box at 200 texels/m: on 256-texel pages its walls and blocks are too large
+    // for a page and are split into part instances (one node each in the baked glTF), on
+    // 1024-texel pages nothing is. The render of the baked glTF (light maps through the
+    // written UVs and pages) agrees with the unsplit bake's within their noise: two
+    // independent draft bakes and 16-spp renders of a 64 x 64 view differ by 0.9% (0.55% after
+    // 4x4, measured), where a part reading another part's page or UVs would be off by tens of
+    // percent; 3% after 4x4.
+    let scene = root().join("scenes/cornell_box.gltf");
+    let mut views = Vec::new();
+    for (name, atlas) in [("split", "256"), ("whole", "1024")] {
+        let out = tmp(&format!("split-{name}"));
+        let o = lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "draft", "--texels-per-unit", "200", "--max-atlas", atlas, "--quiet", "--force"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+        let splits = report["instance_splits"].as_array().unwrap().len();
+        assert_eq!(splits > 0, name == "split", "{name}: {splits} instances split");
+        assert_eq!(report["settings"]["texels_per_unit"].as_f64().unwrap(), 200.0);
+        let img = out.join("view.exr");
+        let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", img.to_str().unwrap(), "--width", "64", "--height", "64", "--spp", "16"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        views.push(lightbake_solver::output::read_exr(&img).unwrap().2);
+        let _ = std::fs::remove_dir_all(out);
+    }
+    let m = lightbake_solver::compare::compare(64, 64, &views[0], &views[1]).unwrap();
+    eprintln!("split against whole: rel L1 {:.4}, after 4x4 {:.4}", m.rel_l1, m.rel_l1_down4);
+    assert!(m.rel_l1_down4 < 0.03, "split and unsplit bakes render alike: {m:?}");
+}

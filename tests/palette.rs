@@ -97,9 +97,18 @@ fn deduplication_keeps_the_noise_data_the_report_and_masks_read() {
     // target) and every texel valid. The noise estimate is a ratio of sums over texels; the
     // repack changes which texels carry it (a uniform chart becomes a shared 2x2-texel cell), so the two
     // agree only to within the texel weighting: 35% allows that, while a page that lost its
-    // variance reads 100% off.
+    // variance reads 100% off. The raw estimator (no denoiser): its relative noise is about
+    // the same on every chart, so the weighting moves the ratio little. The denoised residual
+    // is not: since the sun's part is kept out of the filter, the sunlit charts' residual is
+    // far below the shaded ones', and which of them become 2x2 cells moved the ratio by 44%
+    // (0.0036 -> 0.0020) with every texel's variance carried exactly as here.
     let l = lightbake_scene::load(&root().join("scenes/palette.gltf")).unwrap();
-    let base = lightbake_solver::bake::BakeOptions { samples: Some(16), density: lightbake_geometry::unwrap::Density::TexelBudget(16384), ..Default::default() };
+    let base = lightbake_solver::bake::BakeOptions {
+        samples: Some(16),
+        density: lightbake_geometry::unwrap::Density::TexelBudget(16384),
+        denoise: lightbake_solver::bake::DenoiseMode::Off,
+        ..Default::default()
+    };
     let hooks = lightbake_solver::integrator::Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: lightbake_solver::bake::no_cancel() };
     let plain = lightbake_solver::bake::bake(&l.scene, &base, &hooks).unwrap();
     let opts = lightbake_solver::bake::BakeOptions { dedup_tolerance: Some(0.1), ..base };

@@ -32,12 +32,27 @@ fn everything_lightbake_writes_passes_the_khronos_validator() {
     let _ = std::fs::remove_dir_all(&work);
     let mut files: Vec<PathBuf> = ["cornell_box", "sunroom", "instances", "textured", "palette"].iter().map(|s| root().join("scenes").join(format!("{s}.gltf"))).collect();
     let scene = root().join("scenes/textured.gltf");
-    for (name, extra) in [("texture", vec![]), ("vertex", vec!["--mode", "both"]), ("dedup", vec!["--dedup-tolerance", "0.1"])] {
+    // `split`: the Cornell box at 200 texels/m on 256-texel pages, where walls and blocks are
+    // too large for a page and are split into part instances (one node each).
+    for (name, extra) in [("texture", vec![]), ("vertex", vec!["--mode", "both"]), ("dedup", vec!["--dedup-tolerance", "0.1"]), ("split", vec!["--texels-per-unit", "200", "--max-atlas", "256"])] {
         let out = work.join(name);
-        let src = if name == "dedup" { root().join("scenes/palette.gltf") } else { scene.clone() };
-        let mut args = vec!["bake", src.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "draft", "--texel-budget", "8192", "--quiet"];
+        let src = match name {
+            "dedup" => root().join("scenes/palette.gltf"),
+            "split" => root().join("scenes/cornell_box.gltf"),
+            _ => scene.clone(),
+        };
+        let mut args = vec!["bake", src.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "draft", "--quiet"];
+        if name != "split" {
+            args.extend(["--texel-budget", "8192"]);
+        }
         args.extend(extra);
         lightbake(&args);
+        if name == "split" {
+            let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+            let splits = report["instance_splits"].as_array().unwrap();
+            assert!(!splits.is_empty(), "the Cornell box at 200 texels/m on 256-texel pages splits an instance");
+            assert_eq!(report["settings"]["texels_per_unit"].as_f64().unwrap(), 200.0, "and keeps the density");
+        }
         files.push(out.join("baked.gltf"));
     }
     let glb = work.join("unwrapped.glb");

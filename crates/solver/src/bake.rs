@@ -272,6 +272,12 @@ pub struct BakeResult {
     pub denoise: Option<Vec<crate::denoise::DenoiseStats>>,
     /// What seam stitching did, when it ran.
     pub seams: Option<crate::seams::SeamStats>,
+    /// The scene the bake ran on when instances too large for a page were split into parts
+    /// ([`crate::split`]): the layout and pages index its instances, and [`BakeResult::write`]
+    /// writes it. `None`: the scene given to [`bake`].
+    pub scene: Option<std::sync::Arc<Scene>>,
+    /// The instances split into parts, empty when none was.
+    pub splits: Vec<crate::split::InstanceSplit>,
 }
 
 /// The UV-layout options a bake uses.
@@ -356,10 +362,11 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResu
     if let Some(want) = e.density_advice(tpu, exponent) {
         let how = if x.measured { "as the probe measured it falling" } else { "assuming it falls" };
         let line = format!(
-            "predicted error {:.2}% is mostly resolution ({:.2}%, noise {:.2}%): --texels-per-unit {want:.1} (now {tpu:.1}) would bring the resolution part to the noise part ({how} as texel size^{exponent:.2})",
+            "predicted error {:.2}% is mostly resolution ({:.2}%, noise {:.2}%): --texels-per-unit {want:.1} (now {tpu:.1}; {:.1}x the texels) would bring the resolution part to the noise part ({how} as texel size^{exponent:.2})",
             100.0 * e.total,
             100.0 * e.resolution,
-            100.0 * e.noise
+            100.0 * e.noise,
+            (want / tpu).powi(2)
         );
         r.plan.reasons.push(line.clone());
         r.warnings.push(line);
@@ -402,7 +409,32 @@ fn bake_adapted(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<Bake
     Ok(r)
 }
 
+/// One bake at one density: first splits instances too large for a page at that density
+/// ([`crate::split`]), so the density is kept.
 fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
+    let Some((parts, splits)) = crate::split::split_for_pages(scene, opts) else { return bake_scene(scene, opts, hooks) };
+    let mut r = bake_scene(&parts, opts, hooks)?;
+    for s in &splits {
+        let line = format!(
+            "instance {} ({:?}): its charts need about {:.0} texels where a page holds {:.0}: split into {} parts ({:?}#0..{}) to keep {:.3} texels/m",
+            s.instance,
+            s.name,
+            s.texels,
+            s.page_texels,
+            s.parts,
+            s.name,
+            s.parts - 1,
+            r.layout.texels_per_unit
+        );
+        r.plan.reasons.push(line.clone());
+        r.warnings.push(line);
+    }
+    r.scene = Some(std::sync::Arc::new(parts));
+    r.splits = splits;
+    Ok(r)
+}
+
+fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
     let mut times = StageTimes::default();
     let mut warnings = Vec::new();
     let used: std::collections::HashSet<usize> = scene.instances.iter().map(|i| scene.meshes[i.mesh.0].material.0).collect();
@@ -539,7 +571,7 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
         None
     };
     times.stitch = t.elapsed().as_secs_f64();
-    let mut result = BakeResult { layout, pages, plan, rays, bounces: done, samples, times, warnings, vertex, dedup: None, denoise, seams };
+    let mut result = BakeResult { layout, pages, plan, rays, bounces: done, samples, times, warnings, vertex, dedup: None, denoise, seams, scene: None, splits: Vec::new() };
     if let (Some(tol), true) = (opts.dedup_tolerance, textures) {
         if opts.page_shard.is_some() {
             return Err(SolverError::Unsupported("deduplication needs every page: it cannot run on a page shard".into()));

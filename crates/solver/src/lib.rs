@@ -23,6 +23,7 @@ pub mod render;
 pub mod report;
 pub mod sampling;
 pub mod seams;
+pub mod split;
 pub mod sky;
 pub mod surface;
 pub mod texels;

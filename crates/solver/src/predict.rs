@@ -49,9 +49,13 @@ pub struct ResolutionExponent {
     pub measured: bool,
 }
 
-/// The exponent the density advice assumes when the probe measured too little detail to
-/// say: linear in the texel size, as the resolution error's L1 at a shadow edge.
-pub const ASSUMED_EXPONENT: f64 = 1.0;
+/// The exponent the density advice and the density steps assume when the probe measured too
+/// little detail to say: a sharp edge's (the RMS miss that `detail` is falls as the square root
+/// of the texel size there), about the median of what the probe and the bakes' own resolution
+/// parts show on the bundled scenes and the breakfast room (0.26-0.54 where the probe measured;
+/// docs/exponent.md). Assuming linear, as before the probe measured it, advised too little
+/// density wherever detail was not a smooth gradient.
+pub const ASSUMED_EXPONENT: f64 = 0.5;
 
 impl BakeResult {
     /// How the resolution part falls with the density, as the sub-texel probe measured it

@@ -74,6 +74,8 @@ impl BakeResult {
     /// `dir/report.json`. Every file is written under a temporary name and renamed; the glTF,
     /// which references the rest, last.
     pub fn write(&self, scene: &Scene, opts: &BakeOptions, dir: &Path, extra_report: serde_json::Value) -> Result<(), SolverError> {
+        // The scene the bake ran on (instances split for pages, when any were).
+        let scene = self.scene.as_deref().unwrap_or(scene);
         let mut pages = Vec::new();
         let mut owned = Vec::new();
         for (i, p) in self.pages.iter().enumerate() {
@@ -170,6 +172,8 @@ impl BakeResult {
             "seams": self.seams,
             "memory": self.memory(),
             "dedup": self.dedup,
+            // Instances split into parts to keep the density (each part its own node).
+            "instance_splits": self.splits,
             "page_shard": opts.page_shard.map(|(i, n)| json!({"index": i, "count": n, "pages": owned})),
             "adaptive": self.adaptive_stats(opts),
             "plan": self.plan,
