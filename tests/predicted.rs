@@ -67,5 +67,20 @@ fn the_cornell_box_prediction_holds_against_mitsuba_as_the_readme_states() {
         let ratio = got[2] / combined;
         assert!((0.5..=2.0).contains(&ratio), "{}: measured / predicted {ratio}", ["full", "4x4"][k]);
     }
+    // The README's "How the resolution part falls" row for the Cornell box at 1x: the same
+    // default bake's resolution part and the probe's exponent (not measured there: the 0.5
+    // default). Deterministic, so 5% (at least 0.0005) lets only a change that updates the
+    // README through.
+    let text = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let table = text.split("<!-- exponent-table -->").nth(1).expect("README has a <!-- exponent-table --> block");
+    let row = table.lines().find(|l| l.starts_with("| cornell_box |")).expect("a cornell_box row");
+    let cells: Vec<&str> = row.split('|').map(|c| c.trim()).collect();
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let res = report["predicted_error"]["bake"]["resolution"].as_f64().unwrap();
+    let stated = cells[5].trim_end_matches('%').parse::<f64>().unwrap() / 100.0;
+    assert!((res - stated).abs() <= (0.05 * stated).max(0.0005), "resolution part {res} against the README's {stated}");
+    let x = &report["predicted_error"]["resolution_exponent"];
+    let shown = if x["measured"].as_bool().unwrap() { format!("{:.2}", x["exponent"].as_f64().unwrap()) } else { format!("assumed {}", x["exponent"].as_f64().unwrap()) };
+    assert!(cells[3].starts_with(&shown), "exponent {shown} against the README's {}", cells[3]);
     let _ = std::fs::remove_dir_all(out);
 }

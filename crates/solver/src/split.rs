@@ -184,20 +184,30 @@ fn sub_mesh(mesh: &Mesh, tris: &[usize], k: usize) -> Mesh {
             indices.push(id as u32);
         }
     }
-    let pick = |vs: &[glam::Vec2]| keep.iter().map(|&v| vs[v]).collect::<Vec<_>>();
+    let n = mesh.positions.len();
     Mesh {
         name: format!("{}#{k}", mesh.name),
         gltf_mesh: mesh.gltf_mesh,
         gltf_primitive: mesh.gltf_primitive,
         positions: keep.iter().map(|&v| mesh.positions[v]).collect(),
-        normals: keep.iter().map(|&v| mesh.normals[v]).collect(),
-        tangents: mesh.tangents.as_ref().map(|t| keep.iter().map(|&v| t[v]).collect()),
-        uv0: mesh.uv0.as_deref().map(pick),
-        uv1: mesh.uv1.as_deref().map(pick),
-        colors: mesh.colors.as_ref().map(|c| keep.iter().map(|&v| c[v]).collect()),
+        normals: pick(&keep, n, &mesh.normals),
+        tangents: mesh.tangents.as_deref().map(|t| pick(&keep, n, t)),
+        uv0: mesh.uv0.as_deref().map(|t| pick(&keep, n, t)),
+        uv1: mesh.uv1.as_deref().map(|t| pick(&keep, n, t)),
+        colors: mesh.colors.as_deref().map(|t| pick(&keep, n, t)),
         indices,
         material: mesh.material,
         lightmap: mesh.lightmap.clone(),
         lightmap_directional: mesh.lightmap_directional.clone(),
+    }
+}
+
+/// A per-vertex attribute of the kept vertices; one whose length does not match the positions
+/// (`n`; never from the loader) comes out empty rather than read out of bounds.
+fn pick<T: Copy>(keep: &[usize], n: usize, vs: &[T]) -> Vec<T> {
+    if vs.len() == n {
+        keep.iter().map(|&v| vs[v]).collect()
+    } else {
+        Vec::new()
     }
 }

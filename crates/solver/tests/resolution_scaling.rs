@@ -54,6 +54,8 @@ fn a_sharp_shadow_edge_measures_an_exponent_of_one_half() {
     eprintln!("stripes: {x:?}; probe {p:?}");
     assert!(x.measured, "the probe measured the edges' detail: {p:?}");
     assert!((0.39..=0.69).contains(&e), "exponent {e} at a sharp edge, closed form 0.54");
+    // The README states 0.51 (the bake is deterministic: a change that moves it updates both).
+    assert!((e - 0.51).abs() < 0.02, "README: 0.51, now {e}");
 }
 
 #[test]
@@ -72,6 +74,7 @@ fn a_smooth_gradient_measures_an_exponent_of_one() {
     eprintln!("gradient: {x:?}; probe {:?}", pooled(&r));
     assert!(x.measured);
     assert!((0.83..=1.23).contains(&e), "exponent {e} for a smooth gradient, closed form 1.03");
+    assert!((e - 1.03).abs() < 0.01, "README: 1.03, now {e}");
 }
 
 #[test]
@@ -118,4 +121,8 @@ fn the_advised_density_brings_the_resolution_part_to_the_noise_part() {
     assert!(measured && e.resolution > 2.0 * e.noise, "the case the advice is for: {e:?}");
     let ratio = e2.resolution / e2.noise;
     assert!((0.67..=1.5).contains(&ratio), "at the advised {want} texels/m the resolution part is {ratio} x the noise part");
+    // The README's figures: 75.7 texels/m, resolution 3.6% against noise 3.8% there, and the
+    // linear advice's 27.8 texels/m leaving 7.9% against 4.3%.
+    assert!((want - 75.7).abs() < 1.0 && (e2.resolution - 0.036).abs() < 0.002 && (e2.noise - 0.038).abs() < 0.002, "README: 75.7/m, 3.6% vs 3.8%; now {want} {e2:?}");
+    assert!((linear - 27.8).abs() < 0.5 && (e3.resolution - 0.079).abs() < 0.003 && (e3.noise - 0.043).abs() < 0.002, "README: 27.8/m, 7.9% vs 4.3%; now {linear} {e3:?}");
 }
