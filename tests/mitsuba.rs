@@ -22,17 +22,24 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The project-local Python with Mitsuba, installed on first use. Once per test process: the
+/// tests of this file run on parallel threads, and two `python3 -m venv` into one folder at
+/// once fail (a clean clone's CI run lost that race).
 fn python() -> PathBuf {
-    let venv = root().join(".venv");
-    let py = venv.join("bin/python");
-    let ok = py.exists() && Command::new(&py).args(["-c", "import mitsuba"]).status().map(|s| s.success()).unwrap_or(false);
-    if !ok {
-        let st = Command::new("python3").args(["-m", "venv"]).arg(&venv).status().expect("python3 -m venv");
-        assert!(st.success(), "creating {} failed", venv.display());
-        let st = Command::new(&py).args(["-m", "pip", "install", "--quiet", MITSUBA]).status().expect("pip install mitsuba");
-        assert!(st.success(), "pip install {MITSUBA} failed");
-    }
-    py
+    static PY: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    PY.get_or_init(|| {
+        let venv = root().join(".venv");
+        let py = venv.join("bin/python");
+        let ok = py.exists() && Command::new(&py).args(["-c", "import mitsuba"]).status().map(|s| s.success()).unwrap_or(false);
+        if !ok {
+            let st = Command::new("python3").args(["-m", "venv"]).arg(&venv).status().expect("python3 -m venv");
+            assert!(st.success(), "creating {} failed", venv.display());
+            let st = Command::new(&py).args(["-m", "pip", "install", "--quiet", MITSUBA]).status().expect("pip install mitsuba");
+            assert!(st.success(), "pip install {MITSUBA} failed");
+        }
+        py
+    })
+    .clone()
 }
 
 fn fnv(h: &mut u64, bytes: &[u8]) {
