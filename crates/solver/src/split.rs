@@ -16,7 +16,7 @@
 use crate::bake::{unwrap_options, BakeOptions, Mode};
 use glam::Vec3;
 use lightbake_geometry::chart::compute_charts;
-use lightbake_geometry::unwrap::Density;
+use lightbake_geometry::unwrap::{surface_area, Density, InstanceInput};
 use lightbake_scene::{Instance, Mesh, MeshId, Scene};
 
 /// The share of a page's area a part's charts may fill, padding included: the packer's
@@ -46,7 +46,8 @@ pub fn split_for_pages(scene: &Scene, opts: &BakeOptions) -> Option<(Scene, Vec<
         return None;
     }
     let area = |p: &[Vec3], ix: &[u32], t: usize| 0.5 * (p[ix[3 * t + 1] as usize] - p[ix[3 * t] as usize]).cross(p[ix[3 * t + 2] as usize] - p[ix[3 * t] as usize]).length() as f64;
-    let instance_area = |i: &Instance| (0..i.indices.len() / 3).map(|t| area(&i.positions, &i.indices, t)).sum::<f64>();
+    // The unwrap's own surface area, so the budget density below is the one it derives.
+    let instance_area = |i: &Instance| surface_area(&[InstanceInput { mesh: i.mesh.0, world_positions: &i.positions, world_indices: &i.indices, scale: 1.0 }]);
     let tpu = match opts.density {
         Density::TexelsPerUnit(t) => t as f64,
         // As the unwrap derives it.
