@@ -205,3 +205,110 @@ fn the_noise_the_report_reads_is_the_same_after_dedup() {
     }
     let _ = Vec2::ZERO;
 }
+
+#[test]
+fn a_smooth_chart_is_stored_at_a_lower_density_and_reads_the_closed_form() {
+    // A black 4 m floor (one chart) under a point light 3 m above its centre: irradiance
+    // I h / d^3, smooth but not uniform (it falls to 0.44 of the centre's at the corners), and
+    // no noise (a point light's shadow ray at a fixed sample point is exact; nothing bounces).
+    // At tolerance 0.05 the palette stores it at a fraction of the density (the box filter of
+    // a smooth light read back bilinearly is within a fraction of a percent of it), the page
+    // shrinks by more than 3x, and every point reads the closed form within the tolerance.
+    let mut b = Builder::new();
+    let m = b.material(mat(0.0, Vec3::ZERO));
+    b.add(quad_mesh("floor", [Vec3::new(-2.0, 0.0, -2.0), Vec3::new(-2.0, 0.0, 2.0), Vec3::new(2.0, 0.0, 2.0), Vec3::new(2.0, 0.0, -2.0)], m), Mat4::IDENTITY);
+    let (h, intensity) = (3.0f32, 9.0f32);
+    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity, range: None, position: Vec3::new(0.0, h, 0.0), direction: Vec3::NEG_Y, node: 0 });
+    let scene = b.scene;
+    let o = |tol| BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), dedup_tolerance: tol, ..Default::default() };
+    let plain = run(&scene, &o(None));
+    let dedup = run(&scene, &o(Some(0.05)));
+    let s = dedup.dedup.as_ref().unwrap();
+    eprintln!("{s:?}; bytes {} -> {}", page_bytes(&plain), page_bytes(&dedup));
+    assert_eq!((s.charts_before, s.charts_reduced, s.charts_constant), (1, 1, 0), "{s:?}");
+    // Measured: 62,208 -> 3,072 bytes (1/8 of the density, plus padding).
+    assert!(page_bytes(&dedup) * 10 < page_bytes(&plain), "{} vs {}", page_bytes(&dedup), page_bytes(&plain));
+    let closed = |p: Vec3| {
+        let d = (Vec3::new(0.0, h, 0.0) - p).length();
+        intensity * h / (d * d * d) / std::f32::consts::PI
+    };
+    let (mut worst, mut sum, mut n) = (0.0f32, 0.0f32, 0);
+    for i in 0..=20 {
+        for j in 0..=20 {
+            // Up to 2 cm from the floor's edges: the reduced texels there are the widest.
+            let p = Vec3::new(-1.98 + 3.96 * i as f32 / 20.0, 0.0, -1.98 + 3.96 * j as f32 / 20.0);
+            let e = (value_bilinear(&scene, &dedup, 0, p).x - closed(p)).abs() / closed(p);
+            worst = worst.max(e);
+            sum += e;
+            n += 1;
+        }
+    }
+    eprintln!("reduced floor against I h / (pi d^3): worst {worst:.4}, mean {:.4}", sum / n as f32);
+    // Measured: worst 0.93%, mean 0.20% (the light is noise-free, so this is the reduction's
+    // own error; the tolerance allows 5% a point). The box filter without the least-squares
+    // fit gave 4.0% and 0.61% (its border texels hold only the inner side of their box).
+    assert!(worst < 0.02 && sum / (n as f32) < 0.005, "worst {worst}, mean {}", sum / n as f32);
+    // The report's own measure of the change (every sample point of the chart, read through
+    // its new UVs) agrees with that: 0.22% mean, 1.2% worst.
+    assert!(s.mean_change < 0.005 && s.max_error < 0.02, "{s:?}");
+}
+
+#[test]
+fn a_sharp_shadow_keeps_its_density() {
+    // The sun's shadow edge of a ledge on the floor below (x = 1 on the floor; the lit side
+    // receives E = 3 cos 45): a step that the box filter of a reduced copy would smear over
+    // one of its texels, far beyond the tolerance, so the floor keeps its texels; the ledge
+    // (facing up, all of it in the sun) is uniform and becomes a constant.
+    let (b, _) = shadow_edge_scene();
+    let scene = b.scene;
+    let o = |tol| BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), dedup_tolerance: tol, ..Default::default() };
+    let plain = run(&scene, &o(None));
+    let dedup = run(&scene, &o(Some(0.05)));
+    let s = dedup.dedup.as_ref().unwrap();
+    eprintln!("{s:?}");
+    assert_eq!((s.charts_before, s.charts_reduced, s.charts_constant), (2, 0, 1), "{s:?}");
+    // Across the edge the floor reads what it baked, texel for texel (copied, not filtered).
+    for k in 0..40 {
+        let p = Vec3::new(0.8 + 0.01 * k as f32, 0.0, 0.3);
+        assert_eq!(value_bilinear(&scene, &plain, 0, p), value_bilinear(&scene, &dedup, 0, p), "at {p}");
+    }
+}
+
+#[test]
+fn a_uniform_chart_of_invalid_texels_keeps_its_light_as_a_constant() {
+    // A wall under a sun 60 degrees off its normal (uniform: E / pi = 2 cos 60 / pi) beside a
+    // floor lit at 2 cos 30 (brighter), baked without the palette; then the wall's texels are
+    // marked invalid, as a face buried in other geometry has them (its values are what
+    // dilation gave it), and the palette runs on that. The wall is uniform, so it becomes a
+    // constant cell, and the cell is invalid. Found by the palette's error measured on its
+    // output (every chart's sample points read through its new UVs on the new page): the
+    // repack's dilation refilled the invalid cell from its new neighbours (the floor's light
+    // here; 2-6x their own light for such cells in the breakfast room).
+    let mut b = Builder::new();
+    let m = b.material(mat(0.0, Vec3::ZERO));
+    b.add(quad_mesh("wall", [Vec3::new(0.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 0.0), Vec3::new(3.0, 2.0, 0.0), Vec3::new(0.0, 2.0, 0.0)], m), Mat4::IDENTITY);
+    b.floor(0.0, 3.0, 0.5, 3.5, 0.0, m, true);
+    let to_sun = Vec3::new(0.0, 60f32.to_radians().sin(), 60f32.to_radians().cos());
+    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 2.0, range: None, position: Vec3::ZERO, direction: -to_sun, node: 0 });
+    let scene = b.scene;
+    let o = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), ..Default::default() };
+    let mut r = run(&scene, &o);
+    let wall = 0;
+    let before = value_bilinear(&scene, &r, wall, Vec3::new(1.5, 1.0, 0.0));
+    let want = 2.0 * 60f32.to_radians().cos() / std::f32::consts::PI;
+    assert!((before.x - want).abs() < 1e-4, "{before} vs {want}");
+    // The wall's own texels (those its triangles touch), marked invalid.
+    let iu = &r.layout.instances[wall];
+    let page = &mut r.pages[iu.page];
+    let (w, h) = (page.width, page.height);
+    for t in 0..iu.indices.len() / 3 {
+        let q = [0, 1, 2].map(|k| iu.uv_texels[iu.indices[3 * t + k] as usize]);
+        lightbake_geometry::metrics::touched_texels(&q, w, h, |x, y| page.invalid[(y * w + x) as usize] = true);
+    }
+    let s = lightbake_solver::palette::dedup(&scene, &mut r.layout, &mut r.pages, &lightbake_solver::bake::unwrap_options(&o), 0.05).unwrap();
+    eprintln!("{s:?}");
+    assert_eq!(s.charts_constant, 2, "wall and floor are uniform: {s:?}");
+    let after = value_bilinear(&scene, &r, wall, Vec3::new(1.5, 1.0, 0.0));
+    assert!((after - before).abs().max_element() < 1e-4, "the invalid wall's cell reads {after}, it baked {before}");
+    assert!(s.max_error < 1e-3, "{s:?}");
+}

@@ -12,10 +12,14 @@
 //! that near-black texels do not block merging, and `sigma` the Monte Carlo noise of the
 //! difference (from both charts' variance estimates), since two noisy bakes of the same light
 //! differ by their noise alone. A chart uniform within the tolerance becomes a constant cell
-//! (2x2 texels), which uniform charts of about the same light share. The kept charts and the
-//! cells of each page are repacked onto a new page ([`repack`]), every texel array resampled,
-//! so the atlas shrinks and the noise data stay true. `max_error` reports the raw largest
-//! difference, noise included.
+//! (2x2 texels), which uniform charts of about the same light share. A kept chart whose light
+//! a copy at a half, a quarter, ... of the bake's density reproduces within the same test is
+//! stored at that density ([`reduce`]): smooth light that is not uniform (walls under the sky)
+//! is most of a real interior's texels, and congruent charts there rarely see the same light.
+//! The kept charts and the cells of each page are repacked onto a new page ([`repack`]), every
+//! texel array copied or filtered, so the atlas shrinks and the noise data stay true.
+//! `max_error` and `mean_change` are measured on the result: every chart's sample points read
+//! through its new UVs on the new page against what it baked, noise included.
 //!
 //! A merged chart reads exactly its model's texels (its UVs are the model's), so no texel is
 //! shared by two charts' bilinear footprints unless they are the same light. With directional
@@ -23,9 +27,13 @@
 //! shared.
 //!
 //! Not supported: a chart reusing a congruent part of a larger chart; merging across pages
-//! (each page is deduplicated on its own, so an instance keeps its one page).
+//! (each page is deduplicated on its own, so an instance keeps its one page); reduced density
+//! with directional planes (only the value would be checked). Seams are stitched before the
+//! palette and not again after it: a copy, a cell or a reduced chart meets its neighbour
+//! within the tolerance (the sample points reach the chart's edges), not exactly.
 
 mod charts;
+mod reduce;
 mod repack;
 
 use crate::page::PageResult;
@@ -55,6 +63,9 @@ pub struct DedupStats {
     pub charts_shared: usize,
     /// Charts that became (or joined) constant cells.
     pub charts_constant: usize,
+    /// Kept charts stored at a lower density (`1/2`, `1/4`, ... of the bake's) because that
+    /// reproduces their light within the tolerance ([`reduce`]).
+    pub charts_reduced: usize,
     /// Covered texels before.
     pub texels_before: usize,
     /// Covered texels after.
@@ -158,14 +169,6 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
     let mean = |v: &[Vec3]| v.iter().copied().sum::<Vec3>() / v.len().max(1) as f32;
     let mut role = vec![Role::Keep; charts.len()];
     let mut cells: Vec<Cell> = Vec::new();
-    let mut max_error = 0.0f32;
-    // Sums of |after - before| and of |before| over every chart's samples (the mean change).
-    let (mut change, mut reference) = (0.0f64, 0.0f64);
-    let mut add_change = |after: &[Vec3], before: &[Vec3]| {
-        for (a, b) in after.iter().zip(before) {
-            change += (*a - *b).abs().max_element() as f64;
-        }
-    };
     // Kept charts by (page, triangles, vertices, perimeter bin, light bin); cells by (page, light bin).
     let mut buckets: HashMap<(usize, usize, u32, i64, i64), Vec<usize>> = HashMap::new();
     let mut cell_buckets: HashMap<(usize, i64), Vec<usize>> = HashMap::new();
@@ -174,7 +177,6 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         if cb.values.is_empty() {
             continue;
         }
-        reference += cb.values.iter().map(|v| v.max_element() as f64).sum::<f64>();
         let m = mean(&cb.values);
         let lb = light_bin(m.max_element());
         let iu_b = &layout.instances[cb.inst];
@@ -201,8 +203,6 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
                     cells.len() - 1
                 }
             };
-            max_error = max_error.max(error(&vec![cells[c].value; cb.values.len()], &cb.values, floor));
-            add_change(&vec![cells[c].value; cb.values.len()], &cb.values);
             role[b] = Role::Constant(c);
             continue;
         }
@@ -219,8 +219,6 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
                     let sb: Vec<f32> = if sigma == 0 && ca.points.len() == cb.points.len() { cb.stds.clone() } else { vec![cb.stds.iter().sum::<f32>() / cb.stds.len().max(1) as f32; vb.len()] };
                     let noise: Vec<f32> = ca.stds.iter().zip(&sb).map(|(x, y)| (x * x + y * y).sqrt()).collect();
                     if matches_grouped(&ca.values, &vb, &noise, &ca.groups, tol, floor) {
-                        max_error = max_error.max(error(&ca.values, &vb, floor));
-                        add_change(&ca.values, &vb);
                         found = Some((a, sigma));
                         break 'search;
                     }
@@ -232,11 +230,53 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
             None => buckets.entry((cb.page, cb.tris.len(), cb.vertices, pbin, lb)).or_default().push(b),
         }
     }
+    // Reduced density for the kept charts whose light allows it, checked against the chart's
+    // own light and that of every chart that reads it (through its correspondence), so a
+    // copy's error is still the tolerance, not twice it. Not with directional planes (only
+    // the value is checked).
+    let mut reduced: Vec<Option<reduce::Reduced>> = (0..charts.len()).map(|_| None).collect();
+    if !directional {
+        let mut readers: Vec<Vec<(usize, usize)>> = vec![Vec::new(); charts.len()];
+        for (b, r) in role.iter().enumerate() {
+            if let Role::Copy { of, sigma } = *r {
+                readers[of].push((b, sigma));
+            }
+        }
+        for a in 0..charts.len() {
+            let ca = &charts[a];
+            if role[a] != Role::Keep || ca.values.is_empty() {
+                continue;
+            }
+            let iu_a = &layout.instances[ca.inst];
+            let uv_a = charts::uvs(ca, &ca.points, iu_a, 0);
+            // What the chart and each reader baked at the chart's points, with the noise of a
+            // difference from it.
+            let mut targets: Vec<(Vec<Vec3>, Vec<f32>)> = vec![(ca.values.clone(), ca.stds.clone())];
+            for &(b, sigma) in &readers[a] {
+                let cb = &charts[b];
+                let vb = charts::sample(cb, &ca.points, &layout.instances[cb.inst], &old_pages[cb.page], sigma);
+                let sb = cb.stds.iter().sum::<f32>() / cb.stds.len().max(1) as f32;
+                targets.push((vb, ca.stds.iter().map(|x| (x * x + sb * sb).sqrt()).collect()));
+            }
+            let extent = (ca.hi - ca.lo).max_element();
+            for f in reduce::FACTORS {
+                if extent < 2.0 * f as f32 {
+                    break;
+                }
+                let r = reduce::reduce(ca, iu_a, &old_pages[ca.page], f);
+                let v: Vec<Vec3> = uv_a.iter().map(|u| r.read(*u)).collect();
+                if !targets.iter().all(|(t, s)| matches_grouped(&v, t, s, &ca.groups, tol, floor)) {
+                    break;
+                }
+                reduced[a] = Some(r);
+            }
+        }
+    }
     let charts_before = charts.len();
     let charts_shared = role.iter().filter(|r| matches!(r, Role::Copy { .. })).count();
     let charts_constant = role.iter().filter(|r| matches!(r, Role::Constant(_))).count();
     let blocks_before = layout.instances.iter().filter(|iu| iu.triangle_chart.iter().any(Option::is_some)).count();
-    if charts_shared + charts_constant == 0 {
+    if charts_shared + charts_constant == 0 && reduced.iter().all(Option::is_none) {
         // Nothing to share: keep the layout as it is.
         let k = charts_before;
         return Ok(DedupStats { blocks_before, blocks_after: blocks_before, charts_before: k, charts_after: k, texels_before, texels_after: texels_before, bytes_before, bytes_after: bytes_before, ..Default::default() });
@@ -252,7 +292,7 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         let kept: Vec<usize> = (0..charts.len()).filter(|&c| charts[c].page == pi && role[c] == Role::Keep).collect();
         let page_cells: Vec<usize> = (0..cells.len()).filter(|&c| cells[c].page == pi).collect();
         let refs: Vec<&Cell> = page_cells.iter().map(|&c| &cells[c]).collect();
-        match repack_page(old, &charts, &kept, &refs, &layout.instances, &unwrap_opts.pack) {
+        match repack_page(old, &charts, &kept, &reduced, &refs, &layout.instances, &unwrap_opts.pack) {
             Some((page, placed, at)) => {
                 for (k, &c) in kept.iter().enumerate() {
                     placed_of[c] = Some(placed[k]);
@@ -268,6 +308,7 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
                 for c in 0..charts.len() {
                     if charts[c].page == pi {
                         role[c] = Role::Keep;
+                        reduced[c] = None;
                     }
                 }
                 pages.push(old.clone());
@@ -297,14 +338,28 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
             }
         }
     }
-    // Resampling error of the kept charts, read through their new UVs.
-    for (b, cb) in charts.iter().enumerate() {
-        if role[b] == Role::Keep && placed_of[b].is_some() {
-            let p = &pages[cb.page];
-            let uvs = charts::uvs(cb, &cb.points, &layout.instances[cb.inst], 0);
-            let v: Vec<Vec3> = uvs.iter().map(|uv| crate::page::bilinear(&p.value, p.width, p.height, placed_of[b].unwrap().map(*uv))).collect();
-            max_error = max_error.max(error(&v, &cb.values, floor));
+    // What every chart reads after, through its new UVs on the new page, against what it baked
+    // itself: the mean change and the largest error, measured on the output (not on the
+    // decisions), so copies, cells, reductions and the repack's copying are all in it.
+    let (mut change, mut reference, mut max_error) = (0.0f64, 0.0f64, 0.0f32);
+    for cb in &charts {
+        let iu = &layout.instances[cb.inst];
+        let p = &pages[cb.page];
+        let after: Vec<Vec3> = cb
+            .points
+            .iter()
+            .map(|&(k, bary)| {
+                let t = cb.tris[k as usize] as usize;
+                let uv: Vec2 = (0..3).map(|m| new_uv[cb.inst][iu.indices[3 * t + m] as usize] * bary[m]).sum();
+                crate::page::bilinear(&p.value, p.width, p.height, uv)
+            })
+            .collect();
+        for (a, b) in after.iter().zip(&cb.values) {
+            change += (*a - *b).abs().max_element() as f64;
+            reference += b.max_element() as f64;
         }
+        let e = error(&after, &cb.values, floor);
+        max_error = max_error.max(e);
     }
     let kept_owner: std::collections::HashSet<usize> = (0..charts.len()).filter(|&c| role[c] == Role::Keep).map(|c| charts[c].inst).collect();
     let used_cells: std::collections::HashSet<usize> = role.iter().filter_map(|r| if let Role::Constant(c) = r { Some(*c) } else { None }).collect();
@@ -325,6 +380,7 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         charts_after: kept_count + used_cells.len(),
         charts_shared: role.iter().filter(|r| matches!(r, Role::Copy { .. })).count(),
         charts_constant: role.iter().filter(|r| matches!(r, Role::Constant(_))).count(),
+        charts_reduced: reduced.iter().filter(|r| r.is_some()).count(),
         texels_before,
         texels_after,
         bytes_before,

@@ -4,6 +4,7 @@
 //! the old page, so the report's noise, `--target-error` and the masks stay true.
 
 use super::charts::ChartBlock;
+use super::reduce::Reduced;
 use crate::page::{bilinear, PageResult};
 use glam::{Vec2, Vec3};
 use lightbake_geometry::pack::{pack_charts, ChartShape, PackOptions, Placement};
@@ -28,22 +29,25 @@ const CELL_SIZE: Vec2 = Vec2::new(1.0, 1.0);
 #[derive(Clone, Copy)]
 pub(super) struct Placed {
     pub placement: Placement,
-    /// The chart's old bounding-box corner and size, texels.
+    /// The chart's old bounding-box corner (old-page texels) and its size on the new page
+    /// (whole texels).
     pub lo: Vec2,
     pub size: Vec2,
+    /// New texels per old texel: 1, or `1 / factor` for a reduced chart ([`Reduced`]).
+    pub scale: f32,
 }
 
 impl Placed {
     /// An old-page UV of the chart on the new page.
     pub fn map(&self, old: Vec2) -> Vec2 {
-        self.placement.apply(old - self.lo, self.size)
+        self.placement.apply((old - self.lo) * self.scale, self.size)
     }
 
     /// The inverse of [`Placed::map`].
     pub fn unmap(&self, new: Vec2) -> Vec2 {
         let q = new - self.placement.offset;
         let local = if self.placement.rotated { Vec2::new(q.y, self.size.y - q.x) } else { q };
-        local + self.lo
+        local / self.scale + self.lo
     }
 }
 
@@ -52,20 +56,30 @@ pub(super) fn cell_centre(p: &Placement) -> Vec2 {
     p.apply(Vec2::splat(0.5), CELL_SIZE)
 }
 
-/// Packs `kept` (indices into `charts`, all on old page `old`) and `cells` onto one page and
-/// resamples the old page onto it. `None` when they do not fit one page of the packer's
-/// maximum size (the caller keeps the old page).
-pub(super) fn repack_page(old: &PageResult, charts: &[ChartBlock], kept: &[usize], cells: &[&Cell], layout: &[InstanceUv], pack: &PackOptions) -> Option<(PageResult, Vec<Placed>, Vec<Placement>)> {
-    let tri_uvs: Vec<Vec<[Vec2; 3]>> = kept
+/// Packs `kept` (indices into `charts`, all on old page `old`; those with `reduced[c]` at
+/// their reduced density) and `cells` onto one page and resamples the old page onto it.
+/// `None` when they do not fit one page of the packer's maximum size (the caller keeps the
+/// old page).
+pub(super) fn repack_page(old: &PageResult, charts: &[ChartBlock], kept: &[usize], reduced: &[Option<Reduced>], cells: &[&Cell], layout: &[InstanceUv], pack: &PackOptions) -> Option<(PageResult, Vec<Placed>, Vec<Placement>)> {
+    // Per kept chart: its corner and scale (old page -> shape) and its shape's size.
+    let frames: Vec<(Vec2, f32, Vec2)> = kept
         .iter()
-        .map(|&c| {
-            let ch = &charts[c];
-            let iu = &layout[ch.inst];
-            ch.tris.iter().map(|&t| [0, 1, 2].map(|m| iu.uv_texels[iu.indices[3 * t as usize + m] as usize] - ch.lo)).collect()
+        .map(|&c| match &reduced[c] {
+            Some(r) => (r.origin, 1.0 / r.factor as f32, r.size),
+            // Whole texels, so that a quarter turn maps texel centres onto texel centres.
+            None => (charts[c].lo, 1.0, (charts[c].hi - charts[c].lo).ceil()),
         })
         .collect();
-    // Whole texels, so that a quarter turn maps texel centres onto texel centres.
-    let mut shapes: Vec<ChartShape> = kept.iter().zip(&tri_uvs).map(|(&c, uvs)| ChartShape { size: (charts[c].hi - charts[c].lo).ceil(), uvs }).collect();
+    let tri_uvs: Vec<Vec<[Vec2; 3]>> = kept
+        .iter()
+        .zip(&frames)
+        .map(|(&c, &(lo, scale, _))| {
+            let ch = &charts[c];
+            let iu = &layout[ch.inst];
+            ch.tris.iter().map(|&t| [0, 1, 2].map(|m| (iu.uv_texels[iu.indices[3 * t as usize + m] as usize] - lo) * scale)).collect()
+        })
+        .collect();
+    let mut shapes: Vec<ChartShape> = frames.iter().zip(&tri_uvs).map(|(&(_, _, size), uvs)| ChartShape { size, uvs }).collect();
     shapes.extend(cells.iter().map(|_| ChartShape { size: CELL_SIZE, uvs: &CELL_UVS }));
     if shapes.is_empty() {
         return None;
@@ -77,15 +91,31 @@ pub(super) fn repack_page(old: &PageResult, charts: &[ChartBlock], kept: &[usize
     let (w, h) = (atlas.pages[0].x, atlas.pages[0].y);
     let mut page = with_planes(PageResult::empty(w, h), old.directional.as_ref().map(|d| d.mode));
     page.probe = old.probe.clone();
-    let placed: Vec<Placed> = kept.iter().enumerate().map(|(k, &c)| Placed { placement: atlas.placements[k], lo: charts[c].lo, size: shapes[k].size }).collect();
+    let placed: Vec<Placed> = frames.iter().enumerate().map(|(k, &(lo, scale, size))| Placed { placement: atlas.placements[k], lo, size, scale }).collect();
     // (new texel, old texel) of every texel a kept chart touches, and of the ring around them
     // that bilinear reads inside the chart reach (padding on the old page, which dilation and
     // seam stitching set).
     let mut moved: Vec<(usize, usize)> = Vec::new();
     let mut ring: Vec<(usize, usize)> = Vec::new();
     let mut mark = vec![false; page.value.len()];
+    // (new texel, local texel, own) of the reduced charts' texels and rings.
+    let mut from_reduced: Vec<(usize, usize, usize, bool)> = Vec::new();
     for (k, &c) in kept.iter().enumerate() {
         let ch = &charts[c];
+        if let Some(r) = &reduced[c] {
+            for &(x, y, own) in &r.texels {
+                let q = placed[k].placement.apply(r.centre(x, y), r.size);
+                let (nx, ny) = (q.x.floor() as i64, q.y.floor() as i64);
+                if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                    continue;
+                }
+                let i = (ny * w as i64 + nx) as usize;
+                if !std::mem::replace(&mut mark[i], true) {
+                    from_reduced.push((i, c, (y as u32 * r.local.width + x as u32) as usize, own));
+                }
+            }
+            continue;
+        }
         let iu = &layout[ch.inst];
         // The placement is a rigid motion of the old page's texel grid (a shift by whole
         // texels, maybe a quarter turn: the chart's size is whole texels), so every texel the
@@ -125,8 +155,17 @@ pub(super) fn repack_page(old: &PageResult, charts: &[ChartBlock], kept: &[usize
     for &(i, o) in &moved {
         copy_texel(old, o, &mut page, i);
     }
+    for &(i, c, j, own) in &from_reduced {
+        if own {
+            copy_texel(&reduced[c].as_ref().unwrap().local, j, &mut page, i);
+        }
+    }
     let cell_at: Vec<Placement> = atlas.placements[kept.len()..].to_vec();
-    for (cell, pl) in cells.iter().zip(&cell_at) {
+    // Cell texels, with their value, to put back after dilation: a cell whose charts' points
+    // read mostly invalid texels (a face inside other geometry) is marked invalid, and
+    // dilation would refill it from its neighbours.
+    let mut cell_texels: Vec<(usize, usize)> = Vec::new();
+    for (k, (cell, pl)) in cells.iter().zip(&cell_at).enumerate() {
         for tri in &CELL_UVS {
             let q = tri.map(|u| pl.apply(u, CELL_SIZE));
             let mut fill = Vec::new();
@@ -134,6 +173,7 @@ pub(super) fn repack_page(old: &PageResult, charts: &[ChartBlock], kept: &[usize
             for i in fill {
                 cell.noise.write(&mut page, i);
                 page.value[i] = cell.value;
+                cell_texels.push((i, k));
             }
         }
     }
@@ -152,6 +192,14 @@ pub(super) fn repack_page(old: &PageResult, charts: &[ChartBlock], kept: &[usize
                 pb[i] = pa[o];
             }
         }
+    }
+    for &(i, k) in &cell_texels {
+        cells[k].noise.write(&mut page, i);
+        page.value[i] = cells[k].value;
+    }
+    // A reduced chart's texels and ring as verified (never with directional planes).
+    for &(i, c, j, _) in &from_reduced {
+        page.value[i] = reduced[c].as_ref().unwrap().local.value[j];
     }
     Some((page, placed, cell_at))
 }
