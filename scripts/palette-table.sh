@@ -37,7 +37,7 @@ exr = sum(os.path.getsize(os.path.join(lm, f)) for f in os.listdir(lm) if f.ends
 print(json.dumps({"scene": name, "tolerance": tol, "seconds": float(secs), "dedup_seconds": r["stage_seconds"].get("dedup", 0.0),
   "bytes": sum(q["width"] * q["height"] * 12 for q in r["texels"]["pages"]), "exr_bytes": exr,
   "charts_before": d.get("charts_before", r["charts"]), "charts_after": d.get("charts_after", r["charts"]),
-  "shared": d.get("charts_shared", 0), "constant": d.get("charts_constant", 0),
+  "shared": d.get("charts_shared", 0), "constant": d.get("charts_constant", 0), "reduced": d.get("charts_reduced", 0),
   "vs_mitsuba": json.loads(ref), "vs_plain": json.loads(plain)}))
 PYEOF
     tail -1 "$rows" >&2

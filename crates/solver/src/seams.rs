@@ -107,6 +107,12 @@ pub fn find_seams(s: &BakeScene, o: &SeamOptions) -> Vec<SeamEdge> {
         if p1 != p2 {
             continue;
         }
+        // A triangle the unwrap left out of every chart (degenerate, or a sliver it could not
+        // chart) has all its light-map UVs at the origin: no texels of its own to agree.
+        let uv_area = |u: &[Vec2; 3]| (u[1] - u[0]).perp_dot(u[2] - u[0]).abs();
+        if !(uv_area(&uv1) > 0.0) || !(uv_area(&uv2) > 0.0) {
+            continue;
+        }
         let side1 = [uv1[a1], uv1[b1]];
         let side2 = [uv2[a2], uv2[b2]];
         if side1[0].distance(side2[0]) < 1e-3 && side1[1].distance(side2[1]) < 1e-3 {
@@ -155,8 +161,28 @@ fn mismatch(pages: &[PageResult], samples: &[(u32, Vec2, Vec2)]) -> f64 {
 /// Stitches the seams of dilated pages in place (see the module docs); returns the mismatch
 /// before and after.
 pub fn stitch(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions) -> Result<SeamStats, SolverError> {
-    let samples = seam_samples(edges, o);
-    let before = mismatch(pages, &samples);
+    stitch_weighted(pages, edges, o, None, None)
+}
+
+/// [`stitch`] with a weight per texel on its soft constraint (`lambda w`; `weights[page]
+/// [texel]`, 1 where absent): how much surface reads the texel, in texels of the bake's
+/// density. After the palette a texel of a chart stored at 1/4 of the density stands for 16,
+/// a constant cell's for every texel of the charts that share it: moving it to close one
+/// seam would move all of that light, so the finer side moves instead. With `only`, the seam
+/// samples none of whose texels is marked there are left out of the solve (pages stitched
+/// before, where only the marked texels changed since); the mismatch is still reported over
+/// every sample.
+pub fn stitch_weighted(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions, weights: Option<&[Vec<f32>]>, only: Option<&[Vec<bool>]>) -> Result<SeamStats, SolverError> {
+    let all = seam_samples(edges, o);
+    let before = mismatch(pages, &all);
+    let marked = |p: u32, uv: Vec2| {
+        let pg = &pages[p as usize];
+        bilinear_taps(pg.width, pg.height, uv).iter().any(|&(t, w)| w > 0.0 && only.is_some_and(|m| m.get(p as usize).and_then(|m| m.get(t as usize)).copied().unwrap_or(false)))
+    };
+    let samples: Vec<(u32, Vec2, Vec2)> = match only {
+        None => all.clone(),
+        Some(_) => all.iter().copied().filter(|&(p, a, b)| marked(p, a) || marked(p, b)).collect(),
+    };
     // Variables: every texel a seam sample reads, numbered in order of first use.
     let mut index: FxHashMap<(u32, u32), usize> = FxHashMap::default();
     let mut vars: Vec<(u32, u32)> = Vec::new();
@@ -180,12 +206,16 @@ pub fn stitch(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions) -> 
     }
     let n = vars.len();
     if n == 0 {
-        return Ok(SeamStats { edges: edges.len(), samples: samples.len(), texels: 0, mismatch_before: before, mismatch_after: before });
+        return Ok(SeamStats { edges: edges.len(), samples: all.len(), texels: 0, mismatch_before: before, mismatch_after: before });
     }
     let lambda = o.lambda as f64;
+    let prior: Vec<f64> = vars
+        .iter()
+        .map(|&(p, t)| lambda * weights.and_then(|w| w.get(p as usize)?.get(t as usize).copied()).map_or(1.0, |w| w.max(1.0) as f64))
+        .collect();
     let mut ata = TriMat::new((n, n));
-    for i in 0..n {
-        ata.add_triplet(i, i, lambda);
+    for (i, l) in prior.iter().enumerate() {
+        ata.add_triplet(i, i, *l);
     }
     for row in &rows {
         for &(i, wi) in row {
@@ -202,7 +232,7 @@ pub fn stitch(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions) -> 
         .map_err(|e| SolverError::Unsupported(format!("seam stitching: the seam system could not be factorised ({e:?})")))?;
     let mut solved = vec![Vec3::ZERO; n];
     for c in 0..3 {
-        let rhs: Vec<f64> = vars.iter().map(|&(p, t)| lambda * pages[p as usize].value[t as usize][c] as f64).collect();
+        let rhs: Vec<f64> = vars.iter().zip(&prior).map(|(&(p, t), l)| l * pages[p as usize].value[t as usize][c] as f64).collect();
         let x: Vec<f64> = ldl.solve(&rhs);
         for (v, xi) in solved.iter_mut().zip(&x) {
             // Least squares can undershoot below zero next to a bright seam: light is never
@@ -215,5 +245,5 @@ pub fn stitch(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions) -> 
             pages[p as usize].value[t as usize] = *v;
         }
     }
-    Ok(SeamStats { edges: edges.len(), samples: samples.len(), texels: n, mismatch_before: before, mismatch_after: mismatch(pages, &samples) })
+    Ok(SeamStats { edges: edges.len(), samples: all.len(), texels: n, mismatch_before: before, mismatch_after: mismatch(pages, &all) })
 }

@@ -172,6 +172,20 @@ impl<'a> BakeScene<'a> {
         Ok(BakeScene { scene, bvh, tris, pages, alpha_test, tangent_fallbacks: fallbacks, extent, lobe: NormalLobe::default() })
     }
 
+    /// Replaces the light-map layout (as [`BakeScene::new`] takes it) and the page sizes, the
+    /// geometry and BVH kept: for the stages after the palette repacked the pages.
+    pub fn set_light_map_layout(&mut self, layout: &[InstanceLayout], pages: Vec<(u32, u32)>) {
+        let mut k = 0;
+        for (ii, inst) in self.scene.instances.iter().enumerate() {
+            let lay = layout.get(ii).and_then(|l| l.as_ref());
+            for t in 0..inst.indices.len() / 3 {
+                self.tris[k].lm = lay.map(|(page, uvs)| (*page, uvs[t]));
+                k += 1;
+            }
+        }
+        self.pages = pages;
+    }
+
     /// A ray origin just off the surface at `p`, a point of triangle `t`, on the side of `n`
     /// (see [`crate::bvh::offset_ray_origin`]: the offset follows the point's own magnitude).
     pub fn offset(&self, p: Vec3, n: Vec3, t: u32) -> Vec3 {

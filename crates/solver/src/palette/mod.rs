@@ -29,8 +29,8 @@
 //! Not supported: a chart reusing a congruent part of a larger chart; merging across pages
 //! (each page is deduplicated on its own, so an instance keeps its one page); reduced density
 //! with directional planes (only the value would be checked). Seams are stitched before the
-//! palette and not again after it: a copy, a cell or a reduced chart meets its neighbour
-//! within the tolerance (the sample points reach the chart's edges), not exactly.
+//! palette and, by the bake, again after it (a copy, a cell or a reduced chart meets its
+//! neighbour within the tolerance, not exactly): [`DedupStats::seams`].
 
 mod charts;
 mod reduce;
@@ -84,6 +84,22 @@ pub struct DedupStats {
     pub mean_change: f32,
     /// Pages left as they were because their kept charts did not repack onto one page.
     pub pages_unchanged: usize,
+    /// Seam stitching run again on the repacked pages (the bake's, when stitching is on):
+    /// the mismatch the palette left and what is left after. `max_error` and `mean_change`
+    /// describe the pages before this.
+    pub seams: Option<crate::seams::SeamStats>,
+    /// Per page of the result, per texel: how much surface reads it, in texels of the bake's
+    /// density (1 for a texel of one kept chart, about `f^2` for a chart stored at `1/f`,
+    /// more where copies or constant cells share it; at least 1): the weights of the
+    /// re-stitch's soft constraint ([`crate::seams::stitch_weighted`]). Not in the report.
+    #[serde(skip)]
+    pub texel_weights: Vec<Vec<f32>>,
+    /// Per page of the result, per texel: whether the palette changed what reads it (texels
+    /// of copies' models, of cells and of reduced charts; a kept chart that nobody else reads
+    /// has its stitched texels copied as they were). The re-stitch solves only the seams
+    /// that touch these. Not in the report.
+    #[serde(skip)]
+    pub texel_changed: Vec<Vec<bool>>,
 }
 
 /// Whether block `a` may stand for block `b`: every sample within `tol` of `b` (relative, with
@@ -361,6 +377,37 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         let e = error(&after, &cb.values, floor);
         max_error = max_error.max(e);
     }
+    // How much surface reads each new texel: each chart spreads its old texel count over the
+    // new texels its triangles touch.
+    let mut texel_weights: Vec<Vec<f32>> = pages.iter().map(|p| vec![0.0; p.value.len()]).collect();
+    let mut texel_changed: Vec<Vec<bool>> = pages.iter().map(|p| vec![false; p.value.len()]).collect();
+    let read_by_others: std::collections::HashSet<usize> = role.iter().filter_map(|r| if let Role::Copy { of, .. } = r { Some(*of) } else { None }).collect();
+    for (b, cb) in charts.iter().enumerate() {
+        let changed = role[b] != Role::Keep || reduced[b].is_some() || read_by_others.contains(&b);
+        let iu = &layout.instances[cb.inst];
+        let (op, np) = (&old_pages[cb.page], &pages[cb.page]);
+        let mut old_touched = std::collections::HashSet::new();
+        let mut new_touched = std::collections::HashSet::new();
+        for &t in &cb.tris {
+            let corner = |uv: &[Vec2], m: usize| uv[iu.indices[3 * t as usize + m] as usize];
+            let q_old = [0, 1, 2].map(|m| corner(&iu.uv_texels, m));
+            let q_new = [0, 1, 2].map(|m| corner(&new_uv[cb.inst], m));
+            lightbake_geometry::metrics::touched_texels(&q_old, op.width, op.height, |x, y| {
+                old_touched.insert((x, y));
+            });
+            lightbake_geometry::metrics::touched_texels(&q_new, np.width, np.height, |x, y| {
+                new_touched.insert(y * np.width + x);
+            });
+        }
+        let share = old_touched.len() as f32 / new_touched.len().max(1) as f32;
+        for i in new_touched {
+            texel_weights[cb.page][i as usize] += share;
+            texel_changed[cb.page][i as usize] |= changed;
+        }
+    }
+    for w in texel_weights.iter_mut().flatten() {
+        *w = w.max(1.0);
+    }
     let kept_owner: std::collections::HashSet<usize> = (0..charts.len()).filter(|&c| role[c] == Role::Keep).map(|c| charts[c].inst).collect();
     let used_cells: std::collections::HashSet<usize> = role.iter().filter_map(|r| if let Role::Constant(c) = r { Some(*c) } else { None }).collect();
     let kept_count = role.iter().filter(|r| **r == Role::Keep).count();
@@ -388,6 +435,9 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         max_error,
         mean_change: if reference > 0.0 { (change / reference) as f32 } else { 0.0 },
         pages_unchanged,
+        seams: None,
+        texel_weights,
+        texel_changed,
     };
     layout.pages = pages.iter().map(|p| UVec2::new(p.width, p.height)).collect();
     layout.chart_count = stats.charts_after;

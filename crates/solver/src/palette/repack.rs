@@ -66,8 +66,15 @@ pub(super) fn repack_page(old: &PageResult, charts: &[ChartBlock], kept: &[usize
         .iter()
         .map(|&c| match &reduced[c] {
             Some(r) => (r.origin, 1.0 / r.factor as f32, r.size),
-            // Whole texels, so that a quarter turn maps texel centres onto texel centres.
-            None => (charts[c].lo, 1.0, (charts[c].hi - charts[c].lo).ceil()),
+            // The corner on the old grid's half-texel lattice and a size of whole texels: the
+            // packer places at half-texel offsets, so the placement is then a rigid motion of
+            // the texel grid (a shift by whole texels, maybe a quarter turn) and every texel is
+            // copied, not resampled. (The chart's own corner is off that lattice when the
+            // unwrap's packer turned the chart: it moved by a fraction of a texel.)
+            None => {
+                let lo = (charts[c].lo - Vec2::splat(0.5)).floor() + Vec2::splat(0.5);
+                (lo, 1.0, (charts[c].hi - lo).ceil())
+            }
         })
         .collect();
     let tri_uvs: Vec<Vec<[Vec2; 3]>> = kept
