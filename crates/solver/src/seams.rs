@@ -165,8 +165,8 @@ pub fn stitch(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions) -> 
 }
 
 /// [`stitch`] with a weight per texel on its soft constraint (`lambda w`; `weights[page]
-/// [texel]`, 1 where absent): how much surface reads the texel, in texels of the bake's
-/// density. After the palette a texel of a chart stored at 1/4 of the density stands for 16,
+/// [texel]`, 1 where absent, at least 1): how much surface reads the texel, in texels of the
+/// bake's density. After the palette a texel of a chart stored at 1/4 of the density stands for 16,
 /// a constant cell's for every texel of the charts that share it: moving it to close one
 /// seam would move all of that light, so the finer side moves instead. With `only`, the seam
 /// samples none of whose texels is marked there are left out of the solve (pages stitched
@@ -209,18 +209,25 @@ pub fn stitch_weighted(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOpt
         return Ok(SeamStats { edges: edges.len(), samples: all.len(), texels: 0, mismatch_before: before, mismatch_after: before });
     }
     let lambda = o.lambda as f64;
+    let texel_w = |p: u32, t: u32| -> f64 { weights.and_then(|w| w.get(p as usize)?.get(t as usize).copied()).map_or(1.0, |w| w.max(1.0) as f64) };
     let prior: Vec<f64> = vars
         .iter()
-        .map(|&(p, t)| lambda * weights.and_then(|w| w.get(p as usize)?.get(t as usize).copied()).map_or(1.0, |w| w.max(1.0) as f64))
+        .map(|&(p, t)| lambda * texel_w(p, t))
         .collect();
+    // Seam samples all weigh 1, texels their area: a seam between two coarse sides closes only
+    // part way (2.1% -> 1.1% in the palette's test of two floors at 1/16), since moving a
+    // texel that stands for 256 would shift the light of a large part of either chart (weighing
+    // the samples by the seam length they stand for closed it to 0.2% but moved the inside of
+    // the palette's test Ls by 2.3% on average, against 0.3%).
+    let row_w: Vec<f64> = vec![1.0; rows.len()];
     let mut ata = TriMat::new((n, n));
     for (i, l) in prior.iter().enumerate() {
         ata.add_triplet(i, i, *l);
     }
-    for row in &rows {
+    for (row, rw) in rows.iter().zip(&row_w) {
         for &(i, wi) in row {
             for &(j, wj) in row {
-                ata.add_triplet(i, j, wi * wj);
+                ata.add_triplet(i, j, rw * wi * wj);
             }
         }
     }

@@ -202,6 +202,28 @@ fn seams_between_coplanar_meshes_close_and_hard_edges_are_left() {
 }
 
 #[test]
+fn a_needle_the_unwrap_leaves_out_is_not_a_seam() {
+    // A floor quad and, as a mesh of its own sharing the floor's edge x = 1, a needle triangle
+    // whose apex lies 1.2e-7 m off that edge: not zero area, but degenerate to the unwrap
+    // (area under 1e-7 of its edge squared), which charts no texels for it and leaves its
+    // light-map UVs at the origin. Its shared edge is not a seam: before, it was one, and
+    // stitching tied the page's texel (0, 0) to the floor's edge (in the breakfast room, four
+    // such edges made every seam after the palette read three times worse).
+    let mut b = Builder::new();
+    let m = b.material(mat(0.5, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
+    let p = vec![Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(1.0 + 1.2e-7, 0.0, 0.0)];
+    let needle = Mesh { name: "needle".into(), normals: vec![Vec3::Y; 3], positions: p, uv0: None, indices: vec![0, 1, 2], ..quad_mesh("needle", [Vec3::ZERO, Vec3::X, Vec3::ONE, Vec3::Z], m) };
+    b.add(needle, Mat4::IDENTITY);
+    let o = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), sky: Some(Vec3::ONE), ..Default::default() };
+    let r = run(&b.scene, &o);
+    assert!(r.layout.instances[1].triangle_chart.iter().all(Option::is_none), "the set-up: the needle is left out of every chart");
+    let s = r.seams.expect("stitching ran");
+    eprintln!("{s:?}");
+    assert_eq!(s.edges, 0, "no seam: the floor is one chart and the needle has no texels");
+}
+
+#[test]
 fn sun_stripes_through_slats_survive_denoising_beside_a_noisy_sky() {
     // The sun's part at a texel's fixed sample points has no noise, so the denoiser leaves it
     // as it is and filters the sky's part alone (`PunctualPart`); before, it filtered both

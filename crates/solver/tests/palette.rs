@@ -312,3 +312,35 @@ fn a_uniform_chart_of_invalid_texels_keeps_its_light_as_a_constant() {
     assert!((after - before).abs().max_element() < 1e-4, "the invalid wall's cell reads {after}, it baked {before}");
     assert!(s.max_error < 1e-3, "{s:?}");
 }
+
+#[test]
+fn seams_the_palette_changes_are_stitched_again() {
+    // Two coplanar 2 m x 4 m floors, separate meshes meeting at x = 0, under a point light 3 m
+    // above the seam: smooth light, so the palette stores both at a lower density, and each
+    // meets the other within the tolerance, not exactly. The bake stitches the seams the
+    // palette changed again, each texel held by how much surface reads it (here 256: both
+    // sides are at 1/16), so the seam closes part way: measured 2.09% -> 1.07% mean mismatch;
+    // it must at least fall by 40%, and either side must read the closed form within 2%.
+    let mut b = Builder::new();
+    let m = b.material(mat(0.0, Vec3::ZERO));
+    b.floor(-2.0, 0.0, -2.0, 2.0, 0.0, m, true);
+    b.floor(0.0, 2.0, -2.0, 2.0, 0.0, m, true);
+    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 9.0, range: None, position: Vec3::new(0.0, 3.0, 0.0), direction: Vec3::NEG_Y, node: 0 });
+    let scene = b.scene;
+    let o = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), dedup_tolerance: Some(0.05), ..Default::default() };
+    let r = run(&scene, &o);
+    let s = r.dedup.as_ref().unwrap();
+    let seams = s.seams.expect("the palette's seams were stitched");
+    eprintln!("{s:?}");
+    assert_eq!(s.charts_reduced, 2, "{s:?}");
+    assert!(seams.edges >= 1 && seams.mismatch_after < 0.6 * seams.mismatch_before, "{seams:?}");
+    // And what the render reads at the seam, from either side, is the closed form's within 2%.
+    for z in [-1.5f32, -0.5, 0.5, 1.5] {
+        let d = (Vec3::new(0.0, 3.0, 0.0) - Vec3::new(0.0, 0.0, z)).length();
+        let want = 9.0 * 3.0 / (d * d * d) / std::f32::consts::PI;
+        for (inst, x) in [(0, -0.001f32), (1, 0.001)] {
+            let v = value_bilinear(&scene, &r, inst, Vec3::new(x, 0.0, z)).x;
+            assert!((v - want).abs() < 0.02 * want, "side {inst} at z = {z}: {v} vs {want}");
+        }
+    }
+}

@@ -45,6 +45,10 @@ use lightbake_scene::Scene;
 use repack::{cell_centre, repack_page, summary, Cell};
 use std::collections::HashMap;
 
+/// The fewest texels a reduced chart keeps along its longest side (below that a constant cell
+/// is the better reduction, and the uniform test decides it).
+const MIN_REDUCED_TEXELS: f32 = 2.0;
+
 /// Results of [`dedup`], as recorded in `report.json`'s `dedup` object.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct DedupStats {
@@ -276,7 +280,7 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
             }
             let extent = (ca.hi - ca.lo).max_element();
             for f in reduce::FACTORS {
-                if extent < 2.0 * f as f32 {
+                if extent < MIN_REDUCED_TEXELS * f as f32 {
                     break;
                 }
                 let r = reduce::reduce(ca, iu_a, &old_pages[ca.page], f);
