@@ -22,6 +22,7 @@
 //! divided, as the repack does for resampled texels): the report's noise stays an upper bound.
 
 use super::charts::ChartBlock;
+use super::repack::TexelSum;
 use crate::page::{bilinear, PageResult};
 use glam::{IVec2, Vec2, Vec3};
 use lightbake_geometry::metrics::touched_texels;
@@ -110,7 +111,7 @@ pub(super) fn reduce(c: &ChartBlock, iu: &InstanceUv, old: &PageResult, factor: 
         let i = (y as u32 * lw + x as u32) as usize;
         // Old texels under local texel (x, y).
         let (ox, oy) = ((x - MARGIN) * factor as i32, (y - MARGIN) * factor as i32);
-        let (mut sum_valid, mut sum_all) = (Acc::default(), Acc::default());
+        let (mut sum_valid, mut sum_all) = (TexelSum::default(), TexelSum::default());
         for dy in 0..factor as i32 {
             for dx in 0..factor as i32 {
                 let (bx, by) = (ox + dx, oy + dy);
@@ -125,16 +126,16 @@ pub(super) fn reduce(c: &ChartBlock, iu: &InstanceUv, old: &PageResult, factor: 
                 if !old.covered[j] {
                     continue;
                 }
-                sum_all.add(old, j);
+                let t = TexelSum::of_texel(old, j);
+                sum_all.add(&t);
                 if !old.invalid[j] {
-                    sum_valid.add(old, j);
+                    sum_valid.add(&t);
                 }
             }
         }
-        let (acc, invalid) = if sum_valid.n > 0 { (sum_valid, false) } else { (sum_all, true) };
-        if acc.n > 0 {
-            acc.write(&mut local, i, invalid);
-        }
+        // The valid texels' mean, else (all invalid) the invalid ones', marked invalid.
+        let acc = if sum_valid.count() > 0 { sum_valid } else { sum_all };
+        acc.write(&mut local, i);
     }
     // The ring bilinear reads inside the chart reach.
     let own_count = texels.len();
@@ -259,38 +260,5 @@ fn fit(x: &mut [Vec3], unknown: &[usize], observations: &[([(u32, f32); 4], Vec3
     }
     for (k, &u) in unknown.iter().enumerate() {
         x[u] = if v[k].is_finite() { v[k].max(Vec3::ZERO) } else { x0[k] };
-    }
-}
-
-/// A sum of old texels' data.
-#[derive(Clone, Copy, Default)]
-struct Acc {
-    value: Vec3,
-    half_difference: Vec3,
-    variance: f32,
-    detail: f32,
-    samples: u64,
-    n: u32,
-}
-
-impl Acc {
-    fn add(&mut self, p: &PageResult, j: usize) {
-        self.value += p.value[j];
-        self.half_difference += p.half_difference[j];
-        self.variance += p.variance[j];
-        self.detail += p.detail[j];
-        self.samples += p.samples[j] as u64;
-        self.n += 1;
-    }
-
-    fn write(&self, p: &mut PageResult, i: usize, invalid: bool) {
-        let n = self.n as f32;
-        p.value[i] = self.value / n;
-        p.half_difference[i] = self.half_difference / n;
-        p.variance[i] = self.variance / n;
-        p.detail[i] = self.detail / n;
-        p.samples[i] = (self.samples / self.n as u64) as u32;
-        p.covered[i] = true;
-        p.invalid[i] = invalid;
     }
 }

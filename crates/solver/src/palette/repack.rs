@@ -242,6 +242,22 @@ pub(super) struct TexelSum {
 }
 
 impl TexelSum {
+    /// Texel `j` of `p` as it is (one point; its directional planes when `p` has them).
+    pub fn of_texel(p: &PageResult, j: usize) -> TexelSum {
+        let mut dir = [Vec3::ZERO; 4];
+        if let Some(d) = &p.directional {
+            for (m, pl) in d.planes.iter().enumerate() {
+                dir[m] = pl[j];
+            }
+        }
+        TexelSum { value: p.value[j], half_difference: p.half_difference[j], variance: p.variance[j], detail: p.detail[j], samples: p.samples[j] as u64, invalid: p.invalid[j] as u32, n: 1, dir }
+    }
+
+    /// Points gathered.
+    pub fn count(&self) -> u32 {
+        self.n
+    }
+
     pub fn add(&mut self, o: &TexelSum) {
         self.value += o.value;
         self.half_difference += o.half_difference;
