@@ -579,6 +579,8 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
         let t = Instant::now();
         let mut stats = stage(p, "dedup", scene.instances.len() as u64, "instances", || crate::palette::dedup(scene, &mut result.layout, &mut result.pages, &unwrap_options(opts), tol))?;
         result.times.dedup = t.elapsed().as_secs_f64();
+        // The re-stitch's per-texel inputs leave the stats here, used or not.
+        let (weights, changed) = (std::mem::take(&mut stats.texel_weights), std::mem::take(&mut stats.texel_changed));
         if opts.stitch_seams {
             // Copies, cells and reduced charts meet their neighbours within the tolerance, not
             // exactly: the seams they touch are stitched again on the repacked pages (every
@@ -589,7 +591,6 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
             bs.set_light_map_layout(&instance_layouts(&result.layout), result.layout.pages.iter().map(|p| (p.x, p.y)).collect());
             let o = crate::seams::SeamOptions::default();
             let edges = crate::seams::find_seams(&bs, &o);
-            let (weights, changed) = (std::mem::take(&mut stats.texel_weights), std::mem::take(&mut stats.texel_changed));
             stats.seams = Some(stage(p, "seams (palette)", result.pages.len() as u64, "pages", || crate::seams::stitch_weighted(&mut result.pages, &edges, &o, Some(&weights), Some(&changed)))?);
             result.times.stitch += t.elapsed().as_secs_f64();
         }
