@@ -312,6 +312,20 @@ pub(crate) enum Command {
         /// A smaller grid.
         #[arg(long)]
         quick: bool,
+        /// Samples per texel of the fixed rows, comma-separated (default 4,16,64,256 and, without
+        /// --quick, 1024).
+        #[arg(long, value_delimiter = ',')]
+        samples: Option<Vec<u32>>,
+        /// Texel budgets of the fixed rows, comma-separated (default 16384,65536 and, without
+        /// --quick, 262144).
+        #[arg(long, value_delimiter = ',')]
+        texels: Option<Vec<u64>>,
+        /// Only the path solver, raw and denoised (no radiosity rows).
+        #[arg(long)]
+        path_only: bool,
+        /// No adaptive (--target-error) rows.
+        #[arg(long)]
+        no_targets: bool,
     },
     /// Assemble the page shards of one scene (`bake --page-shard I/N`) into one bake.
     Merge {
