@@ -39,18 +39,30 @@
 //!   worse against Mitsuba than the raw one.
 //! - **Only valid texels are inputs**; invalid and uncovered texels keep their values (dilation
 //!   fills them afterwards).
-//! - **Dual buffers** (Rousselle, Manzi and Zwicker 2013, "Robust denoising using feature and
-//!   color information"): each texel's samples are split into two independent halves, and each
-//!   half is denoised on its own, weights and all; the output is their mean.
-//! - **The residual error is measured, not assumed.** The two denoised halves are functions of
+//! - **Dual buffers, cross-filtered** (Rousselle, Manzi and Zwicker 2013, "Robust denoising
+//!   using feature and color information"): each texel's samples are split into two
+//!   independent halves. Each half is filtered on its own, weights and all (its *guide
+//!   chain*), and at every pass the weights one half's chain chose are applied to the other
+//!   half's values too (its *output chain*); the output is the mean of the two output chains.
+//!   So no weight depends on the noise it averages. Weights chosen from a texel's own noise
+//!   are biased wherever the noise is skewed (a few bright paths to a small light among many
+//!   dark ones): a texel that drew low refuses its bright neighbours, one that drew high reads
+//!   wide and falls. On the Cornell box at 4 samples per texel (64Ki texels) the self-filtered
+//!   map read 3.5% dark over its covered texels, the cross-filtered one 1.3% (L1 against a
+//!   2048-sample bake: 4.7% -> 3.4% per texel, 3.9% -> 2.5% over 8 x 8 blocks); at 16 samples
+//!   1.3% -> 0.75%; at 64, where blur is most of it, 0.56% -> 0.48%. What is left is blur
+//!   the stops let through, which both halves share.
+//! - **The residual error is measured, not assumed.** The two guide chains are functions of
 //!   independent samples, so half their difference has exactly the variance of the error of
 //!   their mean, whatever the filter did (including the noise a weight keeps by favouring
 //!   neighbours that share its value's noise). Its square, averaged over the 3x3
 //!   neighbourhood, replaces the texel's variance, so the bake's predicted error describes the
-//!   denoised light map. A bias both halves share (light averaged away across a gradient both
-//!   see) is not in the estimate; the luminance stop keeps it small. Cross-filtering each
-//!   half with the other's weights was tried: it breaks the independence, and on the Cornell
-//!   box it under-predicted the residual 4x (measured against a second seed) for no gain.
+//!   denoised light map: the guide chains' error, which errs high for the output chains'
+//!   (they average the same taps without the weights' own noise: on the open plane at 4
+//!   samples 0.60% predicted, 0.37% measured); the output chains are not independent of each
+//!   other, so their difference is not used. A bias both halves share
+//!   (light averaged away across a gradient both see) is not in the estimate; the luminance
+//!   stop keeps it small.
 //!
 //! Every texel's output depends only on its page's inputs, in a fixed order: the result is the
 //! same bit for bit whatever the thread count.
@@ -85,11 +97,15 @@ pub struct DenoiseOptions {
     /// Plane-distance edge stop `exp(-|n_p.(x_q - x_p)| / (plane_scale h_p))`, in texel sizes
     /// `h_p` (default 0.5).
     pub plane_scale: f32,
+    /// Output the cross-filtered chains (each half's values averaged with the weights the
+    /// other half chose) rather than the self-filtered ones (default true; see the module
+    /// docs). The residual estimate comes from the self-filtered chains either way.
+    pub cross: bool,
 }
 
 impl Default for DenoiseOptions {
     fn default() -> Self {
-        DenoiseOptions { levels: 5, sigma_luminance: 3.0, normal_power: 64.0, plane_scale: 0.5 }
+        DenoiseOptions { levels: 5, sigma_luminance: 3.0, normal_power: 64.0, plane_scale: 0.5, cross: true }
     }
 }
 
@@ -376,6 +392,9 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // denoised estimates, whose difference measures the error of their mean.
     let filtered_half = |sign: f32| -> Vec<Vec3> { (0..n).map(|i| ((r.value[i] - kept[i]) + sign * (r.half_difference[i] - kept_half[i])).max(Vec3::ZERO)).collect() };
     let mut half: [Vec<Vec3>; 2] = [filtered_half(1.0), filtered_half(-1.0)];
+    // The output's chains: each half's values filtered with the weights the *other* half's
+    // chain chose (see the module docs), so no weight depends on the noise it averages.
+    let mut cross: [Vec<Vec3>; 2] = half.clone();
     // The noise of each half's mean for the luminance stop: twice the mean's, from the
     // half-buffers' squared difference, tracked through the passes as SVGF does. Not the
     // samples' variance: a texel split by a shadow edge has a large spread between its
@@ -398,11 +417,11 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
         // centre's noise but, measured on the Cornell box, swaps it for as much bias, which
         // the half-buffers cannot see: the plain value keeps the prediction honest.)
         let guide: [Vec<f32>; 2] = [0, 1].map(|h| half[h].iter().map(|v| luminance(*v)).collect());
-        let next: Vec<([(Vec3, f32); 2], Vec<Vec3>)> = (0..n)
+        let next: Vec<([(Vec3, f32); 2], [Vec3; 2], Vec<Vec3>)> = (0..n)
             .into_par_iter()
             .map(|p| {
                 if !f.valid[p] {
-                    return ([(half[0][p], var[0][p]), (half[1][p], var[1][p])], planes.iter().map(|pl| pl[p]).collect());
+                    return ([(half[0][p], var[0][p]), (half[1][p], var[1][p])], [cross[0][p], cross[1][p]], planes.iter().map(|pl| pl[p]).collect());
                 }
                 let (np, xp, hp) = (f.normal[p], f.position[p], f.size[p]);
                 let lp = [guide[0][p], guide[1][p]];
@@ -434,13 +453,38 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                 }
                 let taps = &taps[..nt];
                 let mut lw: [Vec<f32>; 2] = [Vec::new(), Vec::new()];
+                let mut crossed = [cross[0][p], cross[1][p]];
                 let out = [0, 1].map(|h| {
                     // The centre's noise alone (SVGF's form): a noisy neighbour must not
-                    // loosen the stop of a texel that knows its value, or light crosses a
-                    // shadow edge from the texels split by it.
-                    let denom = o.sigma_luminance * var_g[h][p].max(0.0).sqrt() + eps;
-                    let w: Vec<f32> = taps.iter().map(|&(q, g, _, _)| if q == p { g } else { g * luminance_stop((lp[h] - guide[h][q]) / denom) }).collect();
+                    // loosen the stop of a texel that knows its value. Tried: the mean of both
+                    // texels' variances (the variance of their difference) took the open
+                    // plane's worst texel at 4 samples from 21.6% to 9.3% off, where a texel
+                    // whose few samples happened to agree refused every neighbour; but the
+                    // unlit floor outside a sealed box, whose variance is exactly 0, then
+                    // took the noisy lit floor inside for its equal, under the box's 1 cm
+                    // wall (`lights_on_surfaces_inside_boxes_*` in tests/hard_cases.rs).
+                    let w: Vec<f32> = taps
+                        .iter()
+                        .map(|&(q, g, _, _)| {
+                            if q == p {
+                                return g;
+                            }
+                            let denom = o.sigma_luminance * var_g[h][p].max(0.0).sqrt() + eps;
+                            g * luminance_stop((lp[h] - guide[h][q]) / denom)
+                        })
+                        .collect();
                     let l = first_order_weights(taps, &w);
+                    // The other half's output chain, with these weights.
+                    if o.cross {
+                        let (mut v, mut lo, mut hi) = (Vec3::ZERO, Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+                        for (&(q, ..), &lq) in taps.iter().zip(&l) {
+                            let x = cross[1 - h][q];
+                            v += lq * x;
+                            lo = lo.min(x);
+                            hi = hi.max(x);
+                        }
+                        crossed[1 - h] = v.clamp(lo, hi);
+                    }
                     if !planes.is_empty() {
                         lw[h] = l.clone();
                     }
@@ -470,11 +514,12 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                         v.clamp(lo, hi)
                     })
                     .collect();
-                (out, pl)
+                (out, crossed, pl)
             })
             .collect();
-        for (p, (x, pl)) in next.into_iter().enumerate() {
+        for (p, (x, c, pl)) in next.into_iter().enumerate() {
             for h in 0..2 {
+                cross[h][p] = c[h];
                 half[h][p] = x[h].0;
                 var[h][p] = x[h].1;
             }
@@ -485,7 +530,14 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     }
     // Each denoised half plus its own unfiltered punctual part: still two independent
     // estimates, so half their difference is the residual error of the sum.
-    let value: Vec<Vec3> = (0..n).map(|i| 0.5 * (half[0][i] + half[1][i]) + kept[i]).collect();
+    let out = if o.cross { &cross } else { &half };
+    let value: Vec<Vec3> = (0..n).map(|i| 0.5 * (out[0][i] + out[1][i]) + kept[i]).collect();
+    // The residual from the self-filtered chains, which are independent of each other (the
+    // cross-filtered ones are not: each one's weights come from the other's noise). Measured
+    // with a symmetric luminance stop (since reverted), the cross chains' own difference
+    // predicted the open plane's error at 4 samples exactly (0.35%) where this one said 0.60%,
+    // but on the box of `tests/adaptive.rs` it fell to 0.35% against 0.73% measured (the rest
+    // there is blur the halves share), past the 2x bar, where this one said 0.42%.
     let diff: Vec<Vec3> = (0..n).map(|i| 0.5 * (half[0][i] - half[1][i]) + kept_half[i]).collect();
     // The residual variance: the filtered half-difference squared, averaged over the 3x3
     // neighbourhood (one texel's square alone is a chi-square of one degree: its square root
