@@ -60,6 +60,54 @@ fn noisy_sky_over_an_open_plane_denoises_to_the_closed_form() {
     assert!(max < raw_max, "largest texel error {max} (raw {raw_max})");
 }
 
+/// A sky of `n` columns around the horizon, all at `lo` but one at `hi` (bilinear between
+/// columns, the same at every elevation): over an open horizontal plane each cosine sample
+/// sees the radiance of a uniform azimuth, and E / pi is exactly the columns' mean.
+fn one_bright_column_sky(n: u32, lo: f32, hi: f32) -> (Arc<EnvMap>, f32) {
+    let texels = (0..n).map(|i| Vec3::splat(if i == 0 { hi } else { lo })).collect();
+    (Arc::new(EnvMap { width: n, height: 1, texels }), ((n - 1) as f32 * lo + hi) / n as f32)
+}
+
+/// Mean luminance over a page's valid texels.
+fn page_mean(r: &BakeResult) -> f64 {
+    let p = &r.pages[0];
+    let v: Vec<f64> = (0..p.value.len()).filter(|&i| p.valid(i)).map(|i| luminance(p.value[i]) as f64).collect();
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+#[test]
+fn skewed_noise_is_not_denoised_into_darkness() {
+    // One column in 32 at 40x the rest: a sample sees the bright ramp with probability 1/16,
+    // so at 4 samples most texels saw none and a few saw one (a small light among dark
+    // paths). A filter whose weights come from the noise it averages is biased here: a texel
+    // that drew low refuses its bright neighbours, one that drew high reads wide and falls.
+    // Measured: the self-filtered dual buffers (before cross-filtering) kept 0.778 of the raw
+    // mean, texel error 23% against the closed form; the cross-filtered ones 0.985, 3.6%. The
+    // 1.5% left comes from the luminance stop's width, the half-buffers' squared difference,
+    // which both halves share: a texel whose half A drew the bright ramp reads wide in the
+    // weights applied to A as well.
+    let mut b = Builder::new();
+    let m = b.material(mat(0.5, Vec3::ZERO));
+    b.floor(-4.0, 4.0, -4.0, 4.0, 0.0, m, true);
+    let (sky, want) = one_bright_column_sky(32, 0.25, 10.0);
+    let base = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(32.0), sky_map: Some(sky), bounces: Some(0), ..Default::default() };
+    let raw = run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });
+    let den = run(&b.scene, &base);
+    let (raw_mean, den_mean) = (page_mean(&raw), page_mean(&den));
+    let (raw_err, _) = errors_against(&raw, want);
+    let (den_err, _) = errors_against(&den, want);
+    eprintln!("closed form {want:.4}; raw mean {raw_mean:.4} (texel error {raw_err:.4}); denoised mean {den_mean:.4} ({:.4} of raw, texel error {den_err:.4})", den_mean / raw_mean);
+    assert!(raw_err > 0.5, "the input must be noisy and skewed: {raw_err}");
+    // The raw mean of 65,536 texels x 4 samples (a sample's relative deviation about 2.5:
+    // 0.5% for the mean) is the closed form within 3 of its standard deviations.
+    assert!((raw_mean / want as f64 - 1.0).abs() < 0.015, "raw mean {raw_mean} against {want}");
+    // The denoised mean against the raw one (the same samples, so most of their noise
+    // cancels): the filter moves light about and must not lose it. 3%: twice what is left
+    // (above), a seventh of what the self-filtered buffers lost.
+    assert!((den_mean / raw_mean - 1.0).abs() < 0.03, "denoised mean {den_mean}, raw {raw_mean}");
+    assert!(den_err < 0.08, "texel error {den_err} denoised against the closed form ({raw_err} raw)");
+}
+
 /// Luminance profile across x on the floor (instance 0) at z = 0.1, one point per quarter
 /// texel from x0 to x1.
 fn profile(b: &Builder, r: &BakeResult, x0: f32, x1: f32, tpu: f32) -> Vec<(f32, f32)> {
