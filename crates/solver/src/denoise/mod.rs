@@ -463,16 +463,8 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                     // unlit floor outside a sealed box, whose variance is exactly 0, then
                     // took the noisy lit floor inside for its equal, under the box's 1 cm
                     // wall (`lights_on_surfaces_inside_boxes_*` in tests/hard_cases.rs).
-                    let w: Vec<f32> = taps
-                        .iter()
-                        .map(|&(q, g, _, _)| {
-                            if q == p {
-                                return g;
-                            }
-                            let denom = o.sigma_luminance * var_g[h][p].max(0.0).sqrt() + eps;
-                            g * luminance_stop((lp[h] - guide[h][q]) / denom)
-                        })
-                        .collect();
+                    let denom = o.sigma_luminance * var_g[h][p].max(0.0).sqrt() + eps;
+                    let w: Vec<f32> = taps.iter().map(|&(q, g, _, _)| if q == p { g } else { g * luminance_stop((lp[h] - guide[h][q]) / denom) }).collect();
                     let l = first_order_weights(taps, &w);
                     // The other half's output chain, with these weights.
                     if o.cross {
@@ -528,8 +520,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
             }
         }
     }
-    // Each denoised half plus its own unfiltered punctual part: still two independent
-    // estimates, so half their difference is the residual error of the sum.
+    // The output: the mean of the two output chains plus the unfiltered punctual part.
     let out = if o.cross { &cross } else { &half };
     let value: Vec<Vec3> = (0..n).map(|i| 0.5 * (out[0][i] + out[1][i]) + kept[i]).collect();
     // The residual from the self-filtered chains, which are independent of each other (the
