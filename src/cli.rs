@@ -326,6 +326,9 @@ pub(crate) enum Command {
         /// No adaptive (--target-error) rows.
         #[arg(long)]
         no_targets: bool,
+        /// Path rows denoised by Open Image Denoise as well (a build with --features oidn).
+        #[arg(long)]
+        oidn: bool,
     },
     /// Assemble the page shards of one scene (`bake --page-shard I/N`) into one bake.
     Merge {
