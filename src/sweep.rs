@@ -25,10 +25,8 @@ pub struct Row {
     pub samples: u32,
     /// Adaptive target, if any.
     pub target: Option<f32>,
-    /// Whether the light maps were denoised.
-    pub denoised: bool,
-    /// Whether by Open Image Denoise (`--denoise oidn`) rather than the built-in filter.
-    pub oidn: bool,
+    /// The denoiser: `Off` (raw), `On` (the built-in filter) or `Oidn` (Open Image Denoise).
+    pub denoise: DenoiseMode,
     /// Bake wall time, seconds.
     pub seconds: f64,
     /// Rays traced.
@@ -86,10 +84,17 @@ fn folded_normal_mean(s: f64, d: f64) -> f64 {
 }
 
 
+impl Row {
+    /// Whether the light maps were denoised (by either denoiser).
+    fn denoised(&self) -> bool {
+        self.denoise != DenoiseMode::Off
+    }
+}
+
 /// Time a fixed-sample bake would take for a light-map error `e`, by log-log interpolation
 /// between the fixed rows bracketing it (error against time), or `None` outside their range.
 fn fixed_time_for(rows: &[Row], solver: Solver, texels: u64, e: f64) -> Option<f64> {
-    let mut pts: Vec<(f64, f64)> = rows.iter().filter(|r| r.target.is_none() && r.solver == solver && r.texels == texels && r.predicted > 0.0 && !r.denoised).map(|r| (r.predicted, r.seconds)).collect();
+    let mut pts: Vec<(f64, f64)> = rows.iter().filter(|r| r.target.is_none() && r.solver == solver && r.texels == texels && r.predicted > 0.0 && !r.denoised()).map(|r| (r.predicted, r.seconds)).collect();
     pts.sort_by(|a, b| b.0.total_cmp(&a.0));
     pts.windows(2).find(|w| w[0].0 >= e && e >= w[1].0).map(|w| {
         let t = (e.ln() - w[0].0.ln()) / (w[1].0.ln() - w[0].0.ln());
@@ -115,8 +120,8 @@ fn time_for_error(rows: &[Row], pick: impl Fn(&Row) -> bool, metric: impl Fn(&Ro
 }
 
 fn label(r: &Row) -> String {
-    let s = match (r.solver, r.denoised) {
-        (Solver::Path, true) if r.oidn => "path oidn",
+    let s = match (r.solver, r.denoised()) {
+        (Solver::Path, true) if r.denoise == DenoiseMode::Oidn => "path oidn",
         (Solver::Path, true) => "path denoised",
         (Solver::Path, false) => "path",
         (Solver::Radiosity, true) => "radiosity denoised",
@@ -234,10 +239,10 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
         // (solver, texel budget, samples, target, denoiser): the path solver with and without
         // the denoiser (and with OIDN if asked), radiosity denoised (the default).
         let mut grid: Vec<(Solver, u64, u32, Option<f32>, DenoiseMode)> = Vec::new();
-        for &(solver, denoised) in &solvers {
+        for &(solver, denoise) in &solvers {
             for &b in budgets {
                 for &s in samples {
-                    grid.push((solver, b, s, None, denoised));
+                    grid.push((solver, b, s, None, denoise));
                 }
             }
         }
@@ -256,7 +261,6 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
         let mut rows = Vec::new();
         let mut images = Vec::new();
         for (k, &(solver, texels, spp, target, denoise)) in grid.iter().enumerate() {
-            let (denoised, oidn) = (denoise != DenoiseMode::Off, denoise == DenoiseMode::Oidn);
             let opts = BakeOptions { samples: Some(spp), target_error: target, solver, density: Density::TexelBudget(texels), denoise, ..Default::default() };
             let cancel = AtomicBool::new(false);
             let hooks = Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: &cancel };
@@ -282,7 +286,7 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             let predicted = noise.iter().sum::<f64>() / noise.len().max(1) as f64;
             std::fs::remove_dir_all(&run).ok();
             let texels_used = r.pages.iter().map(|p| p.covered.iter().filter(|c| **c).count() as u64).sum();
-            let row = Row { solver, texels, samples: spp, target, denoised, oidn, seconds, rays: r.rays.total(), predicted, predicted_render, predicted_render_4x4, vs_mitsuba: m.rel_l1, vs_mitsuba_4x4: m.rel_l1_down4, vs_best: 0.0, texels_used, truth };
+            let row = Row { solver, texels, samples: spp, target, denoise, seconds, rays: r.rays.total(), predicted, predicted_render, predicted_render_4x4, vs_mitsuba: m.rel_l1, vs_mitsuba_4x4: m.rel_l1_down4, vs_best: 0.0, texels_used, truth };
             eprintln!("{name}: {} {spp} spp: {seconds:.2}s, error {:.4} (4x4 {:.4}), predicted {predicted_render:.4} (4x4 {predicted_render_4x4:.4}), vs truth {:.4} +- {:.4} (4x4 {:.4} +- {:.4})", label(&row), m.rel_l1, m.rel_l1_down4, truth.rel_rmse, truth.standard_error, truth.rel_rmse_down4, truth.standard_error_down4);
             rows.push(row);
             images.push(img);
@@ -291,7 +295,7 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
         let best = rows
             .iter()
             .enumerate()
-            .filter(|(_, r)| r.solver == Solver::Path && r.target.is_none() && !r.denoised)
+            .filter(|(_, r)| r.solver == Solver::Path && r.target.is_none() && !r.denoised())
             .max_by_key(|(_, r)| (r.texels, r.samples))
             .map(|(i, _)| i)
             .unwrap_or(0);
@@ -305,7 +309,11 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
                 report,
                 "| {:?} | {} | {} | {} | {} | {:.2} | {} | {:.4} | {:.4} | {:.4} | {:.2} | {:.4} | {:.4} | {:.2} | {:.4} | {:.4} +- {:.4} | {:.4} +- {:.4} |",
                 r.solver,
-                if r.oidn { "oidn" } else if r.denoised { "yes" } else { "no" },
+                match r.denoise {
+                    DenoiseMode::Off => "no",
+                    DenoiseMode::Oidn => "oidn",
+                    _ => "yes",
+                },
                 r.texels,
                 r.samples,
                 r.target.map_or("-".to_string(), |t| t.to_string()),
@@ -334,13 +342,13 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
         // Time to the same error with and without the denoiser: for each raw path row, the time
         // the denoised path rows of the same density take to reach its error against the truth
         // (full resolution and 4x4), interpolated; for each denoiser the sweep ran.
-        for (which, oidn) in [("the built-in denoiser", false), ("Open Image Denoise", true)] {
-            if !rows.iter().any(|d| d.denoised && d.oidn == oidn && d.solver == Solver::Path) {
+        for (which, mode) in [("the built-in denoiser", DenoiseMode::On), ("Open Image Denoise", DenoiseMode::Oidn)] {
+            if !rows.iter().any(|d| d.denoise == mode && d.solver == Solver::Path) {
                 continue;
             }
             let _ = writeln!(report, "Time to the same render error against the truth (relative RMSE, the reference's noise taken out), path solver, raw against {which} at the same density (log-log interpolated between the denoised rows; `<=` where the cheapest denoised row is already as good, `-` where no denoised row reaches it):\n\n| texels | samples (raw) | raw s | vs truth | denoised s | speed-up | vs truth 4x4 | denoised s | speed-up |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
-            for r in rows.iter().filter(|r| r.solver == Solver::Path && r.target.is_none() && !r.denoised) {
-                let pick = |d: &Row| d.solver == Solver::Path && d.target.is_none() && d.denoised && d.oidn == oidn && d.texels == r.texels;
+            for r in rows.iter().filter(|r| r.solver == Solver::Path && r.target.is_none() && !r.denoised()) {
+                let pick = |d: &Row| d.solver == Solver::Path && d.target.is_none() && d.denoise == mode && d.texels == r.texels;
                 let cell = |t: Option<(f64, bool)>| t.map_or(("-".to_string(), "-".to_string()), |(t, bound)| {
                     let le = if bound { "<= " } else { "" };
                     let ge = if bound { ">= " } else { "" };
@@ -354,8 +362,8 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             // against raw at the same density.
             report.push('\n');
             let most = rows.iter().filter(|r| r.target.is_none()).map(|r| r.samples).max().unwrap_or(0);
-            for raw in rows.iter().filter(|r| r.solver == Solver::Path && r.target.is_none() && !r.denoised && r.samples == most) {
-                if let Some(d) = rows.iter().find(|d| d.solver == Solver::Path && d.target.is_none() && d.denoised && d.oidn == oidn && d.texels == raw.texels && d.samples == raw.samples) {
+            for raw in rows.iter().filter(|r| r.solver == Solver::Path && r.target.is_none() && !r.denoised() && r.samples == most) {
+                if let Some(d) = rows.iter().find(|d| d.solver == Solver::Path && d.target.is_none() && d.denoise == mode && d.texels == raw.texels && d.samples == raw.samples) {
                     let _ = writeln!(report, "- Bias check ({which}) at {} samples, {} texels: denoised {:.4} against raw {:.4} vs truth ({:.2}x), after 4x4 {:.4} against {:.4} ({:.2}x).", raw.samples, raw.texels, d.truth.rel_rmse, raw.truth.rel_rmse, d.truth.rel_rmse / raw.truth.rel_rmse.max(1e-12), d.truth.rel_rmse_down4, raw.truth.rel_rmse_down4, d.truth.rel_rmse_down4 / raw.truth.rel_rmse_down4.max(1e-12));
                 }
             }
@@ -368,7 +376,7 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             // samples: the presets) that measures as well against Mitsuba after 4x4
             // downsampling (where the reference's own noise matters least), and, at the same
             // density, the fixed count that would predict the same light-map noise.
-            let preset = rows.iter().filter(|f| f.target.is_none() && !f.denoised && f.vs_mitsuba_4x4 <= r.vs_mitsuba_4x4).min_by(|a, b| a.seconds.total_cmp(&b.seconds));
+            let preset = rows.iter().filter(|f| f.target.is_none() && !f.denoised() && f.vs_mitsuba_4x4 <= r.vs_mitsuba_4x4).min_by(|a, b| a.seconds.total_cmp(&b.seconds));
             match preset {
                 Some(f) => line += &format!(" The cheapest fixed setting that measures as well ({:?}, {} texels, {} samples) takes {:.2} s: adaptive takes {:.2}x its time.", f.solver, f.texels, f.samples, f.seconds, r.seconds / f.seconds),
                 None => line += " No fixed setting of the sweep measures as well.",
