@@ -337,8 +337,9 @@ pub fn memory_estimate(scene: &Scene, layout: &Unwrapped, opts: &BakeOptions) ->
     let planes = opts.directional_mode(scene).0.planes() as u64;
     let directional = if planes > 0 { 4 * 48 + 12 * planes } else { 0 };
     // The punctual part kept apart for the denoiser: two half sums at four sample points while
-    // solving (4 x 24 bytes) and the page's value and half-difference (24 bytes).
-    let punctual = if opts.keeps_punctual() && !scene.lights.is_empty() { 4 * 24 + 24 } else { 0 };
+    // solving (4 x 24 bytes) and the page's value and half-difference (24 bytes); with
+    // directional planes, their punctual part too (4 x 48 bytes while solving, 12 a plane).
+    let punctual = if opts.keeps_punctual() && !scene.lights.is_empty() { 4 * 24 + 24 + if planes > 0 { 4 * 48 + 12 * planes } else { 0 } } else { 0 };
     tris * 300 + texels * (4 * 12 + 80 + radiosity + directional + punctual)
 }
 

@@ -56,12 +56,18 @@ pub struct PunctualPart {
     pub value: Vec<Vec3>,
     /// Half the difference of its two half-buffer means (as [`PageResult::half_difference`]).
     pub half_difference: Vec<Vec3>,
+    /// The same lights' part of each directional plane ([`PageResult::directional`], in its
+    /// accumulated form), `planes[k][texel]`; empty without directional data. Noise-free
+    /// like `value`, and left unfiltered with it: the planes carry a grazing light's
+    /// direction across its own shadow and cone edges, which the filter, whose weights see only
+    /// the rest of the light, would otherwise blur.
+    pub planes: Vec<Vec<Vec3>>,
 }
 
 impl PunctualPart {
-    /// `n` zero texels.
-    pub fn zeros(n: usize) -> PunctualPart {
-        PunctualPart { value: vec![Vec3::ZERO; n], half_difference: vec![Vec3::ZERO; n] }
+    /// `n` zero texels, with `planes` zero directional planes.
+    pub fn zeros(n: usize, planes: usize) -> PunctualPart {
+        PunctualPart { value: vec![Vec3::ZERO; n], half_difference: vec![Vec3::ZERO; n], planes: vec![vec![Vec3::ZERO; n]; planes] }
     }
 }
 

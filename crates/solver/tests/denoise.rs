@@ -6,6 +6,7 @@ use glam::{Mat4, Vec3};
 use lightbake_geometry::unwrap::Density;
 use lightbake_scene::*;
 use lightbake_solver::bake::{BakeOptions, BakeResult, DenoiseMode};
+use lightbake_solver::directional::{reconstruct, Directional};
 use lightbake_solver::page::luminance;
 use lightbake_solver::sky::EnvMap;
 use std::sync::Arc;
@@ -158,6 +159,45 @@ fn a_sun_shadow_edge_stays_where_it_is_and_as_sharp() {
     for (a, c) in [(0.2, 0.7), (1.3, 1.8)] {
         eprintln!("x in [{a}, {c}]: error {:.4} denoised, {:.4} raw", err(&pd, a, c), err(&praw, a, c));
         assert!(err(&pd, a, c) < err(&praw, a, c), "x in [{a}, {c}]: denoised error {} vs raw {}", err(&pd, a, c), err(&praw, a, c));
+    }
+}
+
+#[test]
+fn directional_planes_keep_a_sun_shadow_edge_through_denoising() {
+    // The shadow-edge scene (sun from 45 degrees towards -x, edge at x = 1) under a noisy sky,
+    // with L1 SH planes. Read back for a normal tilted 30 degrees towards the sun (what a bump
+    // does at run time), a sunlit texel brightens by cos 15 / cos 45 = 1.37 and a shadowed
+    // one, lit by the sky alone, dims. The value's filter sees only the sky (the sun's part is
+    // kept out of it) and so does not stop at the edge: planes filtered with its weights, sun
+    // and all, carried the sun's direction a metre into the shadow (measured before the
+    // punctual part of the planes was kept out too: 52% off within 8 texels of the edge,
+    // where the raw planes' noise leaves 24%; kept out, 3.9%).
+    let (mut b, _) = shadow_edge_scene();
+    b.scene.materials[0].base_color_factor = glam::Vec4::new(0.5, 0.5, 0.5, 1.0);
+    let tpu = 16.0;
+    let base = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(tpu), sky_map: Some(striped_sky(0.05, 0.25)), bounces: Some(0), directional: Some(Directional::Sh), ..Default::default() };
+    let reference = run(&b.scene, &BakeOptions { samples: Some(1024), denoise: DenoiseMode::Off, ..base.clone() });
+    let raw = run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });
+    let den = run(&b.scene, &base);
+    let t = 30f32.to_radians();
+    let bumped = Vec3::new(-t.sin(), t.cos(), 0.0);
+    let lit = |r: &BakeResult, x: f32| {
+        let p = Vec3::new(x, 0.0, 0.1);
+        reconstruct(Directional::Sh, value_at(&b.scene, r, 0, p), &planes_at(&b.scene, r, 0, p), Vec3::Y, bumped).x
+    };
+    // Texel centres within 8 texels of the edge on each side (the reference's own noise at
+    // 1024 samples, about 1.5% a texel, is in both figures alike).
+    let err = |r: &BakeResult, a: f32, c: f32| {
+        let xs: Vec<f32> = (0..((c - a) * tpu) as usize).map(|k| a + (k as f32 + 0.5) / tpu).collect();
+        xs.iter().map(|&x| (lit(r, x) - lit(&reference, x)).abs() / lit(&reference, x)).sum::<f32>() / xs.len() as f32
+    };
+    for (a, c, side) in [(0.5, 1.0, "shadow"), (1.0, 1.5, "sun")] {
+        let (e_den, e_raw) = (err(&den, a, c), err(&raw, a, c));
+        eprintln!("{side} side, x in [{a}, {c}]: bumped irradiance off by {e_den:.4} denoised, {e_raw:.4} raw");
+        // Never worse than the raw planes, and within 5% (measured 3.9% on the shadow side,
+        // 0.2% on the sunlit one, where the sun's exact part dominates): the sky's share,
+        // denoised, is still a few percent off at 16 samples.
+        assert!(e_den <= e_raw && e_den < 0.05, "{side} side: denoised {e_den}, raw {e_raw}");
     }
 }
 

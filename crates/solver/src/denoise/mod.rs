@@ -33,7 +33,9 @@
 //!   directional light's shadow ray from a fixed sample point gives the same answer every
 //!   sample, so that part of a texel ([`crate::page::PunctualPart`], kept apart by the path
 //!   solver) has no noise to remove, only edges to lose; the filter runs on the rest (sky,
-//!   emissive surfaces, bounces) and the punctual part is added back. Before, the breakfast
+//!   emissive surfaces, bounces) and the punctual part is added back. The same holds for the
+//!   directional planes, which follow the value's weights: those weights do not stop at a
+//!   punctual light's shadow or cone edge, so the planes' punctual part is kept out too. Before, the breakfast
 //!   room's sun stripes through the blinds, a few texels wide, were softened wherever their
 //!   contrast was under about three sigma of the texel noise, and the denoised bake measured
 //!   worse against Mitsuba than the raw one.
@@ -402,8 +404,20 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // taking it for noise would blur the edge.
     let var0: Vec<f32> = (0..n).map(|i| (2.0 * crate::page::square_saturating(luminance(r.half_difference[i] - kept_half[i]))).min(f32::MAX)).collect();
     let mut var: [Vec<f32>; 2] = [var0.clone(), var0];
-    // Directional planes, filtered with the value's weights (they have no half-buffers).
+    // Directional planes, filtered with the value's weights (they have no half-buffers), less
+    // their punctual part, kept apart like the value's: the weights see only the rest of the
+    // light, so they would carry a grazing spot light's direction across its own cone and
+    // shadow edges (on `scenes/textured.gltf` at 1024 samples per texel the denoised render
+    // measured 1.26x the raw one's error against the truth, 0.86x without).
     let mut planes: Vec<Vec<Vec3>> = r.directional.as_ref().map(|d| d.planes.clone()).unwrap_or_default();
+    let kept_planes: Option<&Vec<Vec<Vec3>>> = r.punctual.as_ref().map(|p| &p.planes).filter(|k| k.len() == planes.len() && k.iter().all(|pl| pl.len() == n));
+    if let Some(k) = kept_planes {
+        for (pl, kp) in planes.iter_mut().zip(k) {
+            for (v, kv) in pl.iter_mut().zip(kp) {
+                *v -= *kv;
+            }
+        }
+    }
     for level in 0..o.levels {
         let step = 1i32 << level;
         // The first pass's variances are the half-buffers' single squared differences (one
@@ -540,7 +554,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
         for (k, pl) in planes.into_iter().enumerate() {
             for p in 0..n {
                 if f.valid[p] {
-                    d.planes[k][p] = pl[p];
+                    d.planes[k][p] = pl[p] + kept_planes.map_or(Vec3::ZERO, |kp| kp[k][p]);
                 }
             }
         }

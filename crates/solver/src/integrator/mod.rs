@@ -178,6 +178,14 @@ pub(crate) fn variance_of_mean(sum_sq: f64, mean: f64, n: u32) -> f32 {
     }
 }
 
+/// What punctual lights give one sample at its own point ([`crate::page::PunctualPart`]):
+/// irradiance / pi, and its directional contributions (zero without directional data).
+#[derive(Clone, Copy, Default)]
+pub(crate) struct PunctualSums {
+    pub value: Vec3,
+    pub dir: DirSums,
+}
+
 pub(crate) struct Ctx<'a, 'b> {
     s: &'a BakeScene<'b>,
     plan: &'a EffectPlan,
@@ -248,14 +256,15 @@ impl Ctx<'_, '_> {
     /// `self.directional` (see [`crate::directional`]): each light's at the texel, and the
     /// first hemisphere ray's, drawn from the cosine/uniform mixture in the SH mode. `delta`,
     /// when given, receives the part of the estimate that punctual lights (point, spot,
-    /// directional) give at `sp` itself, `E / pi` (the part the denoiser leaves unfiltered).
-    pub(crate) fn path_directional(&self, sp: &SurfacePoint, bounces: u32, rng: &mut Rng, c: &mut RayCounts, mut dir_sums: Option<&mut DirSums>, delta: Option<&mut Vec3>) -> (Vec3, bool) {
+    /// directional) give at `sp` itself (the part the denoiser leaves unfiltered).
+    pub(crate) fn path_directional(&self, sp: &SurfacePoint, bounces: u32, rng: &mut Rng, c: &mut RayCounts, mut dir_sums: Option<&mut DirSums>, delta: Option<&mut PunctualSums>) -> (Vec3, bool) {
         let pi = std::f32::consts::PI;
         let mode = if dir_sums.is_some() { self.directional } else { Directional::None };
         let hemi = self.plan.hemisphere_rays(bounces);
         let mix = if hemi && mode.mixes_uniform() { 0.5 } else { 0.0 };
         let lobe = self.s.lobe;
         let mut punctual_e = Vec3::ZERO;
+        let mut punctual_dir: DirSums = [Vec3::ZERO; 4];
         let mut value = self.direct_each(sp, rng, hemi, mix, c, &mut |e, dir, punctual| {
             if punctual {
                 punctual_e += e;
@@ -265,11 +274,14 @@ impl Ctx<'_, '_> {
                 let cos = sp.lobe_cos(dir, lobe);
                 if cos > 0.0 {
                     directional::accumulate(mode, sums, dir, e / cos, e / pi, punctual);
+                    if punctual {
+                        directional::accumulate(mode, &mut punctual_dir, dir, e / cos, e / pi, punctual);
+                    }
                 }
             }
         }) / pi;
         if let Some(out) = delta {
-            *out = punctual_e / pi;
+            *out = PunctualSums { value: punctual_e / pi, dir: punctual_dir };
         }
         if !hemi {
             return (value, false);

@@ -61,6 +61,8 @@ pub(crate) struct TexelSummary {
     pub mean: Vec3,
     /// The mean directional sums (the planes' accumulated form).
     pub dir: DirSums,
+    /// The punctual part of `dir` (zero unless the state keeps it).
+    pub punctual_dir: DirSums,
     pub variance: f32,
     pub half_difference: Vec3,
     /// The punctual lights' part of `mean`, and half the difference of its half-buffer means.
@@ -75,6 +77,9 @@ struct TexelState {
     /// Per sample point, the sums of its directional contributions ([`crate::directional`]);
     /// empty without directional light maps (so they cost nothing then).
     dir: Vec<DirSums>,
+    /// Per sample point, the part of `dir` the punctual lights give at the point itself
+    /// ([`crate::page::PunctualPart::planes`]); empty unless both are kept.
+    dir_punctual: Vec<DirSums>,
     rng: Rng,
     taken: u32,
 }
@@ -87,11 +92,17 @@ impl TexelState {
         let any_valid = acc.iter().any(|a| a.valid() && a.n > 0);
         let mut t = PointAcc::default();
         let mut dir: DirSums = [Vec3::ZERO; 4];
+        let mut punctual_dir: DirSums = [Vec3::ZERO; 4];
         for (j, a) in acc.iter().enumerate() {
             if a.valid() || !any_valid {
                 if let Some(d) = self.dir.get(j) {
                     for k in 0..4 {
                         dir[k] += d[k];
+                    }
+                }
+                if let Some(d) = self.dir_punctual.get(j) {
+                    for k in 0..4 {
+                        punctual_dir[k] += d[k];
                     }
                 }
                 t.sum += a.sum;
@@ -112,7 +123,8 @@ impl TexelState {
         let punctual = (t.punctual_half[0] + t.punctual_half[1]) / t.n.max(1) as f32;
         let punctual_half_difference = halves(&t.punctual_half);
         let dir = dir.map(|d| d / t.n.max(1) as f32);
-        TexelSummary { mean, dir, variance: variance_of_mean(t.sq, m, t.n), half_difference, punctual, punctual_half_difference, invalid: !any_valid }
+        let punctual_dir = punctual_dir.map(|d| d / t.n.max(1) as f32);
+        TexelSummary { mean, dir, punctual_dir, variance: variance_of_mean(t.sq, m, t.n), half_difference, punctual, punctual_half_difference, invalid: !any_valid }
     }
 
     /// Per valid sample point (point index, luminance of its mean, variance of that mean).
@@ -142,17 +154,24 @@ impl TexelState {
             let smp = samples[j];
             let sp = ctx.texel_point(smp.triangle, smp.b[0], smp.b[1]);
             let mut dir: DirSums = [Vec3::ZERO; 4];
-            let mut punctual = Vec3::ZERO;
+            let mut ps = super::PunctualSums::default();
             let sums = if ctx.directional == Directional::None { None } else { Some(&mut dir) };
-            let (v, back) = ctx.path_directional(&sp, bounces, &mut self.rng, counts, sums, Some(&mut punctual));
+            let (v, back) = ctx.path_directional(&sp, bounces, &mut self.rng, counts, sums, Some(&mut ps));
+            let (punctual, dir_punctual) = (ps.value, ps.dir);
             // Every contribution was checked as it was made (`finite_or_counted`); the sum can
             // still overflow (then the sample is zero, and so is its punctual part).
             let v = super::finite_or_counted(v, &mut counts.non_finite.punctual);
             let punctual = if v == Vec3::ZERO { Vec3::ZERO } else { punctual.min(v) };
             if let Some(d) = self.dir.get_mut(j) {
-                if dir.iter().all(|x| x.is_finite()) {
+                // The punctual part goes with the whole: both or neither.
+                if dir.iter().chain(&dir_punctual).all(|x| x.is_finite()) {
                     for k in 0..4 {
                         d[k] += dir[k];
+                    }
+                    if let Some(p) = self.dir_punctual.get_mut(j) {
+                        for k in 0..4 {
+                            p[k] += dir_punctual[k];
+                        }
                     }
                 }
             }
@@ -225,7 +244,7 @@ fn adaptive_counts(width: usize, s: &[f64], mu: &[f64], valid: &[bool], target: 
 fn snapshot(states: &[Option<TexelState>], page: &PageTexels, mode: Directional, punctual: bool) -> PageResult {
     let mut r = PageResult::empty(page.width, page.height);
     if punctual {
-        r.punctual = Some(crate::page::PunctualPart::zeros(r.value.len()));
+        r.punctual = Some(crate::page::PunctualPart::zeros(r.value.len(), mode.planes()));
     }
     if mode != Directional::None {
         r.directional = Some(crate::directional::DirectionalPage::zeros(mode, r.value.len()));
@@ -244,6 +263,9 @@ fn snapshot(states: &[Option<TexelState>], page: &PageTexels, mode: Directional,
             if let Some(p) = r.punctual.as_mut() {
                 p.value[i] = sm.punctual;
                 p.half_difference[i] = sm.punctual_half_difference;
+                for (k, plane) in p.planes.iter_mut().enumerate() {
+                    plane[i] = sm.punctual_dir[k];
+                }
             }
             r.covered[i] = true;
             r.invalid[i] = sm.invalid;
@@ -294,14 +316,16 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
         hooks.progress.end();
         counts
     };
+    // The punctual lights' part is kept apart for the denoiser (which leaves it unfiltered).
+    let punctual = st.keep_punctual && !ctx.s.scene.lights.is_empty();
+    let directional = ctx.directional != Directional::None;
     let mut states: Vec<Option<TexelState>> = (0..n)
         .map(|i| {
             let k = page.texel(i).len();
-            (k > 0).then(|| TexelState { acc: vec![PointAcc::default(); k], dir: if ctx.directional == Directional::None { Vec::new() } else { vec![[Vec3::ZERO; 4]; k] }, rng: Rng::new(st.seed, page_index, i as u64, 0), taken: 0 })
+            let sums = |keep: bool| if keep { vec![[Vec3::ZERO; 4]; k] } else { Vec::new() };
+            (k > 0).then(|| TexelState { acc: vec![PointAcc::default(); k], dir: sums(directional), dir_punctual: sums(directional && punctual), rng: Rng::new(st.seed, page_index, i as u64, 0), taken: 0 })
         })
         .collect();
-    // The punctual lights' part is kept apart for the denoiser (which leaves it unfiltered).
-    let punctual = st.keep_punctual && !ctx.s.scene.lights.is_empty();
     let first_stage = if st.target_error.is_some() { format!("pilot{label}") } else { format!("solve{label}") };
     let mut counts = run_rows(&mut states, &|_| first, &first_stage);
     if let Some(target) = st.target_error {

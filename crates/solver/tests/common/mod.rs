@@ -114,6 +114,21 @@ pub fn value_at(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3) -> Vec3 {
     lookup(scene, r, inst, p, false)
 }
 
+/// The directional planes (their stored form) of the texel that holds world point `p` of
+/// instance `inst`, as [`value_at`] finds it.
+#[allow(dead_code)]
+pub fn planes_at(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3) -> Vec<Vec3> {
+    let (page, i) = texel_at(scene, r, inst, p);
+    r.pages[page].directional.as_ref().expect("directional planes").stored().iter().map(|pl| pl[i]).collect()
+}
+
+/// The page and texel index that hold world point `p` of instance `inst`.
+fn texel_at(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3) -> (usize, usize) {
+    let (page, uv) = lightmap_uv(scene, r, inst, p);
+    let w = r.pages[page].width;
+    (page, (uv.y.floor() as u32 * w + uv.x.floor() as u32) as usize)
+}
+
 /// The light map read bilinearly at world point `p` of instance `inst`, as a renderer reads
 /// it: between texel centres the error against a smooth field is second order in the texel
 /// size, where the containing texel's value is off by its gradient times up to half a texel.
@@ -122,6 +137,17 @@ pub fn value_bilinear(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3) -> Ve
 }
 
 fn lookup(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3, bilinear: bool) -> Vec3 {
+    let (pi, uv) = lightmap_uv(scene, r, inst, p);
+    let page = &r.pages[pi];
+    if bilinear {
+        return lightbake_solver::page::bilinear(&page.value, page.width, page.height, uv);
+    }
+    let (x, y) = (uv.x.floor() as u32, uv.y.floor() as u32);
+    page.value[(y * page.width + x) as usize]
+}
+
+/// The page and texel-space light-map UV of world point `p` on instance `inst`.
+fn lightmap_uv(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3) -> (usize, glam::Vec2) {
     let iu = &r.layout.instances[inst];
     let pos = &scene.instances[inst].positions;
     // Find the triangle containing p (in its plane) and interpolate its light-map UV.
@@ -134,12 +160,7 @@ fn lookup(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3, bilinear: bool) -
         let b2 = (q[1] - q[0]).cross(p - q[0]).dot(n) / a;
         if b1 >= -1e-4 && b2 >= -1e-4 && b1 + b2 <= 1.0 + 1e-4 {
             let uv = iu.uv_texels[v[0]] * (1.0 - b1 - b2) + iu.uv_texels[v[1]] * b1 + iu.uv_texels[v[2]] * b2;
-            let page = &r.pages[iu.page];
-            if bilinear {
-                return lightbake_solver::page::bilinear(&page.value, page.width, page.height, uv);
-            }
-            let (x, y) = (uv.x.floor() as u32, uv.y.floor() as u32);
-            return page.value[(y * page.width + x) as usize];
+            return (iu.page, uv);
         }
     }
     panic!("point {p} not on instance {inst}");
