@@ -79,21 +79,31 @@ fn separate_meshes_of_the_same_geometry_and_a_mirrored_copy_share_their_charts()
     // A third of the texels; the page shrinks with them (its padding and shape cost a bit).
     assert!((s.texels_after as f64) < 0.4 * s.texels_before as f64, "{s:?}");
     assert!((page_bytes(&dedup) as f64) < 0.5 * page_bytes(&plain) as f64, "{} vs {}", page_bytes(&dedup), page_bytes(&plain));
-    // What every L reads after dedup against what it baked itself: within the tolerance (0.05)
-    // at every point, and about the noise (1%) on average.
+    // What every L reads after dedup against what it baked itself. The palette accepts a
+    // stand-in within the tolerance (0.05) plus twice the noise per point, and within the
+    // tolerance over each 4 x 4 block and the chart; here its third rule also stores the
+    // shared charts at 1/16 of the density (their light is smooth), which the reads show: since
+    // the denoiser's quadratic fit (session 12) left the map smooth enough for that, mean 3.8%
+    // and worst 7.9% (24 texels in all; before, one chart was reduced and 897 texels kept:
+    // 0.2% and 1.3%). The sharing
+    // itself is exact: the second L and the mirrored one read the first L's texels, so at
+    // corresponding points the three read the same light to rounding.
     let placements = [Mat4::IDENTITY, Mat4::from_translation(Vec3::new(6.0, 0.0, 0.0)), Mat4::from_translation(Vec3::new(-4.0, 0.0, 0.0)) * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0))];
     for (inst, world) in placements.iter().enumerate() {
-        let (mut worst, mut sum) = (0.0f32, 0.0f32);
+        let (mut worst, mut sum, mut shared) = (0.0f32, 0.0f32, 0.0f32);
         for q in l_points() {
             let p = world.transform_point3(q);
             let (a, b) = (value_bilinear(&scene, &plain, inst, p), value_bilinear(&scene, &dedup, inst, p));
             let e = (a - b).abs().max_element() / a.max_element();
             worst = worst.max(e);
             sum += e;
+            let first = value_bilinear(&scene, &dedup, 0, q);
+            shared = shared.max((b - first).abs().max_element() / first.max_element());
         }
         let mean = sum / l_points().len() as f32;
-        eprintln!("L {inst}: worst {worst:.4}, mean {mean:.4}");
-        assert!(worst < 0.06 && mean < 0.02, "L {inst}: worst {worst}, mean {mean}");
+        eprintln!("L {inst}: worst {worst:.4}, mean {mean:.4}; against the first L's reads {shared:.2e}");
+        assert!(worst < 0.1 && mean < 0.05, "L {inst}: worst {worst}, mean {mean}");
+        assert!(shared < 1e-4, "L {inst} reads {shared} off the first L's light at the same points");
     }
     // The shared charts read the first L's texels: the second L's light-map UVs are the first's.
     let uv = |i: usize| {

@@ -25,10 +25,13 @@
 //!   (`exp(-(l_p - l_q)^2 / (2 (k sigma_p)^2))`), so lighting edges stronger than the noise
 //!   survive. The noise is the half-buffers' (below), never the spread of a texel's samples:
 //!   the stratified points of a texel split by a shadow edge disagree without any noise.
-//! - **A plane, not a mean**: each pass fits a weighted plane through its taps and keeps its
-//!   value at the centre (a first-order regression, as NFOR's, Bitterli et al. 2016, but over
-//!   the tap offsets only). Where the taps are lopsided (a chart border, a contact shadow that
-//!   one side's stop cut off) a weighted mean is biased by the gradient; the plane is not.
+//! - **A quadratic, not a mean**: each pass fits a weighted quadratic through its taps and
+//!   keeps its value at the centre (a second-order local regression; `regression.rs`). Where
+//!   the taps are lopsided (a chart border, a contact shadow that one side's stop cut off) a
+//!   weighted mean is biased by the gradient, and everywhere by the curvature; the plane of a
+//!   first-order fit (as NFOR's, Bitterli et al. 2016) removes the first, the quadratic both:
+//!   with planes the Cornell box's denoised map lost 0.5% of its light to contrast at 64
+//!   samples per texel, from its bright walls into its dark corners.
 //! - **Punctual light at the texel's own points is not filtered.** A point, spot or
 //!   directional light's shadow ray from a fixed sample point gives the same answer every
 //!   sample, so that part of a texel ([`crate::page::PunctualPart`], kept apart by the path
@@ -70,7 +73,9 @@
 //! same bit for bit whatever the thread count.
 
 mod oidn;
+mod regression;
 pub use oidn::oidn_pages;
+use regression::{first_order_weights, second_order_weights};
 
 use crate::page::{luminance, PageResult};
 use crate::surface::BakeScene;
@@ -99,6 +104,9 @@ pub struct DenoiseOptions {
     /// Plane-distance edge stop `exp(-|n_p.(x_q - x_p)| / (plane_scale h_p))`, in texel sizes
     /// `h_p` (default 0.5).
     pub plane_scale: f32,
+    /// Order of the local regression each pass fits through its taps (default 2: a quadratic
+    /// in the tap offsets; 1: a plane; see `regression.rs` for what each costs and gains).
+    pub order: u32,
     /// Output the cross-filtered chains (each half's values averaged with the weights the
     /// other half chose) rather than the self-filtered ones (default true; see the module
     /// docs). The residual estimate comes from the self-filtered chains either way.
@@ -107,7 +115,7 @@ pub struct DenoiseOptions {
 
 impl Default for DenoiseOptions {
     fn default() -> Self {
-        DenoiseOptions { levels: 5, sigma_luminance: 3.0, normal_power: 64.0, plane_scale: 0.5, cross: true }
+        DenoiseOptions { levels: 5, sigma_luminance: 3.0, normal_power: 64.0, plane_scale: 0.5, order: 2, cross: true }
     }
 }
 
@@ -332,37 +340,6 @@ fn prefilter(nb: &[Vec<(u32, f32)>], x: &[f32]) -> Vec<f32> {
         .collect()
 }
 
-/// The equivalent kernel of a weighted first-order (planar) fit at the centre: per tap, the
-/// factor its value enters the fitted intercept with (they sum to 1). A weighted mean is
-/// biased wherever the light has a gradient and the weights are lopsided (next to a chart's
-/// border, a contact shadow, a stop that cut one side off); a plane through the taps is not.
-/// Where the taps do not span a plane (fewer than three, or collinear), it is the weighted mean.
-fn first_order_weights(taps: &[(usize, f32, f32, f32)], w: &[f32]) -> Vec<f32> {
-    let mut m = [[0.0f64; 3]; 3];
-    let mut sw = 0.0f64;
-    for (&(_, _, x, y), &wi) in taps.iter().zip(w) {
-        let r = [1.0, x as f64, y as f64];
-        for i in 0..3 {
-            for j in 0..3 {
-                m[i][j] += wi as f64 * r[i] * r[j];
-            }
-        }
-        sw += wi as f64;
-    }
-    let mean = || w.iter().map(|wi| (*wi as f64 / sw) as f32).collect::<Vec<f32>>();
-    // The first row of M^-1 by cofactors; a determinant that is small against the spread of
-    // the taps means a degenerate fit.
-    let c00 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
-    let c01 = m[1][2] * m[2][0] - m[1][0] * m[2][2];
-    let c02 = m[1][0] * m[2][1] - m[1][1] * m[2][0];
-    let det = m[0][0] * c00 + m[0][1] * c01 + m[0][2] * c02;
-    if !(sw > 0.0) || !(det > 1e-6 * sw * sw * sw) {
-        return mean();
-    }
-    let row = [c00 / det, c01 / det, c02 / det];
-    taps.iter().zip(w).map(|(&(_, _, x, y), &wi)| (wi as f64 * (row[0] + row[1] * x as f64 + row[2] * y as f64)) as f32).collect()
-}
-
 /// Denoises a solved page in place: `value` of the valid texels is filtered, `variance`
 /// becomes the residual variance the half-buffers measure, and `half_difference` the filtered
 /// half-difference. Uncovered and invalid texels are left as they were.
@@ -479,7 +456,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                     // wall (`lights_on_surfaces_inside_boxes_*` in tests/hard_cases.rs).
                     let denom = o.sigma_luminance * var_g[h][p].max(0.0).sqrt() + eps;
                     let w: Vec<f32> = taps.iter().map(|&(q, g, _, _)| if q == p { g } else { g * luminance_stop((lp[h] - guide[h][q]) / denom) }).collect();
-                    let l = first_order_weights(taps, &w);
+                    let l = if o.order >= 2 { second_order_weights(taps, &w) } else { first_order_weights(taps, &w) };
                     // The other half's output chain, with these weights.
                     if o.cross {
                         let (mut v, mut lo, mut hi) = (Vec3::ZERO, Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
