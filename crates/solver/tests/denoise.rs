@@ -52,8 +52,9 @@ fn noisy_sky_over_an_open_plane_denoises_to_the_closed_form() {
     eprintln!("raw: mean {raw_mean:.4} max {raw_max:.4}; denoised: mean {mean:.4} max {max:.4}, predicted {predicted:.4}");
     assert!(raw_mean > 0.10, "the input must be noisy: {raw_mean}");
     // At 4 samples a texel each half-buffer has 2, so the luminance stop sees a noise estimate
-    // of few degrees of freedom and stays cautious: measured, the mean error falls about 12x
-    // (14% to 1.2%), not the 60x a blind 125-texel B-spline would give on this flat plane.
+    // of few degrees of freedom and stays cautious: measured, the mean error falls about 20x
+    // (11.8% to 0.60% with the quadratic fit; 0.37% with the plane, which on a flat field
+    // averages with less variance), not the 60x a blind 125-texel B-spline would give here.
     assert!(mean < 0.015, "mean error after denoising {mean}");
     // The residual the half-buffers predict describes the denoised map (the bar: 2x).
     assert!(predicted < 2.0 * mean && predicted > 0.5 * mean, "predicted {predicted}, measured {mean}");
@@ -83,10 +84,12 @@ fn skewed_noise_is_not_denoised_into_darkness() {
     // paths). A filter whose weights come from the noise it averages is biased here: a texel
     // that drew low refuses its bright neighbours, one that drew high reads wide and falls.
     // Measured: the self-filtered dual buffers (before cross-filtering) kept 0.778 of the raw
-    // mean, texel error 23% against the closed form; the cross-filtered ones 0.985, 3.6%. The
-    // 1.5% left comes from the luminance stop's width, the half-buffers' squared difference,
-    // which both halves share: a texel whose half A drew the bright ramp reads wide in the
-    // weights applied to A as well.
+    // mean, texel error 23% against the closed form; the cross-filtered ones 0.985, 3.6% with
+    // the first-order fit, 1.024, 5.4% with the quadratic. What is left: the luminance stop's
+    // width, the half-buffers' squared difference, which both halves share (a texel whose
+    // half A drew the bright ramp reads wide in the weights applied to A as well), and with
+    // the quadratic the clamp of each fit to its taps' range, which its negative outer
+    // weights reach from below when a bright sample sits there.
     let mut b = Builder::new();
     let m = b.material(mat(0.5, Vec3::ZERO));
     b.floor(-4.0, 4.0, -4.0, 4.0, 0.0, m, true);
@@ -103,8 +106,8 @@ fn skewed_noise_is_not_denoised_into_darkness() {
     // 0.5% for the mean) is the closed form within 3 of its standard deviations.
     assert!((raw_mean / want as f64 - 1.0).abs() < 0.015, "raw mean {raw_mean} against {want}");
     // The denoised mean against the raw one (the same samples, so most of their noise
-    // cancels): the filter moves light about and must not lose it. 3%: twice what is left
-    // (above), a seventh of what the self-filtered buffers lost.
+    // cancels): the filter moves light about and must not lose it or make it. 3%: a seventh
+    // of what the self-filtered buffers lost.
     assert!((den_mean / raw_mean - 1.0).abs() < 0.03, "denoised mean {den_mean}, raw {raw_mean}");
     assert!(den_err < 0.08, "texel error {den_err} denoised against the closed form ({raw_err} raw)");
 }

@@ -64,7 +64,7 @@
 //!   neighbourhood, replaces the texel's variance, so the bake's predicted error describes the
 //!   denoised light map: the guide chains' error, which errs high for the output chains'
 //!   (they average the same taps without the weights' own noise: on the open plane at 4
-//!   samples 0.60% predicted, 0.37% measured); the output chains are not independent of each
+//!   samples 0.73% predicted, 0.60% measured); the output chains are not independent of each
 //!   other, so their difference is not used. A bias both halves share
 //!   (light averaged away across a gradient both see) is not in the estimate; the luminance
 //!   stop keeps it small.
