@@ -75,7 +75,7 @@
 mod oidn;
 mod regression;
 pub use oidn::oidn_pages;
-use regression::{first_order_weights, second_order_weights};
+use regression::{first_order_weights, second_order_weights, Tap};
 
 use crate::page::{luminance, PageResult};
 use crate::surface::BakeScene;
@@ -420,7 +420,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                 // variances.
                 // The taps that passed the geometric stops: texel, kernel weight times the
                 // geometric stops, and the tap's offset in steps.
-                let mut taps: [(usize, f32, f32, f32); 25] = [(0, 0.0, 0.0, 0.0); 25];
+                let mut taps: [Tap; 25] = [(0, 0.0, 0.0, 0.0); 25];
                 let mut nt = 0;
                 for b in -2..=2i32 {
                     for a in -2..=2i32 {
