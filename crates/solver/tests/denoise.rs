@@ -36,6 +36,24 @@ fn errors_against(r: &BakeResult, want: f32) -> (f32, f32) {
     (sum / n as f32, max)
 }
 
+/// Mean relative |error| against `want` over the valid texels of page 0 with an invalid
+/// (or off-page) 4-neighbour: a chart's outermost ring.
+fn border_ring_error(r: &BakeResult, want: f32) -> f32 {
+    let p = &r.pages[0];
+    let (w, h) = (p.width as i64, p.height as i64);
+    let valid = |x: i64, y: i64| x >= 0 && y >= 0 && x < w && y < h && p.valid((y * w + x) as usize);
+    let (mut sum, mut n) = (0.0f32, 0);
+    for y in 0..h {
+        for x in 0..w {
+            if valid(x, y) && !(valid(x - 1, y) && valid(x + 1, y) && valid(x, y - 1) && valid(x, y + 1)) {
+                sum += (luminance(p.value[(y * w + x) as usize]) - want).abs() / want;
+                n += 1;
+            }
+        }
+    }
+    sum / n.max(1) as f32
+}
+
 #[test]
 fn noisy_sky_over_an_open_plane_denoises_to_the_closed_form() {
     let mut b = Builder::new();
@@ -52,10 +70,18 @@ fn noisy_sky_over_an_open_plane_denoises_to_the_closed_form() {
     eprintln!("raw: mean {raw_mean:.4} max {raw_max:.4}; denoised: mean {mean:.4} max {max:.4}, predicted {predicted:.4}");
     assert!(raw_mean > 0.10, "the input must be noisy: {raw_mean}");
     // At 4 samples a texel each half-buffer has 2, so the luminance stop sees a noise estimate
-    // of few degrees of freedom and stays cautious: measured, the mean error falls about 20x
-    // (11.8% to 0.60% with the quadratic fit; 0.37% with the plane, which on a flat field
-    // averages with less variance), not the 60x a blind 125-texel B-spline would give here.
-    assert!(mean < 0.015, "mean error after denoising {mean}");
+    // of few degrees of freedom and stays cautious: measured, the mean error falls about 28x
+    // (11.8% to 0.42% with the quadratic fit and mirrored border taps; 0.60% with the border
+    // taps dropped, 0.37% with the plane, which on a flat field averages with less variance),
+    // not the 60x a blind 125-texel B-spline would give here.
+    assert!(mean < 0.01, "mean error after denoising {mean}");
+    // The chart's outermost ring (512 texels), where the taps that left the plane are
+    // mirrored back onto it: measured 1.35% (2.37% with them dropped, when a quadratic
+    // through three positions across the border interpolated them). The ring's mean is a
+    // fixed function of the seeded samples; 1.8% sits between the two.
+    let border = border_ring_error(&den, 1.0);
+    eprintln!("border ring: mean error {border:.4}");
+    assert!(border < 0.018, "border ring's mean error {border}");
     // The residual the half-buffers predict describes the denoised map (the bar: 2x).
     assert!(predicted < 2.0 * mean && predicted > 0.5 * mean, "predicted {predicted}, measured {mean}");
     // No texel is left worse than the raw map's typical one.
@@ -85,11 +111,14 @@ fn skewed_noise_is_not_denoised_into_darkness() {
     // that drew low refuses its bright neighbours, one that drew high reads wide and falls.
     // Measured: the self-filtered dual buffers (before cross-filtering) kept 0.778 of the raw
     // mean, texel error 23% against the closed form; the cross-filtered ones 0.985, 3.6% with
-    // the first-order fit, 1.024, 5.4% with the quadratic. What is left: the luminance stop's
-    // width, the half-buffers' squared difference, which both halves share (a texel whose
-    // half A drew the bright ramp reads wide in the weights applied to A as well), and with
-    // the quadratic the clamp of each fit to its taps' range, which its negative outer
-    // weights reach from below when a bright sample sits there.
+    // the first-order fit, 1.024, 5.4% with the quadratic, 1.023, 4.9% with its border taps
+    // mirrored. What is left: the luminance stop's width, the half-buffers' squared
+    // difference, which both halves share (a texel whose half A drew the bright ramp reads
+    // wide in the weights applied to A as well), and with the quadratic the clamp of each fit
+    // to its taps' range, which its negative outer weights reach from below when a bright
+    // sample sits there. (Tracking each pass's variance from the prefiltered one rather than
+    // each tap's own took the open plane's worst texel from 26% to 13%, but this mean to
+    // 1.034: the dark texels took their bright neighbours' smeared variance for their own.)
     let mut b = Builder::new();
     let m = b.material(mat(0.5, Vec3::ZERO));
     b.floor(-4.0, 4.0, -4.0, 4.0, 0.0, m, true);

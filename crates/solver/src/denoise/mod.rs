@@ -19,6 +19,17 @@
 //!   valid texels of the page, if one lies within 0.75 texel of it. So taps cross seams into
 //!   the chart that continues the surface, and never into a chart that is merely beside it in
 //!   the atlas.
+//! - **Where the surface ends, a tap moves to the side it continues on.** A tap that finds no
+//!   texel (an open border, the end of a strip) or one facing away (a room's corner: a normal
+//!   stop weight under 1e-6) is mirrored past the taps on the other side along the axes it
+//!   left (offset -1 -> 3, -2 -> 4, and likewise), keeping its kernel weight. So a texel at a
+//!   border is fitted through five positions along each axis, as inside, and not three: with
+//!   three, a quadratic through them interpolates, and the border row keeps most of its noise.
+//!   Simulated (unit noise per texel, five passes, no luminance stop), the border row's mean
+//!   error fell from 0.130 to 0.071 and its largest from 1.39 to 0.34; on the Cornell box at
+//!   64Ki texels against a 4096-sample bake, the per-texel L1 from 3.43% to 3.01% (4 samples
+//!   per texel), 2.12% to 1.95% (16), 1.51% to 1.42% (64), 1.15% to 1.12% (256), and the
+//!   8 x 8-block L1 alike (2.14% -> 1.98%, 1.12% -> 1.10%, 0.73% -> 0.68%, 0.44% -> 0.43%).
 //! - **Edge stops**: normals (`max(0, n_p.n_q)^k`), distance from `p`'s tangent plane (so
 //!   the two faces of a thin wall, or a rug and the floor, stay apart), and luminance in units
 //!   of the centre's own filtered noise, as in SVGF but Gaussian
@@ -291,13 +302,21 @@ fn tap(f: &TexelFeatures, grid: &Grid, p: usize, a: i32, b: i32, step: i32) -> O
     if qx >= 0 && qy >= 0 && qx < w && qy < h {
         let q = (qy * w + qx) as usize;
         // Conformal charts bend away from the texel's own linear map over long steps: allow
-        // an eighth of a texel per texel of step.
-        let tol = 0.75 * hp * (1.0 + step as f32 / 8.0);
+        // a sixteenth of a texel per texel of offset (at least two steps' worth).
+        let reach = step * a.abs().max(b.abs()).max(2);
+        let tol = 0.75 * hp * (1.0 + reach as f32 / 16.0);
         if f.valid[q] && f.position[q].distance_squared(target) < tol * tol {
             return Some(q as u32);
         }
     }
     grid.nearest(f, target, 0.75 * hp, f.normal[p])
+}
+
+/// Where a tap at offset `a` (in steps, |a| <= 2) that left the surface goes instead: mirrored
+/// past the other side's taps (-1 -> 3, -2 -> 4, and likewise for +1, +2), so the fit keeps
+/// five positions along that axis.
+fn mirror(a: i32) -> i32 {
+    -(a + 2 * a.signum())
 }
 
 /// The 3x3 surface neighbourhood of every valid texel (itself first), with the Gaussian
@@ -422,23 +441,31 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                 // geometric stops, and the tap's offset in steps.
                 let mut taps: [Tap; 25] = [(0, 0.0, 0.0, 0.0); 25];
                 let mut nt = 0;
+                // A tap at offset (a, b) steps, with kernel weight k: the texel there and its
+                // weight after the geometric stops, or None where the surface does not
+                // continue there (no texel, or one facing away: a weight under 1e-6).
+                let geometric = |a: i32, b: i32, k: f32| -> Option<(usize, f32)> {
+                    let q = tap(f, &grid, p, a, b, step)? as usize;
+                    if q == p {
+                        return Some((q, k));
+                    }
+                    let wn = np.dot(f.normal[q]).max(0.0).powf(o.normal_power);
+                    if !(wn >= 1e-6) {
+                        return None;
+                    }
+                    let wz = (-(np.dot(f.position[q] - xp)).abs() / (o.plane_scale * hp)).exp();
+                    Some((q, k * wn * wz))
+                };
                 for b in -2..=2i32 {
                     for a in -2..=2i32 {
-                        let Some(q) = tap(f, &grid, p, a, b, step) else { continue };
-                        let q = q as usize;
                         let k = B3[(a + 2) as usize] * B3[(b + 2) as usize];
-                        let g = if q == p {
-                            k
-                        } else {
-                            let c = np.dot(f.normal[q]);
-                            if c <= 0.0 {
-                                continue;
-                            }
-                            let wn = c.powf(o.normal_power);
-                            let wz = (-(np.dot(f.position[q] - xp)).abs() / (o.plane_scale * hp)).exp();
-                            k * wn * wz
-                        };
-                        taps[nt] = (q, g, a as f32, b as f32);
+                        let mut found = geometric(a, b, k).map(|t| (t, a, b));
+                        if found.is_none() {
+                            let (sa, sb) = (mirror(a), mirror(b));
+                            found = [(sa, b), (a, sb), (sa, sb)].into_iter().filter(|&(x, y)| (x, y) != (a, b)).find_map(|(x, y)| geometric(x, y, k).map(|t| (t, x, y)));
+                        }
+                        let Some(((q, g), x, y)) = found else { continue };
+                        taps[nt] = (q, g, x as f32, y as f32);
                         nt += 1;
                     }
                 }
@@ -559,4 +586,46 @@ pub fn denoise_pages(s: &BakeScene, texels: &[PageTexels], pages: &mut [PageResu
             denoise(r, &f, o)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{mirror, regression::second_order_weights, Tap, B3};
+
+    /// The 5 x 5 taps of a texel whose surface holds only the offsets `keep` admits, with
+    /// the kernel's weights: dropped where they leave it, or (`mirrored`) moved as the
+    /// filter moves them.
+    fn border_taps(keep: impl Fn(i32, i32) -> bool, mirrored: bool) -> (Vec<Tap>, Vec<f32>) {
+        let (mut taps, mut w) = (Vec::new(), Vec::new());
+        for b in -2..=2i32 {
+            for a in -2..=2i32 {
+                let k = B3[(a + 2) as usize] * B3[(b + 2) as usize];
+                let tries = if mirrored { vec![(a, b), (mirror(a), b), (a, mirror(b)), (mirror(a), mirror(b))] } else { vec![(a, b)] };
+                if let Some((x, y)) = tries.into_iter().find(|&(x, y)| keep(x, y)) {
+                    taps.push((taps.len(), 0.0, x as f32, y as f32));
+                    w.push(k);
+                }
+            }
+        }
+        (taps, w)
+    }
+
+    #[test]
+    fn mirrored_border_taps_keep_the_quadratic_exact_and_cut_its_noise() {
+        // The noise gain (sum of squared kernel weights: 1 would keep all of a texel's noise)
+        // of the quadratic fit at a border and a corner, with the taps that left the surface
+        // dropped (0.400, 0.900) and mirrored (0.332, 0.613), from numpy's solve of the same
+        // normal equations.
+        let quad = |x: f32, y: f32| 1.0 + 0.3 * x - 0.2 * y + 0.05 * x * x + 0.04 * x * y - 0.03 * y * y;
+        for (name, keep, dropped, mirrored) in [("border", &(|a: i32, _: i32| a >= 0) as &dyn Fn(i32, i32) -> bool, 0.400, 0.332), ("corner", &|a: i32, b: i32| a >= 0 && b >= 0, 0.900, 0.613)] {
+            for (m, want) in [(false, dropped), (true, mirrored)] {
+                let (taps, w) = border_taps(keep, m);
+                let l = second_order_weights(&taps, &w);
+                let at_centre: f32 = taps.iter().zip(&l).map(|(&(_, _, x, y), &k)| k * quad(x, y)).sum();
+                assert!((at_centre - 1.0).abs() < 1e-4, "{name} (mirrored {m}): the quadratic is reproduced: {at_centre}");
+                let gain: f32 = l.iter().map(|k| k * k).sum();
+                assert!((gain - want).abs() < 2e-3, "{name} (mirrored {m}): noise gain {gain}, want {want}");
+            }
+        }
+    }
 }
