@@ -1,0 +1,261 @@
+//! Where a texel's neighbours are on the surface: the texels' world features (from their
+//! sample points), a hash grid of their positions, the tap that an à-trous offset reads (the
+//! atlas texel if it lies where the surface continues, else the nearest texel of any chart
+//! there; mirrored where the surface ends), and the 3 x 3 surface neighbourhoods of the
+//! variance prefilter. See the rules in `super`'s docs.
+
+use crate::page::PageResult;
+use crate::surface::BakeScene;
+use crate::texels::PageTexels;
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+use rustc_hash::FxHashMap;
+
+/// Per-texel surface features of one page: where each texel lies in the world.
+#[derive(Clone, Debug)]
+pub struct TexelFeatures {
+    /// Page width, texels.
+    pub width: u32,
+    /// Page height, texels.
+    pub height: u32,
+    /// Mean world position of the texel's sample points, m.
+    pub position: Vec<Vec3>,
+    /// Unit interpolated vertex normal there (no normal map), world.
+    pub normal: Vec<Vec3>,
+    /// World offset of one texel step along the page's +x and +y, m (zero where the
+    /// triangle's light-map UVs are degenerate).
+    pub du: Vec<Vec3>,
+    /// See `du`.
+    pub dv: Vec<Vec3>,
+    /// World size of the texel, `sqrt(|du x dv|)`, m.
+    pub size: Vec<f32>,
+    /// Texels the filter may read ([`PageResult::valid`]).
+    pub valid: Vec<bool>,
+}
+
+/// The features of the valid texels of `page` (solved as `r`) from their sample points.
+pub fn texel_features(s: &BakeScene, page: &PageTexels, r: &PageResult) -> TexelFeatures {
+    let n = (page.width * page.height) as usize;
+    let per: Vec<(Vec3, Vec3, Vec3, Vec3, f32)> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let smps = page.texel(i);
+            if !r.valid(i) || smps.is_empty() {
+                return (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, 0.0);
+            }
+            let (mut p, mut nrm) = (Vec3::ZERO, Vec3::ZERO);
+            for smp in smps {
+                let t = smp.triangle as usize;
+                let w = Vec3::new(1.0 - smp.b[0] - smp.b[1], smp.b[0], smp.b[1]);
+                let tri = &s.bvh.triangles[t];
+                p += tri[0] * w.x + tri[1] * w.y + tri[2] * w.z;
+                let d = &s.tris[t];
+                nrm += d.ns[0] * w.x + d.ns[1] * w.y + d.ns[2] * w.z;
+            }
+            p /= smps.len() as f32;
+            let t0 = smps[0].triangle as usize;
+            let nrm = nrm.try_normalize().unwrap_or(s.tris[t0].ng);
+            let (du, dv) = match s.tris[t0].lm {
+                Some((_, uv)) => world_per_texel(&s.bvh.triangles[t0], &uv),
+                None => (Vec3::ZERO, Vec3::ZERO),
+            };
+            (p, nrm, du, dv, du.cross(dv).length().sqrt())
+        })
+        .collect();
+    TexelFeatures {
+        width: page.width,
+        height: page.height,
+        position: per.iter().map(|x| x.0).collect(),
+        normal: per.iter().map(|x| x.1).collect(),
+        du: per.iter().map(|x| x.2).collect(),
+        dv: per.iter().map(|x| x.3).collect(),
+        size: per.iter().map(|x| x.4).collect(),
+        valid: (0..n).map(|i| r.valid(i) && per[i].4 > 0.0 && per[i].4.is_finite()).collect(),
+    }
+}
+
+/// Lengyel's tangent solve on light-map UVs: the world offsets of one texel along +x and +y
+/// of the page, for a triangle with world corners `p` and texel-space UVs `uv`. Zero for a
+/// degenerate UV triangle.
+fn world_per_texel(p: &[Vec3; 3], uv: &[Vec2; 3]) -> (Vec3, Vec3) {
+    let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+    let (d1, d2) = (uv[1] - uv[0], uv[2] - uv[0]);
+    let det = d1.perp_dot(d2);
+    if !(det.abs() > 1e-12) {
+        return (Vec3::ZERO, Vec3::ZERO);
+    }
+    let r = 1.0 / det;
+    let du = (e1 * d2.y - e2 * d1.y) * r;
+    let dv = (e2 * d1.x - e1 * d2.x) * r;
+    if du.is_finite() && dv.is_finite() { (du, dv) } else { (Vec3::ZERO, Vec3::ZERO) }
+}
+
+/// A hash grid over the valid texels' world positions, cells of twice the median texel size,
+/// so that a query of radius up to one median texel reads the 2 x 2 x 2 cells around it.
+pub(super) struct Grid {
+    cell: f32,
+    cells: FxHashMap<(i32, i32, i32), Vec<u32>>,
+}
+
+impl Grid {
+    pub(super) fn new(f: &TexelFeatures) -> Option<Grid> {
+        let mut sizes: Vec<f32> = f.size.iter().zip(&f.valid).filter(|(_, v)| **v).map(|(s, _)| *s).collect();
+        if sizes.is_empty() {
+            return None;
+        }
+        let mid = sizes.len() / 2;
+        let h = *sizes.select_nth_unstable_by(mid, f32::total_cmp).1;
+        let cell = 2.0 * h;
+        let mut cells: FxHashMap<(i32, i32, i32), Vec<u32>> = FxHashMap::default();
+        for (i, p) in f.position.iter().enumerate() {
+            if f.valid[i] {
+                cells.entry(key(*p, cell, 0.0)).or_default().push(i as u32);
+            }
+        }
+        Some(Grid { cell, cells })
+    }
+
+    /// The valid texel nearest `target` within `radius` whose normal faces `normal`'s side.
+    fn nearest(&self, f: &TexelFeatures, target: Vec3, radius: f32, normal: Vec3) -> Option<u32> {
+        let radius = radius.min(0.5 * self.cell);
+        let base = key(target, self.cell, -0.5);
+        let mut best: Option<(f32, u32)> = None;
+        for dz in 0..2 {
+            for dy in 0..2 {
+                for dx in 0..2 {
+                    let Some(list) = self.cells.get(&(base.0 + dx, base.1 + dy, base.2 + dz)) else { continue };
+                    for &q in list {
+                        let d = f.position[q as usize].distance_squared(target);
+                        if d < radius * radius && f.normal[q as usize].dot(normal) > 0.0 && best.is_none_or(|b| d < b.0) {
+                            best = Some((d, q));
+                        }
+                    }
+                }
+            }
+        }
+        best.map(|b| b.1)
+    }
+}
+
+/// The grid cell of `p` (coordinates shifted by `shift` cells), clamped into `i32`.
+fn key(p: Vec3, cell: f32, shift: f32) -> (i32, i32, i32) {
+    let c = (p / cell + Vec3::splat(shift)).floor();
+    let k = |x: f32| x.clamp(i32::MIN as f32, i32::MAX as f32) as i32;
+    (k(c.x), k(c.y), k(c.z))
+}
+
+
+/// The texel that tap `(a, b)` at step `step` of texel `p` reads (see the module docs).
+pub(super) fn tap(f: &TexelFeatures, grid: &Grid, p: usize, a: i32, b: i32, step: i32) -> Option<u32> {
+    if a == 0 && b == 0 {
+        return Some(p as u32);
+    }
+    let (w, h) = (f.width as i32, f.height as i32);
+    let (x, y) = ((p as i32) % w, (p as i32) / w);
+    let target = f.position[p] + (f.du[p] * a as f32 + f.dv[p] * b as f32) * step as f32;
+    let hp = f.size[p];
+    let (qx, qy) = (x + a * step, y + b * step);
+    if qx >= 0 && qy >= 0 && qx < w && qy < h {
+        let q = (qy * w + qx) as usize;
+        // Conformal charts bend away from the texel's own linear map over long steps: allow
+        // a sixteenth of a texel per texel of offset (at least two steps' worth).
+        let reach = step * a.abs().max(b.abs()).max(2);
+        let tol = 0.75 * hp * (1.0 + reach as f32 / 16.0);
+        if f.valid[q] && f.position[q].distance_squared(target) < tol * tol {
+            return Some(q as u32);
+        }
+    }
+    grid.nearest(f, target, 0.75 * hp, f.normal[p])
+}
+
+/// Where a tap at offset `a` (in steps, |a| <= 2) that left the surface goes instead: mirrored
+/// past the other side's taps (-1 -> 3, -2 -> 4, and likewise for +1, +2), so the fit keeps
+/// five positions along that axis.
+pub(super) fn mirror(a: i32) -> i32 {
+    -(a + 2 * a.signum())
+}
+
+/// The 3x3 surface neighbourhood of every valid texel (itself first), with the Gaussian
+/// weights 1/4, 1/8, 1/16, for the variance prefilter and the residual estimate.
+pub(super) fn neighbourhoods(f: &TexelFeatures, grid: &Grid) -> Vec<Vec<(u32, f32)>> {
+    (0..f.valid.len())
+        .into_par_iter()
+        .map(|p| {
+            if !f.valid[p] {
+                return Vec::new();
+            }
+            let mut out = Vec::with_capacity(9);
+            for b in -1..=1i32 {
+                for a in -1..=1i32 {
+                    if let Some(q) = tap(f, grid, p, a, b, 1) {
+                        let w = [0.25, 0.125, 0.0625][(a.abs() + b.abs()) as usize];
+                        if f.normal[q as usize].dot(f.normal[p]) > 0.5 {
+                            out.push((q, w));
+                        }
+                    }
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// The weighted mean of `x` over each texel's 3x3 neighbourhood.
+pub(super) fn prefilter(nb: &[Vec<(u32, f32)>], x: &[f32]) -> Vec<f32> {
+    nb.par_iter()
+        .enumerate()
+        .map(|(p, list)| {
+            let (mut s, mut w) = (0.0f32, 0.0f32);
+            for &(q, k) in list {
+                s += k * x[q as usize];
+                w += k;
+            }
+            if w > 0.0 { s / w } else { x[p] }
+        })
+        .collect()
+}
+
+
+#[cfg(test)]
+mod tests {
+    use super::mirror;
+    use crate::denoise::regression::{second_order_weights, Tap};
+    use crate::denoise::B3;
+
+    /// The 5 x 5 taps of a texel whose surface holds only the offsets `keep` admits, with
+    /// the kernel's weights: dropped where they leave it, or (`mirrored`) moved as the
+    /// filter moves them.
+    fn border_taps(keep: impl Fn(i32, i32) -> bool, mirrored: bool) -> (Vec<Tap>, Vec<f32>) {
+        let (mut taps, mut w) = (Vec::new(), Vec::new());
+        for b in -2..=2i32 {
+            for a in -2..=2i32 {
+                let k = B3[(a + 2) as usize] * B3[(b + 2) as usize];
+                let tries = if mirrored { vec![(a, b), (mirror(a), b), (a, mirror(b)), (mirror(a), mirror(b))] } else { vec![(a, b)] };
+                if let Some((x, y)) = tries.into_iter().find(|&(x, y)| keep(x, y)) {
+                    taps.push((taps.len(), 0.0, x as f32, y as f32));
+                    w.push(k);
+                }
+            }
+        }
+        (taps, w)
+    }
+
+    #[test]
+    fn mirrored_border_taps_keep_the_quadratic_exact_and_cut_its_noise() {
+        // The noise gain (sum of squared kernel weights: 1 would keep all of a texel's noise)
+        // of the quadratic fit at a border and a corner, with the taps that left the surface
+        // dropped (0.400, 0.900) and mirrored (0.332, 0.613), from numpy's solve of the same
+        // normal equations.
+        let quad = |x: f32, y: f32| 1.0 + 0.3 * x - 0.2 * y + 0.05 * x * x + 0.04 * x * y - 0.03 * y * y;
+        for (name, keep, dropped, mirrored) in [("border", &(|a: i32, _: i32| a >= 0) as &dyn Fn(i32, i32) -> bool, 0.400, 0.332), ("corner", &|a: i32, b: i32| a >= 0 && b >= 0, 0.900, 0.613)] {
+            for (m, want) in [(false, dropped), (true, mirrored)] {
+                let (taps, w) = border_taps(keep, m);
+                let l = second_order_weights(&taps, &w);
+                let at_centre: f32 = taps.iter().zip(&l).map(|(&(_, _, x, y), &k)| k * quad(x, y)).sum();
+                assert!((at_centre - 1.0).abs() < 1e-4, "{name} (mirrored {m}): the quadratic is reproduced: {at_centre}");
+                let gain: f32 = l.iter().map(|k| k * k).sum();
+                assert!((gain - want).abs() < 2e-3, "{name} (mirrored {m}): noise gain {gain}, want {want}");
+            }
+        }
+    }
+}
