@@ -88,7 +88,7 @@ mod regression;
 mod neighbours;
 pub use oidn::oidn_pages;
 pub use neighbours::{texel_features, TexelFeatures};
-use neighbours::{mirror, neighbourhoods, prefilter, tap, Grid};
+use neighbours::{mirrored, neighbourhoods, prefilter, tap, Grid};
 use regression::{first_order_weights, second_order_weights, Tap};
 
 use crate::page::{luminance, PageResult};
@@ -260,8 +260,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                         let k = B3[(a + 2) as usize] * B3[(b + 2) as usize];
                         let mut found = geometric(a, b, k).map(|t| (t, a, b));
                         if found.is_none() {
-                            let (sa, sb) = (mirror(a), mirror(b));
-                            found = [(sa, b), (a, sb), (sa, sb)].into_iter().filter(|&(x, y)| (x, y) != (a, b)).find_map(|(x, y)| geometric(x, y, k).map(|t| (t, x, y)));
+                            found = mirrored(a, b).find_map(|(x, y)| geometric(x, y, k).map(|t| (t, x, y)));
                         }
                         let Some(((q, g), x, y)) = found else { continue };
                         taps[nt] = (q, g, x as f32, y as f32);

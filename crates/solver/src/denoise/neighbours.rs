@@ -171,8 +171,15 @@ pub(super) fn tap(f: &TexelFeatures, grid: &Grid, p: usize, a: i32, b: i32, step
 /// Where a tap at offset `a` (in steps, |a| <= 2) that left the surface goes instead: mirrored
 /// past the other side's taps (-1 -> 3, -2 -> 4, and likewise for +1, +2), so the fit keeps
 /// five positions along that axis.
-pub(super) fn mirror(a: i32) -> i32 {
+fn mirror(a: i32) -> i32 {
     -(a + 2 * a.signum())
+}
+
+/// The offsets a tap at `(a, b)` that left the surface tries instead, in order: mirrored along
+/// x, along y, along both (see [`mirror`]); never `(a, b)` itself.
+pub(super) fn mirrored(a: i32, b: i32) -> impl Iterator<Item = (i32, i32)> {
+    let (sa, sb) = (mirror(a), mirror(b));
+    [(sa, b), (a, sb), (sa, sb)].into_iter().filter(move |&t| t != (a, b))
 }
 
 /// The 3x3 surface neighbourhood of every valid texel (itself first), with the Gaussian
@@ -218,7 +225,6 @@ pub(super) fn prefilter(nb: &[Vec<(u32, f32)>], x: &[f32]) -> Vec<f32> {
 
 #[cfg(test)]
 mod tests {
-    use super::mirror;
     use crate::denoise::regression::{second_order_weights, Tap};
     use crate::denoise::B3;
 
@@ -230,7 +236,7 @@ mod tests {
         for b in -2..=2i32 {
             for a in -2..=2i32 {
                 let k = B3[(a + 2) as usize] * B3[(b + 2) as usize];
-                let tries = if mirrored { vec![(a, b), (mirror(a), b), (a, mirror(b)), (mirror(a), mirror(b))] } else { vec![(a, b)] };
+                let tries = std::iter::once((a, b)).chain(super::mirrored(a, b).filter(|_| mirrored));
                 if let Some((x, y)) = tries.into_iter().find(|&(x, y)| keep(x, y)) {
                     taps.push((taps.len(), 0.0, x as f32, y as f32));
                     w.push(k);
