@@ -360,3 +360,39 @@ fn sun_stripes_through_slats_survive_denoising_beside_a_noisy_sky() {
     // 2.4% against 13.8%).
     assert!(s.error < 0.5 * s.error_raw, "denoised error {} against raw {}", s.error, s.error_raw);
 }
+
+#[test]
+fn twicing_gives_back_a_contact_shadows_light_and_the_planes_follow() {
+    // A box on a floor under a uniform sky, at 512 samples per texel with L1 SH planes: little
+    // noise is left, so what the à-trous passes get wrong is blur at the box's foot, and the
+    // half-buffers must see it (a twicing gain above 0: measured 0.24).
+    let mut b = Builder::new();
+    let m = b.material(mat(0.5, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
+    b.boxed(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.6, 0.3), m, false);
+    let base = BakeOptions { samples: Some(512), density: Density::TexelsPerUnit(16.0), sky: Some(Vec3::ONE), bounces: Some(1), directional: Some(Directional::Sh), ..Default::default() };
+    let den = run(&b.scene, &base);
+    let raw = run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });
+    let reference = run(&b.scene, &BakeOptions { samples: Some(4096), denoise: DenoiseMode::Off, ..base.clone() });
+    let gain = den.denoise.as_ref().expect("denoised").iter().map(|s| s.twicing_gain).fold(0.0, f64::max);
+    let t = 30f32.to_radians();
+    let bumped = Vec3::new(t.sin(), t.cos(), 0.0);
+    let lit = |r: &BakeResult, p: Vec3| reconstruct(Directional::Sh, value_at(&b.scene, r, 0, p), &planes_at(&b.scene, r, 0, p), Vec3::Y, bumped).x;
+    // The floor 0.02-0.29 m from the box's -x face, beside its whole length; the read-back for
+    // a normal tilted 30 degrees towards the box (what a bump does at run time) and the
+    // plain value, against the converged bake, mean relative error.
+    let points: Vec<Vec3> = (0..9).flat_map(|i| (0..16).map(move |j| Vec3::new(-0.32 - 0.03 * i as f32, 0.0, -0.27 + 0.035 * j as f32))).collect();
+    let err = |f: &dyn Fn(&BakeResult, Vec3) -> f32, r: &BakeResult| points.iter().map(|&p| (f(r, p) - f(&reference, p)).abs() / f(&reference, p)).sum::<f32>() / points.len() as f32;
+    let value = |r: &BakeResult, p: Vec3| value_at(&b.scene, r, 0, p).x;
+    let (v_den, v_raw, l_den, l_raw) = (err(&value, &den), err(&value, &raw), err(&lit, &den), err(&lit, &raw));
+    eprintln!("twicing gain {gain:.3}; at the box's foot: value {v_den:.4} denoised, {v_raw:.4} raw; bumped read-back {l_den:.4} denoised, {l_raw:.4} raw");
+    assert!(gain > 0.0, "no twicing at 512 samples per texel");
+    // The value: better than raw (measured 0.91% against 1.69%, the same to four places with
+    // twicing off: at these points the gain's quarter of the smoothed residual is under 1e-4).
+    assert!(v_den < 0.8 * v_raw, "value at the box's foot: denoised {v_den}, raw {v_raw}");
+    // The bumped read-back: measured 6.6% against raw 3.2% (7.1% when only the value was
+    // twiced, the planes left as filtered): the planes, filtered with the value's weights,
+    // blur the direction where the box cuts off half the sky, and twicing gives back only a
+    // quarter of what the passes moved. A known gap; this bound keeps it from growing.
+    assert!(l_den < 2.5 * l_raw, "bumped read-back at the box's foot: denoised {l_den}, raw {l_raw}");
+}

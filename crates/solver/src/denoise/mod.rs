@@ -80,12 +80,19 @@
 //!   (light averaged away across a gradient both see) is not in the estimate; the luminance
 //!   stop keeps it small.
 //!
+//! - **What the passes blurred away is given back where it is signal** (`twicing.rs`): the
+//!   residual `input - output`, smoothed over the surface, times one gain per page that the
+//!   half-buffers set (0 where the residual is noise: few samples per texel). At 1024 samples
+//!   per texel on the Cornell box the denoised map was worse than the raw one over 8 x 8 blocks
+//!   (0.23% against 0.17% L1 against a 4096-sample bake); with it, 0.18%.
+//!
 //! Every texel's output depends only on its page's inputs, in a fixed order: the result is the
 //! same bit for bit whatever the thread count.
 
 mod oidn;
 mod regression;
 mod neighbours;
+mod twicing;
 pub use oidn::oidn_pages;
 pub use neighbours::{texel_features, TexelFeatures};
 use neighbours::{mirrored, neighbourhoods, prefilter, tap, Grid};
@@ -124,11 +131,15 @@ pub struct DenoiseOptions {
     /// other half chose) rather than the self-filtered ones (default true; see the module
     /// docs). The residual estimate comes from the self-filtered chains either way.
     pub cross: bool,
+    /// Give back the part of the smoothed residual that the half-buffers say is signal,
+    /// with one gain per page (default true; `twicing.rs`): 0 where the residual is mostly
+    /// noise (few samples per texel), towards 1 where blur is most of the error.
+    pub twicing: bool,
 }
 
 impl Default for DenoiseOptions {
     fn default() -> Self {
-        DenoiseOptions { levels: 5, sigma_luminance: 3.0, normal_power: 64.0, plane_scale: 0.5, order: 2, cross: true }
+        DenoiseOptions { levels: 5, sigma_luminance: 3.0, normal_power: 64.0, plane_scale: 0.5, order: 2, cross: true, twicing: true }
     }
 }
 
@@ -141,6 +152,8 @@ pub struct DenoiseStats {
     pub noise_before: f64,
     /// The residual noise the half-buffers measure after denoising, as a relative L1.
     pub noise_after: f64,
+    /// The share of the smoothed residual given back (`twicing.rs`), in [0, 1].
+    pub twicing_gain: f64,
 }
 
 /// The luminance edge stop for a difference of `z` stop widths: Gaussian, cut to exactly zero
@@ -338,19 +351,43 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     }
     // The output: the mean of the two output chains plus the unfiltered punctual part.
     let out = if o.cross { &cross } else { &half };
-    let value: Vec<Vec3> = (0..n).map(|i| 0.5 * (out[0][i] + out[1][i]) + kept[i]).collect();
+    let mut value: Vec<Vec3> = (0..n).map(|i| 0.5 * (out[0][i] + out[1][i]) + kept[i]).collect();
     // The residual from the self-filtered chains, which are independent of each other (the
     // cross-filtered ones are not: each one's weights come from the other's noise). Measured
     // with a symmetric luminance stop (since reverted), the cross chains' own difference
     // predicted the open plane's error at 4 samples exactly (0.35%) where this one said 0.60%,
     // but on the box of `tests/adaptive.rs` it fell to 0.35% against 0.73% measured (the rest
     // there is blur the halves share), past the 2x bar, where this one said 0.42%.
-    let diff: Vec<Vec3> = (0..n).map(|i| 0.5 * (half[0][i] - half[1][i]) + kept_half[i]).collect();
+    let mut diff: Vec<Vec3> = (0..n).map(|i| 0.5 * (half[0][i] - half[1][i]) + kept_half[i]).collect();
     // The residual variance: the filtered half-difference squared, averaged over the 3x3
     // neighbourhood (one texel's square alone is a chi-square of one degree: its square root
     // would underestimate the noise by sqrt(2/pi) on average).
-    let d2: Vec<f32> = diff.iter().map(|d| crate::page::square_saturating(luminance(*d))).collect();
-    let residual = prefilter(&nb, &d2);
+    let residual_variance = |diff: &[Vec3]| -> Vec<f32> {
+        let d2: Vec<f32> = diff.iter().map(|d| crate::page::square_saturating(luminance(*d))).collect();
+        prefilter(&nb, &d2)
+    };
+    let mut residual = residual_variance(&diff);
+    let mut twicing_gain = 0.0;
+    if o.twicing {
+        // The noise the passes removed: the input's half-difference less the output's.
+        let removed: Vec<Vec3> = (0..n).map(|i| r.half_difference[i] - diff[i]).collect();
+        let t = twicing::twice(&nb, &f.valid, &input, &removed, &residual, eps, &mut value, &mut diff);
+        if t.gain > 0.0 {
+            twicing_gain = t.gain as f64;
+            residual = residual_variance(&diff);
+            // The directional planes move with the value (as through every other stage): their
+            // own residual, less the punctual part kept out of the filter, smoothed alike.
+            if let Some(d) = r.directional.as_ref() {
+                for (k, pl) in planes.iter_mut().enumerate() {
+                    let kp = kept_planes.map(|kp| &kp[k]);
+                    let back = t.give_back(&f.valid, (0..n).map(|i| d.planes[k][i] - kp.map_or(Vec3::ZERO, |kp| kp[i]) - pl[i]).collect());
+                    for (v, b) in pl.iter_mut().zip(back) {
+                        *v += b;
+                    }
+                }
+            }
+        }
+    }
     let (mut change, mut base) = (0.0f64, 0.0f64);
     if let Some(d) = r.directional.as_mut() {
         for (k, pl) in planes.into_iter().enumerate() {
@@ -370,7 +407,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
             r.half_difference[p] = diff[p];
         }
     }
-    DenoiseStats { mean_abs_change: if base > 0.0 { change / base } else { 0.0 }, noise_before, noise_after: r.noise() }
+    DenoiseStats { mean_abs_change: if base > 0.0 { change / base } else { 0.0 }, noise_before, noise_after: r.noise(), twicing_gain }
 }
 
 /// Features, then [`denoise`], for every page of a bake (pages without valid texels, such as

@@ -75,7 +75,7 @@ pub fn oidn_pages(pages: &mut [PageResult], rings: u32) -> Result<Vec<DenoiseSta
             change += (luminance(r.value[i]) - luminance(input[i])).abs() as f64;
             base += luminance(input[i]) as f64;
         }
-        out.push(DenoiseStats { mean_abs_change: if base > 0.0 { change / base } else { 0.0 }, noise_before, noise_after: r.noise() });
+        out.push(DenoiseStats { mean_abs_change: if base > 0.0 { change / base } else { 0.0 }, noise_before, noise_after: r.noise(), ..Default::default() });
     }
     Ok(out)
 }
