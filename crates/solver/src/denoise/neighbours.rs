@@ -207,21 +207,25 @@ pub(super) fn neighbourhoods(f: &TexelFeatures, grid: &Grid) -> Vec<Vec<(u32, f3
         .collect()
 }
 
-/// The weighted mean of `x` over each texel's 3x3 neighbourhood.
-pub(super) fn prefilter(nb: &[Vec<(u32, f32)>], x: &[f32]) -> Vec<f32> {
+/// The weighted mean of `x` over each texel's 3x3 neighbourhood (or any weighted neighbour
+/// lists `nb`; a texel without neighbours keeps its value). `T`: a luminance, a variance or a
+/// colour.
+pub(super) fn prefilter<T>(nb: &[Vec<(u32, f32)>], x: &[T]) -> Vec<T>
+where
+    T: Copy + Default + Send + Sync + std::ops::Add<Output = T> + std::ops::Mul<f32, Output = T> + std::ops::Div<f32, Output = T>,
+{
     nb.par_iter()
         .enumerate()
         .map(|(p, list)| {
-            let (mut s, mut w) = (0.0f32, 0.0f32);
+            let (mut s, mut w) = (T::default(), 0.0f32);
             for &(q, k) in list {
-                s += k * x[q as usize];
+                s = s + x[q as usize] * k;
                 w += k;
             }
             if w > 0.0 { s / w } else { x[p] }
         })
         .collect()
 }
-
 
 #[cfg(test)]
 mod tests {

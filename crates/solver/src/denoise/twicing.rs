@@ -43,6 +43,7 @@
 //! a quarter of it. A known gap.
 
 use super::luminance_stop;
+use super::neighbours::prefilter as smooth;
 use crate::page::{luminance, square_saturating};
 use glam::Vec3;
 use rayon::prelude::*;
@@ -53,25 +54,6 @@ const PASSES: usize = 8;
 const STOP_SIGMAS: f32 = 3.0;
 /// The margin on the noise estimate in the gain (see the module docs).
 const NOISE_MARGIN: f64 = 1.5;
-
-/// One pass of the 3x3 smoothing with `weights` (a texel without neighbours keeps its value).
-fn smooth<T>(weights: &[Vec<(u32, f32)>], x: &[T]) -> Vec<T>
-where
-    T: Copy + Default + Send + Sync + std::ops::Add<Output = T> + std::ops::Mul<f32, Output = T> + std::ops::Div<f32, Output = T>,
-{
-    weights
-        .par_iter()
-        .enumerate()
-        .map(|(p, list)| {
-            let (mut s, mut w) = (T::default(), 0.0f32);
-            for &(q, k) in list {
-                s = s + x[q as usize] * k;
-                w += k;
-            }
-            if w > 0.0 { s / w } else { x[p] }
-        })
-        .collect()
-}
 
 /// The smoothing and the gain that a page's twicing chose: [`Twicing::new`] measures, then
 /// [`Twicing::give_back`] returns `g` times the smoothed residual of any per-texel quantity
