@@ -332,10 +332,12 @@ pub fn memory_estimate(scene: &Scene, layout: &Unwrapped, opts: &BakeOptions) ->
     let tris = scene.triangle_count() as u64;
     let texels: u64 = layout.pages.iter().map(|p| p.x as u64 * p.y as u64).sum();
     let radiosity = if opts.solver == Solver::Radiosity { 48 } else { 0 };
-    // Directional planes: the running sums of four sample points while solving (4 x 48 bytes)
-    // and the page's planes (12 bytes each).
+    // Directional planes: the running sums of four sample points while solving, all samples
+    // and half 0's (8 x 48 bytes), the page's planes and their half-difference (24 bytes a
+    // plane), and the denoiser's per-half plane luminances and noise, old, new and
+    // prefiltered (160 bytes).
     let planes = opts.directional_mode(scene).0.planes() as u64;
-    let directional = if planes > 0 { 4 * 48 + 12 * planes } else { 0 };
+    let directional = if planes > 0 { 8 * 48 + 24 * planes + 160 } else { 0 };
     // The punctual part kept apart for the denoiser: two half sums at four sample points while
     // solving (4 x 24 bytes) and the page's value and half-difference (24 bytes); with
     // directional planes, their punctual part too (4 x 48 bytes while solving, 12 a plane).
@@ -537,6 +539,12 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
     if opts.denoise != DenoiseMode::Oidn {
         for p in pages.iter_mut() {
             p.punctual = None;
+        }
+    }
+    // So are the planes' half-buffers (the built-in denoiser empties them as it reads them).
+    for p in pages.iter_mut() {
+        if let Some(d) = p.directional.as_mut() {
+            d.half_difference = Vec::new();
         }
     }
     let t = Instant::now();

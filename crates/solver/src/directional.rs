@@ -102,12 +102,18 @@ pub struct DirectionalPage {
     pub mode: Directional,
     /// Per plane, per texel, RGB.
     pub planes: Vec<Vec<Vec3>>,
+    /// Per plane, per texel: half the difference of the plane's two half-buffer means, less
+    /// what punctual lights give at the texel's own points (the part the denoiser filters; as
+    /// [`crate::page::PageResult::half_difference`] is for the value). The path solver fills
+    /// it and the denoiser reads it (the planes' own edge stop) and empties it; empty
+    /// everywhere else, where it is not known or no longer needed.
+    pub half_difference: Vec<Vec<Vec3>>,
 }
 
 impl DirectionalPage {
     /// An all-zero page of `texels` texels.
     pub fn zeros(mode: Directional, texels: usize) -> DirectionalPage {
-        DirectionalPage { mode, planes: vec![vec![Vec3::ZERO; texels]; mode.planes()] }
+        DirectionalPage { mode, planes: vec![vec![Vec3::ZERO; texels]; mode.planes()], half_difference: Vec::new() }
     }
 
     /// The planes as written: SH as accumulated; dominant as `s d` (direction times

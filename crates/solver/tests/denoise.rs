@@ -362,7 +362,7 @@ fn sun_stripes_through_slats_survive_denoising_beside_a_noisy_sky() {
 }
 
 #[test]
-fn twicing_gives_back_a_contact_shadows_light_and_the_planes_follow() {
+fn twicing_gives_back_a_contact_shadows_light_and_the_planes_keep_their_turn() {
     // A box on a floor under a uniform sky, at 512 samples per texel with L1 SH planes: little
     // noise is left, so what the à-trous passes get wrong is blur at the box's foot, and the
     // half-buffers must see it (a twicing gain above 0: measured 0.24).
@@ -390,9 +390,19 @@ fn twicing_gives_back_a_contact_shadows_light_and_the_planes_follow() {
     // The value: better than raw (measured 0.91% against 1.69%, the same to four places with
     // twicing off: at these points the gain's quarter of the smoothed residual is under 1e-4).
     assert!(v_den < 0.8 * v_raw, "value at the box's foot: denoised {v_den}, raw {v_raw}");
-    // The bumped read-back: measured 6.6% against raw 3.2% (7.1% when only the value was
-    // twiced, the planes left as filtered): the planes, filtered with the value's weights,
-    // blur the direction where the box cuts off half the sky, and twicing gives back only a
-    // quarter of what the passes moved. A known gap; this bound keeps it from growing.
-    assert!(l_den < 2.5 * l_raw, "bumped read-back at the box's foot: denoised {l_den}, raw {l_raw}");
+    // The bumped read-back: measured 1.85% against raw 3.19% with the planes' own stop; 6.6%
+    // when the planes followed the value's weights, which carried the direction across where
+    // the box cuts off half the sky (the irradiance there changes little beyond its noise).
+    assert!(l_den < 0.8 * l_raw, "bumped read-back at the box's foot: denoised {l_den}, raw {l_raw}");
+    // The stop must not keep the planes' noise where the direction is even: the open floor
+    // 0.3-0.6 m beyond the foot at 16 samples per texel, where raw is all noise (measured 2.43%
+    // denoised, 15.4% raw; 2.32% without the planes' stop). A quarter of raw: the stop then
+    // gives up at most a third of what the filter does there.
+    let far: Vec<Vec3> = (0..10).flat_map(|i| (0..20).map(move |j| Vec3::new(-0.6 - 0.035 * i as f32, 0.0, -0.9 + 0.09 * j as f32))).collect();
+    let few = BakeOptions { samples: Some(16), ..base.clone() };
+    let (den16, raw16) = (run(&b.scene, &few), run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..few.clone() }));
+    let err_far = |r: &BakeResult| far.iter().map(|&p| (lit(r, p) - lit(&reference, p)).abs() / lit(&reference, p)).sum::<f32>() / far.len() as f32;
+    let (f_den, f_raw) = (err_far(&den16), err_far(&raw16));
+    eprintln!("open floor at 16 samples, bumped read-back: {f_den:.4} denoised, {f_raw:.4} raw");
+    assert!(f_den < 0.25 * f_raw, "bumped read-back on the open floor at 16 samples: denoised {f_den}, raw {f_raw}");
 }

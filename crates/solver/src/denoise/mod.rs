@@ -48,7 +48,7 @@
 //!   sample, so that part of a texel ([`crate::page::PunctualPart`], kept apart by the path
 //!   solver) has no noise to remove, only edges to lose; the filter runs on the rest (sky,
 //!   emissive surfaces, bounces) and the punctual part is added back. The same holds for the
-//!   directional planes, which follow the value's weights: those weights do not stop at a
+//!   directional planes, whose weights start from the value's: those do not stop at a
 //!   punctual light's shadow or cone edge, so the planes' punctual part is kept out too. Before, the breakfast
 //!   room's sun stripes through the blinds, a few texels wide, were softened wherever their
 //!   contrast was under about three sigma of the texel noise, and the denoised bake measured
@@ -80,6 +80,16 @@
 //!   (light averaged away across a gradient both see) is not in the estimate; the luminance
 //!   stop keeps it small.
 //!
+//! - **The directional planes have half-buffers and a stop of their own.** The direction light
+//!   comes from turns where the irradiance may not change beyond its noise (on the floor at a
+//!   box's foot under a sky, the box hides half the sky within a few texels), so the value's
+//!   weights alone carried the direction across: the L1 SH read-back for a normal tilted 30
+//!   degrees towards the box measured 6.6% off a 4096-sample bake at 512 samples per texel,
+//!   raw 3.2%. The planes' weights are the value's times a stop on the plane that differs most
+//!   from the centre's, in units of the centre's noise of that plane (the planes' half-buffer
+//!   difference, tracked through the passes as the value's); with it 1.85% (raw 3.2%), and the
+//!   open floor beyond it at 16 samples 2.4% (raw 15.4%, 2.3% without the stop). The planes are
+//!   not cross-filtered (see the pass): half of their weights see the noise they average.
 //! - **What the passes blurred away is given back where it is signal** (`twicing.rs`): the
 //!   residual `input - output`, smoothed over the surface, times one gain per page that the
 //!   half-buffers set (0 where the residual is noise: few samples per texel). At 1024 samples
@@ -101,7 +111,7 @@ use regression::{first_order_weights, second_order_weights, Tap};
 use crate::page::{luminance, PageResult};
 use crate::surface::BakeScene;
 use crate::texels::PageTexels;
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 
 /// Denoiser settings; every field has a default.
@@ -131,6 +141,15 @@ pub struct DenoiseOptions {
     /// other half chose) rather than the self-filtered ones (default true; see the module
     /// docs). The residual estimate comes from the self-filtered chains either way.
     pub cross: bool,
+    /// The directional planes' own edge stop, `exp(-z^2 / 2)` with `z` the largest over the
+    /// planes of `|p_p - p_q| / (k sigma_p)` (each plane's luminance, in units of the centre's
+    /// filtered noise of that plane, from the planes' half-buffers): `k` (default 5). Wider
+    /// than the value's 3 because it takes the largest of four differences: measured on a box's
+    /// foot under a sky (L1 SH, the read-back for a normal tilted 30 degrees, against a
+    /// 4096-sample bake), 3 left the open floor's read-back 28% noisier at 16 samples per
+    /// texel than without the stop, 5 5% (the foot 1.8-1.9% at 512 samples either way, 6.6%
+    /// without).
+    pub sigma_planes: f32,
     /// Give back the part of the smoothed residual that the half-buffers say is signal,
     /// with one gain per page (default true; `twicing.rs`): 0 where the residual is mostly
     /// noise (few samples per texel), towards 1 where blur is most of the error.
@@ -139,7 +158,7 @@ pub struct DenoiseOptions {
 
 impl Default for DenoiseOptions {
     fn default() -> Self {
-        DenoiseOptions { levels: 5, sigma_luminance: 3.0, normal_power: 64.0, plane_scale: 0.5, order: 2, cross: true, twicing: true }
+        DenoiseOptions { levels: 5, sigma_luminance: 3.0, normal_power: 64.0, plane_scale: 0.5, order: 2, cross: true, sigma_planes: 5.0, twicing: true }
     }
 }
 
@@ -212,7 +231,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // taking it for noise would blur the edge.
     let var0: Vec<f32> = (0..n).map(|i| (2.0 * crate::page::square_saturating(luminance(r.half_difference[i] - kept_half[i]))).min(f32::MAX)).collect();
     let mut var: [Vec<f32>; 2] = [var0.clone(), var0];
-    // Directional planes, filtered with the value's weights (they have no half-buffers), less
+    // Directional planes, filtered with their own weights (below), less
     // their punctual part, kept apart like the value's: the weights see only the rest of the
     // light, so they would carry a grazing spot light's direction across its own cone and
     // shadow edges (on `scenes/textured.gltf` at 1024 samples per texel the denoised render
@@ -226,6 +245,22 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
             }
         }
     }
+    // The planes' half-buffers, where the solver kept them: per half and plane, the plane's
+    // luminance (the planes' stop compares it) and its noise, tracked through the passes as
+    // the value's are. The planes vary where the value may not (at a box's foot the sky's
+    // direction turns within a few texels while the irradiance changes little beyond the
+    // noise), so the value's weights alone carry a direction across.
+    let planes_half: Option<&Vec<Vec<Vec3>>> = r.directional.as_ref().map(|d| &d.half_difference).filter(|h| h.len() == planes.len() && h.iter().all(|x| x.len() == n));
+    // Per texel, the (at most four) planes side by side: `Vec4` lanes and `[Vec3; 4]`.
+    let planes_half = planes_half.filter(|h| h.len() <= 4);
+    let nplanes = if planes_half.is_some() { planes.len() } else { 0 };
+    let half_plane = |sign: f32, i: usize| -> [Vec3; 4] { std::array::from_fn(|k| if k < nplanes { planes[k][i] + sign * planes_half.unwrap()[k][i] } else { Vec3::ZERO }) };
+    let lanes = |x: [Vec3; 4]| Vec4::new(luminance(x[0]), luminance(x[1]), luminance(x[2]), luminance(x[3]));
+    let mut pguide: [Vec<Vec4>; 2] = [1.0f32, -1.0].map(|sign| (0..n * (nplanes > 0) as usize).map(|i| lanes(half_plane(sign, i))).collect());
+    let mut pvar: [Vec<Vec4>; 2] = {
+        let v: Vec<Vec4> = (0..n * (nplanes > 0) as usize).map(|i| (lanes(half_plane(1.0, i)) - lanes(half_plane(0.0, i))).map(|d| (2.0 * d * d).min(f32::MAX))).collect();
+        [v.clone(), v]
+    };
     for level in 0..o.levels {
         let step = 1i32 << level;
         // The first pass's variances are the half-buffers' single squared differences (one
@@ -239,11 +274,19 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
         // centre's noise but, measured on the Cornell box, swaps it for as much bias, which
         // the half-buffers cannot see: the plain value keeps the prediction honest.)
         let guide: [Vec<f32>; 2] = [0, 1].map(|h| half[h].iter().map(|v| luminance(*v)).collect());
-        let next: Vec<([(Vec3, f32); 2], [Vec3; 2], Vec<Vec3>)> = (0..n)
+        let pvar_g: [Vec<Vec4>; 2] = [0, 1].map(|h| {
+            if nplanes == 0 {
+                return Vec::new();
+            }
+            let g = prefilter(&nb, &pvar[h]);
+            if level == 0 { prefilter(&nb, &g) } else { g }
+        });
+        #[allow(clippy::type_complexity)]
+        let next: Vec<([(Vec3, f32); 2], [Vec3; 2], Vec<Vec3>, Option<[(Vec4, Vec4); 2]>)> = (0..n)
             .into_par_iter()
             .map(|p| {
                 if !f.valid[p] {
-                    return ([(half[0][p], var[0][p]), (half[1][p], var[1][p])], [cross[0][p], cross[1][p]], planes.iter().map(|pl| pl[p]).collect());
+                    return ([(half[0][p], var[0][p]), (half[1][p], var[1][p])], [cross[0][p], cross[1][p]], planes.iter().map(|pl| pl[p]).collect(), (nplanes > 0).then(|| [(pguide[0][p], pvar[0][p]), (pguide[1][p], pvar[1][p])]));
                 }
                 let (np, xp, hp) = (f.normal[p], f.position[p], f.size[p]);
                 let lp = [guide[0][p], guide[1][p]];
@@ -282,6 +325,8 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                 }
                 let taps = &taps[..nt];
                 let mut lw: [Vec<f32>; 2] = [Vec::new(), Vec::new()];
+                // Per chain h, its planes' luminance and noise after this pass.
+                let mut pnext = [(Vec4::ZERO, Vec4::ZERO); 2];
                 let mut crossed = [cross[0][p], cross[1][p]];
                 let out = [0, 1].map(|h| {
                     // The centre's noise alone (SVGF's form): a noisy neighbour must not
@@ -306,7 +351,29 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                         }
                         crossed[1 - h] = v.clamp(lo, hi);
                     }
-                    if !planes.is_empty() {
+                    if nplanes > 0 {
+                        // The planes' own weights: the value's, times a stop on the plane that
+                        // differs most from the centre's, in units of the centre's filtered
+                        // noise of that plane (as the luminance stop, from this half's chain).
+                        // Unused lanes (fewer than four planes) are zero on both sides.
+                        let inv_width = Vec4::ONE / (o.sigma_planes * pvar_g[h][p].max(Vec4::ZERO).map(f32::sqrt) + Vec4::splat(eps));
+                        let wp: Vec<f32> = taps
+                            .iter()
+                            .zip(&w)
+                            .map(|(&(q, ..), &wv)| if q == p { wv } else { wv * luminance_stop(((pguide[h][p] - pguide[h][q]).abs() * inv_width).max_element()) })
+                            .collect();
+                        let lp = if o.order >= 2 { second_order_weights(taps, &wp) } else { first_order_weights(taps, &wp) };
+                        let (mut v, mut s2, mut lo, mut hi) = (Vec4::ZERO, Vec4::ZERO, Vec4::splat(f32::INFINITY), Vec4::splat(f32::NEG_INFINITY));
+                        for (&(q, ..), &lq) in taps.iter().zip(&lp) {
+                            let x = pguide[h][q];
+                            v += lq * x;
+                            s2 += lq * lq * pvar[h][q];
+                            lo = lo.min(x);
+                            hi = hi.max(x);
+                        }
+                        pnext[h] = (v.clamp(lo, hi), s2);
+                        lw[h] = lp;
+                    } else if !planes.is_empty() {
                         lw[h] = l.clone();
                     }
                     let (mut v, mut s2) = (Vec3::ZERO, 0.0f32);
@@ -321,8 +388,13 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                     // the values it was fitted to.
                     (v.clamp(lo, hi), s2)
                 });
-                // The directional planes follow the value: the mean of the two halves'
-                // weights (each sums to one), clamped likewise to the values they blend.
+                // The planes: the mean of the two chains' planes weights (each sums to one; the
+                // value's where the planes have no half-buffers, a page the path solver did
+                // not make), clamped likewise to the values they blend. Not cross-filtered as
+                // the value is: half of these weights see the noise they average. Measured on
+                // a box's foot under a sky, per-half output chains left the open floor's
+                // bumped read-back at 4 samples per texel at 2.94% against 2.75% (512
+                // samples: 1.86% both), for 190 bytes more a texel.
                 let pl = planes
                     .iter()
                     .map(|pl| {
@@ -335,10 +407,16 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                         v.clamp(lo, hi)
                     })
                     .collect();
-                (out, crossed, pl)
+                (out, crossed, pl, (nplanes > 0).then_some(pnext))
             })
             .collect();
-        for (p, (x, c, pl)) in next.into_iter().enumerate() {
+        for (p, (x, c, pl, pg)) in next.into_iter().enumerate() {
+            if let Some(g) = pg {
+                for h in 0..2 {
+                    pguide[h][p] = g[h].0;
+                    pvar[h][p] = g[h].1;
+                }
+            }
             for h in 0..2 {
                 cross[h][p] = c[h];
                 half[h][p] = x[h].0;
@@ -390,6 +468,8 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     }
     let (mut change, mut base) = (0.0f64, 0.0f64);
     if let Some(d) = r.directional.as_mut() {
+        // Read; not needed downstream.
+        d.half_difference = Vec::new();
         for (k, pl) in planes.into_iter().enumerate() {
             for p in 0..n {
                 if f.valid[p] {

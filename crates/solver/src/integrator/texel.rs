@@ -63,6 +63,8 @@ pub(crate) struct TexelSummary {
     pub dir: DirSums,
     /// The punctual part of `dir` (zero unless the state keeps it).
     pub punctual_dir: DirSums,
+    /// Half the difference of the half-buffer means of `dir - punctual_dir`.
+    pub dir_half_difference: DirSums,
     pub variance: f32,
     pub half_difference: Vec3,
     /// The punctual lights' part of `mean`, and half the difference of its half-buffer means.
@@ -80,6 +82,10 @@ struct TexelState {
     /// Per sample point, the part of `dir` the punctual lights give at the point itself
     /// ([`crate::page::PunctualPart::planes`]); empty unless both are kept.
     dir_punctual: Vec<DirSums>,
+    /// Per sample point, the sum of `dir - dir_punctual` over the samples of half 0 (see
+    /// [`half_of`]; half 1's is the rest): the planes' half-buffers, for the denoiser's planes
+    /// stop. Empty without directional light maps.
+    dir_half: Vec<DirSums>,
     rng: Rng,
     taken: u32,
 }
@@ -93,8 +99,14 @@ impl TexelState {
         let mut t = PointAcc::default();
         let mut dir: DirSums = [Vec3::ZERO; 4];
         let mut punctual_dir: DirSums = [Vec3::ZERO; 4];
+        let mut dir_half0: DirSums = [Vec3::ZERO; 4];
         for (j, a) in acc.iter().enumerate() {
             if a.valid() || !any_valid {
+                if let Some(d) = self.dir_half.get(j) {
+                    for k in 0..4 {
+                        dir_half0[k] += d[k];
+                    }
+                }
                 if let Some(d) = self.dir.get(j) {
                     for k in 0..4 {
                         dir[k] += d[k];
@@ -122,9 +134,11 @@ impl TexelState {
         let half_difference = halves(&t.half);
         let punctual = (t.punctual_half[0] + t.punctual_half[1]) / t.n.max(1) as f32;
         let punctual_half_difference = halves(&t.punctual_half);
+        // Half 1's sums are the filtered part's total less half 0's.
+        let dir_half_difference: DirSums = std::array::from_fn(|k| halves(&[dir_half0[k], dir[k] - punctual_dir[k] - dir_half0[k]]));
         let dir = dir.map(|d| d / t.n.max(1) as f32);
         let punctual_dir = punctual_dir.map(|d| d / t.n.max(1) as f32);
-        TexelSummary { mean, dir, punctual_dir, variance: variance_of_mean(t.sq, m, t.n), half_difference, punctual, punctual_half_difference, invalid: !any_valid }
+        TexelSummary { mean, dir, punctual_dir, dir_half_difference, variance: variance_of_mean(t.sq, m, t.n), half_difference, punctual, punctual_half_difference, invalid: !any_valid }
     }
 
     /// Per valid sample point (point index, luminance of its mean, variance of that mean).
@@ -171,6 +185,14 @@ impl TexelState {
                     if let Some(p) = self.dir_punctual.get_mut(j) {
                         for k in 0..4 {
                             p[k] += dir_punctual[k];
+                        }
+                    }
+                    if half_of(k, samples.len()) == 0 {
+                        if let Some(h) = self.dir_half.get_mut(j) {
+                            // Without a kept punctual part, `dir_punctual` is zero.
+                            for c in 0..4 {
+                                h[c] += dir[c] - if self.dir_punctual.is_empty() { Vec3::ZERO } else { dir_punctual[c] };
+                            }
                         }
                     }
                 }
@@ -247,7 +269,9 @@ fn snapshot(states: &[Option<TexelState>], page: &PageTexels, mode: Directional,
         r.punctual = Some(crate::page::PunctualPart::zeros(r.value.len(), mode.planes()));
     }
     if mode != Directional::None {
-        r.directional = Some(crate::directional::DirectionalPage::zeros(mode, r.value.len()));
+        let mut d = crate::directional::DirectionalPage::zeros(mode, r.value.len());
+        d.half_difference = vec![vec![Vec3::ZERO; r.value.len()]; mode.planes()];
+        r.directional = Some(d);
     }
     for (i, t) in states.iter().enumerate() {
         if let Some(t) = t {
@@ -256,6 +280,9 @@ fn snapshot(states: &[Option<TexelState>], page: &PageTexels, mode: Directional,
             if let Some(d) = r.directional.as_mut() {
                 for (k, plane) in d.planes.iter_mut().enumerate() {
                     plane[i] = sm.dir[k];
+                }
+                for (k, plane) in d.half_difference.iter_mut().enumerate() {
+                    plane[i] = sm.dir_half_difference[k];
                 }
             }
             r.variance[i] = sm.variance;
@@ -323,7 +350,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
         .map(|i| {
             let k = page.texel(i).len();
             let sums = |keep: bool| if keep { vec![[Vec3::ZERO; 4]; k] } else { Vec::new() };
-            (k > 0).then(|| TexelState { acc: vec![PointAcc::default(); k], dir: sums(directional), dir_punctual: sums(directional && punctual), rng: Rng::new(st.seed, page_index, i as u64, 0), taken: 0 })
+            (k > 0).then(|| TexelState { acc: vec![PointAcc::default(); k], dir: sums(directional), dir_punctual: sums(directional && punctual), dir_half: sums(directional), rng: Rng::new(st.seed, page_index, i as u64, 0), taken: 0 })
         })
         .collect();
     let first_stage = if st.target_error.is_some() { format!("pilot{label}") } else { format!("solve{label}") };
@@ -425,5 +452,33 @@ mod adaptive_tests {
         assert!((e - target).abs() < 1e-9, "predicted {e}, target {target}");
         // A black page asks for nothing.
         assert!(adaptive_counts(w, &s, &[0.0; 8], &valid, target).is_none());
+    }
+}
+
+#[cfg(test)]
+mod summary_tests {
+    use super::{PointAcc, TexelState};
+    use crate::sampling::Rng;
+    use glam::Vec3;
+
+    #[test]
+    fn the_planes_half_difference_is_of_the_filtered_part_and_matches_the_values() {
+        // One point, four samples, two to each half: half 0's planes sum to (2, 4, 6, 8) of
+        // which punctual lights gave (1, 1, 1, 1); half 1's to (6, 8, 10, 12), punctual
+        // (3, 3, 3, 3). The filtered part's halves: (1, 3, 5, 7) / 2 and (3, 5, 7, 9) / 2, so
+        // half their difference is -0.5 in every plane; the total's would be -1.
+        let mut acc = PointAcc { n: 4, half_n: [2, 2], ..Default::default() };
+        acc.half = [Vec3::splat(2.0), Vec3::splat(4.0)];
+        let dir = [2.0 + 6.0, 4.0 + 8.0, 6.0 + 10.0, 8.0 + 12.0].map(Vec3::splat);
+        let punctual = [4.0; 4].map(Vec3::splat);
+        let half0 = [1.0, 3.0, 5.0, 7.0].map(Vec3::splat);
+        let t = TexelState { acc: vec![acc], dir: vec![dir], dir_punctual: vec![punctual], dir_half: vec![half0], rng: Rng::new(0, 0, 0, 0), taken: 4 };
+        let sm = t.summary();
+        for (k, d) in dir.iter().enumerate() {
+            assert!((sm.dir_half_difference[k] - Vec3::splat(-0.5)).abs().max_element() < 1e-6, "plane {k}: {}", sm.dir_half_difference[k]);
+            assert!((sm.dir[k] - *d / 4.0).abs().max_element() < 1e-6);
+        }
+        // The value's half-difference from the same halves: (2 / 2 - 4 / 2) / 2.
+        assert!((sm.half_difference - Vec3::splat(-0.5)).abs().max_element() < 1e-6);
     }
 }
