@@ -56,7 +56,8 @@ pub(crate) enum Command {
         /// Sample-count preset: draft 16, medium 64 (default), high 256, reference 1024 samples per texel.
         #[arg(long, value_enum)]
         quality: Option<QualityArg>,
-        /// Samples per texel (overrides --quality); with --target-error, the cap.
+        /// Samples per texel (overrides --quality; at least 2, fewer are raised to 2 with a
+        /// warning: a noise estimate needs two); with --target-error, the cap.
         #[arg(long)]
         samples: Option<u32>,
         /// Target error E (e.g. 0.02): the relative L1 error of each light-map page, as
@@ -313,7 +314,7 @@ pub(crate) enum Command {
         #[arg(long)]
         quick: bool,
         /// Samples per texel of the fixed rows, comma-separated (default 4,16,64,256 and, without
-        /// --quick, 1024).
+        /// --quick, 1024; the denoised path rows also 2).
         #[arg(long, value_delimiter = ',')]
         samples: Option<Vec<u32>>,
         /// Texel budgets of the fixed rows, comma-separated (default 16384,65536 and, without

@@ -145,7 +145,8 @@ pub struct SweepOptions {
     pub ref_spp: u32,
     /// Smaller grid.
     pub quick: bool,
-    /// Samples per texel of the fixed rows (default: 4, 16, 64, 256, and 1024 unless quick).
+    /// Samples per texel of the fixed rows (default: 4, 16, 64, 256, and 1024 unless quick;
+    /// the denoised path rows also 2).
     pub samples: Option<Vec<u32>>,
     /// Texel budgets of the fixed rows (default: 16Ki and 64Ki, and 256Ki unless quick).
     pub texels: Option<Vec<u64>>,
@@ -241,6 +242,13 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
         let mut grid: Vec<(Solver, u64, u32, Option<f32>, DenoiseMode)> = Vec::new();
         for &(solver, denoise) in &solvers {
             for &b in budgets {
+                // The denoised path rows start at 2 samples per texel (one in each half-buffer)
+                // unless the samples are given: where their 4-sample row already beats a raw
+                // row, the speed-up table then measures the time to its error rather than
+                // bounding it.
+                if solver == Solver::Path && denoise != DenoiseMode::Off && o.samples.is_none() {
+                    grid.push((solver, b, 2, None, denoise));
+                }
                 for &s in samples {
                     grid.push((solver, b, s, None, denoise));
                 }
@@ -286,7 +294,8 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             let predicted = noise.iter().sum::<f64>() / noise.len().max(1) as f64;
             std::fs::remove_dir_all(&run).ok();
             let texels_used = r.pages.iter().map(|p| p.covered.iter().filter(|c| **c).count() as u64).sum();
-            let row = Row { solver, texels, samples: spp, target, denoise, seconds, rays: r.rays.total(), predicted, predicted_render, predicted_render_4x4, vs_mitsuba: m.rel_l1, vs_mitsuba_4x4: m.rel_l1_down4, vs_best: 0.0, texels_used, truth };
+            // The samples the bake took (a count under `MIN_SAMPLES` is raised to it).
+            let row = Row { solver, texels, samples: r.samples, target, denoise, seconds, rays: r.rays.total(), predicted, predicted_render, predicted_render_4x4, vs_mitsuba: m.rel_l1, vs_mitsuba_4x4: m.rel_l1_down4, vs_best: 0.0, texels_used, truth };
             eprintln!("{name}: {} {spp} spp: {seconds:.2}s, error {:.4} (4x4 {:.4}), predicted {predicted_render:.4} (4x4 {predicted_render_4x4:.4}), vs truth {:.4} +- {:.4} (4x4 {:.4} +- {:.4})", label(&row), m.rel_l1, m.rel_l1_down4, truth.rel_rmse, truth.standard_error, truth.rel_rmse_down4, truth.standard_error_down4);
             rows.push(row);
             images.push(img);

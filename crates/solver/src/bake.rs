@@ -347,6 +347,10 @@ pub fn memory_estimate(scene: &Scene, layout: &Unwrapped, opts: &BakeOptions) ->
 
 /// Bakes a scene in memory.
 ///
+/// The fewest samples per texel a bake takes (fewer are raised to it, with a warning): a
+/// texel's noise estimate needs two, and the denoiser's half-buffers one each.
+pub const MIN_SAMPLES: u32 = 2;
+
 /// Under a target error ([`BakeOptions::target_error`]), adaptive sampling holds each page's
 /// noise to the target, and the density is raised where the light maps cannot resolve the
 /// lighting: when the resolution error ([`BakeResult::resolution_error`]) exceeds the target
@@ -498,8 +502,14 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
         (Some(n), _) => n,
         (None, Some(_)) => (opts.quality.samples() * 16).max(1024),
         (None, None) => opts.quality.samples(),
+    };
+    // A texel's noise estimate needs two samples (a variance, and the denoiser's half-buffers
+    // one each): with one, every predicted error would read 0 and the denoiser could not tell
+    // noise from light, so it would leave the map raw while the report called it clean.
+    if samples < MIN_SAMPLES {
+        warnings.push(format!("{samples} sample(s) per texel raised to {MIN_SAMPLES}: a texel's noise estimate (the predicted error, and the denoiser's half-buffers) needs two"));
     }
-    .max(1);
+    let samples = samples.max(MIN_SAMPLES);
     let (directional, why) = opts.directional_mode(scene);
     let mut plan = plan;
     plan.reasons.push(why);

@@ -88,6 +88,27 @@ fn noisy_sky_over_an_open_plane_denoises_to_the_closed_form() {
     assert!(max < raw_max, "largest texel error {max} (raw {raw_max})");
 }
 
+#[test]
+fn one_sample_per_texel_is_raised_to_two_so_the_error_is_measured() {
+    // With one sample a texel has no variance and the denoiser no second half-buffer: before,
+    // the bake kept the raw map and predicted an error of exactly 0 for it.
+    let mut b = Builder::new();
+    let m = b.material(mat(0.5, Vec3::ZERO));
+    b.floor(-4.0, 4.0, -4.0, 4.0, 0.0, m, true);
+    let o = BakeOptions { samples: Some(1), density: Density::TexelsPerUnit(16.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(0), ..Default::default() };
+    let r = run(&b.scene, &o);
+    assert_eq!(r.samples, 2);
+    assert!(r.warnings.iter().any(|w| w.contains("raised to 2")), "{:?}", r.warnings);
+    let (mean, _) = errors_against(&r, 1.0);
+    let predicted = r.page_noise()[0] as f32;
+    eprintln!("2 samples per texel, denoised: mean error {mean:.4}, predicted {predicted:.4}");
+    // Denoised: a sample's relative deviation is 0.29, so 2 samples leave 20% raw; the filter
+    // takes it under 1.5% (measured 0.67%) and the half-buffers predict it within the 2x
+    // (measured 0.85%).
+    assert!(mean < 0.015, "mean error {mean}");
+    assert!(predicted > 0.5 * mean && predicted < 2.0 * mean, "predicted {predicted}, measured {mean}");
+}
+
 /// A sky of `n` columns around the horizon, all at `lo` but one at `hi` (bilinear between
 /// columns, the same at every elevation): over an open horizontal plane each cosine sample
 /// sees the radiance of a uniform azimuth, and E / pi is exactly the columns' mean.
