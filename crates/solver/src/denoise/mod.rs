@@ -106,7 +106,8 @@ mod twicing;
 pub use oidn::oidn_pages;
 pub use neighbours::{texel_features, TexelFeatures};
 use neighbours::{mirrored, neighbourhoods, prefilter, tap, Grid};
-use regression::{first_order_weights, second_order_weights, Tap};
+pub use regression::FitOrder;
+use regression::Tap;
 
 use crate::page::{luminance, PageResult};
 use crate::surface::BakeScene;
@@ -134,9 +135,9 @@ pub struct DenoiseOptions {
     /// Plane-distance edge stop `exp(-|n_p.(x_q - x_p)| / (plane_scale h_p))`, in texel sizes
     /// `h_p` (default 0.5).
     pub plane_scale: f32,
-    /// Order of the local regression each pass fits through its taps (default 2: a quadratic
-    /// in the tap offsets; 1: a plane; see `regression.rs` for what each costs and gains).
-    pub order: u32,
+    /// The local regression each pass fits through its taps (default a quadratic in the tap
+    /// offsets; see `regression.rs` for what each order costs and gains).
+    pub order: FitOrder,
     /// Output the cross-filtered chains (each half's values averaged with the weights the
     /// other half chose) rather than the self-filtered ones (default true; see the module
     /// docs). The residual estimate comes from the self-filtered chains either way.
@@ -158,7 +159,7 @@ pub struct DenoiseOptions {
 
 impl Default for DenoiseOptions {
     fn default() -> Self {
-        DenoiseOptions { levels: 5, sigma_luminance: 3.0, normal_power: 64.0, plane_scale: 0.5, order: 2, cross: true, sigma_planes: 5.0, twicing: true }
+        DenoiseOptions { levels: 5, sigma_luminance: 3.0, normal_power: 64.0, plane_scale: 0.5, order: FitOrder::Quadratic, cross: true, sigma_planes: 5.0, twicing: true }
     }
 }
 
@@ -339,7 +340,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                     // wall (`lights_on_surfaces_inside_boxes_*` in tests/hard_cases.rs).
                     let denom = o.sigma_luminance * var_g[h][p].max(0.0).sqrt() + eps;
                     let w: Vec<f32> = taps.iter().map(|&(q, g, _, _)| if q == p { g } else { g * luminance_stop((lp[h] - guide[h][q]) / denom) }).collect();
-                    let l = if o.order >= 2 { second_order_weights(taps, &w) } else { first_order_weights(taps, &w) };
+                    let l = o.order.weights(taps, &w);
                     // The other half's output chain, with these weights.
                     if o.cross {
                         let (mut v, mut lo, mut hi) = (Vec3::ZERO, Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
@@ -362,7 +363,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                             .zip(&w)
                             .map(|(&(q, ..), &wv)| if q == p { wv } else { wv * luminance_stop(((pguide[h][p] - pguide[h][q]).abs() * inv_width).max_element()) })
                             .collect();
-                        let lp = if o.order >= 2 { second_order_weights(taps, &wp) } else { first_order_weights(taps, &wp) };
+                        let lp = o.order.weights(taps, &wp);
                         let (mut v, mut s2, mut lo, mut hi) = (Vec4::ZERO, Vec4::ZERO, Vec4::splat(f32::INFINITY), Vec4::splat(f32::NEG_INFINITY));
                         for (&(q, ..), &lq) in taps.iter().zip(&lp) {
                             let x = pguide[h][q];

@@ -20,6 +20,25 @@
 /// x and y.
 pub(super) type Tap = (usize, f32, f32, f32);
 
+/// The local regression each à-trous pass fits through its taps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum FitOrder {
+    /// A plane in the tap offsets (`first_order_weights`).
+    Plane,
+    /// A quadratic in the tap offsets (`second_order_weights`; the default).
+    Quadratic,
+}
+
+impl FitOrder {
+    /// The fit's equivalent kernel at the centre for taps `taps` with weights `w`.
+    pub(super) fn weights(self, taps: &[Tap], w: &[f32]) -> Vec<f32> {
+        match self {
+            FitOrder::Plane => first_order_weights(taps, w),
+            FitOrder::Quadratic => second_order_weights(taps, w),
+        }
+    }
+}
+
 /// The equivalent kernel of a weighted first-order (planar) fit at the centre: per tap, the
 /// factor its value enters the fitted intercept with (they sum to 1). A weighted mean is
 /// biased wherever the light has a gradient and the weights are lopsided (next to a chart's
