@@ -582,10 +582,21 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
     let t = Instant::now();
     let seams = if opts.stitch_seams && textures {
         let o = crate::seams::SeamOptions::default();
-        Some(stage(p, "seams", pages.len() as u64, "pages", || {
-            let edges = crate::seams::find_seams(&bs, &o);
-            crate::seams::stitch(&mut pages, &edges, &o)
-        })?)
+        let st = stage(p, "seams", pages.len() as u64, "pages", || {
+            let found = crate::seams::find_seams(&bs, &o);
+            let mut st = crate::seams::stitch(&mut pages, &found.edges, &o)?;
+            st.cross_page_edges = found.cross_page;
+            Ok::<_, SolverError>(st)
+        })?;
+        if st.cross_page_edges > 0 {
+            warnings.push(format!(
+                "{} of {} smooth seam edges cross light-map pages and are not stitched: a line may show along them; a larger --max-atlas (now {}) puts more charts on one page",
+                st.cross_page_edges,
+                st.cross_page_edges + st.edges,
+                opts.max_atlas
+            ));
+        }
+        Some(st)
     } else {
         None
     };
@@ -609,8 +620,10 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
             let t = Instant::now();
             bs.set_light_map_layout(&instance_layouts(&result.layout), result.layout.pages.iter().map(|p| (p.x, p.y)).collect());
             let o = crate::seams::SeamOptions::default();
-            let edges = crate::seams::find_seams(&bs, &o);
-            stats.seams = Some(stage(p, "seams (palette)", result.pages.len() as u64, "pages", || crate::seams::stitch_weighted(&mut result.pages, &edges, &o, Some(&weights), Some(&changed)))?);
+            let found = crate::seams::find_seams(&bs, &o);
+            let mut st = stage(p, "seams (palette)", result.pages.len() as u64, "pages", || crate::seams::stitch_weighted(&mut result.pages, &found.edges, &o, Some(&weights), Some(&changed)))?;
+            st.cross_page_edges = found.cross_page;
+            stats.seams = Some(st);
             result.times.stitch += t.elapsed().as_secs_f64();
         }
         result.dedup = Some(stats);

@@ -70,10 +70,23 @@ pub struct SeamStats {
     pub mismatch_before: f64,
     /// The same after stitching.
     pub mismatch_after: f64,
+    /// Smooth seam edges left unstitched because their two sides lie on different pages (see
+    /// the module docs; [`find_seams`] counts them).
+    pub cross_page_edges: usize,
 }
 
-/// The seam edges of a bake scene (see the module docs for which edges count).
-pub fn find_seams(s: &BakeScene, o: &SeamOptions) -> Vec<SeamEdge> {
+/// The seam edges of a bake scene, and how many more would be seams but cross pages.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Seams {
+    /// The edges to stitch (both sides on one page).
+    pub edges: Vec<SeamEdge>,
+    /// Smooth seam edges whose two sides lie on different pages: not stitched.
+    pub cross_page: usize,
+}
+
+/// The seam edges of a bake scene (see the module docs for which edges count), and the count
+/// of those left out because they cross pages.
+pub fn find_seams(s: &BakeScene, o: &SeamOptions) -> Seams {
     let quantum = (s.extent.max(1e-30) * 1e-6) as f64;
     let q = |p: Vec3| -> (i64, i64, i64) {
         let k = |x: f32| (x as f64 / quantum).round() as i64;
@@ -99,14 +112,12 @@ pub fn find_seams(s: &BakeScene, o: &SeamOptions) -> Vec<SeamEdge> {
     }
     let cos_max = o.max_normal_angle.to_radians().cos();
     let mut out: Vec<SeamEdge> = Vec::new();
+    let mut cross_page = 0;
     for list in edges.values() {
         // Only manifold edges: a fin of three or more faces has no one "other side".
         let [(t1, a1, b1), (t2, a2, b2)] = list[..] else { continue };
         let (d1, d2) = (&s.tris[t1 as usize], &s.tris[t2 as usize]);
         let (Some((p1, uv1)), Some((p2, uv2))) = (d1.lm, d2.lm) else { continue };
-        if p1 != p2 {
-            continue;
-        }
         // A triangle the unwrap left out of every chart (degenerate, or a sliver it could not
         // chart) has all its light-map UVs at the origin: no texels of its own to agree.
         let uv_area = |u: &[Vec2; 3]| (u[1] - u[0]).perp_dot(u[2] - u[0]).abs();
@@ -121,6 +132,10 @@ pub fn find_seams(s: &BakeScene, o: &SeamOptions) -> Vec<SeamEdge> {
         if d1.ns[a1].dot(d2.ns[a2]) < cos_max || d1.ns[b1].dot(d2.ns[b2]) < cos_max {
             continue; // a hard edge
         }
+        if p1 != p2 {
+            cross_page += 1;
+            continue;
+        }
         out.push(SeamEdge { page: p1, side1, side2 });
     }
     // The hash map's order is not the scene's: sort for a deterministic system.
@@ -128,7 +143,7 @@ pub fn find_seams(s: &BakeScene, o: &SeamOptions) -> Vec<SeamEdge> {
         let k = |e: &SeamEdge| [e.page as f32, e.side1[0].x, e.side1[0].y, e.side1[1].x, e.side1[1].y, e.side2[0].x, e.side2[0].y];
         k(a).partial_cmp(&k(b)).unwrap_or(std::cmp::Ordering::Equal)
     });
-    out
+    Seams { edges: out, cross_page }
 }
 
 /// The seam samples of `edges`: per sample, its page and the UVs on both sides.
@@ -206,7 +221,7 @@ pub fn stitch_weighted(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOpt
     }
     let n = vars.len();
     if n == 0 {
-        return Ok(SeamStats { edges: edges.len(), samples: all.len(), texels: 0, mismatch_before: before, mismatch_after: before });
+        return Ok(SeamStats { edges: edges.len(), samples: all.len(), texels: 0, mismatch_before: before, mismatch_after: before, cross_page_edges: 0 });
     }
     let lambda = o.lambda as f64;
     let texel_w = |p: u32, t: u32| -> f64 { weights.and_then(|w| w.get(p as usize)?.get(t as usize).copied()).map_or(1.0, |w| w.max(1.0) as f64) };
@@ -252,5 +267,5 @@ pub fn stitch_weighted(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOpt
             pages[p as usize].value[t as usize] = *v;
         }
     }
-    Ok(SeamStats { edges: edges.len(), samples: all.len(), texels: n, mismatch_before: before, mismatch_after: mismatch(pages, &all) })
+    Ok(SeamStats { edges: edges.len(), samples: all.len(), texels: n, mismatch_before: before, mismatch_after: mismatch(pages, &all), cross_page_edges: 0 })
 }

@@ -343,6 +343,29 @@ fn seams_between_coplanar_meshes_close_and_hard_edges_are_left() {
 }
 
 #[test]
+fn a_seam_across_pages_is_counted_and_reported_not_stitched() {
+    // The same two coplanar floors, 1 m square at 16 texels a metre, on pages of at most 32 x 32
+    // texels: one chart (16 x 16 plus padding) each, so their shared edge crosses pages. It is
+    // not stitched (each page stays a function of its own texels: page shards merge into the
+    // single bake byte for byte), but the bake counts it and says so.
+    let mut b = Builder::new();
+    let m = b.material(mat(0.5, Vec3::ZERO));
+    b.floor(-1.0, 0.0, 0.0, 1.0, 0.0, m, true);
+    b.floor(0.0, 1.0, 0.0, 1.0, 0.0, m, true);
+    let o = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(16.0), sky: Some(Vec3::ONE), bounces: Some(0), max_atlas: 32, ..Default::default() };
+    let r = run(&b.scene, &o);
+    assert_eq!(r.pages.len(), 2, "the set-up: one floor a page");
+    let s = r.seams.expect("stitching ran");
+    assert_eq!((s.edges, s.cross_page_edges), (0, 1), "{s:?}");
+    assert!(r.warnings.iter().any(|w| w.contains("1 of 1 smooth seam edges cross light-map pages")), "{:?}", r.warnings);
+    // On one page the same edge is stitched and nothing is left.
+    let one = run(&b.scene, &BakeOptions { max_atlas: 1024, ..o });
+    let s = one.seams.expect("stitching ran");
+    assert_eq!((one.pages.len(), s.edges, s.cross_page_edges), (1, 1, 0), "{s:?}");
+    assert!(!one.warnings.iter().any(|w| w.contains("cross light-map pages")), "{:?}", one.warnings);
+}
+
+#[test]
 fn a_needle_the_unwrap_leaves_out_is_not_a_seam() {
     // A floor quad and, as a mesh of its own sharing the floor's edge x = 1, a needle triangle
     // whose apex lies 1.2e-7 m off that edge: not zero area, but degenerate to the unwrap
