@@ -330,6 +330,10 @@ pub(crate) enum Command {
         /// Path rows denoised by Open Image Denoise as well (a build with --features oidn).
         #[arg(long)]
         oidn: bool,
+        /// Bake each row N times and keep the fastest time (the light maps are the same bit for
+        /// bit every time; the wall time of one bake varies 10-25% from run to run here).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+        repeat: u32,
     },
     /// Assemble the page shards of one scene (`bake --page-shard I/N`) into one bake.
     Merge {

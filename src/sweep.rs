@@ -156,6 +156,9 @@ pub struct SweepOptions {
     pub no_targets: bool,
     /// Path rows denoised by Open Image Denoise too (needs a build with `--features oidn`).
     pub oidn: bool,
+    /// Bakes per row, of which the fastest time is kept (at least 1; the light maps are the
+    /// same bit for bit each time).
+    pub repeat: u32,
 }
 
 /// The name a scene's section and folder go under: the file's stem, or its folder's name where
@@ -272,9 +275,16 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             let opts = BakeOptions { samples: Some(spp), target_error: target, solver, density: Density::TexelBudget(texels), denoise, ..Default::default() };
             let cancel = AtomicBool::new(false);
             let hooks = Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: &cancel };
+            // The fastest of `repeat` bakes: the same inputs and seed give the same light maps,
+            // so only the time differs, and its spread here is the machine's, not the bake's.
             let t = std::time::Instant::now();
             let r = bake(&scene, &opts, &hooks)?;
-            let seconds = t.elapsed().as_secs_f64();
+            let mut seconds = t.elapsed().as_secs_f64();
+            for _ in 1..o.repeat {
+                let t = std::time::Instant::now();
+                bake(&scene, &opts, &hooks)?;
+                seconds = seconds.min(t.elapsed().as_secs_f64());
+            }
             let run = dir.join(format!("run{k}"));
             r.write(&scene, &opts, &run, serde_json::json!({}))?;
             let baked = lightbake_scene::load(&run.join("baked.gltf"))?.scene;
