@@ -189,7 +189,8 @@ impl TexelState {
                     }
                     if half_of(k, samples.len()) == 0 {
                         if let Some(h) = self.dir_half.get_mut(j) {
-                            // Without a kept punctual part, `dir_punctual` is zero.
+                            // The part the denoiser filters: all of it unless the punctual
+                            // part is kept apart (as `dir_punctual` is, only then).
                             for c in 0..4 {
                                 h[c] += dir[c] - if self.dir_punctual.is_empty() { Vec3::ZERO } else { dir_punctual[c] };
                             }
