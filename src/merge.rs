@@ -1,6 +1,9 @@
 //! `lightbake merge`: assembles the page shards of one scene (`bake --page-shard I/N`, run as N
 //! processes of a job array) into one bake: every page from the shard that owns it, and the
-//! glTF with each page's `MOZ_lightmap` intensity from its owner.
+//! glTF with each page's `MOZ_lightmap` intensity from its owner. Where seams cross pages
+//! (the shards wrote `seams.json`), the seam stitcher's second pass runs here on every page, as
+//! it runs in a single bake (`lightbake_solver::seams::stitch_across_pages`), and the pages it
+//! changes are written again: the merge matches the single bake byte for byte.
 
 use anyhow::{bail, Context, Result};
 use serde_json::Value;
@@ -65,6 +68,47 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<usize> {
             }
         }
     }
+    // Seams across pages: the shards stitched each page's own seams; the second pass needs
+    // every page, so it runs here.
+    let seams_of = |d: &Path| -> Result<Option<Vec<lightbake_solver::seams::SeamEdge>>> {
+        let p = d.join("seams.json");
+        match std::fs::read(&p) {
+            Ok(b) => Ok(Some(serde_json::from_slice(&b).with_context(|| format!("{}: not a seam edge list", p.display()))?)),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(e).with_context(|| format!("{}: cannot read", p.display())),
+        }
+    };
+    let lists: Vec<_> = shards.iter().map(|d| seams_of(d)).collect::<Result<_>>()?;
+    let mut seam_stats = None;
+    if let Some(edges) = lists.iter().flatten().next() {
+        if let Some((dir, _)) = shards.iter().zip(&lists).find(|(_, l)| l.as_ref() != Some(edges)) {
+            bail!("{}: its seams.json differs from the other shards' (baked from other inputs?)", dir.display());
+        }
+        let rgbm = reports[0]["settings"]["png_encoding"].as_str() == Some("rgbm");
+        let mut pages = Vec::with_capacity(total);
+        for page in 0..total {
+            let path = out.join(format!("lightmaps/page{page}.exr"));
+            let (w, h, v) = lightbake_solver::output::read_exr(&path).with_context(|| format!("{}: cannot read the page back", path.display()))?;
+            let mut p = lightbake_solver::page::PageResult::empty(w, h);
+            p.value = v;
+            pages.push(p);
+        }
+        if let Some(e) = edges.iter().find(|e| e.pages.iter().any(|&p| p as usize >= total)) {
+            bail!("seams.json names page {} of {total}", e.pages[0].max(e.pages[1]));
+        }
+        let before: Vec<_> = pages.iter().map(|p| p.value.clone()).collect();
+        let o = lightbake_solver::seams::SeamOptions::default();
+        let st = lightbake_solver::seams::stitch_across_pages(&mut pages, edges, &o)?;
+        for (i, (p, b)) in pages.iter().zip(&before).enumerate() {
+            if p.value != *b {
+                let scale = lightbake_solver::report::write_page_value(out, i, p.width, p.height, &p.value, rgbm)?;
+                if let Some(o) = owner.get_mut(&i) {
+                    o.1 = scale as f64;
+                }
+            }
+        }
+        seam_stats = Some(st);
+    }
     // The glTF is the same in every shard but for the intensities of pages it did not own.
     let first = &shards[0];
     let mut gltf = read_json(&first.join("baked.gltf"))?;
@@ -87,6 +131,15 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<usize> {
     let mut report = reports[0].clone();
     report["page_shard"] = Value::Null;
     report["rays_total"] = serde_json::json!(rays);
+    if let Some(st) = seam_stats {
+        // After the second pass, over every seam sample; the mismatches before the first pass
+        // need every page from before it, which no shard has.
+        report["seams"]["mismatch_after"] = serde_json::json!(st.mismatch_after);
+        report["seams"]["mismatch_before"] = Value::Null;
+        report["seams"]["cross_page_edges"] = serde_json::json!(st.cross_page_edges);
+        report["seams"]["cross_page_mismatch_before"] = Value::Null;
+        report["seams"]["cross_page_mismatch_after"] = serde_json::json!(st.cross_page_mismatch_after);
+    }
     report["merged_from"] = serde_json::json!(shards.iter().map(|s| s.display().to_string()).collect::<Vec<_>>());
     lightbake_scene::write_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
     lightbake_scene::write_atomic(&out.join("baked.gltf"), serde_json::to_string_pretty(&gltf)?.as_bytes())?;

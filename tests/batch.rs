@@ -154,6 +154,10 @@ fn page_shards_of_one_scene_merge_into_the_single_bake() {
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(single.join("report.json")).unwrap()).unwrap();
     let pages = report["texels"]["pages"].as_array().unwrap().len();
     assert!(pages >= 3, "{pages} pages");
+    // The ground, split in two parts on two pages, meets itself across them: the seam
+    // stitcher's second pass, which a shard cannot run alone, is the merge's to run.
+    let cross = report["seams"]["cross_page_edges"].as_u64().unwrap();
+    assert!(cross >= 1, "the set-up: a seam across pages ({})", report["seams"]);
     let mut shard_dirs = Vec::new();
     let children: Vec<_> = (0..3)
         .map(|i| {
@@ -174,10 +178,18 @@ fn page_shards_of_one_scene_merge_into_the_single_bake() {
     let o = lightbake(&m.iter().map(|s| s.as_str()).collect::<Vec<_>>(), &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for p in 0..pages {
-        let a = std::fs::read(single.join(format!("lightmaps/page{p}.exr"))).unwrap();
-        let b = std::fs::read(merged.join(format!("lightmaps/page{p}.exr"))).unwrap();
-        assert!(a == b, "page {p} of the merge differs from the single bake");
+        for ext in ["exr", "png"] {
+            let a = std::fs::read(single.join(format!("lightmaps/page{p}.{ext}"))).unwrap();
+            let b = std::fs::read(merged.join(format!("lightmaps/page{p}.{ext}"))).unwrap();
+            assert!(a == b, "page {p}.{ext} of the merge differs from the single bake");
+        }
     }
+    assert!(shard_dirs.iter().all(|d| d.join("seams.json").exists()), "every shard writes its seam edges");
+    assert!(!single.join("seams.json").exists(), "a single bake needs no seam list");
+    // The merged report's seam mismatch is the single bake's, the cross-page seams closed.
+    let mr: serde_json::Value = serde_json::from_slice(&std::fs::read(merged.join("report.json")).unwrap()).unwrap();
+    assert_eq!(mr["seams"]["mismatch_after"], report["seams"]["mismatch_after"]);
+    assert_eq!(mr["seams"]["cross_page_edges"].as_u64(), Some(cross));
     // Same MOZ_lightmap intensities as the single bake, and the merged glTF loads and renders.
     let intensities = |d: &std::path::Path| -> Vec<f64> {
         let g: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("baked.gltf")).unwrap()).unwrap();

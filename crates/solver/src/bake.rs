@@ -272,6 +272,9 @@ pub struct BakeResult {
     pub denoise: Option<Vec<crate::denoise::DenoiseStats>>,
     /// What seam stitching did, when it ran.
     pub seams: Option<crate::seams::SeamStats>,
+    /// A page shard's seam edges, when some cross pages: written beside its pages
+    /// (`seams.json`) for `lightbake merge` to stitch them ([`crate::seams::stitch_across_pages`]).
+    pub shard_seams: Option<Vec<crate::seams::SeamEdge>>,
     /// The scene the bake ran on when instances too large for a page were split into parts
     /// ([`crate::split`]): the layout and pages index its instances, and [`BakeResult::write`]
     /// writes it. `None`: the scene given to [`bake`].
@@ -580,28 +583,29 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
         _ => denoise,
     };
     let t = Instant::now();
+    let mut shard_seams = None;
     let seams = if opts.stitch_seams && textures {
         let o = crate::seams::SeamOptions::default();
         let st = stage(p, "seams", pages.len() as u64, "pages", || {
             let found = crate::seams::find_seams(&bs, &o);
-            let mut st = crate::seams::stitch(&mut pages, &found.edges, &o)?;
-            st.cross_page_edges = found.cross_page;
+            // A page shard has only its own pages: the seams that cross pages are stitched by
+            // `lightbake merge`, from the edges the shard writes beside its pages.
+            let across = opts.page_shard.is_none();
+            let st = crate::seams::stitch(&mut pages, &found, &o, across)?;
+            if !across && found.iter().any(|e| e.crosses_pages()) {
+                shard_seams = Some(found);
+            }
             Ok::<_, SolverError>(st)
         })?;
-        if st.cross_page_edges > 0 {
-            warnings.push(format!(
-                "{} of {} smooth seam edges cross light-map pages and are not stitched: a line may show along them; a larger --max-atlas (now {}) puts more charts on one page",
-                st.cross_page_edges,
-                st.cross_page_edges + st.edges,
-                opts.max_atlas
-            ));
+        if st.cross_page_edges > 0 && opts.page_shard.is_some() {
+            warnings.push(format!("{} of {} seam edges cross light-map pages: `lightbake merge` stitches them (seams.json)", st.cross_page_edges, st.edges));
         }
         Some(st)
     } else {
         None
     };
     times.stitch = t.elapsed().as_secs_f64();
-    let mut result = BakeResult { layout, pages, plan, rays, bounces: done, samples, times, warnings, vertex, dedup: None, denoise, seams, scene: None, splits: Vec::new() };
+    let mut result = BakeResult { layout, pages, plan, rays, bounces: done, samples, times, warnings, vertex, dedup: None, denoise, seams, shard_seams, scene: None, splits: Vec::new() };
     if let (Some(tol), true) = (opts.dedup_tolerance, textures) {
         if opts.page_shard.is_some() {
             return Err(SolverError::Unsupported("deduplication needs every page: it cannot run on a page shard".into()));
@@ -621,8 +625,8 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
             bs.set_light_map_layout(&instance_layouts(&result.layout), result.layout.pages.iter().map(|p| (p.x, p.y)).collect());
             let o = crate::seams::SeamOptions::default();
             let found = crate::seams::find_seams(&bs, &o);
-            let mut st = stage(p, "seams (palette)", result.pages.len() as u64, "pages", || crate::seams::stitch_weighted(&mut result.pages, &found.edges, &o, Some(&weights), Some(&changed)))?;
-            st.cross_page_edges = found.cross_page;
+            let mut st = stage(p, "seams (palette)", result.pages.len() as u64, "pages", || crate::seams::stitch_weighted(&mut result.pages, &found, &o, Some(&weights), Some(&changed)))?;
+            st.cross_page_edges = found.iter().filter(|e| e.crosses_pages()).count();
             stats.seams = Some(st);
             result.times.stitch += t.elapsed().as_secs_f64();
         }

@@ -81,26 +81,15 @@ impl BakeResult {
         for (i, p) in self.pages.iter().enumerate() {
             let exr = format!("lightmaps/page{i}.exr");
             let png = format!("lightmaps/page{i}.png");
-            // The PNG holds value / scale so the brightest texel is 1; MOZ_lightmap's intensity
-            // restores the scale.
-            let peak = p.value.iter().map(|v| v.max_element()).fold(0.0f32, f32::max).max(1e-6);
             let rgbm = opts.png_encoding == PngEncoding::Rgbm;
-            // RGBM's range is the peak itself; the sRGB page's intensity is at least 1, so a
-            // dim page is not stretched over the 8 bits.
-            let scale = if rgbm { peak } else { peak.max(1.0) };
+            let scale = png_scale(&p.value, rgbm);
             let mine = opts.page_shard.is_none_or(|(s, n)| i % n == s);
             if mine {
-                write_exr(&dir.join(&exr), p.width, p.height, &p.value)?;
+                write_page_value(dir, i, p.width, p.height, &p.value, rgbm)?;
                 // The error travels with the bake: per texel its variance (R) and detail (G),
                 // luminance of irradiance / pi squared, for `lightbake render --predict-error`.
                 let err: Vec<Vec3> = (0..p.value.len()).map(|k| Vec3::new(p.variance[k], p.detail.get(k).copied().unwrap_or(0.0), 0.0)).collect();
                 write_exr(&dir.join(format!("lightmaps/page{i}.error.exr")), p.width, p.height, &err)?;
-                if rgbm {
-                    crate::output::write_png_rgbm(&dir.join(&png), p.width, p.height, &p.value, scale)?;
-                } else {
-                    let scaled: Vec<Vec3> = p.value.iter().map(|v| *v / scale).collect();
-                    write_png(&dir.join(&png), p.width, p.height, &scaled, &ToneMap::default())?;
-                }
                 write_mask_png(&dir.join(format!("lightmaps/page{i}.mask.png")), p.width, p.height, &p.covered, &p.invalid)?;
                 if let Some(d) = &p.directional {
                     for (plane, suffix) in d.stored().iter().zip(d.mode.file_suffixes()) {
@@ -114,6 +103,19 @@ impl BakeResult {
                 (mode, d.mode.file_suffixes().iter().map(|s| format!("lightmaps/page{i}.{s}.exr")).collect())
             });
             pages.push(LightmapPage { exr_uri: exr, png_uri: png, png_intensity: scale, png_rgbm: rgbm, width: p.width, height: p.height, directional });
+        }
+        // A page shard's seams that cross pages, for `lightbake merge`; a folder that held
+        // another bake loses any stale list.
+        let seams_path = dir.join("seams.json");
+        match &self.shard_seams {
+            Some(edges) => {
+                let out = |e: String| SolverError::Output { path: seams_path.clone(), message: e };
+                let text = serde_json::to_string(edges).map_err(|e| out(e.to_string()))?;
+                lightbake_scene::write_atomic(&seams_path, text.as_bytes()).map_err(|e| out(e.to_string()))?;
+            }
+            None => {
+                let _ = std::fs::remove_file(&seams_path);
+            }
         }
         let instances = self
             .layout
@@ -205,4 +207,28 @@ impl BakeResult {
         lightbake_scene::write_gltf(scene, Some(&baked), &dir.join("baked.gltf"))?;
         Ok(())
     }
+}
+
+/// The `MOZ_lightmap` intensity of a page's PNG: the PNG holds value / scale so the brightest
+/// texel is 1, and the intensity restores the scale. RGBM's range is the peak itself; the sRGB
+/// page's intensity is at least 1, so a dim page is not stretched over the 8 bits.
+pub fn png_scale(value: &[Vec3], rgbm: bool) -> f32 {
+    let peak = value.iter().map(|v| v.max_element()).fold(0.0f32, f32::max).max(1e-6);
+    if rgbm { peak } else { peak.max(1.0) }
+}
+
+/// Writes page `i`'s value as `dir/lightmaps/page<i>.exr` (linear, lossless) and `.png`
+/// (RGBM or sRGB over [`png_scale`]); returns the PNG's intensity. `lightbake merge` writes
+/// the pages it stitches again with it, so they match a single bake's byte for byte.
+pub fn write_page_value(dir: &Path, i: usize, width: u32, height: u32, value: &[Vec3], rgbm: bool) -> Result<f32, SolverError> {
+    let scale = png_scale(value, rgbm);
+    write_exr(&dir.join(format!("lightmaps/page{i}.exr")), width, height, value)?;
+    let png = dir.join(format!("lightmaps/page{i}.png"));
+    if rgbm {
+        crate::output::write_png_rgbm(&png, width, height, value, scale)?;
+    } else {
+        let scaled: Vec<Vec3> = value.iter().map(|v| *v / scale).collect();
+        write_png(&png, width, height, &scaled, &ToneMap::default())?;
+    }
+    Ok(scale)
 }

@@ -10,12 +10,18 @@
 //! equations `(A^T A + lambda I) x = lambda x_0` are sparse and positive definite; `sprs-ldl`
 //! solves them (one factorisation, three right-hand sides).
 //!
-//! Which edges are seams: two triangles on the same page share an edge by world position (to
-//! a millionth of the scene's size), their light-map UVs along it differ, and their shading
-//! normals at both ends agree within [`SeamOptions::max_normal_angle`]. A hard edge (a box's
-//! corner, a wall meeting the floor) is not stitched: the irradiance really differs across it.
-//! Seams whose two sides lie on different pages are not stitched (each page stays a function
-//! of its own texels, so page shards still merge into the single bake byte for byte).
+//! Which edges are seams: two triangles share an edge by world position (to a millionth of the
+//! scene's size), their light-map UVs along it differ (or they lie on different pages), and
+//! their shading normals at both ends agree within [`SeamOptions::max_normal_angle`]. A hard
+//! edge (a box's corner, a wall meeting the floor) is not stitched: the irradiance really
+//! differs across it.
+//!
+//! Two passes, so that page shards still merge into the single bake byte for byte: first
+//! every page's own seams, each page a function of its own texels (a shard can do it alone);
+//! then, where seams cross pages, [`stitch_across_pages`] solves again over the texels the
+//! cross-page seam samples read (and the same-page samples that share a texel with them),
+//! from the first pass's values. `lightbake merge` runs that second pass on the shards' pages,
+//! read back from their (lossless, 32-bit) EXRs, with the edges the shards wrote.
 
 use crate::page::{bilinear, bilinear_taps, luminance, PageResult};
 use crate::surface::BakeScene;
@@ -45,11 +51,12 @@ impl Default for SeamOptions {
     }
 }
 
-/// One seam edge: its page and the light-map UVs (texels) of its two ends on either side.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// One seam edge: the pages of its two sides and the light-map UVs (texels) of its two ends
+/// on either side.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SeamEdge {
-    /// The page both sides lie on.
-    pub page: u32,
+    /// The pages of side one and side two (the same page for most seams).
+    pub pages: [u32; 2],
     /// Side one's UVs at the edge's two ends, texels.
     pub side1: [Vec2; 2],
     /// Side two's UVs at the same two ends.
@@ -63,30 +70,25 @@ pub struct SeamStats {
     pub edges: usize,
     /// Seam samples (bilinear lookups compared on both sides).
     pub samples: usize,
-    /// Texels solved for.
+    /// Texels solved for (one solved in both passes counts twice).
     pub texels: usize,
     /// Mean |luminance difference| between the two sides over the mean luminance, over every
     /// seam sample, before stitching.
     pub mismatch_before: f64,
     /// The same after stitching.
     pub mismatch_after: f64,
-    /// Smooth seam edges left unstitched because their two sides lie on different pages (see
-    /// the module docs; [`find_seams`] counts them).
+    /// Of `edges`, those whose two sides lie on different pages (stitched by the second pass,
+    /// see the module docs; a page shard leaves them to `lightbake merge`).
     pub cross_page_edges: usize,
+    /// `mismatch_before` over the samples of the cross-page edges alone (0 where none).
+    pub cross_page_mismatch_before: f64,
+    /// `mismatch_after` over the samples of the cross-page edges alone.
+    pub cross_page_mismatch_after: f64,
 }
 
-/// The seam edges of a bake scene, and how many more would be seams but cross pages.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Seams {
-    /// The edges to stitch (both sides on one page).
-    pub edges: Vec<SeamEdge>,
-    /// Smooth seam edges whose two sides lie on different pages: not stitched.
-    pub cross_page: usize,
-}
-
-/// The seam edges of a bake scene (see the module docs for which edges count), and the count
-/// of those left out because they cross pages.
-pub fn find_seams(s: &BakeScene, o: &SeamOptions) -> Seams {
+/// The seam edges of a bake scene (see the module docs for which edges count), those on one
+/// page first, in a fixed order.
+pub fn find_seams(s: &BakeScene, o: &SeamOptions) -> Vec<SeamEdge> {
     let quantum = (s.extent.max(1e-30) * 1e-6) as f64;
     let q = |p: Vec3| -> (i64, i64, i64) {
         let k = |x: f32| (x as f64 / quantum).round() as i64;
@@ -112,7 +114,6 @@ pub fn find_seams(s: &BakeScene, o: &SeamOptions) -> Seams {
     }
     let cos_max = o.max_normal_angle.to_radians().cos();
     let mut out: Vec<SeamEdge> = Vec::new();
-    let mut cross_page = 0;
     for list in edges.values() {
         // Only manifold edges: a fin of three or more faces has no one "other side".
         let [(t1, a1, b1), (t2, a2, b2)] = list[..] else { continue };
@@ -126,57 +127,115 @@ pub fn find_seams(s: &BakeScene, o: &SeamOptions) -> Seams {
         }
         let side1 = [uv1[a1], uv1[b1]];
         let side2 = [uv2[a2], uv2[b2]];
-        if side1[0].distance(side2[0]) < 1e-3 && side1[1].distance(side2[1]) < 1e-3 {
+        if p1 == p2 && side1[0].distance(side2[0]) < 1e-3 && side1[1].distance(side2[1]) < 1e-3 {
             continue; // the same UVs: bilinear reads already agree
         }
         if d1.ns[a1].dot(d2.ns[a2]) < cos_max || d1.ns[b1].dot(d2.ns[b2]) < cos_max {
             continue; // a hard edge
         }
-        if p1 != p2 {
-            cross_page += 1;
-            continue;
-        }
-        out.push(SeamEdge { page: p1, side1, side2 });
+        out.push(SeamEdge { pages: [p1, p2], side1, side2 });
     }
-    // The hash map's order is not the scene's: sort for a deterministic system.
+    // The hash map's order is not the scene's: sort for a deterministic system, same-page
+    // edges first.
     out.sort_by(|a, b| {
-        let k = |e: &SeamEdge| [e.page as f32, e.side1[0].x, e.side1[0].y, e.side1[1].x, e.side1[1].y, e.side2[0].x, e.side2[0].y];
+        let k = |e: &SeamEdge| [(e.pages[0] != e.pages[1]) as u32 as f32, e.pages[0] as f32, e.pages[1] as f32, e.side1[0].x, e.side1[0].y, e.side1[1].x, e.side1[1].y, e.side2[0].x, e.side2[0].y, e.side2[1].x, e.side2[1].y];
         k(a).partial_cmp(&k(b)).unwrap_or(std::cmp::Ordering::Equal)
     });
-    Seams { edges: out, cross_page }
+    out
 }
 
-/// The seam samples of `edges`: per sample, its page and the UVs on both sides.
-fn seam_samples(edges: &[SeamEdge], o: &SeamOptions) -> Vec<(u32, Vec2, Vec2)> {
+impl SeamEdge {
+    /// Whether the two sides lie on different pages.
+    pub fn crosses_pages(&self) -> bool {
+        self.pages[0] != self.pages[1]
+    }
+}
+
+/// One seam sample: the page and UV (texels) of each side.
+type Sample = ([u32; 2], Vec2, Vec2);
+
+/// The seam samples of `edges`.
+fn seam_samples(edges: &[SeamEdge], o: &SeamOptions) -> Vec<Sample> {
     let mut out = Vec::new();
     for e in edges {
         let len = e.side1[0].distance(e.side1[1]).max(e.side2[0].distance(e.side2[1]));
         let n = ((len * o.samples_per_texel).ceil() as usize).clamp(2, 1 << 16);
         for k in 0..n {
             let t = (k as f32 + 0.5) / n as f32;
-            out.push((e.page, e.side1[0].lerp(e.side1[1], t), e.side2[0].lerp(e.side2[1], t)));
+            out.push((e.pages, e.side1[0].lerp(e.side1[1], t), e.side2[0].lerp(e.side2[1], t)));
         }
     }
     out
 }
 
 /// Mean |difference| over mean of the bilinear luminance on the two sides of every sample.
-fn mismatch(pages: &[PageResult], samples: &[(u32, Vec2, Vec2)]) -> f64 {
+fn mismatch(pages: &[PageResult], samples: &[Sample]) -> f64 {
     let (mut d, mut m) = (0.0f64, 0.0f64);
-    for &(p, a, b) in samples {
+    let read = |p: u32, uv: Vec2| {
         let pg = &pages[p as usize];
-        let la = luminance(bilinear(&pg.value, pg.width, pg.height, a)) as f64;
-        let lb = luminance(bilinear(&pg.value, pg.width, pg.height, b)) as f64;
+        luminance(bilinear(&pg.value, pg.width, pg.height, uv)) as f64
+    };
+    for &(p, a, b) in samples {
+        let (la, lb) = (read(p[0], a), read(p[1], b));
         d += (la - lb).abs();
         m += 0.5 * (la + lb);
     }
     if m > 0.0 { d / m } else { 0.0 }
 }
 
-/// Stitches the seams of dilated pages in place (see the module docs); returns the mismatch
-/// before and after.
-pub fn stitch(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions) -> Result<SeamStats, SolverError> {
-    stitch_weighted(pages, edges, o, None, None)
+/// Stitches the seams of dilated pages in place, both passes (see the module docs); returns
+/// the mismatch before and after. With `across_pages` false only the first pass runs (a page
+/// shard, which has no other page's texels): its cross-page edges are left to
+/// [`stitch_across_pages`] in `lightbake merge`.
+pub fn stitch(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions, across_pages: bool) -> Result<SeamStats, SolverError> {
+    let all = seam_samples(edges, o);
+    let before = mismatch(pages, &all);
+    let cross: Vec<SeamEdge> = edges.iter().filter(|e| e.crosses_pages()).copied().collect();
+    let cross_samples = seam_samples(&cross, o);
+    let cross_before = mismatch(pages, &cross_samples);
+    let same: Vec<SeamEdge> = edges.iter().filter(|e| !e.crosses_pages()).copied().collect();
+    let mut st = stitch_weighted(pages, &same, o, None, None)?;
+    if across_pages {
+        st.texels += stitch_across_pages(pages, edges, o)?.texels;
+    }
+    st.edges = edges.len();
+    st.samples = all.len();
+    st.mismatch_before = before;
+    st.mismatch_after = mismatch(pages, &all);
+    st.cross_page_edges = cross.len();
+    st.cross_page_mismatch_before = cross_before;
+    st.cross_page_mismatch_after = mismatch(pages, &cross_samples);
+    Ok(st)
+}
+
+/// The second pass (see the module docs): solves again, from the pages as they are, over the
+/// texels that the samples of `edges` crossing pages read, with every sample of `edges` that
+/// reads one of them. Nothing changes where no edge crosses pages.
+pub fn stitch_across_pages(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions) -> Result<SeamStats, SolverError> {
+    let mut marked: Vec<Vec<bool>> = pages.iter().map(|p| vec![false; p.value.len()]).collect();
+    let cross: Vec<SeamEdge> = edges.iter().filter(|e| e.crosses_pages()).copied().collect();
+    for &(p, a, b) in &seam_samples(&cross, o) {
+        for (page, uv) in [(p[0], a), (p[1], b)] {
+            let pg = &pages[page as usize];
+            for (t, w) in bilinear_taps(pg.width, pg.height, uv) {
+                if w > 0.0 {
+                    marked[page as usize][t as usize] = true;
+                }
+            }
+        }
+    }
+    let cross_samples = seam_samples(&cross, o);
+    let cross_before = mismatch(pages, &cross_samples);
+    let mut st = if cross.is_empty() {
+        let m = mismatch(pages, &seam_samples(edges, o));
+        SeamStats { edges: edges.len(), mismatch_before: m, mismatch_after: m, ..Default::default() }
+    } else {
+        stitch_weighted(pages, edges, o, None, Some(&marked))?
+    };
+    st.cross_page_edges = cross.len();
+    st.cross_page_mismatch_before = cross_before;
+    st.cross_page_mismatch_after = mismatch(pages, &cross_samples);
+    Ok(st)
 }
 
 /// [`stitch`] with a weight per texel on its soft constraint (`lambda w`; `weights[page]
@@ -194,18 +253,18 @@ pub fn stitch_weighted(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOpt
         let pg = &pages[p as usize];
         bilinear_taps(pg.width, pg.height, uv).iter().any(|&(t, w)| w > 0.0 && only.is_some_and(|m| m.get(p as usize).and_then(|m| m.get(t as usize)).copied().unwrap_or(false)))
     };
-    let samples: Vec<(u32, Vec2, Vec2)> = match only {
+    let samples: Vec<Sample> = match only {
         None => all.clone(),
-        Some(_) => all.iter().copied().filter(|&(p, a, b)| marked(p, a) || marked(p, b)).collect(),
+        Some(_) => all.iter().copied().filter(|&(p, a, b)| marked(p[0], a) || marked(p[1], b)).collect(),
     };
     // Variables: every texel a seam sample reads, numbered in order of first use.
     let mut index: FxHashMap<(u32, u32), usize> = FxHashMap::default();
     let mut vars: Vec<(u32, u32)> = Vec::new();
     let mut rows: Vec<Vec<(usize, f64)>> = Vec::with_capacity(samples.len());
-    for &(p, a, b) in &samples {
-        let pg = &pages[p as usize];
+    for &(pp, a, b) in &samples {
         let mut row: Vec<(usize, f64)> = Vec::with_capacity(8);
-        for (uv, sign) in [(a, 1.0f64), (b, -1.0)] {
+        for (p, uv, sign) in [(pp[0], a, 1.0f64), (pp[1], b, -1.0)] {
+            let pg = &pages[p as usize];
             for (texel, w) in bilinear_taps(pg.width, pg.height, uv) {
                 if w == 0.0 {
                     continue;
@@ -221,7 +280,7 @@ pub fn stitch_weighted(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOpt
     }
     let n = vars.len();
     if n == 0 {
-        return Ok(SeamStats { edges: edges.len(), samples: all.len(), texels: 0, mismatch_before: before, mismatch_after: before, cross_page_edges: 0 });
+        return Ok(SeamStats { edges: edges.len(), samples: all.len(), texels: 0, mismatch_before: before, mismatch_after: before, ..Default::default() });
     }
     let lambda = o.lambda as f64;
     let texel_w = |p: u32, t: u32| -> f64 { weights.and_then(|w| w.get(p as usize)?.get(t as usize).copied()).map_or(1.0, |w| w.max(1.0) as f64) };
@@ -267,5 +326,5 @@ pub fn stitch_weighted(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOpt
             pages[p as usize].value[t as usize] = *v;
         }
     }
-    Ok(SeamStats { edges: edges.len(), samples: all.len(), texels: n, mismatch_before: before, mismatch_after: mismatch(pages, &all), cross_page_edges: 0 })
+    Ok(SeamStats { edges: edges.len(), samples: all.len(), texels: n, mismatch_before: before, mismatch_after: mismatch(pages, &all), ..Default::default() })
 }

@@ -343,26 +343,43 @@ fn seams_between_coplanar_meshes_close_and_hard_edges_are_left() {
 }
 
 #[test]
-fn a_seam_across_pages_is_counted_and_reported_not_stitched() {
-    // The same two coplanar floors, 1 m square at 16 texels a metre, on pages of at most 32 x 32
-    // texels: one chart (16 x 16 plus padding) each, so their shared edge crosses pages. It is
-    // not stitched (each page stays a function of its own texels: page shards merge into the
-    // single bake byte for byte), but the bake counts it and says so.
+fn a_seam_across_pages_is_stitched_by_the_second_pass() {
+    // The previous test's two coplanar floors and wall (1 m squares here) on pages of at most
+    // 32 x 32 texels: one chart (16 x 16 plus padding) a page, so the floors' shared edge
+    // crosses pages. The first pass (each page on its own) cannot touch it; the second closes
+    // it as the one-page bake closes the same edge. (Under a constant sky with nothing
+    // above, every sample is exactly pi L and there is nothing to stitch: the wall and the
+    // striped sky make the light vary and the noise real.)
     let mut b = Builder::new();
     let m = b.material(mat(0.5, Vec3::ZERO));
     b.floor(-1.0, 0.0, 0.0, 1.0, 0.0, m, true);
     b.floor(0.0, 1.0, 0.0, 1.0, 0.0, m, true);
-    let o = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(16.0), sky: Some(Vec3::ONE), bounces: Some(0), max_atlas: 32, ..Default::default() };
+    let wall = [Vec3::new(-1.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0), Vec3::new(-1.0, 1.0, 0.0)];
+    b.add(quad_mesh("wall", wall, m), Mat4::IDENTITY);
+    let o = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(1), max_atlas: 32, ..Default::default() };
     let r = run(&b.scene, &o);
-    assert_eq!(r.pages.len(), 2, "the set-up: one floor a page");
+    assert_eq!(r.pages.len(), 3, "the set-up: one quad a page");
     let s = r.seams.expect("stitching ran");
-    assert_eq!((s.edges, s.cross_page_edges), (0, 1), "{s:?}");
-    assert!(r.warnings.iter().any(|w| w.contains("1 of 1 smooth seam edges cross light-map pages")), "{:?}", r.warnings);
-    // On one page the same edge is stitched and nothing is left.
+    eprintln!("two pages: {s:?}");
+    assert_eq!((s.edges, s.cross_page_edges), (1, 1), "{s:?}");
+    // Before: the two floors' independent noise after denoising and their one-sided
+    // dilation disagree by about 1% (the one-page test's figure); after, within 1%, and to a
+    // quarter of before, the one-page test's bar.
+    assert!(s.mismatch_before > 0.005, "the pages disagree before: {}", s.mismatch_before);
+    assert!(s.mismatch_after < 0.01 && s.mismatch_after < 0.25 * s.mismatch_before, "after stitching within 1%: {} (before {})", s.mismatch_after, s.mismatch_before);
+    assert!(!r.warnings.iter().any(|w| w.contains("cross light-map pages")), "{:?}", r.warnings);
+    // The only seam is the cross-page one: its own figures are the same.
+    assert_eq!((s.cross_page_mismatch_before, s.cross_page_mismatch_after), (s.mismatch_before, s.mismatch_after));
+    // A page shard leaves the cross-page edge for the merge, and says so.
+    let shard = run(&b.scene, &BakeOptions { page_shard: Some((0, 1)), ..o.clone() });
+    let ss = shard.seams.expect("stitching ran");
+    assert_eq!(shard.shard_seams.as_ref().map(Vec::len), Some(1));
+    assert!((ss.mismatch_after - s.mismatch_before).abs() < 1e-9, "the shard leaves the cross-page seam: {ss:?}");
+    assert!(shard.warnings.iter().any(|w| w.contains("1 of 1 seam edges cross light-map pages: `lightbake merge` stitches them")), "{:?}", shard.warnings);
+    // On one page the same edge is a same-page seam.
     let one = run(&b.scene, &BakeOptions { max_atlas: 1024, ..o });
     let s = one.seams.expect("stitching ran");
     assert_eq!((one.pages.len(), s.edges, s.cross_page_edges), (1, 1, 0), "{s:?}");
-    assert!(!one.warnings.iter().any(|w| w.contains("cross light-map pages")), "{:?}", one.warnings);
 }
 
 #[test]
@@ -450,3 +467,4 @@ fn twicing_gives_back_a_contact_shadows_light_and_the_planes_keep_their_turn() {
     eprintln!("open floor at 16 samples, bumped read-back: {f_den:.4} denoised, {f_raw:.4} raw");
     assert!(f_den < 0.25 * f_raw, "bumped read-back on the open floor at 16 samples: denoised {f_den}, raw {f_raw}");
 }
+
