@@ -42,8 +42,30 @@ pub fn denoise_lightmap(width: u32, height: u32, rgb: &mut [f32]) -> Result<(), 
     if width == 0 || height == 0 {
         return Ok(());
     }
+    run(width, height, rgb, false)
+}
+
+/// Denoises the normalised coefficients of a directional light map in place with
+/// `RTLightmap`'s `directional` mode: `rgb` holds `width x height` texels of values in
+/// [-1, 1] (an L1 SH band over the band-0 term, say), row-major, padding dilated. Without the
+/// `oidn` feature, an error that says so.
+pub fn denoise_directional(width: u32, height: u32, rgb: &mut [f32]) -> Result<(), OidnError> {
+    if rgb.len() != 3 * width as usize * height as usize {
+        return Err(OidnError(format!("image of {} floats for {width} x {height} texels", rgb.len())));
+    }
+    if rgb.iter().any(|x| !(x.abs() <= 1.0)) {
+        return Err(OidnError("a directional coefficient lies outside [-1, 1] (or is NaN)".into()));
+    }
+    if width == 0 || height == 0 {
+        return Ok(());
+    }
+    run(width, height, rgb, true)
+}
+
+#[allow(unused_variables)]
+fn run(width: u32, height: u32, rgb: &mut [f32], directional: bool) -> Result<(), OidnError> {
     #[cfg(feature = "oidn")]
-    return ffi::denoise_lightmap(width as usize, height as usize, rgb);
+    return ffi::denoise_lightmap(width as usize, height as usize, rgb, directional);
     #[cfg(not(feature = "oidn"))]
     Err(OidnError("lightbake was built without the `oidn` feature (see scripts/setup-oidn.sh)".into()))
 }
@@ -73,6 +95,31 @@ mod tests {
         assert!(before > 0.2 && after < 0.05, "{before} -> {after}");
     }
 
+    #[cfg(feature = "oidn")]
+    #[test]
+    fn noisy_directional_coefficients_come_back_near_their_mean() {
+        // A 64 x 64 map of coefficients 0.3, -0.2, 0.5 with +-0.3 uniform noise: the
+        // directional mode must keep each channel's mean (its values are signed, not HDR) and
+        // bring the mean absolute error well under the input's 0.15.
+        let (w, h) = (64u32, 64u32);
+        let want = [0.3f32, -0.2, 0.5];
+        let mut s = 987654321u64;
+        let mut rgb: Vec<f32> = (0..w * h)
+            .flat_map(|_| {
+                want.map(|m| {
+                    s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    m + 0.6 * ((s >> 40) as f32 / (1u64 << 24) as f32 - 0.5)
+                })
+            })
+            .collect();
+        let err = |v: &[f32]| v.chunks_exact(3).map(|c| (0..3).map(|k| (c[k] - want[k]).abs()).sum::<f32>()).sum::<f32>() / v.len() as f32;
+        let before = err(&rgb);
+        denoise_directional(w, h, &mut rgb).expect("OIDN runs");
+        let after = err(&rgb);
+        eprintln!("directional: mean |error| {before:.4} -> {after:.4}");
+        assert!(before > 0.12 && after < 0.04, "{before} -> {after}");
+    }
+
     #[cfg(not(feature = "oidn"))]
     #[test]
     fn without_the_feature_it_says_so() {
@@ -86,5 +133,9 @@ mod tests {
         let mut nan = vec![0.0f32; 48];
         nan[7] = f32::NAN;
         assert!(denoise_lightmap(4, 4, &mut nan).is_err());
+        // Directional coefficients are normalised: outside [-1, 1] is the caller's mistake.
+        let mut big = vec![0.0f32; 48];
+        big[3] = 1.5;
+        assert!(denoise_directional(4, 4, &mut big).unwrap_err().0.contains("outside [-1, 1]"));
     }
 }
