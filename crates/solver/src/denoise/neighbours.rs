@@ -91,10 +91,16 @@ fn world_per_texel(p: &[Vec3; 3], uv: &[Vec2; 3]) -> (Vec3, Vec3) {
 }
 
 /// A hash grid over the valid texels' world positions, cells of twice the median texel size,
-/// so that a query of radius up to one median texel reads the 2 x 2 x 2 cells around it.
+/// so that a query of radius up to one median texel reads at most the 2 x 2 x 2 cells around it. Each
+/// cell's texels lie side by side in one array with their positions (the queries, most of the
+/// denoiser's time on a scene of many small charts, read them without a jump per texel), in
+/// texel order.
 pub(super) struct Grid {
     cell: f32,
-    cells: FxHashMap<(i32, i32, i32), Vec<u32>>,
+    /// Cell -> its range in `entries`.
+    cells: FxHashMap<(i32, i32, i32), (u32, u32)>,
+    /// Per texel of every cell: its world position and index.
+    entries: Vec<(Vec3, u32)>,
 }
 
 impl Grid {
@@ -106,27 +112,36 @@ impl Grid {
         let mid = sizes.len() / 2;
         let h = *sizes.select_nth_unstable_by(mid, f32::total_cmp).1;
         let cell = 2.0 * h;
-        let mut cells: FxHashMap<(i32, i32, i32), Vec<u32>> = FxHashMap::default();
+        let mut lists: FxHashMap<(i32, i32, i32), Vec<u32>> = FxHashMap::default();
         for (i, p) in f.position.iter().enumerate() {
             if f.valid[i] {
-                cells.entry(key(*p, cell, 0.0)).or_default().push(i as u32);
+                lists.entry(key(*p, cell, 0.0)).or_default().push(i as u32);
             }
         }
-        Some(Grid { cell, cells })
+        let mut cells = FxHashMap::default();
+        cells.reserve(lists.len());
+        let mut entries = Vec::with_capacity(lists.values().map(Vec::len).sum());
+        for (k, list) in lists {
+            cells.insert(k, (entries.len() as u32, list.len() as u32));
+            entries.extend(list.iter().map(|&q| (f.position[q as usize], q)));
+        }
+        Some(Grid { cell, cells, entries })
     }
 
     /// The valid texel nearest `target` within `radius` whose normal faces `normal`'s side.
     fn nearest(&self, f: &TexelFeatures, target: Vec3, radius: f32, normal: Vec3) -> Option<u32> {
         let radius = radius.min(0.5 * self.cell);
-        let base = key(target, self.cell, -0.5);
+        // The cells the query's box touches: one or two along each axis (its width is at most
+        // a cell), among the 2 x 2 x 2 around it; the others hold no texel within `radius`.
+        let (lo, hi) = (key(target - Vec3::splat(radius), self.cell, 0.0), key(target + Vec3::splat(radius), self.cell, 0.0));
         let mut best: Option<(f32, u32)> = None;
-        for dz in 0..2 {
-            for dy in 0..2 {
-                for dx in 0..2 {
-                    let Some(list) = self.cells.get(&(base.0 + dx, base.1 + dy, base.2 + dz)) else { continue };
-                    for &q in list {
-                        let d = f.position[q as usize].distance_squared(target);
-                        if d < radius * radius && f.normal[q as usize].dot(normal) > 0.0 && best.is_none_or(|b| d < b.0) {
+        for z in lo.2..=hi.2 {
+            for y in lo.1..=hi.1 {
+                for x in lo.0..=hi.0 {
+                    let Some(&(start, len)) = self.cells.get(&(x, y, z)) else { continue };
+                    for &(pos, q) in &self.entries[start as usize..(start + len) as usize] {
+                        let d = pos.distance_squared(target);
+                        if d < radius * radius && best.is_none_or(|b| d < b.0) && f.normal[q as usize].dot(normal) > 0.0 {
                             best = Some((d, q));
                         }
                     }
