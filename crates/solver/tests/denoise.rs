@@ -70,13 +70,14 @@ fn noisy_sky_over_an_open_plane_denoises_to_the_closed_form() {
     eprintln!("raw: mean {raw_mean:.4} max {raw_max:.4}; denoised: mean {mean:.4} max {max:.4}, predicted {predicted:.4}");
     assert!(raw_mean > 0.10, "the input must be noisy: {raw_mean}");
     // At 4 samples a texel each half-buffer has 2, so the luminance stop sees a noise estimate
-    // of few degrees of freedom and stays cautious: measured, the mean error falls about 28x
-    // (11.8% to 0.42% with the quadratic fit and mirrored border taps; 0.60% with the border
-    // taps dropped, 0.37% with the plane, which on a flat field averages with less variance),
+    // of few degrees of freedom and stays cautious: measured, the mean error falls about 31x
+    // (11.8% to 0.38% with the quadratic fit, mirrored border taps and the samples' spread as
+    // a floor on the noise, 0.42% without the floor; 0.60% with the border taps dropped, 0.37%
+    // with the plane, which on a flat field averages with less variance),
     // not the 60x a blind 125-texel B-spline would give here.
     assert!(mean < 0.01, "mean error after denoising {mean}");
     // The chart's outermost ring (512 texels), where the taps that left the plane are
-    // mirrored back onto it: measured 1.35% (2.37% with them dropped, when a quadratic
+    // mirrored back onto it: measured 1.16% (1.35% without the noise floor; 2.37% with them dropped, when a quadratic
     // through three positions across the border interpolated them). The ring's mean is a
     // fixed function of the seeded samples; 1.8% sits between the two.
     let border = border_ring_error(&den, 1.0);
@@ -84,8 +85,17 @@ fn noisy_sky_over_an_open_plane_denoises_to_the_closed_form() {
     assert!(border < 0.018, "border ring's mean error {border}");
     // The residual the half-buffers predict describes the denoised map (the bar: 2x).
     assert!(predicted < 2.0 * mean && predicted > 0.5 * mean, "predicted {predicted}, measured {mean}");
-    // No texel is left worse than the raw map's typical one.
-    assert!(max < raw_max, "largest texel error {max} (raw {raw_max})");
+    // No texel locked on its own noise: measured 7.1% worst (26.2% when a texel whose halves
+    // happened to agree took its half-difference, one degree of freedom, for its noise and
+    // refused its neighbours; the spread of its samples now bounds that from below). 10%: the
+    // raw map's typical texel is 11.8% off.
+    assert!(max < 0.10, "largest texel error {max} (raw {raw_max})");
+    // At 64 samples per texel (raw 2.9% a texel), the same lockout left a texel 12% off raw at
+    // 6.6% (worst 7.4%); measured now 2.2% worst, two texels over 1%.
+    let more = BakeOptions { samples: Some(64), ..base.clone() };
+    let (mean64, max64) = errors_against(&run(&b.scene, &more), 1.0);
+    eprintln!("64 samples per texel, denoised: mean {mean64:.4} max {max64:.4}");
+    assert!(max64 < 0.04, "largest texel error at 64 samples {max64} (mean {mean64})");
 }
 
 #[test]

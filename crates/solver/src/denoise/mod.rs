@@ -34,8 +34,11 @@
 //!   the two faces of a thin wall, or a rug and the floor, stay apart), and luminance in units
 //!   of the centre's own filtered noise, as in SVGF but Gaussian
 //!   (`exp(-(l_p - l_q)^2 / (2 (k sigma_p)^2))`), so lighting edges stronger than the noise
-//!   survive. The noise is the half-buffers' (below), never the spread of a texel's samples:
-//!   the stratified points of a texel split by a shadow edge disagree without any noise.
+//!   survive. The noise is the half-buffers' (below), not the spread of a texel's samples
+//!   (the stratified points of a texel split by a shadow edge disagree without any noise),
+//!   except as a floor: one texel's half-difference has one degree of freedom, and where it
+//!   reads near zero the texel refuses every neighbour, so the spread, capped at 4x the
+//!   prefiltered half-difference's variance, bounds it from below (see [`denoise`]).
 //! - **A quadratic, not a mean**: each pass fits a weighted quadratic through its taps and
 //!   keeps its value at the centre (a second-order local regression; `regression.rs`). Where
 //!   the taps are lopsided (a chart border, a contact shadow that one side's stop cut off) a
@@ -188,6 +191,10 @@ fn luminance_stop(z: f32) -> f32 {
 /// Where [`luminance_stop`] is cut, in stop widths (weight `exp(-8)` = 3.4e-4 there).
 const STOP_CUT: f32 = 4.0;
 
+/// How far the spread of a texel's own samples may raise its stop's noise above the
+/// (prefiltered) half-difference's, as a factor on the variance (see [`denoise`]).
+const SPREAD_CAP: f32 = 4.0;
+
 /// The cubic B-spline à-trous kernel.
 const B3: [f32; 5] = [1.0 / 16.0, 1.0 / 4.0, 3.0 / 8.0, 1.0 / 4.0, 1.0 / 16.0];
 
@@ -231,6 +238,21 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // stratified sample points that is not noise (each half sees every point equally), and
     // taking it for noise would blur the edge.
     let var0: Vec<f32> = (0..n).map(|i| (2.0 * crate::page::square_saturating(luminance(r.half_difference[i] - kept_half[i]))).min(f32::MAX)).collect();
+    // But one texel's squared half-difference is a chi-square of one degree of freedom: where
+    // its halves happen to agree it reads near zero, and even prefiltered (about 13 degrees)
+    // a neighbourhood can read a quarter of the truth. Such a texel refuses its neighbours
+    // while its tracked variance falls faster than its own error (a lockout: on the open
+    // plane at 64 samples per texel a texel 12% off raw, its halves within 0.02% of each other,
+    // kept 6.6%). So the noise is at least what the spread of the texel's own samples says
+    // (`variance`, every sample: many degrees of freedom), times 2 for a half, but never more
+    // than 4x the prefiltered half-difference's: the spread also holds the light's change
+    // across the texel's strata (a shadow edge through it), which is not noise, so a texel on
+    // an edge loosens its stop by at most 2x. Measured: the open plane's worst texel 26.2% ->
+    // 7.1% (4 samples per texel), 7.4% -> 2.2% (64); the Cornell box at 64Ki texels against a
+    // 4096-sample bake, per texel, 2.71% -> 2.59% (4), 1.34% -> 1.28% (64), 1.06% -> 1.04%
+    // (256).
+    let floor = prefilter(&nb, &prefilter(&nb, &var0));
+    let var0: Vec<f32> = (0..n).map(|i| var0[i].max((2.0 * r.variance[i]).min(SPREAD_CAP * floor[i]))).collect();
     let mut var: [Vec<f32>; 2] = [var0.clone(), var0];
     // Directional planes, filtered with their own weights (below), less
     // their punctual part, kept apart like the value's: the weights see only the rest of the
