@@ -458,16 +458,18 @@ fn twicing_gives_back_a_contact_shadows_light_and_the_planes_keep_their_turn() {
     let (v_den, v_raw, l_den, l_raw) = (err(&value, &den), err(&value, &raw), err(&lit, &den), err(&lit, &raw));
     eprintln!("twicing gain {gain:.3}; at the box's foot: value {v_den:.4} denoised, {v_raw:.4} raw; bumped read-back {l_den:.4} denoised, {l_raw:.4} raw");
     assert!(gain > 0.0, "no twicing at 512 samples per texel");
-    // The value: better than raw (measured 0.91% against 1.69%, the same to four places with
-    // twicing off: at these points the gain's quarter of the smoothed residual is under 1e-4).
+    // The value: better than raw (measured 0.89% against 1.69%; 0.91% before session 16's noise
+    // floor, when it read the same to four places with twicing off: at these points the
+    // gain's quarter of the smoothed residual was under 1e-4).
     assert!(v_den < 0.8 * v_raw, "value at the box's foot: denoised {v_den}, raw {v_raw}");
-    // The bumped read-back: measured 1.85% against raw 3.19% with the planes' own stop; 6.6%
-    // when the planes followed the value's weights, which carried the direction across where
-    // the box cuts off half the sky (the irradiance there changes little beyond its noise).
+    // The bumped read-back: measured 1.80% against raw 3.19% with the planes' own stop (1.85%
+    // before the noise floor); 6.6% when the planes followed the value's weights, which carried
+    // the direction across where the box cuts off half the sky (the irradiance there changes
+    // little beyond its noise).
     assert!(l_den < 0.8 * l_raw, "bumped read-back at the box's foot: denoised {l_den}, raw {l_raw}");
     // The stop must not keep the planes' noise where the direction is even: the open floor
-    // 0.3-0.6 m beyond the foot at 16 samples per texel, where raw is all noise (measured 2.43%
-    // denoised, 15.4% raw; 2.32% without the planes' stop). A quarter of raw: the stop then
+    // 0.3-0.6 m beyond the foot at 16 samples per texel, where raw is all noise (measured 2.46%
+    // denoised, 2.43% before the noise floor, 15.4% raw; 2.32% without the planes' stop). A quarter of raw: the stop then
     // gives up at most a third of what the filter does there.
     let far: Vec<Vec3> = (0..10).flat_map(|i| (0..20).map(move |j| Vec3::new(-0.6 - 0.035 * i as f32, 0.0, -0.9 + 0.09 * j as f32))).collect();
     let few = BakeOptions { samples: Some(16), ..base.clone() };
