@@ -194,10 +194,7 @@ fn white_furnace_both_solvers() {
 
 #[test]
 fn same_seed_gives_identical_light_maps_for_one_and_two_threads() {
-    let mut b = Builder::new();
-    let m = b.material(mat(0.7, Vec3::ZERO));
-    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    b.boxed(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.6, 0.3), m, false);
+    let (mut b, _) = box_on_floor(0.7);
     b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 4.0, range: None, position: Vec3::new(0.5, 1.5, 0.2), direction: Vec3::NEG_Y, node: 0 });
     let opts = BakeOptions { samples: Some(8), density: Density::TexelsPerUnit(12.0), sky: Some(Vec3::splat(0.3)), bounces: Some(2), ..Default::default() };
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run(&b.scene, &opts));

@@ -309,10 +309,7 @@ fn a_box_lit_inside_only_stays_black_outside_and_is_not_darkened_at_its_seams() 
 
 #[test]
 fn denoised_light_maps_are_identical_for_one_and_two_threads() {
-    let mut b = Builder::new();
-    let m = b.material(mat(0.5, Vec3::ZERO));
-    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    b.boxed(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.6, 0.3), m, false);
+    let (b, _) = box_on_floor(0.5);
     let o = BakeOptions { samples: Some(8), density: Density::TexelsPerUnit(16.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(1), ..Default::default() };
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run(&b.scene, &o));
     let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| run(&b.scene, &o));
@@ -437,10 +434,7 @@ fn twicing_gives_back_a_contact_shadows_light_and_the_planes_keep_their_turn() {
     // A box on a floor under a uniform sky, at 512 samples per texel with L1 SH planes: little
     // noise is left, so what the à-trous passes get wrong is blur at the box's foot, and the
     // half-buffers must see it (a twicing gain above 0: measured 0.24).
-    let mut b = Builder::new();
-    let m = b.material(mat(0.5, Vec3::ZERO));
-    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    b.boxed(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.6, 0.3), m, false);
+    let (b, _) = box_on_floor(0.5);
     let base = BakeOptions { samples: Some(512), density: Density::TexelsPerUnit(16.0), sky: Some(Vec3::ONE), bounces: Some(1), directional: Some(Directional::Sh), ..Default::default() };
     let den = run(&b.scene, &base);
     let raw = run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });

@@ -54,10 +54,7 @@ fn oidn_filters_the_sh_planes_so_a_bump_reads_back_clean() {
     // 0.6-0.95 m from the box's -x face, at 16 samples per texel, against a 4096-sample bake.
     // Before, OIDN filtered the value only and left the planes raw: the read-back took the raw
     // planes' noise through `R(n') / R(n_v)`.
-    let mut b = Builder::new();
-    let m = b.material(mat(0.5, Vec3::ZERO));
-    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    b.boxed(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.6, 0.3), m, false);
+    let (b, _) = box_on_floor(0.5);
     let base = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), sky: Some(Vec3::ONE), bounces: Some(1), directional: Some(Directional::Sh), denoise: DenoiseMode::Oidn, ..Default::default() };
     let den = run(&b.scene, &base);
     let raw = run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });

@@ -25,6 +25,18 @@ pub fn quad_mesh(name: &str, corners: [Vec3; 4], material: usize) -> Mesh {
     }
 }
 
+/// The contact-shadow scene several tests share: a 2 m square floor at y = 0 (x, z in
+/// [-1, 1]) and on its middle a closed 0.6 m box, both of one grey material of `albedo` (its
+/// index returned beside the builder). No lights: each test adds its own.
+#[allow(dead_code)]
+pub fn box_on_floor(albedo: f32) -> (Builder, usize) {
+    let mut b = Builder::new();
+    let m = b.material(mat(albedo, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
+    b.boxed(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.6, 0.3), m, false);
+    (b, m)
+}
+
 pub fn mat(albedo: f32, emission: Vec3) -> Material {
     Material { base_color_factor: Vec4::new(albedo, albedo, albedo, 1.0), emissive_factor: emission, ..Default::default() }
 }
