@@ -110,7 +110,7 @@ pub use oidn::oidn_pages;
 pub use neighbours::{texel_features, TexelFeatures};
 use neighbours::{mirrored, neighbourhoods, prefilter, tap, Grid};
 pub use regression::FitOrder;
-use regression::Tap;
+use regression::{Kernel, Tap, MAX_TAPS};
 
 use crate::page::{luminance, PageResult};
 use crate::surface::BakeScene;
@@ -317,7 +317,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                 // variances.
                 // The taps that passed the geometric stops: texel, kernel weight times the
                 // geometric stops, and the tap's offset in steps.
-                let mut taps: [Tap; 25] = [(0, 0.0, 0.0, 0.0); 25];
+                let mut taps: [Tap; MAX_TAPS] = [(0, 0.0, 0.0, 0.0); MAX_TAPS];
                 let mut nt = 0;
                 // A tap at offset (a, b) steps, with kernel weight k: the texel there and its
                 // weight after the geometric stops, or None where the surface does not
@@ -347,7 +347,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                     }
                 }
                 let taps = &taps[..nt];
-                let mut lw: [Vec<f32>; 2] = [Vec::new(), Vec::new()];
+                let mut lw: [Kernel; 2] = [[0.0; MAX_TAPS]; 2];
                 // Per chain h, its planes' luminance and noise after this pass.
                 let mut pnext = [(Vec4::ZERO, Vec4::ZERO); 2];
                 let mut crossed = [cross[0][p], cross[1][p]];
@@ -361,8 +361,11 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                     // took the noisy lit floor inside for its equal, under the box's 1 cm
                     // wall (`lights_on_surfaces_inside_boxes_*` in tests/hard_cases.rs).
                     let denom = o.sigma_luminance * var_g[h][p].max(0.0).sqrt() + eps;
-                    let w: Vec<f32> = taps.iter().map(|&(q, g, _, _)| if q == p { g } else { g * luminance_stop((lp[h] - guide[h][q]) / denom) }).collect();
-                    let l = o.order.weights(taps, &w);
+                    let mut w = [0.0f32; MAX_TAPS];
+                    for (wk, &(q, g, _, _)) in w.iter_mut().zip(taps) {
+                        *wk = if q == p { g } else { g * luminance_stop((lp[h] - guide[h][q]) / denom) };
+                    }
+                    let l = o.order.weights(taps, &w[..nt]);
                     // The other half's output chain, with these weights.
                     if o.cross {
                         let (mut v, mut lo, mut hi) = (Vec3::ZERO, Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
@@ -380,12 +383,11 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                         // noise of that plane (as the luminance stop, from this half's chain).
                         // Unused lanes (fewer than four planes) are zero on both sides.
                         let inv_width = Vec4::ONE / (o.sigma_planes * pvar_g[h][p].max(Vec4::ZERO).map(f32::sqrt) + Vec4::splat(eps));
-                        let wp: Vec<f32> = taps
-                            .iter()
-                            .zip(&w)
-                            .map(|(&(q, ..), &wv)| if q == p { wv } else { wv * luminance_stop(((pguide[h][p] - pguide[h][q]).abs() * inv_width).max_element()) })
-                            .collect();
-                        let lp = o.order.weights(taps, &wp);
+                        let mut wp = [0.0f32; MAX_TAPS];
+                        for ((wk, &(q, ..)), &wv) in wp.iter_mut().zip(taps).zip(&w) {
+                            *wk = if q == p { wv } else { wv * luminance_stop(((pguide[h][p] - pguide[h][q]).abs() * inv_width).max_element()) };
+                        }
+                        let lp = o.order.weights(taps, &wp[..nt]);
                         let (mut v, mut s2, mut lo, mut hi) = (Vec4::ZERO, Vec4::ZERO, Vec4::splat(f32::INFINITY), Vec4::splat(f32::NEG_INFINITY));
                         for (&(q, ..), &lq) in taps.iter().zip(&lp) {
                             let x = pguide[h][q];
@@ -397,7 +399,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                         pnext[h] = (v.clamp(lo, hi), s2);
                         lw[h] = lp;
                     } else if !planes.is_empty() {
-                        lw[h] = l.clone();
+                        lw[h] = l;
                     }
                     let (mut v, mut s2) = (Vec3::ZERO, 0.0f32);
                     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));

@@ -95,12 +95,30 @@ fn world_per_texel(p: &[Vec3; 3], uv: &[Vec2; 3]) -> (Vec3, Vec3) {
 /// cell's texels lie side by side in one array with their positions (the queries, most of the
 /// denoiser's time on a scene of many small charts, read them without a jump per texel), in
 /// texel order.
+///
+/// Most queries find nothing: on the breakfast room at 262k texels 95% of 31.7M (a tap that
+/// left a small chart aims into the air past its edge), and each read up to eight hash-table
+/// cells, out of cache. A bitmap of the occupied cells (one bit per hashed cell key, 16 bits
+/// per occupied cell, so about one empty cell in 16 reads as occupied, 256 KB for that scene)
+/// answers those from cache; the table is read only for cells the bitmap says may hold texels,
+/// so the results are those of the table alone.
 pub(super) struct Grid {
     cell: f32,
     /// Cell -> its range in `entries`.
     cells: FxHashMap<(i32, i32, i32), (u32, u32)>,
     /// Per texel of every cell: its world position and index.
     entries: Vec<(Vec3, u32)>,
+    /// Bit [`occupancy_bit`] of each occupied cell set (a cell whose bit is clear is empty).
+    occupied: Vec<u64>,
+    /// `occupied`'s length in bits, minus one (a power of two).
+    occupied_mask: u64,
+}
+
+/// The bit of cell `k` in a bitmap of `mask + 1` bits (a multiplicative hash of the three
+/// coordinates; collisions only make an empty cell read as occupied).
+fn occupancy_bit(k: (i32, i32, i32), mask: u64) -> u64 {
+    let h = (k.0 as u32 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (k.1 as u32 as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F) ^ (k.2 as u32 as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
+    (h ^ (h >> 29)) & mask
 }
 
 impl Grid {
@@ -125,7 +143,13 @@ impl Grid {
             cells.insert(k, (entries.len() as u32, list.len() as u32));
             entries.extend(list.iter().map(|&q| (f.position[q as usize], q)));
         }
-        Some(Grid { cell, cells, entries })
+        let bits = (16 * cells.len() as u64).next_power_of_two().max(64);
+        let mut occupied = vec![0u64; (bits / 64) as usize];
+        for k in cells.keys() {
+            let b = occupancy_bit(*k, bits - 1);
+            occupied[(b / 64) as usize] |= 1 << (b % 64);
+        }
+        Some(Grid { cell, cells, entries, occupied, occupied_mask: bits - 1 })
     }
 
     /// The valid texel nearest `target` within `radius` whose normal faces `normal`'s side.
@@ -138,6 +162,10 @@ impl Grid {
         for z in lo.2..=hi.2 {
             for y in lo.1..=hi.1 {
                 for x in lo.0..=hi.0 {
+                    let b = occupancy_bit((x, y, z), self.occupied_mask);
+                    if self.occupied[(b / 64) as usize] & (1 << (b % 64)) == 0 {
+                        continue;
+                    }
                     let Some(&(start, len)) = self.cells.get(&(x, y, z)) else { continue };
                     for &(pos, q) in &self.entries[start as usize..(start + len) as usize] {
                         let d = pos.distance_squared(target);
@@ -154,8 +182,16 @@ impl Grid {
 
 /// The grid cell of `p` (coordinates shifted by `shift` cells), clamped into `i32`.
 fn key(p: Vec3, cell: f32, shift: f32) -> (i32, i32, i32) {
-    let c = (p / cell + Vec3::splat(shift)).floor();
-    let k = |x: f32| x.clamp(i32::MIN as f32, i32::MAX as f32) as i32;
+    let c = p / cell + Vec3::splat(shift);
+    // Clamp, truncate, step down where truncation rounded up: `floor` without a call to libm's
+    // `floorf`, which the baseline x86-64 target has no instruction for (it was an eighth of
+    // the denoiser's instructions). The same cell as `floor` then clamp for every input, NaN
+    // (cell 0) and values beyond i32 (clamped) included.
+    let k = |x: f32| {
+        let x = x.clamp(i32::MIN as f32, i32::MAX as f32);
+        let t = x as i32;
+        if (t as f32) > x { t - 1 } else { t }
+    };
     (k(c.x), k(c.y), k(c.z))
 }
 
@@ -263,6 +299,22 @@ mod tests {
             }
         }
         (taps, w)
+    }
+
+    #[test]
+    fn the_cell_key_is_floor_then_clamp_for_every_input() {
+        // `key` floors without libm: against `floor` then the clamp it replaced, on values at
+        // and around integers, halves, the f32 integer limit (2^23, 2^24), i32's range and
+        // beyond, infinities and NaN.
+        let reference = |x: f32| x.floor().clamp(i32::MIN as f32, i32::MAX as f32) as i32;
+        let mut xs = vec![0.0f32, -0.0, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, 8388608.0, 16777216.0, 2147483520.0, 2147483648.0, 3e9, -2147483648.0, -2147483904.0, -3e9, 1e-30, -1e-30];
+        for i in -40..=40 {
+            let b = i as f32 * 0.5;
+            xs.extend([b, b + 1e-4, b - 1e-4, f32::from_bits(b.to_bits() + 1), f32::from_bits(b.to_bits().saturating_sub(1))]);
+        }
+        for x in xs {
+            assert_eq!(super::key(glam::Vec3::splat(x), 1.0, 0.0), (reference(x), reference(x), reference(x)), "x = {x:e}");
+        }
     }
 
     #[test]

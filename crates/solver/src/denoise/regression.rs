@@ -29,9 +29,17 @@ pub enum FitOrder {
     Quadratic,
 }
 
+/// The most taps a pass fits through (the 5 x 5 grid).
+pub(super) const MAX_TAPS: usize = 25;
+
+/// Per-tap factors of one fit, `len` of them used (no allocation per texel and pass: the
+/// denoiser computes two or four of these for every texel of every pass).
+pub(super) type Kernel = [f32; MAX_TAPS];
+
 impl FitOrder {
-    /// The fit's equivalent kernel at the centre for taps `taps` with weights `w`.
-    pub(super) fn weights(self, taps: &[Tap], w: &[f32]) -> Vec<f32> {
+    /// The fit's equivalent kernel at the centre for taps `taps` with weights `w` (at most
+    /// [`MAX_TAPS`] of each; entries past `taps.len()` are zero).
+    pub(super) fn weights(self, taps: &[Tap], w: &[f32]) -> Kernel {
         match self {
             FitOrder::Plane => first_order_weights(taps, w),
             FitOrder::Quadratic => second_order_weights(taps, w),
@@ -44,7 +52,7 @@ impl FitOrder {
 /// biased wherever the light has a gradient and the weights are lopsided (next to a chart's
 /// border, a contact shadow, a stop that cut one side off); a plane through the taps is not.
 /// Where the taps do not span a plane (fewer than three, or collinear), it is the weighted mean.
-pub(super) fn first_order_weights(taps: &[Tap], w: &[f32]) -> Vec<f32> {
+pub(super) fn first_order_weights(taps: &[Tap], w: &[f32]) -> Kernel {
     let mut m = [[0.0f64; 3]; 3];
     let mut sw = 0.0f64;
     for (&(_, _, x, y), &wi) in taps.iter().zip(w) {
@@ -56,7 +64,7 @@ pub(super) fn first_order_weights(taps: &[Tap], w: &[f32]) -> Vec<f32> {
         }
         sw += wi as f64;
     }
-    let mean = || w.iter().map(|wi| (*wi as f64 / sw) as f32).collect::<Vec<f32>>();
+    let mut out = [0.0f32; MAX_TAPS];
     // The first row of M^-1 by cofactors; a determinant that is small against the spread of
     // the taps means a degenerate fit.
     let c00 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
@@ -64,26 +72,43 @@ pub(super) fn first_order_weights(taps: &[Tap], w: &[f32]) -> Vec<f32> {
     let c02 = m[1][0] * m[2][1] - m[1][1] * m[2][0];
     let det = m[0][0] * c00 + m[0][1] * c01 + m[0][2] * c02;
     if !(sw > 0.0) || !(det > 1e-6 * sw * sw * sw) {
-        return mean();
+        for (o, wi) in out.iter_mut().zip(w) {
+            *o = (*wi as f64 / sw) as f32;
+        }
+        return out;
     }
     let row = [c00 / det, c01 / det, c02 / det];
-    taps.iter().zip(w).map(|(&(_, _, x, y), &wi)| (wi as f64 * (row[0] + row[1] * x as f64 + row[2] * y as f64)) as f32).collect()
+    for (o, (&(_, _, x, y), &wi)) in out.iter_mut().zip(taps.iter().zip(w)) {
+        *o = (wi as f64 * (row[0] + row[1] * x as f64 + row[2] * y as f64)) as f32;
+    }
+    out
 }
 
 /// The equivalent kernel of a weighted second-order fit at the centre (`1, a, b, a^2, a b,
 /// b^2` in the taps' offsets), or the first-order one (see [`first_order_weights`]) where the
 /// taps do not determine a quadratic (fewer than six, or all on a line or conic through the
 /// 5 x 5 grid: a chart border that leaves one row or column).
-pub(super) fn second_order_weights(taps: &[Tap], w: &[f32]) -> Vec<f32> {
+pub(super) fn second_order_weights(taps: &[Tap], w: &[f32]) -> Kernel {
     const K: usize = 6;
     let basis = |x: f64, y: f64| [1.0, x, y, x * x, x * y, y * y];
+    // The moment matrix, its upper triangle summed and mirrored: the offsets are small
+    // integers (|a|, |b| <= 4), so every product `w r_i r_j` of an f32 weight is exact in f64
+    // and the mirrored entry is the one the full sum would give, bit for bit, at 21 of the 36
+    // products per tap.
     let mut m = [[0.0f64; K]; K];
     for (&(_, _, x, y), &wi) in taps.iter().zip(w) {
         let r = basis(x as f64, y as f64);
+        let wi = wi as f64;
         for i in 0..K {
-            for j in 0..K {
-                m[i][j] += wi as f64 * r[i] * r[j];
+            let wr = wi * r[i];
+            for j in i..K {
+                m[i][j] += wr * r[j];
             }
+        }
+    }
+    for i in 1..K {
+        for j in 0..i {
+            m[i][j] = m[j][i];
         }
     }
     // The intercept's row of M^-1 (M is symmetric): solve M z = e0 by Gauss-Jordan
@@ -112,13 +137,12 @@ pub(super) fn second_order_weights(taps: &[Tap], w: &[f32]) -> Vec<f32> {
     for c in 0..K {
         z[c] /= m[c][c];
     }
-    taps.iter()
-        .zip(w)
-        .map(|(&(_, _, x, y), &wi)| {
-            let r = basis(x as f64, y as f64);
-            (wi as f64 * (0..K).map(|i| z[i] * r[i]).sum::<f64>()) as f32
-        })
-        .collect()
+    let mut out = [0.0f32; MAX_TAPS];
+    for (o, (&(_, _, x, y), &wi)) in out.iter_mut().zip(taps.iter().zip(w)) {
+        let r = basis(x as f64, y as f64);
+        *o = (wi as f64 * (0..K).map(|i| z[i] * r[i]).sum::<f64>()) as f32;
+    }
+    out
 }
 
 #[cfg(test)]
