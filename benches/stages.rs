@@ -1,6 +1,6 @@
 //! criterion benchmarks of the bake's stages on the bundled scenes, so that a change that slows
 //! one shows: BVH build, texel rasterisation, direct light, one bounce (path and radiosity
-//! gather), dilation. Run: `cargo bench --bench stages`.
+//! gather), dilation, the built-in denoiser. Run: `cargo bench --bench stages`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use lightbake_geometry::unwrap::Density;
@@ -35,6 +35,12 @@ fn stages(c: &mut Criterion) {
         let st = SolveSettings { samples: 4, seed: 0, solver: Solver::Path, tolerance: 0.0, sky: sky.clone(), target_error: None, page_shard: None, denoise: None, keep_punctual: false, directional: Default::default() };
         let (pages_r, _, _) = solve(&bs, &plan, &texels, &st, 0, &hooks).unwrap();
         g.bench_function("dilation", |b| b.iter(|| pages_r.iter().map(|p| lightbake_solver::dilate::dilated(p, 2)).count()));
+        // The built-in denoiser on 4-sample pages with the half-buffers and the punctual part
+        // it reads (texel features, surface grid and five passes per page).
+        let st = SolveSettings { denoise: Some(Default::default()), keep_punctual: true, ..st };
+        let (pages_d, _, _) = solve(&bs, &plan, &texels, &st, 2, &hooks).unwrap();
+        let o = lightbake_solver::denoise::DenoiseOptions::default();
+        g.bench_function("denoise_4spp", |b| b.iter(|| lightbake_solver::denoise::denoise_pages(&bs, &texels, &mut pages_d.clone(), &o)));
         g.finish();
     }
 }
