@@ -82,6 +82,10 @@ pub struct SceneBvh {
     bvh: CwBvh,
     /// World-space triangles, in our order (primitive ids are mapped back to this).
     pub triangles: Vec<[Vec3; 3]>,
+    /// The same triangles in the BVH's leaf order (`triangles[primitive_indices[i]]`), so a
+    /// leaf's candidates are read side by side rather than one cache miss each across the
+    /// scene (262k triangles, 9.4 MB, on the breakfast room).
+    leaf_triangles: Vec<[Vec3; 3]>,
     /// Depth of the built BVH.
     pub depth: u32,
 }
@@ -127,53 +131,83 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3, tri: &[Vec3; 3]) -> Vec3 {
 /// for a hit with `tmin < t < tmax`, both faces.
 #[inline]
 pub fn intersect_watertight(org: Vec3, dir: Vec3, tri: &[Vec3; 3], tmin: f32, tmax: f32) -> Option<(f32, f32, f32)> {
-    // Permute so that the largest direction component is z.
-    let ad = dir.abs();
-    let kz = if ad.x > ad.y { if ad.x > ad.z { 0 } else { 2 } } else if ad.y > ad.z { 1 } else { 2 };
-    let mut kx = (kz + 1) % 3;
-    let mut ky = (kx + 1) % 3;
-    if dir[kz] < 0.0 {
-        std::mem::swap(&mut kx, &mut ky);
+    WatertightRay::new(org, dir).intersect(tri, tmin, tmax)
+}
+
+/// A ray prepared for [`intersect_watertight`]: the axis permutation and shear that depend on
+/// the ray alone, computed once per ray rather than once per candidate triangle (the test was
+/// half of a bake's time on the breakfast room). Each triangle's arithmetic is the same, in the
+/// same order, as the one-shot test's, so the hits are the same bit for bit.
+#[derive(Clone, Copy, Debug)]
+pub struct WatertightRay {
+    org: Vec3,
+    /// The axis the ray travels most along (the shear's z), and the other two, swapped where
+    /// the ray runs towards -z so the winding is kept.
+    k: [usize; 3],
+    /// The shear: `dir[kx] / dir[kz]`, `dir[ky] / dir[kz]`, `1 / dir[kz]`.
+    shear: [f32; 3],
+}
+
+impl WatertightRay {
+    /// Prepares the ray from `org` along `dir` (any length; not normalised here).
+    #[inline]
+    pub fn new(org: Vec3, dir: Vec3) -> WatertightRay {
+        // Permute so that the largest direction component is z.
+        let ad = dir.abs();
+        let kz = if ad.x > ad.y { if ad.x > ad.z { 0 } else { 2 } } else if ad.y > ad.z { 1 } else { 2 };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        if dir[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        let sz = 1.0 / dir[kz];
+        let sx = dir[kx] * sz;
+        let sy = dir[ky] * sz;
+        WatertightRay { org, k: [kx, ky, kz], shear: [sx, sy, sz] }
     }
-    let sz = 1.0 / dir[kz];
-    let sx = dir[kx] * sz;
-    let sy = dir[ky] * sz;
-    let a = tri[0] - org;
-    let b = tri[1] - org;
-    let c = tri[2] - org;
-    let ax = a[kx] - sx * a[kz];
-    let ay = a[ky] - sy * a[kz];
-    let bx = b[kx] - sx * b[kz];
-    let by = b[ky] - sy * b[kz];
-    let cx = c[kx] - sx * c[kz];
-    let cy = c[ky] - sy * c[kz];
-    let mut u = cx * by - cy * bx;
-    let mut v = ax * cy - ay * cx;
-    let mut w = bx * ay - by * ax;
-    if u == 0.0 || v == 0.0 || w == 0.0 {
-        // Fall back to double precision on the edges, as the paper prescribes.
-        let (cxd, cyd, bxd, byd, axd, ayd) = (cx as f64, cy as f64, bx as f64, by as f64, ax as f64, ay as f64);
-        u = (cxd * byd - cyd * bxd) as f32;
-        v = (axd * cyd - ayd * cxd) as f32;
-        w = (bxd * ayd - byd * axd) as f32;
+
+    /// The hit `(t, b1, b2)` on `tri` with `tmin < t < tmax`, both faces.
+    #[inline]
+    pub fn intersect(&self, tri: &[Vec3; 3], tmin: f32, tmax: f32) -> Option<(f32, f32, f32)> {
+        let [kx, ky, kz] = self.k;
+        let [sx, sy, sz] = self.shear;
+        let a = (tri[0] - self.org).to_array();
+        let b = (tri[1] - self.org).to_array();
+        let c = (tri[2] - self.org).to_array();
+        let ax = a[kx] - sx * a[kz];
+        let ay = a[ky] - sy * a[kz];
+        let bx = b[kx] - sx * b[kz];
+        let by = b[ky] - sy * b[kz];
+        let cx = c[kx] - sx * c[kz];
+        let cy = c[ky] - sy * c[kz];
+        let mut u = cx * by - cy * bx;
+        let mut v = ax * cy - ay * cx;
+        let mut w = bx * ay - by * ax;
+        if u == 0.0 || v == 0.0 || w == 0.0 {
+            // Fall back to double precision on the edges, as the paper prescribes.
+            let (cxd, cyd, bxd, byd, axd, ayd) = (cx as f64, cy as f64, bx as f64, by as f64, ax as f64, ay as f64);
+            u = (cxd * byd - cyd * bxd) as f32;
+            v = (axd * cyd - ayd * cxd) as f32;
+            w = (bxd * ayd - byd * axd) as f32;
+        }
+        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+            return None;
+        }
+        let det = u + v + w;
+        if det == 0.0 {
+            return None;
+        }
+        let az = sz * a[kz];
+        let bz = sz * b[kz];
+        let cz = sz * c[kz];
+        let t = u * az + v * bz + w * cz;
+        let inv = 1.0 / det;
+        let t = t * inv;
+        if !(t > tmin && t < tmax) {
+            return None;
+        }
+        Some((t, v * inv, w * inv))
     }
-    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
-        return None;
-    }
-    let det = u + v + w;
-    if det == 0.0 {
-        return None;
-    }
-    let az = sz * a[kz];
-    let bz = sz * b[kz];
-    let cz = sz * c[kz];
-    let t = u * az + v * bz + w * cz;
-    let inv = 1.0 / det;
-    let t = t * inv;
-    if !(t > tmin && t < tmax) {
-        return None;
-    }
-    Some((t, v * inv, w * inv))
 }
 
 impl SceneBvh {
@@ -197,7 +231,8 @@ impl SceneBvh {
         if depth + 1 >= 32 {
             return Err(SolverError::BvhTooDeep(depth));
         }
-        Ok(SceneBvh { bvh, triangles, depth })
+        let leaf_triangles = bvh.primitive_indices.iter().map(|&i| triangles[i as usize]).collect();
+        Ok(SceneBvh { bvh, triangles, leaf_triangles, depth })
     }
 
     /// The closest hit along `dir` (unit) from `org` within `(0, tmax)`, both faces;
@@ -208,9 +243,10 @@ impl SceneBvh {
         let ray = Ray::new(Vec3A::from(start), Vec3A::from(dir), 0.0, tmax + slack);
         let mut hit = RayHit::none();
         let mut best: Option<Hit> = None;
+        let exact = WatertightRay::new(org, dir);
         self.bvh.ray_traverse(ray, &mut hit, |r, id| {
             let tri_id = self.bvh.primitive_indices[id];
-            let tri = &self.triangles[tri_id as usize];
+            let tri = &self.leaf_triangles[id];
             // Ties (a ray through a shared edge hits both triangles at the same t) go to the
             // lower triangle id, so the hit does not depend on the BVH's layout, which obvhs's
             // parallel build does not keep identical from run to run.
@@ -219,7 +255,7 @@ impl SceneBvh {
                 None => r.tmax,
             };
             // The exact ray from `org`: only hits strictly in front of it count.
-            match intersect_watertight(org, dir, tri, 0.0, tmax) {
+            match exact.intersect(tri, 0.0, tmax) {
                 Some((t, b1, b2)) if best.is_none_or(|b| t < b.t || tri_id < b.triangle) && accept(tri_id, b1, b2) => {
                     best = Some(Hit { triangle: tri_id, t, uv: [b1, b2] });
                     // In the traversal's parameter (from `start`), rounded up: it may cull
@@ -238,10 +274,11 @@ impl SceneBvh {
         let dir = sanitize_direction(dir);
         let (start, slack) = backoff(org, dir);
         let ray = Ray::new(Vec3A::from(start), Vec3A::from(dir), 0.0, tmax + slack);
+        let exact = WatertightRay::new(org, dir);
         !self.bvh.ray_traverse_miss(ray, |_, id| {
             let tri_id = self.bvh.primitive_indices[id];
-            let tri = &self.triangles[tri_id as usize];
-            match intersect_watertight(org, dir, tri, 0.0, tmax) {
+            let tri = &self.leaf_triangles[id];
+            match exact.intersect(tri, 0.0, tmax) {
                 Some((t, b1, b2)) if accept(tri_id, b1, b2) => t + slack,
                 _ => f32::INFINITY,
             }
@@ -306,6 +343,55 @@ mod tests {
             }
         }
         assert_eq!(misses, 0);
+    }
+
+    #[test]
+    fn closest_and_occluded_agree_with_brute_force_for_every_preset() {
+        // A seeded soup of 400 triangles of mixed sizes (slivers, near-degenerate, large) in a
+        // 4 m box, and 2,000 rays from inside and outside it: the BVH's closest hit is the
+        // lowest t over every triangle (ties to the lower index, as `closest` breaks them), and
+        // a shadow ray is blocked exactly when some triangle is hit before its end.
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut u = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut tris = Vec::new();
+        for i in 0..400 {
+            let c = Vec3::new(u(), u(), u()) * 4.0 - 2.0;
+            let size = [0.05, 0.3, 1.5][i % 3];
+            let e1 = (Vec3::new(u(), u(), u()) - 0.5) * size;
+            // Every seventh a sliver: its third vertex a hair off the first edge.
+            let e2 = if i % 7 == 0 { e1 * 0.5 + Vec3::splat(1e-5) } else { (Vec3::new(u(), u(), u()) - 0.5) * size };
+            tris.push([c, c + e1, c + e2]);
+        }
+        let rays: Vec<(Vec3, Vec3, f32)> = (0..2000).map(|_| (Vec3::new(u(), u(), u()) * 6.0 - 3.0, (Vec3::new(u(), u(), u()) - 0.5).normalize_or(Vec3::Y), 0.5 + 4.0 * u())).collect();
+        for quality in [BvhQuality::Fast, BvhQuality::Medium, BvhQuality::High] {
+            let bvh = SceneBvh::build(tris.clone(), quality).unwrap();
+            let (mut hits, mut blocked) = (0, 0);
+            for &(org, raw_dir, tmax) in &rays {
+                // The direction `closest` and `occluded` trace (they sanitise their argument).
+                let dir = sanitize_direction(raw_dir);
+                let mut want: Option<(f32, u32)> = None;
+                for (i, t) in tris.iter().enumerate() {
+                    if let Some((th, _, _)) = intersect_watertight(org, dir, t, 0.0, f32::INFINITY) {
+                        if want.is_none_or(|w| th < w.0 || (th == w.0 && (i as u32) < w.1)) {
+                            want = Some((th, i as u32));
+                        }
+                    }
+                }
+                let got = bvh.closest(org, raw_dir, f32::INFINITY, |_, _, _| true).map(|h| (h.t, h.triangle));
+                assert_eq!(got, want, "{quality:?}: ray from {org} along {dir}");
+                let want_blocked = tris.iter().any(|t| intersect_watertight(org, dir, t, 0.0, tmax).is_some());
+                assert_eq!(bvh.occluded(org, raw_dir, tmax, |_, _, _| true), want_blocked, "{quality:?}: shadow ray from {org} along {dir} to {tmax}");
+                hits += got.is_some() as u32;
+                blocked += want_blocked as u32;
+            }
+            // Both answers occur often enough to mean something.
+            assert!(hits > 200 && hits < 1900 && blocked > 100 && blocked < 1900, "{quality:?}: {hits} hits, {blocked} blocked of 2000");
+        }
     }
 
     #[test]
