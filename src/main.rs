@@ -40,7 +40,7 @@ fn run() -> Result<()> {
             let opts = BakeOptions { sky, ..Default::default() };
             let layout = lightbake_solver::bake::layout(&s, &opts)?;
             let pages = layout.pages.iter().map(|p| (p.x, p.y)).collect();
-            let bs = lightbake_solver::surface::BakeScene::new(&s, &lightbake_solver::bake::instance_layouts(&layout), pages, BvhQuality::Medium)?;
+            let bs = lightbake_solver::surface::BakeScene::new(&s, &lightbake_solver::bake::instance_layouts(&layout), pages, BvhQuality::default())?;
             let plan = lightbake_solver::plan::derive(&bs, opts.effective_sky(&s).as_ref(), opts.tolerance, 2048);
             println!("effect plan for {}", scene.display());
             for r in &plan.reasons {

@@ -164,7 +164,7 @@ impl Default for BakeOptions {
             seed: 0,
             sky: None,
             sky_map: None,
-            bvh_quality: BvhQuality::Medium,
+            bvh_quality: BvhQuality::default(),
             tolerance: 0.01,
             target_error: None,
             memory_limit: None,

@@ -31,10 +31,13 @@ use obvhs::BvhBuildParams;
 pub enum BvhQuality {
     /// `fast_build`.
     Fast,
-    /// `medium_build` (default).
-    #[default]
+    /// `medium_build`.
     Medium,
-    /// `slow_build` (spatial pre-splits).
+    /// `slow_build` (spatial pre-splits; the default). Measured on the breakfast room (262k
+    /// triangles, 4 samples per texel, 262k texels): the build 0.45 -> 0.7 s, the solve 7.9 ->
+    /// 5.0 s and the probe 6.6 -> 5.4 s against `Medium`, whose leaves overlap more where
+    /// large and small triangles mix.
+    #[default]
     High,
 }
 

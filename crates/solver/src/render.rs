@@ -100,7 +100,7 @@ pub fn load_lit_with<'a>(scene: &'a Scene, base_dir: &Path, read: &PageReader) -
         let tris = inst.indices.chunks_exact(3).map(|t| [0, 1, 2].map(|k| uv1[t[k] as usize] * scale)).collect();
         layout.push(Some((page, tris)));
     }
-    let bake = BakeScene::new(scene, &layout, sizes, BvhQuality::Medium)?;
+    let bake = BakeScene::new(scene, &layout, sizes, BvhQuality::default())?;
     let mut vertex = Vec::with_capacity(bake.tris.len());
     for inst in &scene.instances {
         let colors = scene.meshes[inst.mesh.0].colors.as_ref();
