@@ -96,11 +96,11 @@ fn world_per_texel(p: &[Vec3; 3], uv: &[Vec2; 3]) -> (Vec3, Vec3) {
 /// denoiser's time on a scene of many small charts, read them without a jump per texel), in
 /// texel order.
 ///
-/// Most queries find nothing: on the breakfast room at 262k texels 95% of 31.7M (a tap that
+/// Most queries find nothing: on the breakfast room at 262k texels 33.3M of 35.0M (a tap that
 /// left a small chart aims into the air past its edge), and each read up to eight hash-table
 /// cells, out of cache. A bitmap of the occupied cells (one bit per hashed cell key, 16 bits
-/// per occupied cell, so about one empty cell in 16 reads as occupied, 256 KB for that scene)
-/// answers those from cache; the table is read only for cells the bitmap says may hold texels,
+/// per occupied cell, so about one empty cell in 16 reads as occupied: 9M of the 157M empty
+/// cells those queries visited) answers the rest from cache; the table is read only for cells the bitmap says may hold texels,
 /// so the results are those of the table alone.
 pub(super) struct Grid {
     cell: f32,
@@ -184,8 +184,8 @@ impl Grid {
 fn key(p: Vec3, cell: f32, shift: f32) -> (i32, i32, i32) {
     let c = p / cell + Vec3::splat(shift);
     // Clamp, truncate, step down where truncation rounded up: `floor` without a call to libm's
-    // `floorf`, which the baseline x86-64 target has no instruction for (it was an eighth of
-    // the denoiser's instructions). The same cell as `floor` then clamp for every input, NaN
+    // `floorf`, which the baseline x86-64 target has no instruction for (it was 8% of the
+    // denoiser's instructions). The same cell as `floor` then clamp for every input, NaN
     // (cell 0) and values beyond i32 (clamped) included.
     let k = |x: f32| {
         let x = x.clamp(i32::MIN as f32, i32::MAX as f32);
