@@ -354,13 +354,8 @@ mod tests {
         // 4 m box, and 2,000 rays from inside and outside it: the BVH's closest hit is the
         // lowest t over every triangle (ties to the lower index, as `closest` breaks them), and
         // a shadow ray is blocked exactly when some triangle is hit before its end.
-        let mut state = 0x2545_F491_4F6C_DD1Du64;
-        let mut u = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::sampling::Rng::new(0x2545_F491, 0, 0, 0);
+        let mut u = || rng.f32();
         let mut tris = Vec::new();
         for i in 0..400 {
             let c = Vec3::new(u(), u(), u()) * 4.0 - 2.0;
