@@ -190,8 +190,8 @@ pub(crate) enum Command {
         #[arg(long, default_value = "exr")]
         lightmaps: String,
         /// Print the predicted relative L1 of this image against the converged truth (from the
-        /// texels' variance and detail in `lightmaps/pageN.error.exr`), at full resolution and
-        /// after 4x4 downsampling, as one JSON line.
+        /// texels' variance, detail and residual in `lightmaps/pageN.error.exr`, channels R, G,
+        /// B), at full resolution and after 4x4 downsampling, as one JSON line.
         #[arg(long)]
         predict_error: bool,
         /// The error map to use instead of `pageN.error.exr` (a bake with one page).

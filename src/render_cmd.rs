@@ -4,6 +4,7 @@
 
 use anyhow::{bail, Context, Result};
 use glam::Vec3;
+use lightbake_solver::correlation::TexelCorrelation;
 use std::path::Path;
 
 /// A page reader for `render::load_lit_with` that decodes the 8-bit `MOZ_lightmap` PNG beside
@@ -51,7 +52,7 @@ fn moz_lightmap_scales(baked: &Path) -> Result<Vec<(String, f32, bool)>> {
 /// converged truth, from each page's variance and detail (`pageN.error.exr`), carried through
 /// the camera render (`render_noise`) at full resolution and after 4x4 downsampling. Denoised
 /// texels' errors are correlated between neighbours (the report says whether the bake
-/// denoised).
+/// denoised) as the error map's residual says ([`TexelCorrelation::measure`]).
 pub fn predict_render_error(s: &lightbake_scene::Scene, baked: &Path, lit: &lightbake_solver::render::LitScene, opts: &lightbake_solver::render::RenderOptions, img: &[Vec3], error_map: Option<&Path>) -> Result<serde_json::Value> {
     let base = baked.parent().unwrap_or(Path::new("."));
     // The pages in the order `load_lit` met them.
@@ -66,21 +67,29 @@ pub fn predict_render_error(s: &lightbake_scene::Scene, baked: &Path, lit: &ligh
     if error_map.is_some() && uris.len() != 1 {
         bail!("--error-map names one map, but {} has {} pages: leave it out to read each page's pageN.error.exr", baked.display(), uris.len());
     }
-    let (mut variance, mut detail) = (Vec::new(), Vec::new());
+    let (mut variance, mut detail, mut residual) = (Vec::new(), Vec::new(), Vec::new());
     for u in &uris {
         let page = base.join(u);
         let path = match error_map {
             Some(p) => p.to_path_buf(),
             None => page.with_file_name(format!("{}.error.exr", page.file_stem().map(|f| f.to_string_lossy().to_string()).unwrap_or_default())),
         };
-        let (_, _, v) = lightbake_solver::output::read_exr(&path).with_context(|| format!("the error map of {} (bake again to write it)", page.display()))?;
+        let (w, h, v) = lightbake_solver::output::read_exr(&path).with_context(|| format!("the error map of {} (bake again to write it)", page.display()))?;
         variance.push(v.iter().map(|x| x.x).collect::<Vec<f32>>());
         detail.push(v.iter().map(|x| x.y).collect::<Vec<f32>>());
+        residual.push((w, h, v.iter().map(|x| x.z).collect::<Vec<f32>>()));
     }
     let report: serde_json::Value = std::fs::read(base.join("report.json")).ok().and_then(|b| serde_json::from_slice(&b).ok()).unwrap_or_default();
     let correlated = !report["denoise"].is_null();
-    let n1 = lightbake_solver::render::render_noise(lit, &variance, &detail, opts, 1, correlated)?;
-    let n4 = lightbake_solver::render::render_noise(lit, &variance, &detail, opts, 4, correlated)?;
+    // A denoised map's neighbours share error, as its residual (the error map's third
+    // channel) shows; a map written before that channel was kept reads as fully correlated.
+    let correlation: Vec<TexelCorrelation> = residual
+        .iter()
+        .zip(&variance)
+        .map(|((w, h, d), v)| if correlated { TexelCorrelation::measure(*w, *h, v, d) } else { TexelCorrelation::independent() })
+        .collect();
+    let n1 = lightbake_solver::render::render_noise(lit, &variance, &detail, opts, 1, &correlation)?;
+    let n4 = lightbake_solver::render::render_noise(lit, &variance, &detail, opts, 4, &correlation)?;
     let (w, h) = (opts.width, opts.height);
     let (_, _, img4) = lightbake_solver::compare::downsample(w, h, img, 4);
     // E|X| = sigma sqrt(2/pi) per channel, the channel's sigma in proportion to its value.

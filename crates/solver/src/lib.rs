@@ -8,6 +8,7 @@
 pub mod bake;
 pub mod bvh;
 pub mod compare;
+pub mod correlation;
 pub mod denoise;
 pub mod dilate;
 pub mod direct;

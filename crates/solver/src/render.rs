@@ -4,6 +4,7 @@
 //! sky radiance. This is how bakes are measured against Mitsuba.
 
 use crate::bvh::BvhQuality;
+use crate::correlation::{combined_variance, TexelCorrelation};
 use crate::directional::{reconstruct, Directional};
 use crate::page::{bilinear, bilinear_taps, luminance};
 use crate::output::read_exr;
@@ -232,10 +233,11 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut R
 ///
 /// Noise: each camera sample of [`render`] reads four texels bilinearly times its base colour,
 /// so a block's value is a linear combination of texels whose means have the variances
-/// `variance[page][texel]`, independent between texels (`correlated: false`, raw maps) or
-/// fully correlated (`correlated: true`: a denoised map, whose residual error is shared across
-/// the filter's footprint). Texels without a variance (padding filled by dilation) take their
-/// covered neighbours' mean, since they copy those values.
+/// `variance[page][texel]`, correlated between texels as `correlation[page]` says
+/// ([`TexelCorrelation::independent`] for raw maps; for a denoised map, whose residual error
+/// is shared by neighbours, as measured from its residual: [`TexelCorrelation::measure`]).
+/// Texels without a variance (padding filled by dilation) take their covered neighbours' mean,
+/// since they copy those values.
 ///
 /// Resolution: `detail[page][texel]` is the variance of the lighting inside each texel (see
 /// [`crate::page::PageResult::detail`]), which the texel's one value cannot follow: one
@@ -245,7 +247,7 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut R
 /// pixels were independent and a pixel's samples saw one error whatever the texels under it:
 /// where a pixel spans several texels that over-predicted (`instances` after 4x4: 2.3x).
 /// Rows of blocks, top first.
-pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], opts: &RenderOptions, block: u32, correlated: bool) -> Result<Vec<f32>, SolverError> {
+pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], opts: &RenderOptions, block: u32, correlation: &[TexelCorrelation]) -> Result<Vec<f32>, SolverError> {
     let s = &lit.bake;
     let cam = s.scene.cameras.get(opts.camera).ok_or(SolverError::NoCamera(opts.camera))?;
     let (w, h) = (opts.width.max(1), opts.height.max(1));
@@ -296,14 +298,18 @@ pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], 
                     });
                 }
             }
-            // Independent texel errors add in quadrature. A denoised map's errors are shared by
-            // the texels of one filter footprint (125 texels across, far more than a block
-            // reads): they add linearly, the standard deviations of a fully correlated sum.
-            let noise_var = if correlated {
-                coef.iter().map(|(&(page, t), c)| c * var[page as usize][t as usize].max(0.0).sqrt()).sum::<f32>().powi(2)
-            } else {
-                coef.iter().map(|(&(page, t), c)| c * c * var[page as usize][t as usize]).sum::<f32>()
-            };
+            // Independent texel errors add in quadrature; a denoised map's, shared with their
+            // neighbours', by their correlation (before it was measured, a denoised map's were
+            // taken as fully correlated, which after 4x4 predicted the breakfast room at
+            // 4 samples per texel 2.1x its measured error).
+            let mut entries: Vec<(u32, u32, u32, f32)> = coef
+                .iter()
+                .map(|(&(page, t), c)| {
+                    let pw = s.pages[page as usize].0.max(1);
+                    (page, t % pw, t / pw, c * var[page as usize][t as usize].max(0.0).sqrt())
+                })
+                .collect();
+            let noise_var = combined_variance(&mut entries, correlation);
             // The light map's miss at sub-texel detail is one error per texel cell, shared by
             // every sample in it (a shadow edge through the texel misses the same way for all
             // of them) and independent between cells: a block reading many small texels

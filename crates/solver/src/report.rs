@@ -87,8 +87,11 @@ impl BakeResult {
             if mine {
                 write_page_value(dir, i, p.width, p.height, &p.value, rgbm)?;
                 // The error travels with the bake: per texel its variance (R) and detail (G),
-                // luminance of irradiance / pi squared, for `lightbake render --predict-error`.
-                let err: Vec<Vec3> = (0..p.value.len()).map(|k| Vec3::new(p.variance[k], p.detail.get(k).copied().unwrap_or(0.0), 0.0)).collect();
+                // luminance of irradiance / pi squared, and the residual half-difference (B,
+                // luminance of irradiance / pi, signed: how the errors of a denoised map's
+                // neighbours are correlated, `correlation::TexelCorrelation::measure`), for
+                // `lightbake render --predict-error`.
+                let err: Vec<Vec3> = (0..p.value.len()).map(|k| Vec3::new(p.variance[k], p.detail.get(k).copied().unwrap_or(0.0), crate::page::luminance(p.half_difference[k]))).collect();
                 write_exr(&dir.join(format!("lightmaps/page{i}.error.exr")), p.width, p.height, &err)?;
                 write_mask_png(&dir.join(format!("lightmaps/page{i}.mask.png")), p.width, p.height, &p.covered, &p.invalid)?;
                 if let Some(d) = &p.directional {

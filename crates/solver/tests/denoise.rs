@@ -474,3 +474,73 @@ fn twicing_gives_back_a_contact_shadows_light_and_the_planes_keep_their_turn() {
     assert!(f_den < 0.25 * f_raw, "bumped read-back on the open floor at 16 samples: denoised {f_den}, raw {f_raw}");
 }
 
+
+/// Over `b x b` blocks of page 0 whose texels are all valid: (the mean square of the blocks'
+/// mean error against `want`, the mean block variance `corr` predicts, the same fully
+/// correlated).
+fn block_errors(r: &BakeResult, want: f32, b: u32, corr: &lightbake_solver::correlation::TexelCorrelation) -> (f64, f64, f64) {
+    use lightbake_solver::correlation::{combined_variance, TexelCorrelation};
+    let p = &r.pages[0];
+    let (mut measured, mut predicted, mut full, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+    for by in 0..p.height / b {
+        for bx in 0..p.width / b {
+            let texels: Vec<(u32, u32, usize)> = (0..b * b).map(|k| (bx * b + k % b, by * b + k / b, ((by * b + k / b) * p.width + bx * b + k % b) as usize)).collect();
+            if !texels.iter().all(|t| p.valid(t.2)) {
+                continue;
+            }
+            let c = 1.0 / (b * b) as f32;
+            let e: f64 = texels.iter().map(|t| (luminance(p.value[t.2]) - want) as f64).sum::<f64>() * c as f64;
+            let mut entries: Vec<(u32, u32, u32, f32)> = texels.iter().map(|t| (0, t.0, t.1, c * p.variance[t.2].sqrt())).collect();
+            measured += e * e;
+            predicted += combined_variance(&mut entries, std::slice::from_ref(corr)) as f64;
+            full += combined_variance(&mut entries, &[TexelCorrelation::full()]) as f64;
+            n += 1;
+        }
+    }
+    (measured / n as f64, predicted / n as f64, full / n as f64)
+}
+
+#[test]
+fn the_residuals_correlation_predicts_the_denoised_errors_over_blocks() {
+    // The open plane under the striped sky: the exact answer is 1 everywhere and a constant
+    // has no blur to lose, so the denoised map's error is its noise alone, and a block's mean
+    // error has the variance its texels' correlation implies. The correlation is measured from
+    // the residual half-difference only; here it is checked against the true error's.
+    use lightbake_solver::correlation::TexelCorrelation;
+    let mut b = Builder::new();
+    let m = b.material(mat(0.5, Vec3::ZERO));
+    b.floor(-4.0, 4.0, -4.0, 4.0, 0.0, m, true);
+    for spp in [4, 16] {
+        let o = BakeOptions { samples: Some(spp), density: Density::TexelsPerUnit(16.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(0), ..Default::default() };
+        let r = run(&b.scene, &o);
+        let p = &r.pages[0];
+        let corr = TexelCorrelation::of_page(p);
+        let err: Vec<f32> = (0..p.value.len()).map(|i| if p.valid(i) { luminance(p.value[i]) - 1.0 } else { 0.0 }).collect();
+        let truth = TexelCorrelation::measure(p.width, p.height, &p.variance, &err);
+        eprintln!("{spp} spp: residual rho {:?}", corr.rho.iter().map(|x| (x * 1000.0).round() / 1000.0).collect::<Vec<_>>());
+        eprintln!("{spp} spp: error rho    {:?}", truth.rho.iter().map(|x| (x * 1000.0).round() / 1000.0).collect::<Vec<_>>());
+        // Lag by lag: measured 0.82 / 0.76 at one texel (4 samples), 0.84 / 0.85 (16), at most
+        // 0.08 apart to 16 texels. One page's error field is one draw, correlated over tens of
+        // texels: 0.12. (In units of each texel's own 3x3 deviation, as first built, the
+        // residual read 0.68 and 0.69 at one texel: nearly its sign's correlation.)
+        for (k, (a, b)) in corr.rho.iter().zip(&truth.rho).enumerate() {
+            assert!((a - b).abs() < 0.12, "{spp} spp, lag {k}: residual {a}, error {b}");
+        }
+        assert!(corr.rho.len() > 8 && truth.rho.len() > 8, "both reach far: {:?} {:?}", corr.rho, truth.rho);
+        for bs in [1, 4, 8, 16] {
+            let (measured, predicted, full) = block_errors(&r, 1.0, bs, &corr);
+            let (ratio, ratio_full) = ((predicted / measured).sqrt(), (full / measured).sqrt());
+            eprintln!("{spp} spp, {bs}x{bs} blocks: measured rms {:.5}, predicted {:.5} ({ratio:.2}x), fully correlated {:.5} ({ratio_full:.2}x)", measured.sqrt(), predicted.sqrt(), full.sqrt());
+            // Measured (128 x 128 texels): 1.27x, 1.34x, 1.27x, 1.23x at 4 samples per
+            // texel and 1.52x, 1.44x, 1.32x, 1.18x at 16, where full correlation said 1.52x
+            // to 1.66x over blocks. What is over is the residual per texel (the guide chains'
+            // error, which errs high: module docs of `denoise`), not its correlation. The
+            // issue's bar is 2x; the block means of a 128-texel page are few and correlated,
+            // so a tighter bound would test the seed.
+            assert!((0.5..2.0).contains(&ratio), "{spp} spp, {bs}x{bs}: predicted {ratio}x the measured");
+            if bs >= 4 {
+                assert!(ratio.ln().abs() < ratio_full.ln().abs(), "{spp} spp, {bs}x{bs}: measured correlation {ratio}x, full {ratio_full}x");
+            }
+        }
+    }
+}

@@ -126,3 +126,49 @@ fn the_advised_density_brings_the_resolution_part_to_the_noise_part() {
     assert!((want - 75.7).abs() < 1.0 && (e2.resolution - 0.036).abs() < 0.002 && (e2.noise - 0.038).abs() < 0.002, "README: 75.7/m, 3.6% vs 3.8%; now {want} {e2:?}");
     assert!((linear - 27.8).abs() < 0.5 && (e3.resolution - 0.079).abs() < 0.003 && (e3.noise - 0.043).abs() < 0.002, "README: 27.8/m, 7.9% vs 4.3%; now {linear} {e3:?}");
 }
+
+#[test]
+fn points_inside_a_box_through_the_floor_are_not_a_miss() {
+    // A closed box pushed up through a floor, its top 1 mm above it, under a constant sky:
+    // every visible point sees the sky whole (but for the 1 mm step), so the light is L
+    // everywhere, noise-free, and a light map of any density reads it exactly: there is no
+    // detail. The floor inside the box sees the box's back faces; no camera sees it, and the
+    // bake's 2x2 strata leave such points out. The probe's 8 x 8 points there read black
+    // against the lit texel; counted, they were a miss of the light map (measured: the probe's
+    // RMS miss 0.107 of the mean brightness with them, 0 without; the bake's resolution part
+    // 0.074 with them, 0.0019 without).
+    let mut b = Builder::new();
+    let m = b.material(mat(0.5, Vec3::ZERO));
+    b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
+    b.boxed(Vec3::new(-0.37, -0.5, -0.41), Vec3::new(0.29, 0.001, 0.33), m, false);
+    let o = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(32.0), bounces: Some(0), sky: Some(Vec3::ONE), denoise: DenoiseMode::Off, adapt_density: false, ..Default::default() };
+    let r = run(&b.scene, &o);
+    let p = r.pages[0].probe.expect("the probe ran");
+    eprintln!("box through the floor: probe {:.4}, strata {:.4} ({} texels); resolution part {:.5}", p.probe_rel, p.strata_rel, p.texels, r.predicted_error().1.resolution);
+    assert!(p.texels >= 64, "{p:?}");
+    // Bounded by the 1 mm step's sub-texel shadow: a few rays in a thousand.
+    assert!(p.probe_rel < 0.01, "the probe saw a miss of {} of the brightness: {p:?}", p.probe_rel);
+    assert!(r.predicted_error().1.resolution < 0.005, "resolution part {}", r.predicted_error().1.resolution);
+}
+
+#[test]
+fn few_samples_per_texel_put_the_probes_detail_where_the_light_map_misses() {
+    // At 4 samples per texel each of a texel's 2x2 points has one sample, so the strata cannot
+    // tell detail from noise and the probe sets the detail alone; at 64 they measure it.
+    let at = |scene: &Scene, spp: u32| {
+        let o = BakeOptions { samples: Some(spp), sky: Some(Vec3::splat(0.3)), ..opts(10.0) };
+        run(scene, &o).predicted_error().1.resolution
+    };
+    // The probe's mean square was spread over every texel in proportion to its brightness:
+    // right for the stripes, which cross the whole floor (4 spp 0.1497 against 0.1527 at 64),
+    // but one shadow edge across a 4 m floor became a uniform relative error, 0.0342 against
+    // 0.0058 (5.9x; a mean of square roots is largest for a uniform spread). Spread where the
+    // light map misses the sun's noise-free part at the points: 0.1478 and 0.0062 (1.07x).
+    // The probe's 8 x 8 points are random, so 1.5x either way.
+    let (edge, _) = shadow_edge_scene();
+    for (name, scene) in [("stripes", stripes()), ("one edge", edge.scene)] {
+        let (few, many) = (at(&scene, 4), at(&scene, 64));
+        eprintln!("{name}: resolution part: 4 spp {few:.4}, 64 spp {many:.4}");
+        assert!(few < 1.5 * many && few > many / 1.5, "{name}: 4 spp {few}, 64 spp {many}");
+    }
+}

@@ -149,7 +149,7 @@ fn cell_levels(points: &[(u32, u32, f64, f64)]) -> [f64; 3] {
 ///
 /// Reports itself as the stage `probe{label}`, in texels.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageResult, lum_page: &[Vec3], seed: u64, bounces: u32, counts: &mut RayCounts, progress: &dyn crate::progress::Progress, label: &str) -> ProbeStats {
+pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageResult, lum_page: &[Vec3], shape: &[Option<f32>], seed: u64, bounces: u32, counts: &mut RayCounts, progress: &dyn crate::progress::Progress, label: &str) -> ProbeStats {
     let w = page.width as usize;
     let n = w * page.height as usize;
     // One in PROBE_EVERY, but at least about MIN_PROBED texels on a small page, or the
@@ -187,14 +187,23 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
                         continue;
                     };
                     let sp = ctx.texel_point(t, b1, b2);
-                    let (mut sum, mut sq) = (Vec3::ZERO, 0.0f64);
+                    let (mut sum, mut sq, mut back) = (Vec3::ZERO, 0.0f64, 0u32);
                     for _ in 0..PROBE_SAMPLES {
-                        let (v, _) = ctx.path(&sp, bounces, &mut rng, &mut c);
+                        let (v, b) = ctx.path(&sp, bounces, &mut rng, &mut c);
                         let v = super::finite_or_counted(v, &mut c.non_finite.punctual);
                         sum += v;
                         sq += (luminance(v) as f64).powi(2);
+                        back += b as u32;
                     }
                     taken += PROBE_SAMPLES as u64;
+                    // A point under or inside other geometry (most of its rays hit back faces,
+                    // the rule the bake's own sample points follow) is seen by no camera: its
+                    // darkness is not a miss of the light map. Counted, it was most of what the
+                    // probe found on `palette` and `instances` (crates standing on the ground)
+                    // at 16Ki texels.
+                    if 2 * back > PROBE_SAMPLES {
+                        continue;
+                    }
                     let m = luminance(sum / PROBE_SAMPLES as f32) as f64;
                     let rec = luminance(bilinear(lum_page, page.width, page.height, uv)) as f64;
                     let var = variance_of_mean(sq, m, PROBE_SAMPLES) as f64;
@@ -219,8 +228,11 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
     // Means of squares, not of their roots: the probe's points are noisy (8 samples each) and
     // the noise it subtracts cancels only in a sum.
     let group = |i: usize| page.texel(i).first().map_or(u32::MAX, |s| ctx.s.tris[s.triangle as usize].instance);
-    let mut sums: std::collections::BTreeMap<u32, (f64, f64, f64, usize, f64)> = std::collections::BTreeMap::new();
-    let mut all = (0.0f64, 0.0f64, 0.0f64, 0usize, 0.0f64);
+    // (probe miss, strata detail, brightness, texels, probe miss squared, shape, texels with
+    // a shape) summed over a group's probed texels.
+    type Sums = (f64, f64, f64, usize, f64, f64, usize);
+    let mut sums: std::collections::BTreeMap<u32, Sums> = std::collections::BTreeMap::new();
+    let mut all: Sums = Default::default();
     let mut samples = 0u64;
     let (mut cell_miss, mut cell_miss_sq, mut cell_miss_cross) = ([0.0f64; 3], [0.0f64; 3], 0.0f64);
     for (&i, (d, levels, taken, c)) in chosen.iter().zip(&results) {
@@ -236,6 +248,10 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
             e.2 += m;
             e.3 += 1;
             e.4 += a * a;
+            if let Some(sh) = shape.get(i).copied().flatten() {
+                e.5 += sh as f64;
+                e.6 += 1;
+            }
         }
         samples += taken;
         *counts = counts.add(*c);
@@ -243,25 +259,35 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
     // (probe RMS miss, its upper bound, strata RMS detail, mean brightness) of a group. The
     // bound adds two standard errors of the mean miss (from its spread over the probed
     // texels): below its noise floor the probe cannot say the detail is smaller.
-    let rms = |v: &(f64, f64, f64, usize, f64)| -> (f64, f64, f64, f64) {
+    let rms = |v: &Sums| -> (f64, f64, f64, f64) {
         let k = v.3.max(1) as f64;
         let mean = v.0 / k;
         let se = ((v.4 / k - mean * mean).max(0.0) / k).sqrt();
         (mean.max(0.0).sqrt(), (mean + 2.0 * se).max(0.0).sqrt(), (v.1 / k).sqrt(), v.2 / k)
     };
-    let (pa, pa_hi, pb, pm) = rms(&all);
+    let (pa, _, pb, pm) = rms(&all);
     let stats = ProbeStats { texels: chosen.len(), samples, strata_rel: pb / pm.max(1e-30), probe_rel: pa / pm.max(1e-30), cell_miss, cell_miss_sq, cell_miss_cross };
 
     // How an instance's texels are raised: where the strata saw a fair part of what the probe
     // sees (a quarter), in proportion to what they saw (the detail stays where they found it:
     // uniform texels stay at zero); where they saw almost nothing (a pattern their 2x2 points
     // alias, as a grille's stripes), by the missing relative error in proportion to brightness.
+    //
+    // Where the strata could not measure at all (one sample per point: `shape` holds their
+    // whole miss, noise included), the missing mean square is spread in proportion to that
+    // miss instead: detail lies where the light map misses its points most, at a spot light's
+    // rim or a shadow's edge, not in proportion to brightness. Spread by brightness, a rim's
+    // detail covered the whole page as a uniform relative error, and `textured` at 16Ki texels
+    // and 4 samples per texel was predicted at 4x its measured error (a mean of square roots
+    // is largest for a uniform spread).
     #[derive(Clone, Copy)]
     enum Raise {
         Scale(f64),
         Add(f64),
+        Shape(f64),
     }
-    let raise = |(a, a_hi, b, m): (f64, f64, f64, f64)| -> Option<Raise> {
+    let raise = |v: &Sums| -> Option<Raise> {
+        let (a, a_hi, b, m) = rms(v);
         if m <= 0.0 || (a == 0.0 && b == 0.0) {
             None
         } else if b > a_hi {
@@ -272,12 +298,17 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
             None
         } else if b > 0.25 * a {
             Some(Raise::Scale(a / b))
+        } else if 2 * v.6 >= v.3 && v.5 > 0.0 {
+            // Most of the group's strata could not measure (a texel with fewer points took
+            // several samples at each); the missing mean square goes to those that could not,
+            // so that the group's mean over its probed texels is the probe's.
+            Some(Raise::Shape((a * a - b * b) * v.3 as f64 / v.5))
         } else {
             Some(Raise::Add((a - b) / m))
         }
     };
-    let page_raise = raise((pa, pa_hi, pb, pm));
-    let raise_of: std::collections::BTreeMap<u32, Option<Raise>> = sums.iter().filter(|(_, v)| v.3 >= MIN_GROUP).map(|(k, v)| (*k, raise(rms(v)))).collect();
+    let page_raise = raise(&all);
+    let raise_of: std::collections::BTreeMap<u32, Option<Raise>> = sums.iter().filter(|(_, v)| v.3 >= MIN_GROUP).map(|(k, v)| (*k, raise(v))).collect();
     for i in 0..n {
         if r.valid(i) {
             let rz = raise_of.get(&group(i)).copied().unwrap_or(page_raise);
@@ -286,6 +317,7 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
                 None => continue,
                 Some(Raise::Scale(f)) => d * f,
                 Some(Raise::Add(g)) => d + g * luminance(r.value[i]) as f64,
+                Some(Raise::Shape(l)) => (d * d + l * shape.get(i).copied().flatten().unwrap_or(0.0) as f64).sqrt(),
             };
             r.detail[i] = (s * s) as f32;
         }

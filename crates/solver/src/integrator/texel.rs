@@ -399,32 +399,65 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
     // reads it, misses that point's own mean, beyond what noise explains. Gradients across
     // texels are followed by the filter; what it misses is the resolution bias.
     let lum_page: Vec<Vec3> = crate::dilate::dilated(&r, 4);
-    r.detail = states
+    // The punctual lights' part of each texel, read back alike (for the detail's shape below).
+    let punctual_page: Vec<Vec3> = {
+        let own: Vec<Vec3> = states.iter().map(|t| t.as_ref().map_or(Vec3::ZERO, |t| t.summary().punctual)).collect();
+        crate::dilate::dilated_values(&r, &own, 4)
+    };
+    let read_back = |smp: &crate::texels::TexelSample, map: &[Vec3]| -> Option<f64> {
+        let (_, uv) = ctx.s.tris[smp.triangle as usize].lm?;
+        let luv = uv[0] * (1.0 - smp.b[0] - smp.b[1]) + uv[1] * smp.b[0] + uv[2] * smp.b[1];
+        Some(luminance(bilinear(map, page.width, page.height, luv)) as f64)
+    };
+    // Per texel, (detail, its shape where the strata could not measure it).
+    let detail: Vec<(f32, Option<f32>)> = states
         .par_iter()
         .enumerate()
         .map(|(i, t)| {
-            let Some(t) = t else { return 0.0 };
-            let pts = t.point_means();
-            if pts.is_empty() || r.invalid[i] {
-                return 0.0;
+            let Some(t) = t else { return (0.0, None) };
+            if r.invalid[i] {
+                return (0.0, None);
             }
             let samples = page.texel(i);
+            let pts = t.point_means();
+            if pts.is_empty() {
+                // One sample per point (a bake of 4 samples per texel or fewer): their noise
+                // cannot be told from their spread, so the strata say nothing, and the probe
+                // sets the detail. Where it lies, the points' miss tells ([`super::probe`]'s
+                // shape): in a texel mostly lit by punctual lights, the miss of that part
+                // alone, which has no noise (a shadow ray from a fixed point gives the same
+                // answer every sample), so a spot light's rim or the sun's stripes stand out;
+                // elsewhere the whole miss, noise and all.
+                let (mut miss, mut miss_punctual, mut k, mut sum, mut sum_punctual) = (0.0f64, 0.0f64, 0u32, 0.0f64, 0.0f64);
+                for (j, a) in t.acc.iter().enumerate() {
+                    if a.n == 1 && a.valid() {
+                        let (Some(rec), Some(rec_p)) = (read_back(&samples[j], &lum_page), read_back(&samples[j], &punctual_page)) else { return (0.0, None) };
+                        let (v, p) = (luminance(a.sum) as f64, luminance(a.punctual_half[0] + a.punctual_half[1]) as f64);
+                        miss += (rec - v).powi(2);
+                        miss_punctual += (rec_p - p).powi(2);
+                        sum += v;
+                        sum_punctual += p;
+                        k += 1;
+                    }
+                }
+                let m = if 2.0 * sum_punctual >= sum && sum > 0.0 { miss_punctual } else { miss };
+                return (0.0, (k > 0).then(|| (m / k as f64) as f32));
+            }
             let (mut miss, mut noise) = (0.0f64, 0.0f64);
             for &(j, m, v) in &pts {
-                let smp = samples[j];
-                let Some((_, uv)) = ctx.s.tris[smp.triangle as usize].lm else { return 0.0 };
-                let luv = uv[0] * (1.0 - smp.b[0] - smp.b[1]) + uv[1] * smp.b[0] + uv[2] * smp.b[1];
-                let rec = luminance(bilinear(&lum_page, page.width, page.height, luv)) as f64;
+                let Some(rec) = read_back(&samples[j], &lum_page) else { return (0.0, None) };
                 miss += (rec - m).powi(2);
                 // The point's own noise, and the filtered texels' (4/9 of a texel's on average).
                 noise += v + 4.0 / 9.0 * r.variance[i] as f64;
             }
-            ((miss - noise) / pts.len() as f64).max(0.0) as f32
+            (((miss - noise) / pts.len() as f64).max(0.0) as f32, None)
         })
         .collect();
+    r.detail = detail.iter().map(|d| d.0).collect();
+    let shape: Vec<Option<f32>> = detail.into_iter().map(|d| d.1).collect();
     // The sub-texel probe calibrates `detail` with a denser look at a few texels.
     let mut pc = RayCounts::default();
-    r.probe = Some(super::probe::probe(ctx, page, page_index, &mut r, &lum_page, st.seed, bounces, &mut pc, hooks.progress, label));
+    r.probe = Some(super::probe::probe(ctx, page, page_index, &mut r, &lum_page, &shape, st.seed, bounces, &mut pc, hooks.progress, label));
     if hooks.cancel.load(Ordering::Relaxed) {
         return Err(SolverError::Interrupted);
     }
