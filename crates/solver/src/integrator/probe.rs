@@ -12,7 +12,10 @@
 //! down (the strata's detail, clamped at zero texel by texel, errs high where their samples are
 //! noisy), so the detail stays where the strata found it; or, where the strata saw almost
 //! nothing (a pattern their 2x2 points alias), the missing relative error added in proportion
-//! to brightness. Cost: 64 x [`PROBE_SAMPLES`] / [`PROBE_EVERY`] samples per texel on average (5 at
+//! to brightness; or, where they could not look (one sample per point, 4 samples per texel or
+//! fewer), the missing mean square spread where the light map misses its points. Points
+//! under or inside other geometry (most of their rays on back faces) are left out, as the
+//! strata leave theirs: no camera sees them. Cost: 64 x [`PROBE_SAMPLES`] / [`PROBE_EVERY`] samples per texel on average (5 at
 //! the defaults: 8% of a 64-sample bake), reported as `probe_samples`.
 
 use super::{variance_of_mean, Ctx, RayCounts};
@@ -274,9 +277,10 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
     // alias, as a grille's stripes), by the missing relative error in proportion to brightness.
     //
     // Where the strata could not measure at all (one sample per point: `shape` holds their
-    // whole miss, noise included), the missing mean square is spread in proportion to that
-    // miss instead: detail lies where the light map misses its points most, at a spot light's
-    // rim or a shadow's edge, not in proportion to brightness. Spread by brightness, a rim's
+    // miss, of the noise-free punctual part where that lights the texel most, else of the
+    // whole, noise included), the missing mean square is spread in proportion to that miss
+    // instead: detail lies where the light map misses its points most, at a spot light's rim
+    // or a shadow's edge, not in proportion to brightness. Spread by brightness, a rim's
     // detail covered the whole page as a uniform relative error, and `textured` at 16Ki texels
     // and 4 samples per texel was predicted at 4x its measured error (a mean of square roots
     // is largest for a uniform spread).
@@ -298,10 +302,15 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
             None
         } else if b > 0.25 * a {
             Some(Raise::Scale(a / b))
-        } else if 2 * v.6 >= v.3 && v.5 > 0.0 {
+        } else if 2 * v.6 >= v.3 && v.5 / v.3 as f64 >= 0.25 * (a * a - b * b) {
             // Most of the group's strata could not measure (a texel with fewer points took
             // several samples at each); the missing mean square goes to those that could not,
-            // so that the group's mean over its probed texels is the probe's.
+            // so that the group's mean over its probed texels is the probe's (a ratio over the
+            // same texels: where a shadow edge crosses one, both see it). Only where the shape
+            // shows at least a quarter of what the probe saw, as for the strata above: where
+            // the points missed it (detail between them), a scale on their small miss made a
+            // few texels carry the page's detail (`palette`'s radiosity bakes at 4 samples per
+            // texel were predicted at 330 relative L1), and it goes by brightness instead.
             Some(Raise::Shape((a * a - b * b) * v.3 as f64 / v.5))
         } else {
             Some(Raise::Add((a - b) / m))
