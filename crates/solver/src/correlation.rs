@@ -21,7 +21,10 @@ use rayon::prelude::*;
 
 /// The longest lag measured, texels: the correlation of texels further apart is taken as 0.
 /// À-trous's five passes reach 62 texels, but their weight falls off long before that; 16
-/// keeps the measurement at about 0.1 s per million texels on two cores.
+/// keeps the measurement at 430 offsets (products) per texel. On the open plane at 4 samples
+/// per texel the residual's correlation is still 0.40 at 16 texels (0.32 the true error's), so
+/// a block much wider than 16 texels is predicted low; a 4 x 4 block of a render rarely spans
+/// that many.
 pub const MAX_LAG: usize = 16;
 
 /// The correlation of two texels' errors on one page as a function of their atlas distance.
