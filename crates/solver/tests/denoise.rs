@@ -520,7 +520,7 @@ fn the_residuals_correlation_predicts_the_denoised_errors_over_blocks() {
         eprintln!("{spp} spp: residual rho {:?}", corr.rho.iter().map(|x| (x * 1000.0).round() / 1000.0).collect::<Vec<_>>());
         eprintln!("{spp} spp: error rho    {:?}", truth.rho.iter().map(|x| (x * 1000.0).round() / 1000.0).collect::<Vec<_>>());
         // Lag by lag: measured 0.82 / 0.76 at one texel (4 samples), 0.84 / 0.85 (16), at most
-        // 0.08 apart to 16 texels. One page's error field is one draw, correlated over tens of
+        // 0.085 apart to 16 texels. One page's error field is one draw, correlated over tens of
         // texels: 0.12. (In units of each texel's own 3x3 deviation, as first built, the
         // residual read 0.68 and 0.69 at one texel: nearly its sign's correlation.)
         for (k, (a, b)) in corr.rho.iter().zip(&truth.rho).enumerate() {
