@@ -273,8 +273,10 @@ pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], 
             let (bx, by) = (b as u32 % bw, b as u32 / bw);
             let mut coef: HashMap<(u32, u32), f32> = HashMap::new();
             // Per texel cell a sample lies in (its nearest texel): the sum of the samples'
-            // coefficients and of coefficient x detail.
-            let mut cells: HashMap<(u32, u32), (f32, f32)> = HashMap::new();
+            // coefficients and of coefficient x detail. Ordered, so that their sum below does
+            // not depend on a hash order (a hash map's made the prediction's last bits differ
+            // from run to run).
+            let mut cells: std::collections::BTreeMap<(u32, u32), (f32, f32)> = std::collections::BTreeMap::new();
             for py in by * k..(by + 1) * k {
                 for px in bx * k..(bx + 1) * k {
                     for_each_camera_sample(cam, w, h, py * w + px, opts.seed, n, |o, d, rng| {

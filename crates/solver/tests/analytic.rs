@@ -289,3 +289,39 @@ fn detail_measures_a_shadow_edge_inside_texels_and_nothing_in_uniform_light() {
     assert!(uniform_max < 1e-6 * lum * lum, "uniform texels: detail {uniform_max}");
     assert!(edge_max > lum * lum / 20.0 && edge_max <= lum * lum * 1.01, "edge texels: detail {edge_max}, L^2 = {}", lum * lum);
 }
+
+#[test]
+fn two_samples_per_texel_read_the_texels_centre_not_its_top_row() {
+    // Samples cycle over a texel's 2x2 strata, so a count under four reads only the first
+    // points: in row order, 2 samples were the texel's top row, a quarter texel off its centre,
+    // and the light map was shifted by the gradient times that. With diagonal pairs first the
+    // pair's centroid is the centre: a linear field reads exactly as the four points do.
+    // A point light only, over a black floor: no hemisphere rays, so every point's value is
+    // exact (a shadow ray from a fixed point), and the 4-sample bake is the mean of all four
+    // points, the brute-force answer.
+    let mut b = Builder::new();
+    let m = b.material(mat(0.0, Vec3::ZERO));
+    b.floor(-3.0, 3.0, -3.0, 3.0, 0.0, m, true);
+    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 10.0, range: None, position: Vec3::new(0.0, 1.5, 0.0), direction: Vec3::NEG_Y, node: 0 });
+    let base = BakeOptions { density: Density::TexelsPerUnit(16.0), bounces: Some(0), denoise: DenoiseMode::Off, ..Default::default() };
+    let four = run(&b.scene, &BakeOptions { samples: Some(4), ..base.clone() });
+    let two = run(&b.scene, &BakeOptions { samples: Some(2), ..base.clone() });
+    let (p4, p2) = (&four.pages[0], &two.pages[0]);
+    assert_eq!((p4.width, p4.height), (p2.width, p2.height));
+    let (mut sum, mut n, mut worst) = (0.0f64, 0usize, 0.0f64);
+    for i in 0..p4.value.len() {
+        if p4.valid(i) && p4.value[i].x > 0.0 {
+            let e = ((p2.value[i].x - p4.value[i].x) / p4.value[i].x).abs() as f64;
+            sum += e;
+            worst = worst.max(e);
+            n += 1;
+        }
+    }
+    let mean = sum / n as f64;
+    eprintln!("2 against 4 samples per texel over {n} texels: mean relative difference {mean:.6}, largest {worst:.6}");
+    // The field's relative gradient here is at most about 1/m (at 1.5 m from the light's
+    // foot), so a quarter texel (1/64 m) off the centre is up to 1.6%: measured in row order
+    // a mean of 0.0082 (largest 0.0156); diagonal pairs leave the curvature over a quarter
+    // texel and the chart's border texels with three points, measured 0.00023 (largest 0.011).
+    assert!(mean < 0.001, "2 samples per texel read {mean} off the 4 points' mean (largest {worst})");
+}
