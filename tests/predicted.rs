@@ -38,6 +38,16 @@ fn the_cornell_box_prediction_holds_against_mitsuba_as_the_readme_states() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     let p: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
     let predicted = [p["predicted_rel_l1"].as_f64().unwrap(), p["predicted_rel_l1_down4"].as_f64().unwrap()];
+    // The prediction is the same to the last bit from run to run (two processes, so two hash
+    // seeds: its resolution term summed a hash map's values, and its last bits differed).
+    let small = out.join("small.exr");
+    let predict_small = || {
+        let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", small.to_str().unwrap(), "--width", "32", "--height", "32", "--spp", "16", "--predict-error"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).lines().last().unwrap().to_string()
+    };
+    let (first, second) = (predict_small(), predict_small());
+    assert_eq!(first, second, "the predicted error differs between two runs of the same render");
 
     let read = |f: &str| lightbake_solver::output::read_exr(&root().join("docs/sweep/cornell_box").join(f)).unwrap().2;
     let (a, b) = (read("mitsuba_seed0.exr"), read("mitsuba_seed1.exr"));

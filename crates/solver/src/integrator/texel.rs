@@ -400,8 +400,13 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
     // texels are followed by the filter; what it misses is the resolution bias.
     let lum_page: Vec<Vec3> = crate::dilate::dilated(&r, 4);
     // The punctual lights' part of each texel, read back alike (for the detail's shape below).
+    // (The snapshot holds it where the path solver keeps it apart; only otherwise is each
+    // texel's summary taken a second time.)
     let punctual_page: Vec<Vec3> = {
-        let own: Vec<Vec3> = states.iter().map(|t| t.as_ref().map_or(Vec3::ZERO, |t| t.summary().punctual)).collect();
+        let own: Vec<Vec3> = match r.punctual.as_ref() {
+            Some(p) => p.value.clone(),
+            None => states.iter().map(|t| t.as_ref().map_or(Vec3::ZERO, |t| t.summary().punctual)).collect(),
+        };
         crate::dilate::dilated_values(&r, &own, 4)
     };
     let read_back = |smp: &crate::texels::TexelSample, map: &[Vec3]| -> Option<f64> {
