@@ -73,8 +73,8 @@ pub fn rasterize(s: &BakeScene) -> Vec<PageTexels> {
             // or 3 samples per texel, any adaptive count) favours the first points. A diagonal
             // pair's centroid is the texel's centre; a row's is a quarter texel off it. In row
             // order, the sunroom at 64Ki texels and 2 samples per texel measured a per-texel
-            // RMS deviation from a 256-sample bake of 12.8% beyond its noise (mean of 8 seeds),
-            // all of it that shift under the sun's stripes (4 samples: 2.5%).
+            // RMS deviation from a 256-sample bake of 12.8% beyond its noise (mean of 8 seeds;
+            // 4 samples: 2.5%), and 2.3% in this order.
             for (sx, sy) in [(0.25, 0.25), (0.75, 0.75), (0.75, 0.25), (0.25, 0.75)] {
                 let p = Vec2::new(x as f32 + sx, y as f32 + sy);
                 if let Some((b0, b1, b2)) = barycentric(p, uv[0], uv[1], uv[2]) {
