@@ -101,7 +101,12 @@ fn world_per_texel(p: &[Vec3; 3], uv: &[Vec2; 3]) -> (Vec3, Vec3) {
 /// cells, out of cache. A bitmap of the occupied cells (one bit per hashed cell key, 16 bits
 /// per occupied cell, so about one empty cell in 16 reads as occupied: 9M of the 157M empty
 /// cells those queries visited) answers the rest from cache; the table is read only for cells the bitmap says may hold texels,
-/// so the results are those of the table alone.
+/// so the results are those of the table alone. A second bitmap (the *reach*) marks every cell
+/// within half a cell of a texel, so that most of those queries end after one bit: on the
+/// Cornell box at 16Ki texels (2 samples per texel, one thread, counted by callgrind) 1.84M of
+/// the denoiser's 3.58M taps asked the grid, 315k passed the reach and 21.5k found a texel;
+/// the taps' instructions fell from 1,281M to 827M, the bake's from 4,686M to 4,234M, with
+/// the light maps the same bit for bit.
 pub(super) struct Grid {
     cell: f32,
     /// Cell -> its range in `entries`.
@@ -112,6 +117,10 @@ pub(super) struct Grid {
     occupied: Vec<u64>,
     /// `occupied`'s length in bits, minus one (a power of two).
     occupied_mask: u64,
+    /// Bit [`occupancy_bit`] of every cell within half a cell of a texel set (see [`Grid::new`]).
+    reach: Vec<u64>,
+    /// `reach`'s length in bits, minus one (a power of two).
+    reach_mask: u64,
 }
 
 /// The bit of cell `k` in a bitmap of `mask + 1` bits (a multiplicative hash of the three
@@ -149,12 +158,33 @@ impl Grid {
             let b = occupancy_bit(*k, bits - 1);
             occupied[(b / 64) as usize] |= 1 << (b % 64);
         }
-        Some(Grid { cell, cells, entries, occupied, occupied_mask: bits - 1 })
+        // The reach bitmap: a cell's bit is set where a texel lies within half a cell of it
+        // (every cell that the box `p +- cell / 2` of a texel `p` touches), so a query of
+        // radius up to half a cell whose own cell's bit is clear has no texel within reach:
+        // one bit read instead of up to eight.
+        let reach_bits = (64 * cells.len() as u64).next_power_of_two().max(64);
+        let mut reach = vec![0u64; (reach_bits / 64) as usize];
+        for &(p, _) in &entries {
+            let (lo, hi) = (key(p - Vec3::splat(0.5 * cell), cell, 0.0), key(p + Vec3::splat(0.5 * cell), cell, 0.0));
+            for z in [lo.2, hi.2] {
+                for y in [lo.1, hi.1] {
+                    for x in [lo.0, hi.0] {
+                        let b = occupancy_bit((x, y, z), reach_bits - 1);
+                        reach[(b / 64) as usize] |= 1 << (b % 64);
+                    }
+                }
+            }
+        }
+        Some(Grid { cell, cells, entries, occupied, occupied_mask: bits - 1, reach, reach_mask: reach_bits - 1 })
     }
 
     /// The valid texel nearest `target` within `radius` whose normal faces `normal`'s side.
     fn nearest(&self, f: &TexelFeatures, target: Vec3, radius: f32, normal: Vec3) -> Option<u32> {
         let radius = radius.min(0.5 * self.cell);
+        let b = occupancy_bit(key(target, self.cell, 0.0), self.reach_mask);
+        if self.reach[(b / 64) as usize] & (1 << (b % 64)) == 0 {
+            return None;
+        }
         // The cells the query's box touches: one or two along each axis (its width is at most
         // a cell), among the 2 x 2 x 2 around it; the others hold no texel within `radius`.
         let (lo, hi) = (key(target - Vec3::splat(radius), self.cell, 0.0), key(target + Vec3::splat(radius), self.cell, 0.0));
@@ -299,6 +329,62 @@ mod tests {
             }
         }
         (taps, w)
+    }
+
+    #[test]
+    fn the_grid_finds_the_nearest_texel_a_brute_force_search_finds() {
+        // Texels (0.02 m) on two crossing planes 0.5 m across, a third a sliver's distance from one of them and
+        // facing the other way, and points scattered between them (one in five facing away);
+        // queries near texels and anywhere in the box, at radii up to the half cell the grid
+        // reads: every answer, early outs included (the occupancy and reach bitmaps), is the
+        // nearest valid texel within the radius that faces the query's side, or none, as a
+        // search over every texel says.
+        use crate::sampling::Rng;
+        use glam::Vec3;
+        let mut rng = Rng::new(11, 0, 0, 0);
+        let mut position = Vec::new();
+        let mut normal = Vec::new();
+        for i in 0..4000 {
+            let (a, b, c, pick) = (0.5 * rng.f32() - 0.25, 0.5 * rng.f32() - 0.25, 0.5 * rng.f32() - 0.25, rng.f32());
+            let (p, n) = match i % 4 {
+                0 => (Vec3::new(a, 0.0, b), Vec3::Y),
+                1 => (Vec3::new(0.0, a, b), Vec3::X),
+                2 => (Vec3::new(a, 0.001, b), -Vec3::Y),
+                _ => (Vec3::new(a, b, c), if pick < 0.2 { -Vec3::Z } else { Vec3::Z }),
+            };
+            position.push(p);
+            normal.push(n);
+        }
+        let n = position.len();
+        let valid: Vec<bool> = (0..n).map(|i| i % 17 != 0).collect();
+        let feats = super::TexelFeatures { width: n as u32, height: 1, position, normal, du: vec![Vec3::ZERO; n], dv: vec![Vec3::ZERO; n], size: vec![0.02; n], valid };
+        let grid = super::Grid::new(&feats).unwrap();
+        let brute = |t: Vec3, radius: f32, facing: Vec3| -> Option<u32> {
+            let radius = radius.min(0.5 * grid.cell);
+            (0..n)
+                .filter(|&q| feats.valid[q] && feats.normal[q].dot(facing) > 0.0)
+                .map(|q| (feats.position[q].distance_squared(t), q))
+                .filter(|(d, _)| *d < radius * radius)
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(_, q)| q as u32)
+        };
+        let (mut found, mut none) = (0, 0);
+        for k in 0..20000 {
+            let base = feats.position[(rng.next_u32() as usize) % n];
+            let jitter = Vec3::new(rng.f32() - 0.5, rng.f32() - 0.5, rng.f32() - 0.5);
+            let t = if k % 2 == 0 { base + 0.04 * jitter } else { 0.7 * jitter };
+            let radius = 0.02 * (0.25 + 1.5 * rng.f32());
+            let facing = [Vec3::Y, Vec3::X, -Vec3::Y, Vec3::Z, -Vec3::Z][k % 5];
+            let want = brute(t, radius, facing);
+            assert_eq!(grid.nearest(&feats, t, radius, facing), want, "query {k} at {t}, radius {radius}");
+            if want.is_some() {
+                found += 1;
+            } else {
+                none += 1;
+            }
+        }
+        // Both outcomes are exercised.
+        assert!(found > 2000 && none > 2000, "found {found}, none {none}");
     }
 
     #[test]
