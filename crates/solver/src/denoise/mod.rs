@@ -108,7 +108,7 @@ mod neighbours;
 mod twicing;
 pub use oidn::oidn_pages;
 pub use neighbours::{texel_features, TexelFeatures};
-use neighbours::{mirrored, neighbourhoods, prefilter, tap, Grid};
+use neighbours::{mirrored, neighbourhoods, prefilter, tap_from, Grid, Origin};
 pub use regression::FitOrder;
 use regression::{Kernel, Tap, MAX_TAPS};
 
@@ -185,7 +185,14 @@ pub struct DenoiseStats {
 /// weight, under 1e-3 but not zero, let a sealed box's lit inside reach the unlit floor outside
 /// by 3e-10 once the punctual part was kept out of the filter.
 fn luminance_stop(z: f32) -> f32 {
-    if z.abs() > STOP_CUT { 0.0 } else { (-0.5 * z * z).exp() }
+    if z.abs() > STOP_CUT {
+        0.0
+    } else if z == 0.0 {
+        // Equal values (an unlit region's zeros): `e^0`, without libm.
+        1.0
+    } else {
+        (-0.5 * z * z).exp()
+    }
 }
 
 /// Where [`luminance_stop`] is cut, in stop widths (weight `exp(-8)` = 3.4e-4 there).
@@ -312,6 +319,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                     return ([(half[0][p], var[0][p]), (half[1][p], var[1][p])], [cross[0][p], cross[1][p]], planes.iter().map(|pl| pl[p]).collect(), (nplanes > 0).then(|| [(pguide[0][p], pvar[0][p]), (pguide[1][p], pvar[1][p])]));
                 }
                 let (np, xp, hp) = (f.normal[p], f.position[p], f.size[p]);
+                let origin = Origin::new(f, p);
                 let lp = [guide[0][p], guide[1][p]];
                 // Per half: the sums of weights, weighted values and squared weights times
                 // variances.
@@ -323,15 +331,21 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                 // weight after the geometric stops, or None where the surface does not
                 // continue there (no texel, or one facing away: a weight under 1e-6).
                 let geometric = |a: i32, b: i32, k: f32| -> Option<(usize, f32)> {
-                    let q = tap(f, &grid, p, a, b, step)? as usize;
+                    let q = tap_from(f, &grid, &origin, a, b, step)? as usize;
                     if q == p {
                         return Some((q, k));
                     }
-                    let wn = np.dot(f.normal[q]).max(0.0).powf(o.normal_power);
+                    // Both stops are exactly 1 between texels of one flat face (`1^k` and
+                    // `e^0`: most pairs, 72% of the normal stops on the Cornell box and 91% on
+                    // the breakfast room), where the shortcut skips libm's `powf` and `expf`
+                    // with the same bits.
+                    let dn = np.dot(f.normal[q]);
+                    let wn = if dn == 1.0 { 1.0 } else { dn.max(0.0).powf(o.normal_power) };
                     if !(wn >= 1e-6) {
                         return None;
                     }
-                    let wz = (-(np.dot(f.position[q] - xp)).abs() / (o.plane_scale * hp)).exp();
+                    let z = np.dot(f.position[q] - xp).abs() / (o.plane_scale * hp);
+                    let wz = if z == 0.0 { 1.0 } else { (-z).exp() };
                     Some((q, k * wn * wz))
                 };
                 for b in -2..=2i32 {

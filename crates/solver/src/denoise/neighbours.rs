@@ -226,16 +226,36 @@ fn key(p: Vec3, cell: f32, shift: f32) -> (i32, i32, i32) {
 }
 
 
-/// The texel that tap `(a, b)` at step `step` of texel `p` reads (see the module docs).
-pub(super) fn tap(f: &TexelFeatures, grid: &Grid, p: usize, a: i32, b: i32, step: i32) -> Option<u32> {
+/// What every tap of one texel reads of it, loaded once per texel and pass rather than once
+/// per tap (its 25 taps and their mirrored retries).
+#[derive(Clone, Copy)]
+pub(super) struct Origin {
+    p: usize,
+    x: i32,
+    y: i32,
+    position: Vec3,
+    du: Vec3,
+    dv: Vec3,
+    size: f32,
+    normal: Vec3,
+}
+
+impl Origin {
+    pub(super) fn new(f: &TexelFeatures, p: usize) -> Origin {
+        let w = f.width as i32;
+        Origin { p, x: (p as i32) % w, y: (p as i32) / w, position: f.position[p], du: f.du[p], dv: f.dv[p], size: f.size[p], normal: f.normal[p] }
+    }
+}
+
+/// The texel that tap `(a, b)` at step `step` of the texel at `o` reads (see the module docs).
+pub(super) fn tap_from(f: &TexelFeatures, grid: &Grid, o: &Origin, a: i32, b: i32, step: i32) -> Option<u32> {
     if a == 0 && b == 0 {
-        return Some(p as u32);
+        return Some(o.p as u32);
     }
     let (w, h) = (f.width as i32, f.height as i32);
-    let (x, y) = ((p as i32) % w, (p as i32) / w);
-    let target = f.position[p] + (f.du[p] * a as f32 + f.dv[p] * b as f32) * step as f32;
-    let hp = f.size[p];
-    let (qx, qy) = (x + a * step, y + b * step);
+    let target = o.position + (o.du * a as f32 + o.dv * b as f32) * step as f32;
+    let hp = o.size;
+    let (qx, qy) = (o.x + a * step, o.y + b * step);
     if qx >= 0 && qy >= 0 && qx < w && qy < h {
         let q = (qy * w + qx) as usize;
         // Conformal charts bend away from the texel's own linear map over long steps: allow
@@ -246,7 +266,7 @@ pub(super) fn tap(f: &TexelFeatures, grid: &Grid, p: usize, a: i32, b: i32, step
             return Some(q as u32);
         }
     }
-    grid.nearest(f, target, 0.75 * hp, f.normal[p])
+    grid.nearest(f, target, 0.75 * hp, o.normal)
 }
 
 /// Where a tap at offset `a` (in steps, |a| <= 2) that left the surface goes instead: mirrored
@@ -273,9 +293,10 @@ pub(super) fn neighbourhoods(f: &TexelFeatures, grid: &Grid) -> Vec<Vec<(u32, f3
                 return Vec::new();
             }
             let mut out = Vec::with_capacity(9);
+            let origin = Origin::new(f, p);
             for b in -1..=1i32 {
                 for a in -1..=1i32 {
-                    if let Some(q) = tap(f, grid, p, a, b, 1) {
+                    if let Some(q) = tap_from(f, grid, &origin, a, b, 1) {
                         let w = [0.25, 0.125, 0.0625][(a.abs() + b.abs()) as usize];
                         if f.normal[q as usize].dot(f.normal[p]) > 0.5 {
                             out.push((q, w));
