@@ -334,6 +334,12 @@ pub(crate) enum Command {
         /// bit every time; the wall time of one bake varies 10-25% from run to run here).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
         repeat: u32,
+        /// The bakes' `--normal-lobe`: clip (default) is Mitsuba's convention, which the
+        /// references are rendered with, so the rows measure the baker and not the convention;
+        /// fold (the bake's own default, energy-conserving) is brighter on normal-mapped and
+        /// smooth-shaded surfaces by design.
+        #[arg(long, default_value = "clip", value_parser = ["fold", "clip"])]
+        normal_lobe: String,
     },
     /// Assemble the page shards of one scene (`bake --page-shard I/N`) into one bake.
     Merge {

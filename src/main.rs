@@ -236,7 +236,7 @@ fn run() -> Result<()> {
             );
             Ok(())
         }
-        Command::Sweep { scenes, out, python, size, ref_spp, quick, samples, texels, path_only, no_targets, oidn, repeat } => {
+        Command::Sweep { scenes, out, python, size, ref_spp, quick, samples, texels, path_only, no_targets, oidn, repeat, normal_lobe } => {
             if scenes.is_empty() {
                 bail!("name at least one scene");
             }
@@ -244,7 +244,7 @@ fn run() -> Result<()> {
                 let v = PathBuf::from(".venv/bin/python");
                 if v.exists() { v } else { PathBuf::from("python3") }
             });
-            let report = sweep::sweep(&scenes, &sweep::SweepOptions { out: out.clone(), python, size, ref_spp, quick, samples, texels, path_only, no_targets, oidn, repeat })?;
+            let report = sweep::sweep(&scenes, &sweep::SweepOptions { out: out.clone(), python, size, ref_spp, quick, samples, texels, path_only, no_targets, oidn, repeat, normal_lobe: if normal_lobe == "fold" { lightbake_solver::surface::NormalLobe::Fold } else { lightbake_solver::surface::NormalLobe::Clip } })?;
             println!("{report}");
             println!("wrote {}", out.join("README.md").display());
             Ok(())

@@ -88,8 +88,18 @@ pub fn predict_render_error(s: &lightbake_scene::Scene, baked: &Path, lit: &ligh
         .zip(&variance)
         .map(|((w, h, d), v)| if correlated { TexelCorrelation::measure(*w, *h, v, d) } else { TexelCorrelation::independent() })
         .collect();
-    let n1 = lightbake_solver::render::render_noise(lit, &variance, &detail, opts, 1, &correlation)?;
-    let n4 = lightbake_solver::render::render_noise(lit, &variance, &detail, opts, 4, &correlation)?;
+    // How much of each page's detail does not average out over a texel, from the probe in
+    // the report, which lists the bake's pages in order (`lightmaps/pageN.exr` is page N); a
+    // report without it: all of it (`ProbeStats::texel_share`).
+    let shares: Vec<f32> = uris
+        .iter()
+        .map(|u| {
+            let page = Path::new(u.as_str()).file_stem().and_then(|f| f.to_str()).and_then(|f| f.strip_prefix("page")).and_then(|n| n.parse::<usize>().ok());
+            page.and_then(|k| serde_json::from_value::<lightbake_solver::integrator::ProbeStats>(report["predicted_error"]["probe"][k].clone()).ok()).map_or(1.0, |s| s.texel_share())
+        })
+        .collect();
+    let n1 = lightbake_solver::render::render_noise(lit, &variance, &detail, &shares, opts, 1, &correlation)?;
+    let n4 = lightbake_solver::render::render_noise(lit, &variance, &detail, &shares, opts, 4, &correlation)?;
     let (w, h) = (opts.width, opts.height);
     let (_, _, img4) = lightbake_solver::compare::downsample(w, h, img, 4);
     // E|X| = sigma sqrt(2/pi) per channel, the channel's sigma in proportion to its value.

@@ -94,3 +94,39 @@ fn the_cornell_box_prediction_holds_against_mitsuba_as_the_readme_states() {
     assert!(cells[3].starts_with(&shown), "exponent {shown} against the README's {}", cells[3]);
     let _ = std::fs::remove_dir_all(out);
 }
+
+#[test]
+fn the_prediction_holds_where_normal_mapped_bumps_lie_inside_large_texels() {
+    // `textured` with the radiosity solver (no directional map: the render reads one value
+    // per texel) at 16Ki texels, so each texel holds several of the normal map's bumps, baked
+    // under Mitsuba's convention (`--normal-lobe clip`) and measured against the committed
+    // Mitsuba reference (`docs/sweep/textured/`). The bumps inside a texel are most of its
+    // miss, and they average to zero over it: a 4x4 block covering the texel sees little of
+    // them. Measured (the sweep's rows at 4-256 samples): with all of the miss taken as shared
+    // over the texel, 0.35-0.37 of the prediction after 4x4 (outside the 2x bar); with the part
+    // the probe finds averaging to zero over the texel (`ProbeStats::texel_share`) left to
+    // average, 0.60-0.68, and 1.28-1.39 at full resolution.
+    let out: PathBuf = common::tmp("predicted", "textured-radiosity");
+    let scene = root().join("scenes/textured.gltf");
+    let o = lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--force", "--solver", "radiosity", "--texel-budget", "16384", "--samples", "64", "--normal-lobe", "clip"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let view = out.join("view.exr");
+    let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", view.to_str().unwrap(), "--width", "128", "--height", "128", "--spp", "64", "--predict-error"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let p: serde_json::Value = serde_json::from_str(String::from_utf8_lossy(&o.stdout).lines().last().unwrap()).unwrap();
+    let predicted = [p["predicted_rel_l1"].as_f64().unwrap(), p["predicted_rel_l1_down4"].as_f64().unwrap()];
+    let read = |f: &str| lightbake_solver::output::read_exr(&root().join("docs/sweep/textured").join(f)).unwrap().2;
+    let (a, b) = (read("mitsuba_seed0.exr"), read("mitsuba_seed1.exr"));
+    let reference: Vec<glam::Vec3> = a.iter().zip(&b).map(|(x, y)| (*x + *y) * 0.5).collect();
+    let (_, _, img) = lightbake_solver::output::read_exr(&view).unwrap();
+    let m = lightbake_solver::compare::compare(128, 128, &img, &reference).unwrap();
+    let down = |x: &[glam::Vec3]| lightbake_solver::compare::downsample(128, 128, x, 4).2;
+    let sum = |x: &[glam::Vec3]| x.iter().map(|v| v.element_sum() as f64).sum::<f64>();
+    let floor = [mean_abs(&a, &b) / 2.0 / sum(&reference), mean_abs(&down(&a), &down(&b)) / 2.0 / sum(&down(&reference))];
+    for (k, measured) in [m.rel_l1, m.rel_l1_down4].into_iter().enumerate() {
+        let ratio = measured / predicted[k].hypot(floor[k]);
+        eprintln!("{}: predicted {:.4} floor {:.4} measured {measured:.4}: ratio {ratio:.2}", ["full", "4x4"][k], predicted[k], floor[k]);
+        assert!((0.5..=2.0).contains(&ratio), "{}: measured / predicted {ratio}", ["full", "4x4"][k]);
+    }
+    let _ = std::fs::remove_dir_all(out);
+}

@@ -246,8 +246,18 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut R
 /// `sum over cells (c_cell^2 d_cell)` with `c_cell` the cell's share of the block. Before,
 /// pixels were independent and a pixel's samples saw one error whatever the texels under it:
 /// where a pixel spans several texels that over-predicted (`instances` after 4x4: 2.3x).
+///
+/// Not all of a texel's miss is shared by a block that covers the whole texel, though: the
+/// light map's value is the texel's mean, so the part of the miss that varies inside the texel
+/// (a normal map's bumps) averages to zero over it. `texel_share[page]`
+/// ([`crate::integrator::ProbeStats::texel_share`]) is the part that does not; the rest, for a
+/// block that covers a fraction `a` of the texel (its samples' weight in the texel over the
+/// whole image's), keeps `min(1, (1 - a) / (3 a))` of its mean square: the variance of a mean
+/// of `4 a` of four quarters whose sum is zero. `textured`'s radiosity bakes at 16Ki texels
+/// after 4x4 measured 0.35x their prediction with all of it shared. A page without a share
+/// reads 1 (all of it shared: the model before).
 /// Rows of blocks, top first.
-pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], opts: &RenderOptions, block: u32, correlation: &[TexelCorrelation]) -> Result<Vec<f32>, SolverError> {
+pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], texel_share: &[f32], opts: &RenderOptions, block: u32, correlation: &[TexelCorrelation]) -> Result<Vec<f32>, SolverError> {
     let s = &lit.bake;
     let cam = s.scene.cameras.get(opts.camera).ok_or(SolverError::NoCamera(opts.camera))?;
     let (w, h) = (opts.width.max(1), opts.height.max(1));
@@ -267,7 +277,7 @@ pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], 
         .collect();
     let n = opts.spp.max(1);
     let norm = 1.0 / (n * k * k) as f32;
-    let out: Vec<f32> = (0..(bw * bh) as usize)
+    let per_block: Vec<(f32, Vec<((u32, u32), (f32, f32))>)> = (0..(bw * bh) as usize)
         .into_par_iter()
         .map(|b| {
             let (bx, by) = (b as u32 % bw, b as u32 / bw);
@@ -312,11 +322,36 @@ pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], 
                 })
                 .collect();
             let noise_var = combined_variance(&mut entries, correlation);
+            (noise_var, cells.into_iter().collect())
+        })
+        .collect();
+    // Each texel cell's weight over the whole image, in block order (the same sum every run).
+    let mut whole: std::collections::BTreeMap<(u32, u32), f32> = std::collections::BTreeMap::new();
+    for (_, cells) in &per_block {
+        for &(key, (c, _)) in cells {
+            *whole.entry(key).or_default() += c;
+        }
+    }
+    let out: Vec<f32> = per_block
+        .par_iter()
+        .map(|(noise_var, cells)| {
             // The light map's miss at sub-texel detail is one error per texel cell, shared by
             // every sample in it (a shadow edge through the texel misses the same way for all
             // of them) and independent between cells: a block reading many small texels
-            // averages it down, one inside a large texel does not.
-            let detail_var: f32 = cells.values().map(|&(c, cd)| if c > 0.0 { c * cd } else { 0.0 }).sum();
+            // averages it down, one inside a large texel does not; and of the part that
+            // averages to zero over the texel, a block covering most of it keeps little.
+            let detail_var: f32 = cells
+                .iter()
+                .map(|&((page, t), (c, cd))| {
+                    if !(c > 0.0) {
+                        return 0.0;
+                    }
+                    let share = texel_share.get(page as usize).copied().unwrap_or(1.0);
+                    let a = (c / whole[&(page, t)]).clamp(0.0, 1.0);
+                    let inside = if a > 0.0 { ((1.0 - a) / (3.0 * a)).min(1.0) } else { 1.0 };
+                    c * cd * (share + (1.0 - share) * inside)
+                })
+                .sum();
             (noise_var + detail_var).sqrt()
         })
         .collect();

@@ -37,7 +37,7 @@ pub const PROBE_SAMPLES: u32 = 8;
 const GRID: u32 = 8;
 
 /// What the probe saw on one page.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ProbeStats {
     /// Texels probed.
     pub texels: usize,
@@ -58,6 +58,16 @@ pub struct ProbeStats {
     /// The sum of the products of the probed texels' level 0 and level 1 misses (the two are
     /// measured on the same points, so their ratio is known better than either).
     pub cell_miss_cross: f64,
+    /// Over the probed texels, the sum of each texel's mean squared miss (the light map read
+    /// bilinearly at its points against their means, less their noise), luminance^2.
+    #[serde(default)]
+    pub point_miss: f64,
+    /// The same of the square of each texel's mean miss (less the noise of that mean): the
+    /// part of the miss that a block covering the whole texel still sees. The rest averages to
+    /// zero over the texel (a normal map's bumps inside it), and a render block covering it
+    /// averages it away ([`ProbeStats::texel_share`]).
+    #[serde(default)]
+    pub texel_miss: f64,
 }
 
 impl ProbeStats {
@@ -72,8 +82,23 @@ impl ProbeStats {
                 all.cell_miss_sq[l] += s.cell_miss_sq[l];
             }
             all.cell_miss_cross += s.cell_miss_cross;
+            all.point_miss += s.point_miss;
+            all.texel_miss += s.texel_miss;
         }
         all
+    }
+
+    /// The share of the light map's miss at sub-texel detail that does not average to zero
+    /// over a texel (`texel_miss / point_miss`, in [0, 1]): a smooth gradient read bilinearly,
+    /// or a shadow the texel's value misses as a whole, keep it near 1; a normal map's bumps
+    /// inside the texel, near 0. 1 where the probe measured no miss (all of it shared, the
+    /// prediction before the probe told the two apart). See [`crate::render::render_noise`].
+    pub fn texel_share(&self) -> f32 {
+        if self.point_miss > 0.0 && self.point_miss.is_finite() && self.texel_miss.is_finite() {
+            (self.texel_miss / self.point_miss).clamp(0.0, 1.0) as f32
+        } else {
+            1.0
+        }
     }
 
     /// The measured exponent of the resolution error against the texel size: a doubling of
@@ -164,7 +189,7 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
         return ProbeStats::default();
     }
     progress.begin(&format!("probe{label}"), chosen.len() as u64, "texels");
-    let results: Vec<(f64, [f64; 3], u64, RayCounts)> = chosen
+    let results: Vec<(f64, [f64; 3], u64, RayCounts, f64)> = chosen
         .par_iter()
         .map(|&i| {
             let mut c = RayCounts::default();
@@ -172,6 +197,9 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
             let samples = page.texel(i);
             let mut rng = Rng::new(seed, page_index, i as u64, 0x9A0B);
             let (mut miss, mut pts, mut taken) = (0.0f64, 0u32, 0u64);
+            // The sum of the points' misses and of their means' variances, for the texel's
+            // mean miss.
+            let (mut miss_sum, mut var_sum) = (0.0f64, 0.0f64);
             let mut points = Vec::with_capacity((GRID * GRID) as usize);
             for gy in 0..GRID {
                 for gx in 0..GRID {
@@ -214,14 +242,23 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
                     // Less the point's own noise and the light map's (4/9 of a texel's, as for
                     // the strata).
                     miss += (rec - m).powi(2) - var - 4.0 / 9.0 * r.variance[i] as f64;
+                    miss_sum += rec - m;
+                    var_sum += var;
                     pts += 1;
                 }
             }
             // Unclamped: summed over texels below, the points' noise (subtracted) cancels; a
             // per-texel clamp at zero would leave a positive bias where noise dominates.
             let d = if pts > 0 { miss / pts as f64 } else { 0.0 };
+            // The texel's mean miss squared, less its noise: the points' (independent) and the
+            // light map's, which their mean reads through the texel's bilinear weights
+            // averaged over its area (9/16 on the texel, 3/32 on each side neighbour, 1/64 on
+            // each corner one: a sum of squares of 0.3525 of a texel's variance, not the 4/9
+            // that one point's weights give on average).
+            const MEAN_WEIGHTS_SQ: f64 = 81.0 / 256.0 + 4.0 * 9.0 / 1024.0 + 4.0 / 4096.0;
+            let t = if pts > 0 { (miss_sum / pts as f64).powi(2) - var_sum / (pts as f64).powi(2) - MEAN_WEIGHTS_SQ * r.variance[i] as f64 } else { 0.0 };
             progress.advance(1);
-            (d, cell_levels(&points), taken, c)
+            (d, cell_levels(&points), taken, c, t)
         })
         .collect();
     progress.end();
@@ -238,7 +275,10 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
     let mut all: Sums = Default::default();
     let mut samples = 0u64;
     let (mut cell_miss, mut cell_miss_sq, mut cell_miss_cross) = ([0.0f64; 3], [0.0f64; 3], 0.0f64);
-    for (&i, (d, levels, taken, c)) in chosen.iter().zip(&results) {
+    let (mut point_miss, mut texel_miss) = (0.0f64, 0.0f64);
+    for (&i, (d, levels, taken, c, t)) in chosen.iter().zip(&results) {
+        point_miss += *d;
+        texel_miss += *t;
         for l in 0..3 {
             cell_miss[l] += levels[l];
             cell_miss_sq[l] += levels[l] * levels[l];
@@ -269,7 +309,7 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
         (mean.max(0.0).sqrt(), (mean + 2.0 * se).max(0.0).sqrt(), (v.1 / k).sqrt(), v.2 / k)
     };
     let (pa, _, pb, pm) = rms(&all);
-    let stats = ProbeStats { texels: chosen.len(), samples, strata_rel: pb / pm.max(1e-30), probe_rel: pa / pm.max(1e-30), cell_miss, cell_miss_sq, cell_miss_cross };
+    let stats = ProbeStats { texels: chosen.len(), samples, strata_rel: pb / pm.max(1e-30), probe_rel: pa / pm.max(1e-30), cell_miss, cell_miss_sq, cell_miss_cross, point_miss, texel_miss };
 
     // How an instance's texels are raised: where the strata saw a fair part of what the probe
     // sees (a quarter), in proportion to what they saw (the detail stays where they found it:
