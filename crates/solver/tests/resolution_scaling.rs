@@ -121,11 +121,13 @@ fn the_advised_density_brings_the_resolution_part_to_the_noise_part() {
     assert!(measured && e.resolution > 2.0 * e.noise, "the case the advice is for: {e:?}");
     let ratio = e2.resolution / e2.noise;
     assert!((0.67..=1.5).contains(&ratio), "at the advised {want} texels/m the resolution part is {ratio} x the noise part");
-    // The README's figures: 73.0 texels/m, resolution 3.7% against noise 3.8% there, and the
-    // linear advice's 27.3 texels/m leaving 7.8% against 4.4% (75.7/m, 3.6%, 3.8%, 27.8/m,
-    // 7.9%, 4.3% before the strata's diagonal order changed which random draws each point gets).
-    assert!((want - 73.0).abs() < 1.0 && (e2.resolution - 0.037).abs() < 0.002 && (e2.noise - 0.038).abs() < 0.002, "README: 73.0/m, 3.7% vs 3.8%; now {want} {e2:?}");
-    assert!((linear - 27.3).abs() < 0.5 && (e3.resolution - 0.078).abs() < 0.003 && (e3.noise - 0.044).abs() < 0.002, "README: 27.3/m, 7.8% vs 4.4%; now {linear} {e3:?}");
+    // The README's figures: 72.6 texels/m, resolution 3.7% against noise 3.9% there, and the
+    // linear advice's 27.2 texels/m leaving 8.8% against 4.5% (73.0/m, 3.7%, 3.8%, 27.3/m,
+    // 7.8%, 4.4% when the detail took 4/9 of the texel's own variance for a point's read-back
+    // noise, not that of the texels it blends; 75.7/m, 3.6%, 3.8%, 27.8/m, 7.9%, 4.3% before
+    // the strata's diagonal order changed which random draws each point gets).
+    assert!((want - 72.6).abs() < 1.0 && (e2.resolution - 0.037).abs() < 0.002 && (e2.noise - 0.0385).abs() < 0.002, "README: 72.6/m, 3.7% vs 3.9%; now {want} {e2:?}");
+    assert!((linear - 27.2).abs() < 0.5 && (e3.resolution - 0.088).abs() < 0.003 && (e3.noise - 0.045).abs() < 0.002, "README: 27.2/m, 8.8% vs 4.5%; now {linear} {e3:?}");
 }
 
 #[test]

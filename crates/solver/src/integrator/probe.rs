@@ -19,7 +19,7 @@
 //! the defaults: 8% of a 64-sample bake), reported as `probe_samples`.
 
 use super::{variance_of_mean, Ctx, RayCounts};
-use crate::page::{bilinear, luminance, PageResult};
+use crate::page::{bilinear, bilinear_taps, luminance, PageResult};
 use crate::sampling::{mix64, Rng};
 use crate::texels::PageTexels;
 use glam::{Vec2, Vec3};
@@ -177,7 +177,7 @@ fn cell_levels(points: &[(u32, u32, f64, f64)]) -> [f64; 3] {
 ///
 /// Reports itself as the stage `probe{label}`, in texels.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageResult, lum_page: &[Vec3], shape: &[Option<f32>], seed: u64, bounces: u32, counts: &mut RayCounts, progress: &dyn crate::progress::Progress, label: &str) -> ProbeStats {
+pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageResult, lum_page: &[Vec3], var_page: &[f32], shape: &[Option<f32>], seed: u64, bounces: u32, counts: &mut RayCounts, progress: &dyn crate::progress::Progress, label: &str) -> ProbeStats {
     let w = page.width as usize;
     let n = w * page.height as usize;
     // One in PROBE_EVERY, but at least about MIN_PROBED texels on a small page, or the
@@ -200,6 +200,9 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
             // The sum of the points' misses and of their means' variances, for the texel's
             // mean miss.
             let (mut miss_sum, mut var_sum) = (0.0f64, 0.0f64);
+            // Per texel the texel's mean read-back blends, the sum of its weights over the
+            // points (at most the 3 x 3 texels around it), for the noise of that mean.
+            let mut mean_taps: Vec<(u32, f64)> = Vec::with_capacity(9);
             let mut points = Vec::with_capacity((GRID * GRID) as usize);
             for gy in 0..GRID {
                 for gx in 0..GRID {
@@ -239,9 +242,15 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
                     let rec = luminance(bilinear(lum_page, page.width, page.height, uv)) as f64;
                     let var = variance_of_mean(sq, m, PROBE_SAMPLES) as f64;
                     points.push((gx, gy, m, var));
-                    // Less the point's own noise and the light map's (4/9 of a texel's, as for
-                    // the strata).
-                    miss += (rec - m).powi(2) - var - 4.0 / 9.0 * r.variance[i] as f64;
+                    // Less the point's own noise and the light map's there (that of the texels
+                    // its read-back blends, as for the strata).
+                    miss += (rec - m).powi(2) - var - read_noise(var_page, page.width, page.height, uv);
+                    for (k, wk) in bilinear_taps(page.width, page.height, uv) {
+                        match mean_taps.iter_mut().find(|t| t.0 == k) {
+                            Some(t) => t.1 += wk as f64,
+                            None => mean_taps.push((k, wk as f64)),
+                        }
+                    }
                     miss_sum += rec - m;
                     var_sum += var;
                     pts += 1;
@@ -251,12 +260,16 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
             // per-texel clamp at zero would leave a positive bias where noise dominates.
             let d = if pts > 0 { miss / pts as f64 } else { 0.0 };
             // The texel's mean miss squared, less its noise: the points' (independent) and the
-            // light map's, which their mean reads through the texel's bilinear weights
-            // averaged over its area (9/16 on the texel, 3/32 on each side neighbour, 1/64 on
-            // each corner one: a sum of squares of 0.3525 of a texel's variance, not the 4/9
-            // that one point's weights give on average).
-            const MEAN_WEIGHTS_SQ: f64 = 81.0 / 256.0 + 4.0 * 9.0 / 1024.0 + 4.0 / 4096.0;
-            let t = if pts > 0 { (miss_sum / pts as f64).powi(2) - var_sum / (pts as f64).powi(2) - MEAN_WEIGHTS_SQ * r.variance[i] as f64 } else { 0.0 };
+            // light map's, which their mean reads through each texel's bilinear weights averaged
+            // over the points (over a whole texel 9/16 on itself, 3/32 on each side neighbour,
+            // 1/64 on each corner one).
+            let t = if pts > 0 {
+                let k = pts as f64;
+                let map_noise: f64 = mean_taps.iter().map(|&(q, wsum)| (wsum / k).powi(2) * var_page[q as usize] as f64).sum();
+                (miss_sum / k).powi(2) - var_sum / (k * k) - map_noise
+            } else {
+                0.0
+            };
             progress.advance(1);
             (d, cell_levels(&points), taken, c, t)
         })
@@ -372,6 +385,12 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
         }
     }
     stats
+}
+
+/// The noise of the light map read bilinearly at `uv`: `sum w_k^2 var_k` over the texels it
+/// blends, of per-texel variances `var` (luminance^2) on a page `w` x `h`.
+pub(super) fn read_noise(var: &[f32], w: u32, h: u32, uv: Vec2) -> f64 {
+    bilinear_taps(w, h, uv).iter().map(|&(k, wk)| (wk as f64).powi(2) * var[k as usize] as f64).sum()
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 //! adaptive allocation of samples under a target error, and the per-texel `detail` (the
 //! resolution error) read back from the finished page.
 
+use super::probe::read_noise;
 use super::{variance_of_mean, Ctx, Hooks, RayCounts, SolveSettings};
 use crate::directional::{DirSums, Directional};
 use crate::page::{bilinear, luminance, PageResult};
@@ -399,6 +400,19 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
     // reads it, misses that point's own mean, beyond what noise explains. Gradients across
     // texels are followed by the filter; what it misses is the resolution bias.
     let lum_page: Vec<Vec3> = crate::dilate::dilated(&r, 4);
+    // The texels' variances, dilated as the values are: a point's read-back blends up to four
+    // texels, so its noise is `sum w_k^2 var_k` over them (`read_noise`), which the detail and
+    // the probe take off their squared misses. Before, 4/9 of the texel's own variance, right on
+    // average where its neighbours are as noisy as it is, but not where the noise is a few rare
+    // bright samples: a neighbour's was never taken off, the texel's own at its mean weight
+    // rather than its weight at the point. Under a point light 6 cm below a lamp's shade (the
+    // original Cornell box's `scene_pointlight.glb`, 4 samples per texel) the probe's misses
+    // read anywhere from -16 to +6 over three seeds, and the resolution part 0.28-0.43 against
+    // 0.12 at 16 samples per texel.
+    let var_page: Vec<f32> = {
+        let v: Vec<Vec3> = r.variance.iter().map(|&x| Vec3::splat(x)).collect();
+        crate::dilate::dilated_values(&r, &v, 4).into_iter().map(|x| x.x).collect()
+    };
     // The punctual lights' part of each texel, read back alike (for the detail's shape below).
     // (The snapshot holds it where the path solver keeps it apart; only otherwise is each
     // texel's summary taken a second time.)
@@ -409,11 +423,11 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
         };
         crate::dilate::dilated_values(&r, &own, 4)
     };
-    let read_back = |smp: &crate::texels::TexelSample, map: &[Vec3]| -> Option<f64> {
+    let sample_uv = |smp: &crate::texels::TexelSample| -> Option<glam::Vec2> {
         let (_, uv) = ctx.s.tris[smp.triangle as usize].lm?;
-        let luv = uv[0] * (1.0 - smp.b[0] - smp.b[1]) + uv[1] * smp.b[0] + uv[2] * smp.b[1];
-        Some(luminance(bilinear(map, page.width, page.height, luv)) as f64)
+        Some(uv[0] * (1.0 - smp.b[0] - smp.b[1]) + uv[1] * smp.b[0] + uv[2] * smp.b[1])
     };
+    let read_back = |smp: &crate::texels::TexelSample, map: &[Vec3]| -> Option<f64> { Some(luminance(bilinear(map, page.width, page.height, sample_uv(smp)?)) as f64) };
     // Per texel, (detail, its shape where the strata could not measure it).
     let detail: Vec<(f32, Option<f32>)> = states
         .par_iter()
@@ -450,10 +464,10 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
             }
             let (mut miss, mut noise) = (0.0f64, 0.0f64);
             for &(j, m, v) in &pts {
-                let Some(rec) = read_back(&samples[j], &lum_page) else { return (0.0, None) };
+                let (Some(rec), Some(luv)) = (read_back(&samples[j], &lum_page), sample_uv(&samples[j])) else { return (0.0, None) };
                 miss += (rec - m).powi(2);
-                // The point's own noise, and the filtered texels' (4/9 of a texel's on average).
-                noise += v + 4.0 / 9.0 * r.variance[i] as f64;
+                // The point's own noise, and that of the texels its read-back blends.
+                noise += v + read_noise(&var_page, page.width, page.height, luv);
             }
             (((miss - noise) / pts.len() as f64).max(0.0) as f32, None)
         })
@@ -462,7 +476,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
     let shape: Vec<Option<f32>> = detail.into_iter().map(|d| d.1).collect();
     // The sub-texel probe calibrates `detail` with a denser look at a few texels.
     let mut pc = RayCounts::default();
-    r.probe = Some(super::probe::probe(ctx, page, page_index, &mut r, &lum_page, &shape, st.seed, bounces, &mut pc, hooks.progress, label));
+    r.probe = Some(super::probe::probe(ctx, page, page_index, &mut r, &lum_page, &var_page, &shape, st.seed, bounces, &mut pc, hooks.progress, label));
     if hooks.cancel.load(Ordering::Relaxed) {
         return Err(SolverError::Interrupted);
     }
