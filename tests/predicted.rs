@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 
 mod common;
-use common::{lightbake, root};
+use common::{lightbake, root, skipped, tmp};
 
 /// The README row `| scene | 1x | ...` between the `<!-- predicted-table -->` markers, as
 /// (predicted, floor, measured) percentages at full resolution and after 4x4.
@@ -129,4 +129,37 @@ fn the_prediction_holds_where_normal_mapped_bumps_lie_inside_large_texels() {
         assert!((0.5..=2.0).contains(&ratio), "{}: measured / predicted {ratio}", ["full", "4x4"][k]);
     }
     let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn a_point_light_under_a_lamp_shade_is_not_read_as_detail_at_few_samples() {
+    // The original Cornell box with a point light 6 cm under the lamp's shade (the third-party
+    // scene in ../shared/scenes, see its README): the shade's underside is lit hundreds of times
+    // brighter than the walls, and the walls' light maps hold a few rare bright samples of it.
+    // At 4 samples per texel the strata cannot measure (one sample per point) and the probe
+    // sets the resolution part alone, from its points' misses less the light map's noise at
+    // each read-back. With 4/9 of the probed texel's own variance for that noise (its
+    // neighbours' rare bright samples never taken off) the resolution part read 0.28-0.43 over
+    // three seeds, against 0.11 at 64 samples per texel where the strata see it too; now
+    // 0.054 and 0.074 for seeds 1 and 2. The 4-sample figure rests on the probe's misses,
+    // whose sum has a standard error about its own size here, so within 0.4-2x.
+    let scene = root().join("../shared/scenes/cornell_box_original/scene_pointlight.glb");
+    if !scene.exists() {
+        skipped("a_point_light_under_a_lamp_shade_is_not_read_as_detail_at_few_samples", &format!("{} is missing", scene.display()));
+        return;
+    }
+    let resolution = |samples: u32, seed: u32| -> f64 {
+        let out = tmp("predicted", &format!("pointlight-{samples}-{seed}"));
+        let o = lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--texel-budget", "65536", "--samples", &samples.to_string(), "--seed", &seed.to_string(), "--quiet"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+        let _ = std::fs::remove_dir_all(&out);
+        r["predicted_error"]["bake"]["resolution"].as_f64().unwrap()
+    };
+    let full = resolution(64, 0);
+    for seed in [1, 2] {
+        let few = resolution(4, seed);
+        eprintln!("resolution part: 4 samples, seed {seed}: {few:.4}; 64 samples: {full:.4}");
+        assert!((0.4..=2.0).contains(&(few / full)), "4 samples, seed {seed}: {few} against {full} at 64");
+    }
 }
