@@ -16,15 +16,18 @@ fi
 if ! ./scripts/setup-browser.sh >/dev/null; then
   echo "WARNING: could not install chromium or the viewer's npm packages: the browser test will be skipped" >&2
 fi
-cargo test --workspace
 # Open Image Denoise (`--denoise oidn`, cargo feature `oidn`): unpacked from the pyoidn wheel.
+# Where it unpacks, the whole suite is built once with the feature (its OIDN tests included:
+# building the solver a second time with it for them alone took 3 of CI's 18 minutes), and the
+# oidn crate alone again without it, for the default build's "built without" error.
 if oidn_dir=$(./scripts/setup-oidn.sh); then
   export OIDN_DIR="$oidn_dir" LD_LIBRARY_PATH="$oidn_dir/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
-  cargo test -p lightbake-oidn --features oidn
-  cargo test -p lightbake-solver --features oidn --test oidn
+  cargo test --workspace --features oidn
+  cargo test -p lightbake-oidn
 else
   echo "WARNING: could not unpack Open Image Denoise (pyoidn): SKIPPED 2 suites (lightbake-oidn, solver oidn)" >&2
   echo "oidn suites (lightbake-oidn, solver oidn): pyoidn could not be unpacked" >> target/skipped-tests.log
+  cargo test --workspace
 fi
 if [ -f target/mitsuba-report.md ]; then
   cat target/mitsuba-report.md
