@@ -133,8 +133,8 @@ fn the_prediction_holds_where_normal_mapped_bumps_lie_inside_large_texels() {
 
 #[test]
 fn a_point_light_under_a_lamp_shade_is_not_read_as_detail_at_few_samples() {
-    // The original Cornell box with a point light 6 cm under the lamp's shade (the third-party
-    // scene in ../shared/scenes, see its README): the shade's underside is lit hundreds of times
+    // The original Cornell box with a point light 5 cm under its light panel, the emitter's quad
+    // unlit (the third-party scene in ../shared/scenes, see its README): the panel's underside is lit hundreds of times
     // brighter than the walls, and the walls' light maps hold a few rare bright samples of it.
     // At 4 samples per texel the strata cannot measure (one sample per point) and the probe
     // sets the resolution part alone, from its points' misses less the light map's noise at

@@ -405,7 +405,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
     // the probe take off their squared misses. Before, 4/9 of the texel's own variance, right on
     // average where its neighbours are as noisy as it is, but not where the noise is a few rare
     // bright samples: a neighbour's was never taken off, the texel's own at its mean weight
-    // rather than its weight at the point. Under a point light 6 cm below a lamp's shade (the
+    // rather than its weight at the point. Under a point light 5 cm below an unlit panel (the
     // original Cornell box's `scene_pointlight.glb`, 4 samples per texel) the probe's misses
     // read anywhere from -16 to +6 over three seeds, and the resolution part 0.28-0.43 against
     // 0.12 at 16 samples per texel.
