@@ -244,8 +244,9 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
                     points.push((gx, gy, m, var));
                     // Less the point's own noise and the light map's there (that of the texels
                     // its read-back blends, as for the strata).
-                    miss += (rec - m).powi(2) - var - read_noise(var_page, page.width, page.height, uv);
-                    for (k, wk) in bilinear_taps(page.width, page.height, uv) {
+                    let taps = bilinear_taps(page.width, page.height, uv);
+                    miss += (rec - m).powi(2) - var - read_noise(var_page, &taps);
+                    for (k, wk) in taps {
                         match mean_taps.iter_mut().find(|t| t.0 == k) {
                             Some(t) => t.1 += wk as f64,
                             None => mean_taps.push((k, wk as f64)),
@@ -387,10 +388,11 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
     stats
 }
 
-/// The noise of the light map read bilinearly at `uv`: `sum w_k^2 var_k` over the texels it
-/// blends, of per-texel variances `var` (luminance^2) on a page `w` x `h`.
-pub(super) fn read_noise(var: &[f32], w: u32, h: u32, uv: Vec2) -> f64 {
-    bilinear_taps(w, h, uv).iter().map(|&(k, wk)| (wk as f64).powi(2) * var[k as usize] as f64).sum()
+/// The noise of the light map read bilinearly through `taps` (a point's
+/// [`bilinear_taps`]): `sum w_k^2 var_k` over the texels it blends, of per-texel variances
+/// `var` (luminance^2).
+pub(super) fn read_noise(var: &[f32], taps: &[(u32, f32); 4]) -> f64 {
+    taps.iter().map(|&(k, wk)| (wk as f64).powi(2) * var[k as usize] as f64).sum()
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 use super::probe::read_noise;
 use super::{variance_of_mean, Ctx, Hooks, RayCounts, SolveSettings};
 use crate::directional::{DirSums, Directional};
-use crate::page::{bilinear, luminance, PageResult};
+use crate::page::{bilinear, bilinear_taps, luminance, PageResult};
 use crate::sampling::Rng;
 use crate::texels::PageTexels;
 use crate::SolverError;
@@ -467,7 +467,7 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
                 let (Some(rec), Some(luv)) = (read_back(&samples[j], &lum_page), sample_uv(&samples[j])) else { return (0.0, None) };
                 miss += (rec - m).powi(2);
                 // The point's own noise, and that of the texels its read-back blends.
-                noise += v + read_noise(&var_page, page.width, page.height, luv);
+                noise += v + read_noise(&var_page, &bilinear_taps(page.width, page.height, luv));
             }
             (((miss - noise) / pts.len() as f64).max(0.0) as f32, None)
         })
