@@ -91,24 +91,34 @@ pub(super) fn first_order_weights(taps: &[Tap], w: &[f32]) -> Kernel {
 pub(super) fn second_order_weights(taps: &[Tap], w: &[f32]) -> Kernel {
     const K: usize = 6;
     let basis = |x: f64, y: f64| [1.0, x, y, x * x, x * y, y * y];
-    // The moment matrix, its upper triangle summed and mirrored: the offsets are small
-    // integers (|a|, |b| <= 4), so every product `w r_i r_j` of an f32 weight is exact in f64
-    // and the mirrored entry is the one the full sum would give, bit for bit, at 21 of the 36
-    // products per tap.
-    let mut m = [[0.0f64; K]; K];
+    // The moment matrix from its 15 distinct moments `sum w a^i b^j` (i + j <= 4): the
+    // offsets are small integers (|a|, |b| <= 4), so every product `w a^i b^j` of an f32
+    // weight is exact in f64, and each entry `sum w r_i r_j` is its moment summed in the same
+    // tap order, bit for bit: 15 products and sums per tap instead of 21 entries' (27
+    // products). Counted by callgrind on the Cornell box at 16Ki texels (4 samples per texel,
+    // one thread), the fits' instructions fell from 525M to 434M, the denoiser's about 4%,
+    // with the light maps the same bit for bit.
+    // Moments by degree, then by falling power of `a`: 1; a, b; a^2, ab, b^2; a^3, ...
+    const fn moment(i: usize, j: usize) -> usize {
+        (i + j) * (i + j + 1) / 2 + j
+    }
+    // The exponents of `a` and `b` in each basis function.
+    const EXP: [(usize, usize); K] = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)];
+    let mut mom = [0.0f64; 15];
     for (&(_, _, x, y), &wi) in taps.iter().zip(w) {
-        let r = basis(x as f64, y as f64);
-        let wi = wi as f64;
-        for i in 0..K {
-            let wr = wi * r[i];
-            for j in i..K {
-                m[i][j] += wr * r[j];
-            }
+        let (a, b, w1) = (x as f64, y as f64, wi as f64);
+        let (wa, wb) = (w1 * a, w1 * b);
+        let (waa, wab, wbb) = (wa * a, wa * b, wb * b);
+        let (waaa, waab, wabb, wbbb) = (waa * a, waa * b, wab * b, wbb * b);
+        let terms = [w1, wa, wb, waa, wab, wbb, waaa, waab, wabb, wbbb, waaa * a, waaa * b, waab * b, wabb * b, wbbb * b];
+        for (m, t) in mom.iter_mut().zip(terms) {
+            *m += t;
         }
     }
-    for i in 1..K {
-        for j in 0..i {
-            m[i][j] = m[j][i];
+    let mut m = [[0.0f64; K]; K];
+    for i in 0..K {
+        for j in 0..K {
+            m[i][j] = mom[moment(EXP[i].0 + EXP[j].0, EXP[i].1 + EXP[j].1)];
         }
     }
     // The intercept's row of M^-1 (M is symmetric): solve M z = e0 by Gauss-Jordan
