@@ -94,10 +94,10 @@ pub(super) fn second_order_weights(taps: &[Tap], w: &[f32]) -> Kernel {
     // The moment matrix from its 15 distinct moments `sum w a^i b^j` (i + j <= 4): the
     // offsets are small integers (|a|, |b| <= 4), so every product `w a^i b^j` of an f32
     // weight is exact in f64, and each entry `sum w r_i r_j` is its moment summed in the same
-    // tap order, bit for bit: 15 products and sums per tap instead of 21 entries' (27
-    // products). Counted by callgrind on the Cornell box at 16Ki texels (4 samples per texel,
-    // one thread), the fits' instructions fell from 525M to 434M, the denoiser's about 4%,
-    // with the light maps the same bit for bit.
+    // tap order, bit for bit: 14 products and 15 sums per tap instead of 27 and 21. Counted
+    // by callgrind on the Cornell box at 16Ki texels (4 samples per texel, one thread), the
+    // fits' instructions fell from 525M to 434M, the denoiser's about 4%, with the light maps
+    // the same bit for bit.
     // Moments by degree, then by falling power of `a`: 1; a, b; a^2, ab, b^2; a^3, ...
     const fn moment(i: usize, j: usize) -> usize {
         (i + j) * (i + j + 1) / 2 + j
