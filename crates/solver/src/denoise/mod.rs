@@ -71,17 +71,34 @@
 //!   2048-sample bake: 4.7% -> 3.4% per texel, 3.9% -> 2.5% over 8 x 8 blocks); at 16 samples
 //!   1.3% -> 0.75%; at 64, where blur is most of it, 0.56% -> 0.48%. What is left is blur
 //!   the stops let through, which both halves share.
-//! - **The residual error is measured, not assumed.** The two guide chains are functions of
-//!   independent samples, so half their difference has exactly the variance of the error of
-//!   their mean, whatever the filter did (including the noise a weight keeps by favouring
-//!   neighbours that share its value's noise). Its square, averaged over the 3x3
-//!   neighbourhood, replaces the texel's variance, so the bake's predicted error describes the
-//!   denoised light map: the guide chains' error, which errs high for the output chains'
-//!   (they average the same taps without the weights' own noise: on the open plane at 4
-//!   samples 0.73% predicted, 0.60% measured); the output chains are not independent of each
-//!   other, so their difference is not used. A bias both halves share
-//!   (light averaged away across a gradient both see) is not in the estimate; the luminance
-//!   stop keeps it small.
+//! - **The residual error is measured, not assumed, and reads low.** Half the difference of
+//!   the two guide chains, squared and averaged over the 3x3 neighbourhood, replaces the
+//!   texel's variance, so the bake's predicted error describes the denoised light map (the
+//!   output chains are not independent of each other, so their difference is not used). Were
+//!   the guide chains independent, that would be exactly the variance of their mean's error
+//!   whatever the filter did. They are not quite: each chain's luminance stop takes its width
+//!   from the half-buffers' difference (and the spread of all the samples as a floor), which
+//!   both chains share, so where the halves happen to agree, both off the same way, both
+//!   chains' stops narrow and both keep that deviation, which their difference cannot see.
+//!   Measured on the Cornell box at 64Ki texels and 4 samples per texel (session 23): the two
+//!   guide chains of one bake differ by a mean square of 0.0037-0.0039 of the squared mean,
+//!   the same chain of two seeds by 0.0083-0.0097: their errors correlate by about 0.6. Against
+//!   a 4096-sample bake and a second seed, the denoised map's noise (seed to seed) is 5.36% RMS
+//!   where the half-buffers predict 3.10%, and 2.53% more is bias both seeds share; at 64
+//!   samples the noise is as predicted (1.33% against 1.26%) and the shared bias, 1.30% (blur
+//!   the stops let through), is what the estimate misses. In all, the denoised map's RMS error
+//!   against the converged bake is 1.75x, 1.44x and 1.40x its prediction at 4, 16 and 64
+//!   samples per texel (92-94% of what is missing lies six or more texels inside a chart, 71%
+//!   of the texels, in blotches of 10-20 texels: not at the borders). Tried and not kept: each chain's stop from the
+//!   spread of its own half's samples (two more sums per sample point; the chains are then
+//!   independent) predicted 0.97x, 1.17x and 1.17x, but the map was worse (per-texel L1 2.94%
+//!   -> 3.23% at 4 samples, 1.87% -> 1.94% at 16; `scene_pointlight.glb` at 16Ki texels 14.6% ->
+//!   17.1%): a half's own spread holds the light's change across the texel's sample points,
+//!   which the half-difference from 8 samples on does not; leaving the texel's own term out of
+//!   its stop's noise (leave-one-out) predicted 0.92x at 4 samples but let a texel with one
+//!   bright sample refuse its neighbours (the point-light box 14.6% -> 19.8%); the larger of the
+//!   two (with and without the texel's own term) changed little (2.94% -> 2.91%, prediction
+//!   1.75x -> 1.69x low).
 //!
 //! - **The directional planes have half-buffers and a stop of their own.** The direction light
 //!   comes from turns where the irradiance may not change beyond its noise (on the floor at a
@@ -232,8 +249,9 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
         Some(p) => (&p.value, &p.half_difference),
         None => (&zeros, &zeros),
     };
-    // The two half-buffers, each filtered on its own, with its own weights: two independent
-    // denoised estimates, whose difference measures the error of their mean.
+    // The two half-buffers, each filtered on its own, with its own weights: two denoised
+    // estimates, whose difference measures the error of their mean (low where both chains'
+    // stops, whose width they share, keep the same deviation: see the module docs).
     let filtered_half = |sign: f32| -> Vec<Vec3> { (0..n).map(|i| ((r.value[i] - kept[i]) + sign * (r.half_difference[i] - kept_half[i])).max(Vec3::ZERO)).collect() };
     let mut half: [Vec<Vec3>; 2] = [filtered_half(1.0), filtered_half(-1.0)];
     // The output's chains: each half's values filtered with the weights the *other* half's
@@ -469,8 +487,9 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // The output: the mean of the two output chains plus the unfiltered punctual part.
     let out = if o.cross { &cross } else { &half };
     let mut value: Vec<Vec3> = (0..n).map(|i| 0.5 * (out[0][i] + out[1][i]) + kept[i]).collect();
-    // The residual from the self-filtered chains, which are independent of each other (the
-    // cross-filtered ones are not: each one's weights come from the other's noise). Measured
+    // The residual from the self-filtered chains, each of whose values are its own half's
+    // (the cross-filtered ones are not independent: each one's weights come from the other's
+    // noise); the self-filtered chains share only their stops' width (see the module docs). Measured
     // with a symmetric luminance stop (since reverted), the cross chains' own difference
     // predicted the open plane's error at 4 samples exactly (0.35%) where this one said 0.60%,
     // but on the box of `tests/adaptive.rs` it fell to 0.35% against 0.73% measured (the rest
