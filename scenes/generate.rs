@@ -53,7 +53,8 @@ impl B {
             colors: None,
             indices: idx,
             material: MaterialId(material),
-            lightmap: None, lightmap_directional: None,
+            lightmap: None,
+            lightmap_directional: None,
         });
         MeshId(self.s.meshes.len() - 1)
     }
@@ -67,8 +68,17 @@ impl B {
         let fwd = (target - eye).normalize();
         let right = fwd.cross(Vec3::Y).normalize();
         let up = right.cross(fwd);
-        let world_from_camera = Mat4::from_cols(right.extend(0.0), up.extend(0.0), (-fwd).extend(0.0), eye.extend(1.0));
-        self.s.cameras.push(Camera { name: "camera".into(), yfov: yfov_deg.to_radians(), aspect_ratio: Some(1.0), znear: 0.01, zfar: None, world_from_camera, node: 0 });
+        let world_from_camera =
+            Mat4::from_cols(right.extend(0.0), up.extend(0.0), (-fwd).extend(0.0), eye.extend(1.0));
+        self.s.cameras.push(Camera {
+            name: "camera".into(),
+            yfov: yfov_deg.to_radians(),
+            aspect_ratio: Some(1.0),
+            znear: 0.01,
+            zfar: None,
+            world_from_camera,
+            node: 0,
+        });
     }
     fn write(&self, path: &Path) {
         write_gltf(&self.s, None, path).unwrap();
@@ -80,7 +90,11 @@ impl B {
 fn facing(q: [Vec3; 4], towards: Vec3) -> [Vec3; 4] {
     let n = (q[1] - q[0]).cross(q[2] - q[0]);
     let c = (q[0] + q[2]) * 0.5;
-    if n.dot(towards - c) >= 0.0 { q } else { [q[0], q[3], q[2], q[1]] }
+    if n.dot(towards - c) >= 0.0 {
+        q
+    } else {
+        [q[0], q[3], q[2], q[1]]
+    }
 }
 
 /// The faces of a box (8 corners given as in the Cornell data: 4 bottom, 4 top), outward.
@@ -99,7 +113,12 @@ fn block(bottom: [Vec3; 4], top: [Vec3; 4]) -> Vec<[Vec3; 4]> {
 }
 
 fn axis_box(lo: Vec3, hi: Vec3) -> Vec<[Vec3; 4]> {
-    let b = [Vec3::new(lo.x, lo.y, lo.z), Vec3::new(hi.x, lo.y, lo.z), Vec3::new(hi.x, lo.y, hi.z), Vec3::new(lo.x, lo.y, hi.z)];
+    let b = [
+        Vec3::new(lo.x, lo.y, lo.z),
+        Vec3::new(hi.x, lo.y, lo.z),
+        Vec3::new(hi.x, lo.y, hi.z),
+        Vec3::new(lo.x, lo.y, hi.z),
+    ];
     let t = b.map(|p| Vec3::new(p.x, hi.y, p.z));
     block(b, t)
 }
@@ -115,13 +134,38 @@ fn cornell(path: &Path) {
     let light = b.material("light", Vec3::splat(0.78), Vec3::new(17.0, 12.0, 4.0));
     let inside = mm(278.0, 274.4, 279.6);
     let q = |a: Vec3, b2: Vec3, c: Vec3, d: Vec3| facing([a, b2, c, d], inside);
-    let floor = q(mm(552.8, 0.0, 0.0), mm(0.0, 0.0, 0.0), mm(0.0, 0.0, 559.2), mm(549.6, 0.0, 559.2));
-    let ceiling = q(mm(556.0, 548.8, 0.0), mm(556.0, 548.8, 559.2), mm(0.0, 548.8, 559.2), mm(0.0, 548.8, 0.0));
-    let back = q(mm(549.6, 0.0, 559.2), mm(0.0, 0.0, 559.2), mm(0.0, 548.8, 559.2), mm(556.0, 548.8, 559.2));
-    let green_wall = q(mm(0.0, 0.0, 559.2), mm(0.0, 0.0, 0.0), mm(0.0, 548.8, 0.0), mm(0.0, 548.8, 559.2));
-    let red_wall = q(mm(552.8, 0.0, 0.0), mm(549.6, 0.0, 559.2), mm(556.0, 548.8, 559.2), mm(556.0, 548.8, 0.0));
+    let floor =
+        q(mm(552.8, 0.0, 0.0), mm(0.0, 0.0, 0.0), mm(0.0, 0.0, 559.2), mm(549.6, 0.0, 559.2));
+    let ceiling = q(
+        mm(556.0, 548.8, 0.0),
+        mm(556.0, 548.8, 559.2),
+        mm(0.0, 548.8, 559.2),
+        mm(0.0, 548.8, 0.0),
+    );
+    let back = q(
+        mm(549.6, 0.0, 559.2),
+        mm(0.0, 0.0, 559.2),
+        mm(0.0, 548.8, 559.2),
+        mm(556.0, 548.8, 559.2),
+    );
+    let green_wall =
+        q(mm(0.0, 0.0, 559.2), mm(0.0, 0.0, 0.0), mm(0.0, 548.8, 0.0), mm(0.0, 548.8, 559.2));
+    let red_wall = q(
+        mm(552.8, 0.0, 0.0),
+        mm(549.6, 0.0, 559.2),
+        mm(556.0, 548.8, 559.2),
+        mm(556.0, 548.8, 0.0),
+    );
     // The lamp sits 0.1 mm under the ceiling, facing down.
-    let lamp = facing([mm(343.0, 548.7, 227.0), mm(343.0, 548.7, 332.0), mm(213.0, 548.7, 332.0), mm(213.0, 548.7, 227.0)], mm(278.0, 0.0, 279.6));
+    let lamp = facing(
+        [
+            mm(343.0, 548.7, 227.0),
+            mm(343.0, 548.7, 332.0),
+            mm(213.0, 548.7, 332.0),
+            mm(213.0, 548.7, 227.0),
+        ],
+        mm(278.0, 0.0, 279.6),
+    );
     let m = b.mesh("white_walls", &[floor, ceiling, back], white);
     b.place(m, "white_walls", Mat4::IDENTITY);
     let m = b.mesh("red_wall", &[red_wall], red);
@@ -140,7 +184,10 @@ fn cornell(path: &Path) {
         ("tall_block", [(423.0, 247.0), (265.0, 296.0), (314.0, 456.0), (472.0, 406.0)], 330.0),
     ];
     for (name, xz, height) in blocks {
-        let faces = without_bottom(block(xz.map(|(x, z)| mm(x, 0.0, z)), xz.map(|(x, z)| mm(x, height, z))));
+        let faces = without_bottom(block(
+            xz.map(|(x, z)| mm(x, 0.0, z)),
+            xz.map(|(x, z)| mm(x, height, z)),
+        ));
         let m = b.mesh(name, &faces, white);
         b.place(m, name, Mat4::IDENTITY);
     }
@@ -179,7 +226,16 @@ fn sunroom(path: &Path) {
     b.place(m, "sofa", Mat4::IDENTITY);
     let m = b.mesh("table", &axis_box(v(2.0, 0.0, 2.2), v(2.6, 0.5, 2.8)), wall);
     b.place(m, "table", Mat4::IDENTITY);
-    b.s.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.00935 }, color: Vec3::new(1.0, 0.95, 0.85), intensity: 4.0, range: None, position: Vec3::ZERO, direction: Vec3::new(-1.0, -0.6, 0.25).normalize(), node: 0 });
+    b.s.lights.push(Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.00935 },
+        color: Vec3::new(1.0, 0.95, 0.85),
+        intensity: 4.0,
+        range: None,
+        position: Vec3::ZERO,
+        direction: Vec3::new(-1.0, -0.6, 0.25).normalize(),
+        node: 0,
+    });
     b.s.sky = Some(Vec3::new(0.2, 0.3, 0.5));
     b.camera(v(0.3, 1.6, 4.7), v(3.0, 0.9, 1.8), 60.0);
     b.write(path);
@@ -191,22 +247,64 @@ fn instances(path: &Path) {
     let ground = b.material("ground", Vec3::splat(0.5), Vec3::ZERO);
     let crate_m = b.material("crate", Vec3::new(0.6, 0.45, 0.25), Vec3::ZERO);
     let stone = b.material("stone", Vec3::splat(0.65), Vec3::ZERO);
-    let g = b.mesh("ground", &[facing([Vec3::new(-10.0, 0.0, -10.0), Vec3::new(10.0, 0.0, -10.0), Vec3::new(10.0, 0.0, 10.0), Vec3::new(-10.0, 0.0, 10.0)], Vec3::Y * 10.0)], ground);
+    let g = b.mesh(
+        "ground",
+        &[facing(
+            [
+                Vec3::new(-10.0, 0.0, -10.0),
+                Vec3::new(10.0, 0.0, -10.0),
+                Vec3::new(10.0, 0.0, 10.0),
+                Vec3::new(-10.0, 0.0, 10.0),
+            ],
+            Vec3::Y * 10.0,
+        )],
+        ground,
+    );
     b.place(g, "ground", Mat4::IDENTITY);
-    let crate_mesh = b.mesh("crate", &axis_box(Vec3::new(-0.5, 0.0, -0.5), Vec3::new(0.5, 1.0, 0.5)), crate_m);
-    let pillar = b.mesh("pillar", &axis_box(Vec3::new(-0.25, 0.0, -0.25), Vec3::new(0.25, 3.0, 0.25)), stone);
+    let crate_mesh =
+        b.mesh("crate", &axis_box(Vec3::new(-0.5, 0.0, -0.5), Vec3::new(0.5, 1.0, 0.5)), crate_m);
+    let pillar = b.mesh(
+        "pillar",
+        &axis_box(Vec3::new(-0.25, 0.0, -0.25), Vec3::new(0.25, 3.0, 0.25)),
+        stone,
+    );
     for i in 0..4 {
         for j in 0..3 {
             let pos = Vec3::new(-6.0 + 4.0 * i as f32, 0.0, -4.0 + 4.0 * j as f32);
             let scale = Vec3::new(1.0 + 0.3 * i as f32, 0.6 + 0.2 * j as f32, 1.0);
             let rot = Quat::from_rotation_y(0.4 * (i * 3 + j) as f32);
-            b.place(crate_mesh, &format!("crate_{i}_{j}"), Mat4::from_scale_rotation_translation(scale, rot, pos));
-            b.place(pillar, &format!("pillar_{i}_{j}"), Mat4::from_translation(pos + Vec3::new(1.5, 0.0, 1.5)));
+            b.place(
+                crate_mesh,
+                &format!("crate_{i}_{j}"),
+                Mat4::from_scale_rotation_translation(scale, rot, pos),
+            );
+            b.place(
+                pillar,
+                &format!("pillar_{i}_{j}"),
+                Mat4::from_translation(pos + Vec3::new(1.5, 0.0, 1.5)),
+            );
         }
     }
     // A mirrored instance (negative determinant).
-    b.place(crate_mesh, "crate_mirrored", Mat4::from_scale_rotation_translation(Vec3::new(-1.2, 1.0, 1.0), Quat::IDENTITY, Vec3::new(7.0, 0.0, 6.0)));
-    b.s.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 5.0, range: None, position: Vec3::ZERO, direction: Vec3::new(0.4, -1.0, 0.3).normalize(), node: 0 });
+    b.place(
+        crate_mesh,
+        "crate_mirrored",
+        Mat4::from_scale_rotation_translation(
+            Vec3::new(-1.2, 1.0, 1.0),
+            Quat::IDENTITY,
+            Vec3::new(7.0, 0.0, 6.0),
+        ),
+    );
+    b.s.lights.push(Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.0 },
+        color: Vec3::ONE,
+        intensity: 5.0,
+        range: None,
+        position: Vec3::ZERO,
+        direction: Vec3::new(0.4, -1.0, 0.3).normalize(),
+        node: 0,
+    });
     b.s.sky = Some(Vec3::new(0.3, 0.45, 0.7));
     b.camera(Vec3::new(0.0, 9.0, 16.0), Vec3::new(0.0, 0.0, 0.0), 50.0);
     b.write(path);
@@ -218,16 +316,38 @@ fn palette(path: &Path) {
     let mut b = B::new();
     let ground = b.material("ground", Vec3::splat(0.4), Vec3::ZERO);
     let crate_m = b.material("crate", Vec3::new(0.6, 0.45, 0.25), Vec3::ZERO);
-    let g = b.mesh("ground", &[facing([Vec3::new(-25.0, 0.0, -19.0), Vec3::new(25.0, 0.0, -19.0), Vec3::new(25.0, 0.0, 19.0), Vec3::new(-25.0, 0.0, 19.0)], Vec3::Y * 10.0)], ground);
+    let g = b.mesh(
+        "ground",
+        &[facing(
+            [
+                Vec3::new(-25.0, 0.0, -19.0),
+                Vec3::new(25.0, 0.0, -19.0),
+                Vec3::new(25.0, 0.0, 19.0),
+                Vec3::new(-25.0, 0.0, 19.0),
+            ],
+            Vec3::Y * 10.0,
+        )],
+        ground,
+    );
     b.place(g, "ground", Mat4::IDENTITY);
-    let crate_mesh = b.mesh("crate", &axis_box(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 2.0, 1.0)), crate_m);
+    let crate_mesh =
+        b.mesh("crate", &axis_box(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 2.0, 1.0)), crate_m);
     for i in 0..8 {
         for j in 0..6 {
             let pos = Vec3::new(-21.0 + 6.0 * i as f32, 0.0, -15.0 + 6.0 * j as f32);
             b.place(crate_mesh, &format!("crate_{i}_{j}"), Mat4::from_translation(pos));
         }
     }
-    b.s.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: Vec3::new(0.3, -1.0, 0.2).normalize(), node: 0 });
+    b.s.lights.push(Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.0 },
+        color: Vec3::ONE,
+        intensity: 3.0,
+        range: None,
+        position: Vec3::ZERO,
+        direction: Vec3::new(0.3, -1.0, 0.2).normalize(),
+        node: 0,
+    });
     b.s.sky = Some(Vec3::new(0.3, 0.4, 0.6));
     b.camera(Vec3::new(0.0, 14.0, 30.0), Vec3::new(0.0, 0.0, 0.0), 55.0);
     b.write(path);
@@ -246,14 +366,29 @@ fn png(w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 4]) -> Vec<u8> {
 fn texture(b: &mut B, name: &str, w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 4]) -> TextureId {
     let encoded = png(w, h, &f);
     let rgba8 = (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).map(|(x, y)| f(x, y)).collect();
-    b.s.textures.push(Texture { name: name.into(), width: w, height: h, rgba8, wrap_s: Wrap::Repeat, wrap_t: Wrap::Repeat, encoded, mime_type: "image/png".into() });
+    b.s.textures.push(Texture {
+        name: name.into(),
+        width: w,
+        height: h,
+        rgba8,
+        wrap_s: Wrap::Repeat,
+        wrap_t: Wrap::Repeat,
+        encoded,
+        mime_type: "image/png".into(),
+    });
     TextureId(b.s.textures.len() - 1)
 }
 
 /// A checker-textured floor and a normal-mapped (bumpy) wall under a grazing spot light.
 fn textured(path: &Path) {
     let mut b = B::new();
-    let checker = texture(&mut b, "checker", 64, 64, |x, y| if ((x / 8) + (y / 8)) % 2 == 0 { [220, 220, 220, 255] } else { [60, 90, 140, 255] });
+    let checker = texture(&mut b, "checker", 64, 64, |x, y| {
+        if ((x / 8) + (y / 8)) % 2 == 0 {
+            [220, 220, 220, 255]
+        } else {
+            [60, 90, 140, 255]
+        }
+    });
     // Height map: smooth egg-crate bumps (slopes tilt normals by at most about 20 degrees, so
     // the camera never looks at a bump from below its perturbed normal, where Mitsuba's
     // normal-mapped BSDF turns black but a view-independent light map cannot); converted with
@@ -265,28 +400,76 @@ fn textured(path: &Path) {
             0.5 + 0.5 * (x * std::f32::consts::TAU).cos() * (y * std::f32::consts::TAU).cos()
         })
         .collect();
-    let normals = height_to_normal(&heights, hw as usize, hh as usize, &NormalMapOptions { strength: 2.0, ..Default::default() });
+    let normals = height_to_normal(
+        &heights,
+        hw as usize,
+        hh as usize,
+        &NormalMapOptions { strength: 2.0, ..Default::default() },
+    );
     let nmap = texture(&mut b, "bumps_normal", hw, hh, |x, y| {
         let e = encode_normal(normals[(y * hw + x) as usize]);
         [e[0], e[1], e[2], 255]
     });
-    b.s.materials.push(Material { name: "checker".into(), base_color_texture: Some(TextureRef { texture: checker, tex_coord: 0 }), ..Default::default() });
+    b.s.materials.push(Material {
+        name: "checker".into(),
+        base_color_texture: Some(TextureRef { texture: checker, tex_coord: 0 }),
+        ..Default::default()
+    });
     let floor_m = b.s.materials.len() - 1;
-    b.s.materials.push(Material { name: "bumpy_wall".into(), base_color_factor: Vec4::new(0.8, 0.78, 0.75, 1.0), normal_texture: Some(TextureRef { texture: nmap, tex_coord: 0 }), normal_scale: 1.0, ..Default::default() });
+    b.s.materials.push(Material {
+        name: "bumpy_wall".into(),
+        base_color_factor: Vec4::new(0.8, 0.78, 0.75, 1.0),
+        normal_texture: Some(TextureRef { texture: nmap, tex_coord: 0 }),
+        normal_scale: 1.0,
+        ..Default::default()
+    });
     let wall_m = b.s.materials.len() - 1;
-    let f = b.mesh("floor", &[facing([Vec3::new(-2.0, 0.0, -2.0), Vec3::new(2.0, 0.0, -2.0), Vec3::new(2.0, 0.0, 2.0), Vec3::new(-2.0, 0.0, 2.0)], Vec3::Y * 5.0)], floor_m);
+    let f = b.mesh(
+        "floor",
+        &[facing(
+            [
+                Vec3::new(-2.0, 0.0, -2.0),
+                Vec3::new(2.0, 0.0, -2.0),
+                Vec3::new(2.0, 0.0, 2.0),
+                Vec3::new(-2.0, 0.0, 2.0),
+            ],
+            Vec3::Y * 5.0,
+        )],
+        floor_m,
+    );
     b.place(f, "floor", Mat4::IDENTITY);
     // The wall faces +Z with its texture unmirrored: u to the right (+X), v down (-Y), so
     // glTF's bitangent (decreasing v) is +Y, which is also Mitsuba's n x s.
-    let w = b.mesh("wall", &[[Vec3::new(-2.0, 0.0, -2.0), Vec3::new(2.0, 0.0, -2.0), Vec3::new(2.0, 2.5, -2.0), Vec3::new(-2.0, 2.5, -2.0)]], wall_m);
+    let w = b.mesh(
+        "wall",
+        &[[
+            Vec3::new(-2.0, 0.0, -2.0),
+            Vec3::new(2.0, 0.0, -2.0),
+            Vec3::new(2.0, 2.5, -2.0),
+            Vec3::new(-2.0, 2.5, -2.0),
+        ]],
+        wall_m,
+    );
     {
         let m = b.s.meshes.last_mut().unwrap();
-        m.uv0 = Some(vec![Vec2::new(0.0, 2.5), Vec2::new(4.0, 2.5), Vec2::new(4.0, 0.0), Vec2::new(0.0, 0.0)]);
+        m.uv0 = Some(vec![
+            Vec2::new(0.0, 2.5),
+            Vec2::new(4.0, 2.5),
+            Vec2::new(4.0, 0.0),
+            Vec2::new(0.0, 0.0),
+        ]);
         assert!(m.normals[0].z > 0.99);
         // Ship the tangent frame (glTF's convention: bitangent towards decreasing v, as
         // MikkTSpace gives on (u, 1 - v)) so viewers need not generate one.
-        let flipped: Vec<Vec2> = m.uv0.as_ref().unwrap().iter().map(|t| Vec2::new(t.x, 1.0 - t.y)).collect();
-        let f = lightbake_geometry::tangent::compute_tangents(&m.positions, &m.normals, Some(&flipped), &m.indices, lightbake_geometry::tangent::TangentMethod::Lengyel);
+        let flipped: Vec<Vec2> =
+            m.uv0.as_ref().unwrap().iter().map(|t| Vec2::new(t.x, 1.0 - t.y)).collect();
+        let f = lightbake_geometry::tangent::compute_tangents(
+            &m.positions,
+            &m.normals,
+            Some(&flipped),
+            &m.indices,
+            lightbake_geometry::tangent::TangentMethod::Lengyel,
+        );
         m.tangents = Some(f.tangents);
     }
     b.place(w, "wall", Mat4::IDENTITY);

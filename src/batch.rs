@@ -115,7 +115,9 @@ impl Settings {
             o.target_error = Some(e);
         }
         o.density = match (self.texels_per_unit, self.texel_budget) {
-            (Some(t), _) if !(t.is_finite() && t > 0.0) => bail!("texels per unit must be a positive number, got {t}"),
+            (Some(t), _) if !(t.is_finite() && t > 0.0) => {
+                bail!("texels per unit must be a positive number, got {t}")
+            }
             (Some(t), _) => Density::TexelsPerUnit(t),
             (None, Some(0)) => bail!("the texel budget must be positive"),
             (None, Some(b)) => Density::TexelBudget(b),
@@ -134,7 +136,10 @@ impl Settings {
             None => None,
             Some(Bounces::N(n)) => Some(*n),
             Some(Bounces::Auto(s)) if s == "auto" => None,
-            Some(Bounces::Auto(s)) => Some(s.parse::<u32>().with_context(|| format!("bounces must be a number or `auto`, got {s:?}"))?),
+            Some(Bounces::Auto(s)) => Some(
+                s.parse::<u32>()
+                    .with_context(|| format!("bounces must be a number or `auto`, got {s:?}"))?,
+            ),
         };
         if let Some(s) = &self.solver {
             o.solver = match s.as_str() {
@@ -248,16 +253,20 @@ struct Manifest {
 /// Reads a manifest; scene paths are relative to its folder. Each scene's output goes to
 /// `out/<entry.out or file stem>`.
 pub fn read_manifest(path: &Path, base: &Settings, out: &Path) -> Result<Vec<Job>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read manifest", path.display()))?;
-    let m: Manifest = toml::from_str(&text).with_context(|| format!("{}: invalid manifest", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read manifest", path.display()))?;
+    let m: Manifest =
+        toml::from_str(&text).with_context(|| format!("{}: invalid manifest", path.display()))?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let defaults = base.merge(&m.defaults);
-    Ok(m
-        .scene
+    Ok(m.scene
         .into_iter()
         .map(|e| {
             let scene = dir.join(&e.path);
-            let name = e.out.clone().unwrap_or_else(|| PathBuf::from(scene.file_stem().unwrap_or_default()));
+            let name = e
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(scene.file_stem().unwrap_or_default()));
             Job { out: out.join(name), settings: defaults.merge(&e.settings), scene }
         })
         .collect())
@@ -268,7 +277,11 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
     let (i, n) = s.split_once('/').with_context(|| format!("--shard wants I/N, got {s:?}"))?;
     let n: usize = n.parse().with_context(|| format!("--shard: bad count in {s:?}"))?;
     let i: usize = if i == "auto" {
-        let v = std::env::var("JOB_COMPLETION_INDEX").or_else(|_| std::env::var("SLURM_ARRAY_TASK_ID")).context("--shard auto/N: neither JOB_COMPLETION_INDEX nor SLURM_ARRAY_TASK_ID is set")?;
+        let v = std::env::var("JOB_COMPLETION_INDEX")
+            .or_else(|_| std::env::var("SLURM_ARRAY_TASK_ID"))
+            .context(
+                "--shard auto/N: neither JOB_COMPLETION_INDEX nor SLURM_ARRAY_TASK_ID is set",
+            )?;
         v.trim().parse().with_context(|| format!("shard index {v:?} is not a number"))?
     } else {
         i.parse().with_context(|| format!("--shard: bad index in {s:?}"))?
@@ -296,12 +309,17 @@ fn fnv(h: &mut u64, bytes: &[u8]) {
 /// the settings, and the lightbake version.
 pub fn input_hash(job: &Job) -> Result<String> {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
-    let bytes = std::fs::read(&job.scene).with_context(|| format!("{}: cannot read", job.scene.display()))?;
+    let bytes = std::fs::read(&job.scene)
+        .with_context(|| format!("{}: cannot read", job.scene.display()))?;
     fnv(&mut h, &bytes);
     if let Ok(g) = gltf::Gltf::from_slice_without_validation(&bytes) {
         let dir = job.scene.parent().unwrap_or(Path::new("."));
         let json = g.document.as_json();
-        let uris = json.buffers.iter().filter_map(|b| b.uri.clone()).chain(json.images.iter().filter_map(|i| i.uri.clone()));
+        let uris = json
+            .buffers
+            .iter()
+            .filter_map(|b| b.uri.clone())
+            .chain(json.images.iter().filter_map(|i| i.uri.clone()));
         for uri in uris {
             if !uri.starts_with("data:") {
                 if let Ok(b) = std::fs::read(dir.join(&uri)) {
@@ -354,13 +372,29 @@ pub struct Outcome {
 /// Runs the jobs one after another; a failing scene is reported and the batch goes on, an
 /// interrupt stops it (finished scenes keep their outputs, the running one leaves its previous
 /// result intact, since outputs are only written after a successful solve).
-pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Option<(usize, usize)>, quiet: bool, cancel: &AtomicBool, console: &crate::progress::Console) -> Vec<Outcome> {
+pub fn run(
+    jobs: &[Job],
+    force: bool,
+    memory_limit: Option<u64>,
+    page_shard: Option<(usize, usize)>,
+    quiet: bool,
+    cancel: &AtomicBool,
+    console: &crate::progress::Console,
+) -> Vec<Outcome> {
     let mut out = Vec::new();
     let progress: &dyn Progress = console;
     for (ji, job) in jobs.iter().enumerate() {
         console.scene_begin(ji, jobs.len(), &job.scene.display().to_string());
         if cancel.load(Ordering::SeqCst) {
-            out.push(Outcome { scene: job.scene.clone(), status: "not started (interrupted)".into(), seconds: 0.0, texels: 0, error: 0.0, noise: 0.0, resolution: 0.0 });
+            out.push(Outcome {
+                scene: job.scene.clone(),
+                status: "not started (interrupted)".into(),
+                seconds: 0.0,
+                texels: 0,
+                error: 0.0,
+                noise: 0.0,
+                resolution: 0.0,
+            });
             continue;
         }
         let t = std::time::Instant::now();
@@ -373,8 +407,19 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Opt
                 None => hash.clone(),
             };
             let stamp = job.out.join("inputs.hash");
-            if !force && job.out.join("baked.gltf").exists() && std::fs::read_to_string(&stamp).ok().as_deref() == Some(stamped.as_str()) {
-                return Ok(Outcome { scene: job.scene.clone(), status: "skipped (unchanged)".into(), seconds: t.elapsed().as_secs_f64(), texels: 0, error: 0.0, noise: 0.0, resolution: 0.0 });
+            if !force
+                && job.out.join("baked.gltf").exists()
+                && std::fs::read_to_string(&stamp).ok().as_deref() == Some(stamped.as_str())
+            {
+                return Ok(Outcome {
+                    scene: job.scene.clone(),
+                    status: "skipped (unchanged)".into(),
+                    seconds: t.elapsed().as_secs_f64(),
+                    texels: 0,
+                    error: 0.0,
+                    noise: 0.0,
+                    resolution: 0.0,
+                });
             }
             let mut opts = job.settings.to_options()?;
             opts.memory_limit = memory_limit;
@@ -384,21 +429,32 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Opt
             // unless the command line gave a sky.
             if let (None, None, Some(uri)) = (&opts.sky_map, opts.sky, &loaded.scene.sky_map) {
                 let p = job.scene.parent().unwrap_or(Path::new(".")).join(uri);
-                opts.sky_map = Some(std::sync::Arc::new(lightbake_solver::sky::EnvMap::load(&p).with_context(|| format!("the sky map {uri:?} named by {}", job.scene.display()))?));
+                opts.sky_map = Some(std::sync::Arc::new(
+                    lightbake_solver::sky::EnvMap::load(&p).with_context(|| {
+                        format!("the sky map {uri:?} named by {}", job.scene.display())
+                    })?,
+                ));
             }
             let hooks = Hooks { progress, cancel };
-            let r = bake(&loaded.scene, &opts, &hooks).with_context(|| format!("baking {}", job.scene.display()))?;
+            let r = bake(&loaded.scene, &opts, &hooks)
+                .with_context(|| format!("baking {}", job.scene.display()))?;
             let extra = serde_json::json!({
                 "scene": job.scene.display().to_string(),
                 "load_warnings": loaded.warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>(),
                 "wall_seconds": t.elapsed().as_secs_f64(),
                 "inputs_hash": hash,
             });
-            stage(progress, "write", 1, "bakes", || r.write(&loaded.scene, &opts, &job.out, extra))?;
+            stage(progress, "write", 1, "bakes", || {
+                r.write(&loaded.scene, &opts, &job.out, extra)
+            })?;
             lightbake_scene::write_atomic(&stamp, stamped.as_bytes())?;
             let (texels, invalid) = r.texel_stats();
             if !quiet {
-                for w in r.warnings.iter().chain(loaded.warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>().iter()) {
+                for w in r
+                    .warnings
+                    .iter()
+                    .chain(loaded.warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>().iter())
+                {
                     console.line(format!("warning: {}: {w}", job.scene.display()));
                 }
                 console.line(format!(
@@ -412,12 +468,28 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Opt
                 ));
             }
             let e = r.predicted_error().1;
-            Ok(Outcome { scene: job.scene.clone(), status: "ok".into(), seconds: t.elapsed().as_secs_f64(), texels, error: e.total, noise: e.noise, resolution: e.resolution })
+            Ok(Outcome {
+                scene: job.scene.clone(),
+                status: "ok".into(),
+                seconds: t.elapsed().as_secs_f64(),
+                texels,
+                error: e.total,
+                noise: e.noise,
+                resolution: e.resolution,
+            })
         })();
         console.scene_end();
         out.push(match r {
             Ok(o) => o,
-            Err(e) => Outcome { scene: job.scene.clone(), status: format!("FAILED: {e:#}"), seconds: t.elapsed().as_secs_f64(), texels: 0, error: 0.0, noise: 0.0, resolution: 0.0 },
+            Err(e) => Outcome {
+                scene: job.scene.clone(),
+                status: format!("FAILED: {e:#}"),
+                seconds: t.elapsed().as_secs_f64(),
+                texels: 0,
+                error: 0.0,
+                noise: 0.0,
+                resolution: 0.0,
+            },
         });
     }
     out
@@ -427,7 +499,16 @@ pub fn run(jobs: &[Job], force: bool, memory_limit: Option<u64>, page_shard: Opt
 pub fn summary(outcomes: &[Outcome]) -> String {
     let mut s = String::from("| scene | status | time s | texels | predicted error (noise, resolution) |\n| --- | --- | --- | --- | --- |\n");
     for o in outcomes {
-        s.push_str(&format!("| {} | {} | {:.2} | {} | {:.4} ({:.4}, {:.4}) |\n", o.scene.display(), o.status.replace('\n', " "), o.seconds, o.texels, o.error, o.noise, o.resolution));
+        s.push_str(&format!(
+            "| {} | {} | {:.2} | {} | {:.4} ({:.4}, {:.4}) |\n",
+            o.scene.display(),
+            o.status.replace('\n', " "),
+            o.seconds,
+            o.texels,
+            o.error,
+            o.noise,
+            o.resolution
+        ));
     }
     s
 }
@@ -435,7 +516,13 @@ pub fn summary(outcomes: &[Outcome]) -> String {
 /// Half of the machine's memory (from /proc/meminfo), the default `--memory-limit`.
 pub fn default_memory_limit() -> Option<u64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let kb: u64 = text.lines().find(|l| l.starts_with("MemTotal:"))?.split_whitespace().nth(1)?.parse().ok()?;
+    let kb: u64 = text
+        .lines()
+        .find(|l| l.starts_with("MemTotal:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()?;
     Some(kb * 1024 / 2)
 }
 

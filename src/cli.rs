@@ -6,7 +6,11 @@ use glam::Vec3;
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "lightbake", version, about = "Offline light-map baker: glTF in, per-texel global illumination out")]
+#[command(
+    name = "lightbake",
+    version,
+    about = "Offline light-map baker: glTF in, per-texel global illumination out"
+)]
 pub(crate) struct Cli {
     #[command(subcommand)]
     pub(crate) command: Command,
@@ -369,10 +373,16 @@ pub(crate) enum Command {
 }
 
 pub(crate) fn parse_rgb(s: &str) -> std::result::Result<Vec3, String> {
-    let v: Vec<f32> = s.split(',').map(|x| x.trim().parse::<f32>()).collect::<std::result::Result<_, _>>().map_err(|e| e.to_string())?;
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f32>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| e.to_string())?;
     match v.as_slice() {
         [x] if x.is_finite() && *x >= 0.0 => Ok(Vec3::splat(*x)),
-        [r, g, b] if [r, g, b].iter().all(|c| c.is_finite() && **c >= 0.0) => Ok(Vec3::new(*r, *g, *b)),
+        [r, g, b] if [r, g, b].iter().all(|c| c.is_finite() && **c >= 0.0) => {
+            Ok(Vec3::new(*r, *g, *b))
+        }
         _ => Err(format!("expected r,g,b (three finite non-negative numbers), got {s:?}")),
     }
 }

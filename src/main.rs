@@ -40,8 +40,18 @@ fn run() -> Result<()> {
             let opts = BakeOptions { sky, ..Default::default() };
             let layout = lightbake_solver::bake::layout(&s, &opts)?;
             let pages = layout.pages.iter().map(|p| (p.x, p.y)).collect();
-            let bs = lightbake_solver::surface::BakeScene::new(&s, &lightbake_solver::bake::instance_layouts(&layout), pages, BvhQuality::default())?;
-            let plan = lightbake_solver::plan::derive(&bs, opts.effective_sky(&s).as_ref(), opts.tolerance, 2048);
+            let bs = lightbake_solver::surface::BakeScene::new(
+                &s,
+                &lightbake_solver::bake::instance_layouts(&layout),
+                pages,
+                BvhQuality::default(),
+            )?;
+            let plan = lightbake_solver::plan::derive(
+                &bs,
+                opts.effective_sky(&s).as_ref(),
+                opts.tolerance,
+                2048,
+            );
             println!("effect plan for {}", scene.display());
             for r in &plan.reasons {
                 println!("  - {r}");
@@ -49,15 +59,47 @@ fn run() -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&plan)?);
             Ok(())
         }
-        Command::Bake { scenes, manifest, out, quality, samples, target_error, texels_per_unit, texel_budget, max_atlas, padding, bounces, solver, seed, threads, sky, sky_map, mode, dedup_tolerance, denoise, seams, normal_lobe, png_encoding, directional, fixed_density, force, shard, page_shard, memory_limit, quiet } => {
+        Command::Bake {
+            scenes,
+            manifest,
+            out,
+            quality,
+            samples,
+            target_error,
+            texels_per_unit,
+            texel_budget,
+            max_atlas,
+            padding,
+            bounces,
+            solver,
+            seed,
+            threads,
+            sky,
+            sky_map,
+            mode,
+            dedup_tolerance,
+            denoise,
+            seams,
+            normal_lobe,
+            png_encoding,
+            directional,
+            fixed_density,
+            force,
+            shard,
+            page_shard,
+            memory_limit,
+            quiet,
+        } => {
             let cli = batch::Settings {
-                quality: quality.map(|q| match q {
-                    QualityArg::Draft => "draft",
-                    QualityArg::Medium => "medium",
-                    QualityArg::High => "high",
-                    QualityArg::Reference => "reference",
-                }
-                .to_string()),
+                quality: quality.map(|q| {
+                    match q {
+                        QualityArg::Draft => "draft",
+                        QualityArg::Medium => "medium",
+                        QualityArg::High => "high",
+                        QualityArg::Reference => "reference",
+                    }
+                    .to_string()
+                }),
                 samples,
                 target_error,
                 texels_per_unit,
@@ -65,11 +107,13 @@ fn run() -> Result<()> {
                 max_atlas,
                 padding,
                 bounces: bounces.map(batch::Bounces::Auto),
-                solver: solver.map(|s| match s {
-                    SolverArg::Path => "path",
-                    SolverArg::Radiosity => "radiosity",
-                }
-                .to_string()),
+                solver: solver.map(|s| {
+                    match s {
+                        SolverArg::Path => "path",
+                        SolverArg::Radiosity => "radiosity",
+                    }
+                    .to_string()
+                }),
                 seed,
                 sky: sky.map(|s| s.to_array()),
                 sky_map,
@@ -90,7 +134,8 @@ fn run() -> Result<()> {
             }
             let single = manifest.is_none() && scenes.len() == 1;
             for s in &scenes {
-                let dir = if single { out.clone() } else { out.join(s.file_stem().unwrap_or_default()) };
+                let dir =
+                    if single { out.clone() } else { out.join(s.file_stem().unwrap_or_default()) };
                 jobs.push(batch::Job { scene: s.clone(), out: dir, settings: cli.clone() });
             }
             if jobs.is_empty() {
@@ -122,13 +167,20 @@ fn run() -> Result<()> {
             }
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
             let console = progress::Console::new(progress::Mode::detect(quiet), jobs.len());
-            let outcomes = pool.install(|| batch::run(&jobs, force, memory_limit, page_shard, quiet, &cancel, &console));
+            let outcomes = pool.install(|| {
+                batch::run(&jobs, force, memory_limit, page_shard, quiet, &cancel, &console)
+            });
             console.finish();
-            let failed = outcomes.iter().filter(|o| o.status != "ok" && !o.status.starts_with("skipped")).count();
+            let failed = outcomes
+                .iter()
+                .filter(|o| o.status != "ok" && !o.status.starts_with("skipped"))
+                .count();
             if !quiet || failed > 0 {
                 print!("{}", batch::summary(&outcomes));
             }
-            for o in outcomes.iter().filter(|o| o.status != "ok" && !o.status.starts_with("skipped")) {
+            for o in
+                outcomes.iter().filter(|o| o.status != "ok" && !o.status.starts_with("skipped"))
+            {
                 eprintln!("error: {}: {}", o.scene.display(), o.status);
             }
             if failed > 0 {
@@ -136,7 +188,20 @@ fn run() -> Result<()> {
             }
             Ok(())
         }
-        Command::Render { baked, out, camera, width, height, spp, sky, sky_map, clamp_samples, lightmaps, predict_error, error_map } => {
+        Command::Render {
+            baked,
+            out,
+            camera,
+            width,
+            height,
+            spp,
+            sky,
+            sky_map,
+            clamp_samples,
+            lightmaps,
+            predict_error,
+            error_map,
+        } => {
             let (s, _) = load_scene(&baked)?;
             let base = baked.parent().unwrap_or(Path::new("."));
             let lit = match lightmaps.as_str() {
@@ -149,33 +214,81 @@ fn run() -> Result<()> {
             };
             // The command line's sky, else the one the bake recorded in the glTF (its map,
             // else its constant, which `render` reads from the scene itself).
-            let recorded_map = if sky.is_none() { s.sky_map.as_ref().map(|u| base.join(u)) } else { None };
+            let recorded_map =
+                if sky.is_none() { s.sky_map.as_ref().map(|u| base.join(u)) } else { None };
             let sky = match sky_map.or(recorded_map) {
-                Some(p) => Some(lightbake_solver::sky::Sky::Map(std::sync::Arc::new(lightbake_solver::sky::EnvMap::load(&p).with_context(|| format!("sky map of {}", baked.display()))?))),
+                Some(p) => Some(lightbake_solver::sky::Sky::Map(std::sync::Arc::new(
+                    lightbake_solver::sky::EnvMap::load(&p)
+                        .with_context(|| format!("sky map of {}", baked.display()))?,
+                ))),
                 None => sky.map(lightbake_solver::sky::Sky::Constant),
             };
-            let opts = lightbake_solver::render::RenderOptions { width, height, spp, camera, sky, seed: 0, clamp_samples };
+            let opts = lightbake_solver::render::RenderOptions {
+                width,
+                height,
+                spp,
+                camera,
+                sky,
+                seed: 0,
+                clamp_samples,
+            };
             let img = lightbake_solver::render::render(&lit, &opts)?;
             lightbake_solver::output::write_image(&out, width, height, &img, &Default::default())?;
             println!("wrote {}", out.display());
             if predict_error {
-                println!("{}", render_cmd::predict_render_error(&s, &baked, &lit, &opts, &img, error_map.as_deref())?);
+                println!(
+                    "{}",
+                    render_cmd::predict_render_error(
+                        &s,
+                        &baked,
+                        &lit,
+                        &opts,
+                        &img,
+                        error_map.as_deref()
+                    )?
+                );
             }
             Ok(())
         }
-        Command::Preview { baked, screenshot, width, height, camera, view, exposure, reinhard, supersample, frames } => {
+        Command::Preview {
+            baked,
+            screenshot,
+            width,
+            height,
+            camera,
+            view,
+            exposure,
+            reinhard,
+            supersample,
+            frames,
+        } => {
             let mode = lightbake_preview::ViewMode::parse(&view).with_context(|| format!("unknown --view {view:?}: composite, lightmap, basecolor, grid, invalid or direction"))?;
             let preview = lightbake_preview::PreviewScene::load(&baked)?;
             let exposure = exposure.exp2();
             match screenshot {
                 Some(out) => {
                     let gpu = lightbake_preview::headless::Gpu::new()?;
-                    let opts = lightbake_preview::headless::ScreenshotOptions { width, height, supersample, camera, mode, exposure, reinhard };
+                    let opts = lightbake_preview::headless::ScreenshotOptions {
+                        width,
+                        height,
+                        supersample,
+                        camera,
+                        mode,
+                        exposure,
+                        reinhard,
+                    };
                     lightbake_preview::headless::screenshot(&gpu, &preview, &opts, &out)?;
-                    println!("wrote {} ({} on {:?})", out.display(), gpu.info.name, gpu.info.backend);
+                    println!(
+                        "wrote {} ({} on {:?})",
+                        out.display(),
+                        gpu.info.name,
+                        gpu.info.backend
+                    );
                     Ok(())
                 }
-                None => preview_window(preview, width, height, camera, mode, exposure, reinhard, frames),
+                None => {
+                    preview_window(preview, width, height, camera, mode, exposure, reinhard, frames)
+                }
             }
         }
         Command::Unwrap { scene, out, texels_per_unit, resolution, padding, max_atlas } => {
@@ -187,12 +300,18 @@ fn run() -> Result<()> {
             let opts = BakeOptions { density, padding, max_atlas, ..Default::default() };
             // --resolution N: one N x N page at the highest density that fits (as xatlas's
             // `resolution`), unless --texels-per-unit fixes the density.
-            let u = lightbake_solver::bake::layout_with(&s, &opts, if texels_per_unit.is_none() { resolution } else { None })?;
+            let u = lightbake_solver::bake::layout_with(
+                &s,
+                &opts,
+                if texels_per_unit.is_none() { resolution } else { None },
+            )?;
             let baked = lightbake_scene::BakedOutput {
                 pages: vec![],
                 instances: vec![],
                 vertex_colors: vec![],
-                asset_extras: Some(serde_json::json!({"uv2_atlas": {"width": u.pages.first().map_or(0, |p| p.x), "height": u.pages.first().map_or(0, |p| p.y), "pages": u.pages.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>()}})),
+                asset_extras: Some(
+                    serde_json::json!({"uv2_atlas": {"width": u.pages.first().map_or(0, |p| p.x), "height": u.pages.first().map_or(0, |p| p.y), "pages": u.pages.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>()}}),
+                ),
             };
             // Write the UVs as the meshes' own TEXCOORD_1 (split vertices per instance).
             let mut s2 = s.clone();
@@ -220,8 +339,16 @@ fn run() -> Result<()> {
             }
             s2.meshes = meshes;
             lightbake_scene::write_gltf(&s2, Some(&baked), &out)?;
-            let insts: Vec<lightbake_geometry::unwrap::InstanceInput> =
-                s.instances.iter().map(|i| lightbake_geometry::unwrap::InstanceInput { mesh: i.mesh.0, world_positions: &i.positions, world_indices: &i.indices, scale: 1.0 }).collect();
+            let insts: Vec<lightbake_geometry::unwrap::InstanceInput> = s
+                .instances
+                .iter()
+                .map(|i| lightbake_geometry::unwrap::InstanceInput {
+                    mesh: i.mesh.0,
+                    world_positions: &i.positions,
+                    world_indices: &i.indices,
+                    scale: 1.0,
+                })
+                .collect();
             let m = lightbake_geometry::metrics::layout_metrics(&insts, &u);
             println!(
                 "wrote {} ({} charts, {} pages, {:.2} texels/m, coverage {:.3}, L2 stretch {:.4}, shared texels {}, overlapping pairs {})",
@@ -236,15 +363,53 @@ fn run() -> Result<()> {
             );
             Ok(())
         }
-        Command::Sweep { scenes, out, python, size, ref_spp, quick, samples, texels, path_only, no_targets, oidn, repeat, normal_lobe } => {
+        Command::Sweep {
+            scenes,
+            out,
+            python,
+            size,
+            ref_spp,
+            quick,
+            samples,
+            texels,
+            path_only,
+            no_targets,
+            oidn,
+            repeat,
+            normal_lobe,
+        } => {
             if scenes.is_empty() {
                 bail!("name at least one scene");
             }
             let python = python.unwrap_or_else(|| {
                 let v = PathBuf::from(".venv/bin/python");
-                if v.exists() { v } else { PathBuf::from("python3") }
+                if v.exists() {
+                    v
+                } else {
+                    PathBuf::from("python3")
+                }
             });
-            let report = sweep::sweep(&scenes, &sweep::SweepOptions { out: out.clone(), python, size, ref_spp, quick, samples, texels, path_only, no_targets, oidn, repeat, normal_lobe: if normal_lobe == "fold" { lightbake_solver::surface::NormalLobe::Fold } else { lightbake_solver::surface::NormalLobe::Clip } })?;
+            let report = sweep::sweep(
+                &scenes,
+                &sweep::SweepOptions {
+                    out: out.clone(),
+                    python,
+                    size,
+                    ref_spp,
+                    quick,
+                    samples,
+                    texels,
+                    path_only,
+                    no_targets,
+                    oidn,
+                    repeat,
+                    normal_lobe: if normal_lobe == "fold" {
+                        lightbake_solver::surface::NormalLobe::Fold
+                    } else {
+                        lightbake_solver::surface::NormalLobe::Clip
+                    },
+                },
+            )?;
             println!("{report}");
             println!("wrote {}", out.join("README.md").display());
             Ok(())
@@ -256,7 +421,8 @@ fn run() -> Result<()> {
         }
         Command::ExportMitsuba { scene, out, sky, width, height, spp, max_depth, camera } => {
             let (s, _) = load_scene(&scene)?;
-            let opts = lightbake_scene::MitsubaOptions { width, height, spp, max_depth, sky, camera };
+            let opts =
+                lightbake_scene::MitsubaOptions { width, height, spp, max_depth, sky, camera };
             lightbake_scene::export_mitsuba(&s, &out, &opts)?;
             println!("wrote {}", out.join("scene.xml").display());
             Ok(())
@@ -283,7 +449,8 @@ fn run() -> Result<()> {
         }
         Command::Normalmap { height, out, strength, derivative, clamp } => {
             use lightbake_geometry::normalmap::*;
-            let img = image::open(&height).with_context(|| format!("{}: cannot read height map", height.display()))?;
+            let img = image::open(&height)
+                .with_context(|| format!("{}: cannot read height map", height.display()))?;
             let g = img.to_luma16();
             let (w, h) = g.dimensions();
             if w == 0 || h == 0 {
@@ -296,7 +463,16 @@ fn run() -> Result<()> {
                 "sobel" => Derivative::Sobel,
                 o => bail!("--derivative must be forward, central or sobel, got {o:?}"),
             };
-            let n = height_to_normal(&hm, w as usize, h as usize, &NormalMapOptions { strength, derivative: d, border: if clamp { Border::Clamp } else { Border::Wrap } });
+            let n = height_to_normal(
+                &hm,
+                w as usize,
+                h as usize,
+                &NormalMapOptions {
+                    strength,
+                    derivative: d,
+                    border: if clamp { Border::Clamp } else { Border::Wrap },
+                },
+            );
             let mut o = image::RgbImage::new(w, h);
             for (p, n) in o.pixels_mut().zip(&n) {
                 p.0 = encode_normal(*n);
@@ -329,7 +505,13 @@ fn info(path: &Path) -> Result<()> {
     }
     println!("lights     {}", s.lights.len());
     for l in &s.lights {
-        println!("  - {:<24} {:?} intensity {} colour {:?}", l.name, l.kind, l.intensity, l.color.to_array());
+        println!(
+            "  - {:<24} {:?} intensity {} colour {:?}",
+            l.name,
+            l.kind,
+            l.intensity,
+            l.color.to_array()
+        );
     }
     println!("cameras    {}", s.cameras.len());
     if let Some(b) = s.bounds() {
@@ -357,14 +539,40 @@ fn ctrlc_handler(f: impl Fn() + Send + 'static) {
 
 #[cfg(feature = "window")]
 #[allow(clippy::too_many_arguments)]
-fn preview_window(preview: lightbake_preview::PreviewScene, width: u32, height: u32, camera: usize, mode: lightbake_preview::ViewMode, exposure: f32, reinhard: bool, frames: Option<u32>) -> Result<()> {
-    let opts = lightbake_preview::window::WindowOptions { width: width.max(640), height: height.max(480), camera, mode, exposure, reinhard, frames };
+fn preview_window(
+    preview: lightbake_preview::PreviewScene,
+    width: u32,
+    height: u32,
+    camera: usize,
+    mode: lightbake_preview::ViewMode,
+    exposure: f32,
+    reinhard: bool,
+    frames: Option<u32>,
+) -> Result<()> {
+    let opts = lightbake_preview::window::WindowOptions {
+        width: width.max(640),
+        height: height.max(480),
+        camera,
+        mode,
+        exposure,
+        reinhard,
+        frames,
+    };
     lightbake_preview::window::run(preview, opts)?;
     Ok(())
 }
 
 #[cfg(not(feature = "window"))]
 #[allow(clippy::too_many_arguments)]
-fn preview_window(_: lightbake_preview::PreviewScene, _: u32, _: u32, _: usize, _: lightbake_preview::ViewMode, _: f32, _: bool, _: Option<u32>) -> Result<()> {
+fn preview_window(
+    _: lightbake_preview::PreviewScene,
+    _: u32,
+    _: u32,
+    _: usize,
+    _: lightbake_preview::ViewMode,
+    _: f32,
+    _: bool,
+    _: Option<u32>,
+) -> Result<()> {
     bail!("this lightbake was built without the `window` feature: use --screenshot OUT.png, or build with --features window")
 }

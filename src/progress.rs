@@ -59,14 +59,25 @@ pub struct Console {
 impl Console {
     /// A console for a batch of `scenes` scenes.
     pub fn new(mode: Mode, scenes: usize) -> Console {
-        let multi = MultiProgress::with_draw_target(if mode == Mode::Bars { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() });
+        let multi = MultiProgress::with_draw_target(if mode == Mode::Bars {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        });
         let overall = (mode == Mode::Bars && scenes > 1).then(|| {
             let b = multi.add(ProgressBar::new(scenes as u64));
             b.set_style(ProgressStyle::with_template("{prefix:>16} [{bar:30.green}] {pos}/{len} scenes  {elapsed} (ETA {eta})  {msg}").unwrap().progress_chars("=> "));
             b.set_prefix("batch");
             b
         });
-        Console { mode, multi, overall, stage: Mutex::new(None), pos: AtomicU64::new(0), last_plain: Mutex::new(Instant::now()) }
+        Console {
+            mode,
+            multi,
+            overall,
+            stage: Mutex::new(None),
+            pos: AtomicU64::new(0),
+            last_plain: Mutex::new(Instant::now()),
+        }
     }
 
     /// Prints a line above the bars (stderr), or nothing under `--quiet`.
@@ -139,18 +150,20 @@ impl Progress for Console {
             Mode::Bars => {
                 let b = self.multi.add(ProgressBar::new(total));
                 b.set_style(
-                    ProgressStyle::with_template("{prefix:>16} [{bar:30.cyan}] {done}/{all} {msg}  {rate}/s  ETA {eta}")
-                        .unwrap()
-                        .with_key("done", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
-                            let _ = write!(w, "{}", si(s.pos() as f64));
-                        })
-                        .with_key("all", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
-                            let _ = write!(w, "{}", si(s.len().unwrap_or(0) as f64));
-                        })
-                        .with_key("rate", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
-                            let _ = write!(w, "{}", si(s.per_sec()));
-                        })
-                        .progress_chars("=> "),
+                    ProgressStyle::with_template(
+                        "{prefix:>16} [{bar:30.cyan}] {done}/{all} {msg}  {rate}/s  ETA {eta}",
+                    )
+                    .unwrap()
+                    .with_key("done", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+                        let _ = write!(w, "{}", si(s.pos() as f64));
+                    })
+                    .with_key("all", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+                        let _ = write!(w, "{}", si(s.len().unwrap_or(0) as f64));
+                    })
+                    .with_key("rate", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+                        let _ = write!(w, "{}", si(s.per_sec()));
+                    })
+                    .progress_chars("=> "),
                 );
                 b.set_prefix(name.to_string());
                 b.set_message(unit);
@@ -163,7 +176,8 @@ impl Progress for Console {
             }
             Mode::Quiet => None,
         };
-        *self.stage.lock().unwrap() = Some(Stage { name: name.to_string(), total, unit, start: Instant::now(), bar });
+        *self.stage.lock().unwrap() =
+            Some(Stage { name: name.to_string(), total, unit, start: Instant::now(), bar });
     }
 
     fn advance(&self, n: u64) {
@@ -188,7 +202,15 @@ impl Progress for Console {
                     let secs = s.start.elapsed().as_secs_f64();
                     let frac = if s.total > 0 { done as f64 / s.total as f64 } else { 1.0 };
                     let eta = if frac > 0.0 { secs * (1.0 - frac) / frac } else { f64::NAN };
-                    eprintln!("{:>16}: {:5.1}%  {}/{} {}  {}  ETA {eta:.0} s", s.name, 100.0 * frac, si(done as f64), si(s.total as f64), s.unit, rate(done, secs, s.unit));
+                    eprintln!(
+                        "{:>16}: {:5.1}%  {}/{} {}  {}  ETA {eta:.0} s",
+                        s.name,
+                        100.0 * frac,
+                        si(done as f64),
+                        si(s.total as f64),
+                        s.unit,
+                        rate(done, secs, s.unit)
+                    );
                 }
             }
             Mode::Quiet => {}
@@ -203,7 +225,13 @@ impl Progress for Console {
             b.finish_and_clear();
             self.multi.remove(b);
         }
-        self.line(format!("{:>16}  {secs:8.2} s  {} {}  {}", s.name, si(done as f64), s.unit, rate(done, secs, s.unit)));
+        self.line(format!(
+            "{:>16}  {secs:8.2} s  {} {}  {}",
+            s.name,
+            si(done as f64),
+            s.unit,
+            rate(done, secs, s.unit)
+        ));
     }
 }
 

@@ -7,8 +7,8 @@ use anyhow::{bail, Context, Result};
 use lightbake_geometry::unwrap::Density;
 use lightbake_solver::bake::{bake, BakeOptions, DenoiseMode};
 use lightbake_solver::compare::{compare, truth_rel_rmse, TruthError};
-use lightbake_solver::integrator::{Hooks, Solver};
 use lightbake_solver::correlation::TexelCorrelation;
+use lightbake_solver::integrator::{Hooks, Solver};
 use lightbake_solver::render::{load_lit, render, render_noise, RenderOptions};
 use lightbake_solver::surface::NormalLobe;
 use std::fmt::Write as _;
@@ -62,7 +62,12 @@ const MITSUBA_SCRIPT: &str = "import sys, mitsuba as mi\nmi.set_variant('scalar_
 /// exactly the distribution of the mean's error when the errors are symmetric, Gaussian or
 /// not. Each term is then `E|N(0, s^2) - d|`, the folded normal's mean, and the expectation is
 /// unbiased whatever the reference's noise looks like.
-fn expected_rel_l1(img: &[glam::Vec3], reference: &[glam::Vec3], bake: &[f32], ref_draw: &[glam::Vec3]) -> f64 {
+fn expected_rel_l1(
+    img: &[glam::Vec3],
+    reference: &[glam::Vec3],
+    bake: &[f32],
+    ref_draw: &[glam::Vec3],
+) -> f64 {
     let lum = lightbake_solver::page::luminance;
     let (mut num, mut den) = (0.0f64, 0.0f64);
     for i in 0..img.len() {
@@ -82,9 +87,9 @@ fn folded_normal_mean(s: f64, d: f64) -> f64 {
     if s <= 0.0 {
         return d;
     }
-    s * (2.0 / std::f64::consts::PI).sqrt() * (-d * d / (2.0 * s * s)).exp() + d * libm::erf(d / (s * std::f64::consts::SQRT_2))
+    s * (2.0 / std::f64::consts::PI).sqrt() * (-d * d / (2.0 * s * s)).exp()
+        + d * libm::erf(d / (s * std::f64::consts::SQRT_2))
 }
-
 
 impl Row {
     /// Whether the light maps were denoised (by either denoiser).
@@ -96,7 +101,17 @@ impl Row {
 /// Time a fixed-sample bake would take for a light-map error `e`, by log-log interpolation
 /// between the fixed rows bracketing it (error against time), or `None` outside their range.
 fn fixed_time_for(rows: &[Row], solver: Solver, texels: u64, e: f64) -> Option<f64> {
-    let mut pts: Vec<(f64, f64)> = rows.iter().filter(|r| r.target.is_none() && r.solver == solver && r.texels == texels && r.predicted > 0.0 && !r.denoised()).map(|r| (r.predicted, r.seconds)).collect();
+    let mut pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| {
+            r.target.is_none()
+                && r.solver == solver
+                && r.texels == texels
+                && r.predicted > 0.0
+                && !r.denoised()
+        })
+        .map(|r| (r.predicted, r.seconds))
+        .collect();
     pts.sort_by(|a, b| b.0.total_cmp(&a.0));
     pts.windows(2).find(|w| w[0].0 >= e && e >= w[1].0).map(|w| {
         let t = (e.ln() - w[0].0.ln()) / (w[1].0.ln() - w[0].0.ln());
@@ -107,8 +122,17 @@ fn fixed_time_for(rows: &[Row], solver: Solver, texels: u64, e: f64) -> Option<f
 /// Time the rows picked by `pick` would take to measure `e` against Mitsuba (by `metric`:
 /// full resolution or after 4x4 downsampling), by log-log interpolation of measured error
 /// against time, or `None` outside their range.
-fn time_for_error(rows: &[Row], pick: impl Fn(&Row) -> bool, metric: impl Fn(&Row) -> f64, e: f64) -> Option<(f64, bool)> {
-    let mut pts: Vec<(f64, f64)> = rows.iter().filter(|r| pick(r) && metric(r) > 0.0).map(|r| (metric(r), r.seconds)).collect();
+fn time_for_error(
+    rows: &[Row],
+    pick: impl Fn(&Row) -> bool,
+    metric: impl Fn(&Row) -> f64,
+    e: f64,
+) -> Option<(f64, bool)> {
+    let mut pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| pick(r) && metric(r) > 0.0)
+        .map(|r| (metric(r), r.seconds))
+        .collect();
     pts.sort_by(|a, b| a.1.total_cmp(&b.1));
     // The cheapest row already as good: its time is an upper bound.
     if let Some(p) = pts.first().filter(|p| p.0 <= e) {
@@ -194,7 +218,12 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
         // Cached halves are reused only for the same exported scene: a change to the exporter
         // (or the scene, or the settings) renders them again. The key is a hash of the XML.
         let mdir = dir.join("mitsuba");
-        let mo = lightbake_scene::MitsubaOptions { width: o.size, height: o.size, spp: o.ref_spp, ..Default::default() };
+        let mo = lightbake_scene::MitsubaOptions {
+            width: o.size,
+            height: o.size,
+            spp: o.ref_spp,
+            ..Default::default()
+        };
         lightbake_scene::export_mitsuba(&scene, &mdir, &mo)?;
         let key = {
             let mut h = 0xcbf2_9ce4_8422_2325u64;
@@ -224,21 +253,36 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
                 .status()
                 .with_context(|| format!("running {}", o.python.display()))?;
             if !st.success() {
-                bail!("the Mitsuba render of {} failed (is mitsuba installed for {}?)", scene_path.display(), o.python.display());
+                bail!(
+                    "the Mitsuba render of {} failed (is mitsuba installed for {}?)",
+                    scene_path.display(),
+                    o.python.display()
+                );
             }
         }
         lightbake_scene::write_atomic(&key_path, key.as_bytes())?;
         let (_, _, ref_a) = lightbake_solver::output::read_exr(&halves[0])?;
         let (_, _, ref_b) = lightbake_solver::output::read_exr(&halves[1])?;
-        let ref_img: Vec<glam::Vec3> = ref_a.iter().zip(&ref_b).map(|(a, b)| (*a + *b) * 0.5).collect();
+        let ref_img: Vec<glam::Vec3> =
+            ref_a.iter().zip(&ref_b).map(|(a, b)| (*a + *b) * 0.5).collect();
         // One draw of the reference's own error, per pixel, and per 4x4 block.
-        let ref_draw: Vec<glam::Vec3> = ref_a.iter().zip(&ref_b).map(|(a, b)| (*a - *b) * 0.5).collect();
+        let ref_draw: Vec<glam::Vec3> =
+            ref_a.iter().zip(&ref_b).map(|(a, b)| (*a - *b) * 0.5).collect();
         let (_, _, ref_img4) = lightbake_solver::compare::downsample(o.size, o.size, &ref_img, 4);
         let (_, _, ref_draw4) = lightbake_solver::compare::downsample(o.size, o.size, &ref_draw, 4);
-        let samples: &[u32] = o.samples.as_deref().unwrap_or(if o.quick { &[4, 16, 64, 256] } else { &[4, 16, 64, 256, 1024] });
-        let budgets: &[u64] = o.texels.as_deref().unwrap_or(if o.quick { &[16 * 1024, 64 * 1024] } else { &[16 * 1024, 64 * 1024, 256 * 1024] });
+        let samples: &[u32] = o.samples.as_deref().unwrap_or(if o.quick {
+            &[4, 16, 64, 256]
+        } else {
+            &[4, 16, 64, 256, 1024]
+        });
+        let budgets: &[u64] = o.texels.as_deref().unwrap_or(if o.quick {
+            &[16 * 1024, 64 * 1024]
+        } else {
+            &[16 * 1024, 64 * 1024, 256 * 1024]
+        });
         let targets: &[f32] = if o.no_targets { &[] } else { &[0.1, 0.05, 0.02] };
-        let mut solvers: Vec<(Solver, DenoiseMode)> = vec![(Solver::Path, DenoiseMode::Off), (Solver::Path, DenoiseMode::On)];
+        let mut solvers: Vec<(Solver, DenoiseMode)> =
+            vec![(Solver::Path, DenoiseMode::Off), (Solver::Path, DenoiseMode::On)];
         if !o.path_only {
             solvers.push((Solver::Radiosity, DenoiseMode::On));
         }
@@ -277,9 +321,18 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
         let mut rows = Vec::new();
         let mut images = Vec::new();
         for (k, &(solver, texels, spp, target, denoise)) in grid.iter().enumerate() {
-            let opts = BakeOptions { samples: Some(spp), target_error: target, solver, density: Density::TexelBudget(texels), denoise, normal_lobe: o.normal_lobe, ..Default::default() };
+            let opts = BakeOptions {
+                samples: Some(spp),
+                target_error: target,
+                solver,
+                density: Density::TexelBudget(texels),
+                denoise,
+                normal_lobe: o.normal_lobe,
+                ..Default::default()
+            };
             let cancel = AtomicBool::new(false);
-            let hooks = Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: &cancel };
+            let hooks =
+                Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: &cancel };
             // The fastest of `repeat` bakes: the same inputs and seed give the same light maps,
             // so only the time differs, and its spread here is the machine's, not the bake's.
             let t = std::time::Instant::now();
@@ -294,14 +347,26 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             r.write(&scene, &opts, &run, serde_json::json!({}))?;
             let baked = lightbake_scene::load(&run.join("baked.gltf"))?.scene;
             let lit = load_lit(&baked, &run)?;
-            let ropts = RenderOptions { width: o.size, height: o.size, spp: 64, ..Default::default() };
+            let ropts =
+                RenderOptions { width: o.size, height: o.size, spp: 64, ..Default::default() };
             let img = render(&lit, &ropts)?;
             let m = compare(o.size, o.size, &img, &ref_img)?;
             let truth = truth_rel_rmse(o.size, o.size, &img, &ref_a, &ref_b)?;
             let variance: Vec<Vec<f32>> = r.pages.iter().map(|p| p.variance.clone()).collect();
             let detail: Vec<Vec<f32>> = r.pages.iter().map(|p| p.detail.clone()).collect();
-            let correlation: Vec<TexelCorrelation> = r.pages.iter().map(|p| if r.denoise.is_some() { TexelCorrelation::of_page(p) } else { TexelCorrelation::independent() }).collect();
-            let shares: Vec<f32> = r.pages.iter().map(|p| p.probe.map_or(1.0, |s| s.texel_share())).collect();
+            let correlation: Vec<TexelCorrelation> = r
+                .pages
+                .iter()
+                .map(|p| {
+                    if r.denoise.is_some() {
+                        TexelCorrelation::of_page(p)
+                    } else {
+                        TexelCorrelation::independent()
+                    }
+                })
+                .collect();
+            let shares: Vec<f32> =
+                r.pages.iter().map(|p| p.probe.map_or(1.0, |s| s.texel_share())).collect();
             let noise1 = render_noise(&lit, &variance, &detail, &shares, &ropts, 1, &correlation)?;
             let noise4 = render_noise(&lit, &variance, &detail, &shares, &ropts, 4, &correlation)?;
             let (_, _, img4) = lightbake_solver::compare::downsample(o.size, o.size, &img, 4);
@@ -310,9 +375,26 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             let noise = r.page_noise();
             let predicted = noise.iter().sum::<f64>() / noise.len().max(1) as f64;
             std::fs::remove_dir_all(&run).ok();
-            let texels_used = r.pages.iter().map(|p| p.covered.iter().filter(|c| **c).count() as u64).sum();
+            let texels_used =
+                r.pages.iter().map(|p| p.covered.iter().filter(|c| **c).count() as u64).sum();
             // The samples the bake took (a count under `MIN_SAMPLES` is raised to it).
-            let row = Row { solver, texels, samples: r.samples, target, denoise, seconds, rays: r.rays.total(), predicted, predicted_render, predicted_render_4x4, vs_mitsuba: m.rel_l1, vs_mitsuba_4x4: m.rel_l1_down4, vs_best: 0.0, texels_used, truth };
+            let row = Row {
+                solver,
+                texels,
+                samples: r.samples,
+                target,
+                denoise,
+                seconds,
+                rays: r.rays.total(),
+                predicted,
+                predicted_render,
+                predicted_render_4x4,
+                vs_mitsuba: m.rel_l1,
+                vs_mitsuba_4x4: m.rel_l1_down4,
+                vs_best: 0.0,
+                texels_used,
+                truth,
+            };
             eprintln!("{name}: {} {spp} spp: {seconds:.2}s, error {:.4} (4x4 {:.4}), predicted {predicted_render:.4} (4x4 {predicted_render_4x4:.4}), vs truth {:.4} +- {:.4} (4x4 {:.4} +- {:.4})", label(&row), m.rel_l1, m.rel_l1_down4, truth.rel_rmse, truth.standard_error, truth.rel_rmse_down4, truth.standard_error_down4);
             rows.push(row);
             images.push(img);
@@ -359,37 +441,71 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
                 r.truth.standard_error_down4
             );
         }
-        let ratios: Vec<f64> = rows.iter().map(|r| r.vs_mitsuba / r.predicted_render.max(1e-9)).collect();
-        let ratios4: Vec<f64> = rows.iter().map(|r| r.vs_mitsuba_4x4 / r.predicted_render_4x4.max(1e-9)).collect();
-        let span = |v: &[f64]| v.iter().fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(*x), b.max(*x)));
+        let ratios: Vec<f64> =
+            rows.iter().map(|r| r.vs_mitsuba / r.predicted_render.max(1e-9)).collect();
+        let ratios4: Vec<f64> =
+            rows.iter().map(|r| r.vs_mitsuba_4x4 / r.predicted_render_4x4.max(1e-9)).collect();
+        let span =
+            |v: &[f64]| v.iter().fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(*x), b.max(*x)));
         let (lo, hi) = span(&ratios);
         let (lo4, hi4) = span(&ratios4);
         let _ = writeln!(report, "\nMeasured over predicted error: {lo:.2} to {hi:.2} at full resolution, {lo4:.2} to {hi4:.2} after 4x4 downsampling.\n");
         // Time to the same error with and without the denoiser: for each raw path row, the time
         // the denoised path rows of the same density take to reach its error against the truth
         // (full resolution and 4x4), interpolated; for each denoiser the sweep ran.
-        for (which, mode) in [("the built-in denoiser", DenoiseMode::On), ("Open Image Denoise", DenoiseMode::Oidn)] {
+        for (which, mode) in
+            [("the built-in denoiser", DenoiseMode::On), ("Open Image Denoise", DenoiseMode::Oidn)]
+        {
             if !rows.iter().any(|d| d.denoise == mode && d.solver == Solver::Path) {
                 continue;
             }
             let _ = writeln!(report, "Time to the same render error against the truth (relative RMSE, the reference's noise taken out), path solver, raw against {which} at the same density (log-log interpolated between the denoised rows; `<=` where the cheapest denoised row is already as good, `-` where no denoised row reaches it):\n\n| texels | samples (raw) | raw s | vs truth | denoised s | speed-up | vs truth 4x4 | denoised s | speed-up |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
-            for r in rows.iter().filter(|r| r.solver == Solver::Path && r.target.is_none() && !r.denoised()) {
-                let pick = |d: &Row| d.solver == Solver::Path && d.target.is_none() && d.denoise == mode && d.texels == r.texels;
-                let cell = |t: Option<(f64, bool)>| t.map_or(("-".to_string(), "-".to_string()), |(t, bound)| {
-                    let le = if bound { "<= " } else { "" };
-                    let ge = if bound { ">= " } else { "" };
-                    (format!("{le}{t:.2}"), format!("{ge}{:.1}x", r.seconds / t))
-                });
-                let (t1, s1) = cell(time_for_error(&rows, pick, |d| d.truth.rel_rmse, r.truth.rel_rmse));
-                let (t4, s4) = cell(time_for_error(&rows, pick, |d| d.truth.rel_rmse_down4, r.truth.rel_rmse_down4));
-                let _ = writeln!(report, "| {} | {} | {:.2} | {:.4} | {t1} | {s1} | {:.4} | {t4} | {s4} |", r.texels, r.samples, r.seconds, r.truth.rel_rmse, r.truth.rel_rmse_down4);
+            for r in rows
+                .iter()
+                .filter(|r| r.solver == Solver::Path && r.target.is_none() && !r.denoised())
+            {
+                let pick = |d: &Row| {
+                    d.solver == Solver::Path
+                        && d.target.is_none()
+                        && d.denoise == mode
+                        && d.texels == r.texels
+                };
+                let cell = |t: Option<(f64, bool)>| {
+                    t.map_or(("-".to_string(), "-".to_string()), |(t, bound)| {
+                        let le = if bound { "<= " } else { "" };
+                        let ge = if bound { ">= " } else { "" };
+                        (format!("{le}{t:.2}"), format!("{ge}{:.1}x", r.seconds / t))
+                    })
+                };
+                let (t1, s1) =
+                    cell(time_for_error(&rows, pick, |d| d.truth.rel_rmse, r.truth.rel_rmse));
+                let (t4, s4) = cell(time_for_error(
+                    &rows,
+                    pick,
+                    |d| d.truth.rel_rmse_down4,
+                    r.truth.rel_rmse_down4,
+                ));
+                let _ = writeln!(
+                    report,
+                    "| {} | {} | {:.2} | {:.4} | {t1} | {s1} | {:.4} | {t4} | {s4} |",
+                    r.texels, r.samples, r.seconds, r.truth.rel_rmse, r.truth.rel_rmse_down4
+                );
             }
             // No bias bought with the speed: at the most samples of the sweep, denoised
             // against raw at the same density.
             report.push('\n');
-            let most = rows.iter().filter(|r| r.target.is_none()).map(|r| r.samples).max().unwrap_or(0);
-            for raw in rows.iter().filter(|r| r.solver == Solver::Path && r.target.is_none() && !r.denoised() && r.samples == most) {
-                if let Some(d) = rows.iter().find(|d| d.solver == Solver::Path && d.target.is_none() && d.denoise == mode && d.texels == raw.texels && d.samples == raw.samples) {
+            let most =
+                rows.iter().filter(|r| r.target.is_none()).map(|r| r.samples).max().unwrap_or(0);
+            for raw in rows.iter().filter(|r| {
+                r.solver == Solver::Path && r.target.is_none() && !r.denoised() && r.samples == most
+            }) {
+                if let Some(d) = rows.iter().find(|d| {
+                    d.solver == Solver::Path
+                        && d.target.is_none()
+                        && d.denoise == mode
+                        && d.texels == raw.texels
+                        && d.samples == raw.samples
+                }) {
                     let _ = writeln!(report, "- Bias check ({which}) at {} samples, {} texels: denoised {:.4} against raw {:.4} vs truth ({:.2}x), after 4x4 {:.4} against {:.4} ({:.2}x).", raw.samples, raw.texels, d.truth.rel_rmse, raw.truth.rel_rmse, d.truth.rel_rmse / raw.truth.rel_rmse.max(1e-12), d.truth.rel_rmse_down4, raw.truth.rel_rmse_down4, d.truth.rel_rmse_down4 / raw.truth.rel_rmse_down4.max(1e-12));
                 }
             }
@@ -402,7 +518,12 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             // samples: the presets) that measures as well against Mitsuba after 4x4
             // downsampling (where the reference's own noise matters least), and, at the same
             // density, the fixed count that would predict the same light-map noise.
-            let preset = rows.iter().filter(|f| f.target.is_none() && !f.denoised() && f.vs_mitsuba_4x4 <= r.vs_mitsuba_4x4).min_by(|a, b| a.seconds.total_cmp(&b.seconds));
+            let preset = rows
+                .iter()
+                .filter(|f| {
+                    f.target.is_none() && !f.denoised() && f.vs_mitsuba_4x4 <= r.vs_mitsuba_4x4
+                })
+                .min_by(|a, b| a.seconds.total_cmp(&b.seconds));
             match preset {
                 Some(f) => line += &format!(" The cheapest fixed setting that measures as well ({:?}, {} texels, {} samples) takes {:.2} s: adaptive takes {:.2}x its time.", f.solver, f.texels, f.samples, f.seconds, r.seconds / f.seconds),
                 None => line += " No fixed setting of the sweep measures as well.",
@@ -441,12 +562,22 @@ fn plotted(r: &Row) -> f64 {
 /// Pareto front: rows not beaten in both time and error by another.
 fn pareto(rows: &[Row]) -> Vec<usize> {
     (0..rows.len())
-        .filter(|&i| !rows.iter().any(|r| r.seconds <= rows[i].seconds && plotted(r) < plotted(&rows[i]) && (r.seconds < rows[i].seconds || plotted(r) < plotted(&rows[i]))))
+        .filter(|&i| {
+            !rows.iter().any(|r| {
+                r.seconds <= rows[i].seconds
+                    && plotted(r) < plotted(&rows[i])
+                    && (r.seconds < rows[i].seconds || plotted(r) < plotted(&rows[i]))
+            })
+        })
         .collect()
 }
 
 fn font() -> Option<&'static [u8]> {
-    for p in ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/dejavu/DejaVuSans.ttf", "/usr/share/fonts/TTF/DejaVuSans.ttf"] {
+    for p in [
+        "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+        "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+        "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    ] {
         if let Ok(b) = std::fs::read(p) {
             return Some(Box::leak(b.into_boxed_slice()));
         }
@@ -465,26 +596,45 @@ fn plot(dir: &Path, name: &str, rows: &[Row]) -> Result<()> {
     });
     draw(SVGBackend::new(&dir.join("plot.svg"), (900, 600)).into_drawing_area(), name, rows)?;
     if have_font {
-        draw(BitMapBackend::new(&dir.join("plot.png"), (900, 600)).into_drawing_area(), name, rows)?;
+        draw(
+            BitMapBackend::new(&dir.join("plot.png"), (900, 600)).into_drawing_area(),
+            name,
+            rows,
+        )?;
     } else {
         eprintln!("warning: no DejaVu font found; wrote only {}", dir.join("plot.svg").display());
     }
     Ok(())
 }
 
-fn draw<DB: plotters::prelude::DrawingBackend>(root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>, name: &str, rows: &[Row]) -> Result<()> {
+fn draw<DB: plotters::prelude::DrawingBackend>(
+    root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    name: &str,
+    rows: &[Row],
+) -> Result<()> {
     use plotters::prelude::*;
     root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let (tmin, tmax) = rows.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| (a.min(r.seconds), b.max(r.seconds)));
-    let (emin, emax) = rows.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| (a.min(plotted(r)), b.max(plotted(r))));
+    let (tmin, tmax) =
+        rows.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| (a.min(r.seconds), b.max(r.seconds)));
+    let (emin, emax) = rows
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), r| (a.min(plotted(r)), b.max(plotted(r))));
     let mut chart = ChartBuilder::on(&root)
         .caption(format!("{name}: render error against the truth vs bake time"), ("sans-serif", 20))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d((tmin * 0.8..tmax * 1.25).log_scale(), (emin * 0.8..emax * 1.25).log_scale())
+        .build_cartesian_2d(
+            (tmin * 0.8..tmax * 1.25).log_scale(),
+            (emin * 0.8..emax * 1.25).log_scale(),
+        )
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    chart.configure_mesh().x_desc("bake time (s)").y_desc("relative RMSE vs truth (Mitsuba, its noise taken out)").draw().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("bake time (s)")
+        .y_desc("relative RMSE vs truth (Mitsuba, its noise taken out)")
+        .draw()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     let mut labels: Vec<String> = rows.iter().map(label).collect();
     labels.dedup();
     let mut seen = Vec::new();
@@ -494,25 +644,35 @@ fn draw<DB: plotters::prelude::DrawingBackend>(root: plotters::prelude::DrawingA
         }
         seen.push(l.clone());
         let color = Palette99::pick(seen.len()).to_rgba();
-        let mut pts: Vec<(f64, f64)> = rows.iter().filter(|r| label(r) == l).map(|r| (r.seconds, plotted(r))).collect();
+        let mut pts: Vec<(f64, f64)> =
+            rows.iter().filter(|r| label(r) == l).map(|r| (r.seconds, plotted(r))).collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         chart
             .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
             .map_err(|e| anyhow::anyhow!("{e:?}"))?
             .label(l)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-        chart.draw_series(pts.iter().map(|p| Circle::new(*p, 3, color.filled()))).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+        chart
+            .draw_series(pts.iter().map(|p| Circle::new(*p, 3, color.filled())))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     }
-    let front: Vec<(f64, f64)> = pareto(rows).into_iter().map(|i| (rows[i].seconds, plotted(&rows[i]))).collect();
+    let front: Vec<(f64, f64)> =
+        pareto(rows).into_iter().map(|i| (rows[i].seconds, plotted(&rows[i]))).collect();
     chart
         .draw_series(front.iter().map(|p| Cross::new(*p, 7, BLACK.stroke_width(2))))
         .map_err(|e| anyhow::anyhow!("{e:?}"))?
         .label("Pareto front")
         .legend(|(x, y)| Cross::new((x + 10, y), 5, BLACK.stroke_width(2)));
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
     Ok(())
-
 }
 
 #[cfg(test)]
@@ -523,16 +683,26 @@ mod tests {
     fn folded_normal_mean_matches_its_limits_and_a_quadrature() {
         // No noise: |d|. No offset: s sqrt(2/pi).
         assert!((folded_normal_mean(0.0, -0.3) - 0.3).abs() < 1e-12);
-        assert!((folded_normal_mean(2.0, 0.0) - 2.0 * (2.0 / std::f64::consts::PI).sqrt()).abs() < 1e-6);
+        assert!(
+            (folded_normal_mean(2.0, 0.0) - 2.0 * (2.0 / std::f64::consts::PI).sqrt()).abs() < 1e-6
+        );
         // Against a midpoint-rule integral of |x - d| phi(x).
         let (s, d) = (0.7f64, 0.4f64);
         let n = 200_000;
         let (lo, hi) = (-10.0 * s, 10.0 * s);
         let h = (hi - lo) / n as f64;
-        let num: f64 = (0..n).map(|i| {
-            let x = lo + (i as f64 + 0.5) * h;
-            (x - d).abs() * (-x * x / (2.0 * s * s)).exp() / (s * (2.0 * std::f64::consts::PI).sqrt()) * h
-        }).sum();
-        assert!((folded_normal_mean(s, d) - num).abs() < 1e-6, "{} vs {num}", folded_normal_mean(s, d));
+        let num: f64 = (0..n)
+            .map(|i| {
+                let x = lo + (i as f64 + 0.5) * h;
+                (x - d).abs() * (-x * x / (2.0 * s * s)).exp()
+                    / (s * (2.0 * std::f64::consts::PI).sqrt())
+                    * h
+            })
+            .sum();
+        assert!(
+            (folded_normal_mean(s, d) - num).abs() < 1e-6,
+            "{} vs {num}",
+            folded_normal_mean(s, d)
+        );
     }
 }

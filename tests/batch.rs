@@ -36,26 +36,46 @@ const FAST: [&str; 4] = ["--quality", "draft", "--texel-budget", "4096"];
 fn a_broken_scene_fails_alone_and_a_second_run_skips_the_rest() {
     let dir = tmp("broken");
     let broken = dir.join("broken.gltf");
-    std::fs::write(&broken, br#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":7}}]}]}"#).unwrap();
+    std::fs::write(
+        &broken,
+        br#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":7}}]}]}"#,
+    )
+    .unwrap();
     let out = dir.join("out");
     let (a, b) = (scene("cornell_box.gltf"), scene("instances.gltf"));
-    let mut args = vec!["bake", a.as_str(), broken.to_str().unwrap(), b.as_str(), "--out", out.to_str().unwrap()];
+    let mut args = vec![
+        "bake",
+        a.as_str(),
+        broken.to_str().unwrap(),
+        b.as_str(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
     args.extend(FAST);
     let o = lightbake(&args, &[]);
     let stdout = String::from_utf8_lossy(&o.stdout);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "a failed scene makes the batch fail");
-    assert!(stdout.contains("broken.gltf") && stdout.contains("FAILED"), "summary names the broken scene: {stdout}");
+    assert!(
+        stdout.contains("broken.gltf") && stdout.contains("FAILED"),
+        "summary names the broken scene: {stdout}"
+    );
     assert!(stdout.contains("accessor 7 does not exist"), "and the reason: {stdout}");
     assert!(stderr.contains("1 of 3"), "{stderr}");
     // Progress, with stderr a pipe: plain lines (no bar's escape codes), a header per scene
     // and one finished line per stage with its time and total.
     assert!(!stderr.contains('\x1b'), "no terminal codes in a log: {stderr}");
     assert!(stderr.contains("[2/3]") && stderr.contains("broken.gltf"), "{stderr}");
-    let solve = stderr.lines().find(|l| l.trim_start().starts_with("solve ")).unwrap_or_else(|| panic!("no solve line: {stderr}"));
+    let solve = stderr
+        .lines()
+        .find(|l| l.trim_start().starts_with("solve "))
+        .unwrap_or_else(|| panic!("no solve line: {stderr}"));
     assert!(solve.contains(" s ") && solve.contains("samples"), "{solve}");
     for stage in ["load", "unwrap", "bvh", "texels", "probe", "dilate", "write"] {
-        assert!(stderr.lines().any(|l| l.trim_start().starts_with(&format!("{stage} "))), "no {stage} line: {stderr}");
+        assert!(
+            stderr.lines().any(|l| l.trim_start().starts_with(&format!("{stage} "))),
+            "no {stage} line: {stderr}"
+        );
     }
     for s in ["cornell_box", "instances"] {
         assert!(out.join(s).join("baked.gltf").exists(), "{s} still baked");
@@ -92,7 +112,10 @@ fn shards_as_separate_processes_bake_every_scene_once_and_match_a_single_bake() 
         .map(|i| {
             let var = if i == 1 { "SLURM_ARRAY_TASK_ID" } else { "JOB_COMPLETION_INDEX" };
             let mut c = Command::new(env!("CARGO_BIN_EXE_lightbake"));
-            c.args(&base).env_remove("JOB_COMPLETION_INDEX").env_remove("SLURM_ARRAY_TASK_ID").env(var, i.to_string());
+            c.args(&base)
+                .env_remove("JOB_COMPLETION_INDEX")
+                .env_remove("SLURM_ARRAY_TASK_ID")
+                .env(var, i.to_string());
             c.spawn().unwrap()
         })
         .collect();
@@ -112,7 +135,18 @@ fn shards_as_separate_processes_bake_every_scene_once_and_match_a_single_bake() 
 fn memory_limit_stops_before_baking_and_manifests_override_per_scene() {
     let dir = tmp("manifest");
     let out = dir.join("out");
-    let o = lightbake(&["bake", &scene("cornell_box.gltf"), "--out", out.to_str().unwrap(), "--memory-limit", "1K", "--quiet"], &[]);
+    let o = lightbake(
+        &[
+            "bake",
+            &scene("cornell_box.gltf"),
+            "--out",
+            out.to_str().unwrap(),
+            "--memory-limit",
+            "1K",
+            "--quiet",
+        ],
+        &[],
+    );
     assert!(!o.status.success());
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("memory-limit") && text.contains("MiB"), "{text}");
@@ -127,15 +161,30 @@ fn memory_limit_stops_before_baking_and_manifests_override_per_scene() {
         ),
     )
     .unwrap();
-    let o = lightbake(&["bake", "--manifest", manifest.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"], &[]);
+    let o = lightbake(
+        &[
+            "bake",
+            "--manifest",
+            manifest.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ],
+        &[],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let report = |d: &str| -> serde_json::Value { serde_json::from_slice(&std::fs::read(out.join(d).join("report.json")).unwrap()).unwrap() };
+    let report = |d: &str| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(out.join(d).join("report.json")).unwrap()).unwrap()
+    };
     assert_eq!(report("a")["settings"]["samples_per_texel"], 16);
     assert_eq!(report("b")["settings"]["samples_per_texel"], 3);
     assert_eq!(report("b")["settings"]["solver"], "radiosity");
     // An unknown manifest key is an error that names the file.
     std::fs::write(&manifest, "[defaults]\nqualty = \"draft\"\n").unwrap();
-    let o = lightbake(&["bake", "--manifest", manifest.to_str().unwrap(), "--out", out.to_str().unwrap()], &[]);
+    let o = lightbake(
+        &["bake", "--manifest", manifest.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        &[],
+    );
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("bake.toml"));
     let _ = std::fs::remove_dir_all(dir);
@@ -151,7 +200,8 @@ fn page_shards_of_one_scene_merge_into_the_single_bake() {
     let mut a = vec!["bake", s.as_str(), "--out", single.to_str().unwrap()];
     a.extend(args);
     assert!(lightbake(&a, &[]).status.success());
-    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(single.join("report.json")).unwrap()).unwrap();
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(single.join("report.json")).unwrap()).unwrap();
     let pages = report["texels"]["pages"].as_array().unwrap().len();
     assert!(pages >= 3, "{pages} pages");
     // The ground, split in two parts on two pages, meets itself across them: the seam
@@ -164,7 +214,10 @@ fn page_shards_of_one_scene_merge_into_the_single_bake() {
             let d = dir.join(format!("shard{i}"));
             shard_dirs.push(d.clone());
             let mut c = Command::new(env!("CARGO_BIN_EXE_lightbake"));
-            c.args(["bake", s.as_str(), "--out", d.to_str().unwrap(), "--page-shard", "auto/3"]).args(args).env_remove("SLURM_ARRAY_TASK_ID").env("JOB_COMPLETION_INDEX", i.to_string());
+            c.args(["bake", s.as_str(), "--out", d.to_str().unwrap(), "--page-shard", "auto/3"])
+                .args(args)
+                .env_remove("SLURM_ARRAY_TASK_ID")
+                .env("JOB_COMPLETION_INDEX", i.to_string());
             c.spawn().unwrap()
         })
         .collect();
@@ -184,22 +237,55 @@ fn page_shards_of_one_scene_merge_into_the_single_bake() {
             assert!(a == b, "page {p}.{ext} of the merge differs from the single bake");
         }
     }
-    assert!(shard_dirs.iter().all(|d| d.join("seams.json").exists()), "every shard writes its seam edges");
+    assert!(
+        shard_dirs.iter().all(|d| d.join("seams.json").exists()),
+        "every shard writes its seam edges"
+    );
     assert!(!single.join("seams.json").exists(), "a single bake needs no seam list");
     // The merged report's seam mismatch is the single bake's, the cross-page seams closed.
-    let mr: serde_json::Value = serde_json::from_slice(&std::fs::read(merged.join("report.json")).unwrap()).unwrap();
+    let mr: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(merged.join("report.json")).unwrap()).unwrap();
     assert_eq!(mr["seams"]["mismatch_after"], report["seams"]["mismatch_after"]);
     assert_eq!(mr["seams"]["cross_page_edges"].as_u64(), Some(cross));
     // Same MOZ_lightmap intensities as the single bake, and the merged glTF loads and renders.
     let intensities = |d: &std::path::Path| -> Vec<f64> {
-        let g: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("baked.gltf")).unwrap()).unwrap();
-        g["materials"].as_array().unwrap().iter().filter_map(|m| m["extensions"]["MOZ_lightmap"]["intensity"].as_f64()).collect()
+        let g: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(d.join("baked.gltf")).unwrap()).unwrap();
+        g["materials"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|m| m["extensions"]["MOZ_lightmap"]["intensity"].as_f64())
+            .collect()
     };
     assert_eq!(intensities(&single), intensities(&merged));
-    let o = lightbake(&["render", merged.join("baked.gltf").to_str().unwrap(), "--out", merged.join("v.png").to_str().unwrap(), "--width", "16", "--height", "16", "--spp", "1"], &[]);
+    let o = lightbake(
+        &[
+            "render",
+            merged.join("baked.gltf").to_str().unwrap(),
+            "--out",
+            merged.join("v.png").to_str().unwrap(),
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--spp",
+            "1",
+        ],
+        &[],
+    );
     assert!(o.status.success());
     // A missing shard is a clear error.
-    let o = lightbake(&["merge", shard_dirs[0].to_str().unwrap(), shard_dirs[1].to_str().unwrap(), "--out", dir.join("bad").to_str().unwrap()], &[]);
+    let o = lightbake(
+        &[
+            "merge",
+            shard_dirs[0].to_str().unwrap(),
+            shard_dirs[1].to_str().unwrap(),
+            "--out",
+            dir.join("bad").to_str().unwrap(),
+        ],
+        &[],
+    );
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("is in no shard"));
     let _ = std::fs::remove_dir_all(dir);
@@ -230,12 +316,36 @@ fn an_interrupted_bake_leaves_the_previous_result_intact_and_no_temporary_file()
     // and leave no temporary file behind.
     let dir = tmp("interrupt");
     let out = dir.join("out");
-    let o = lightbake(&["bake", &scene("cornell_box.gltf"), "--out", out.to_str().unwrap(), "--quality", "draft", "--texel-budget", "4096", "--quiet"], &[]);
+    let o = lightbake(
+        &[
+            "bake",
+            &scene("cornell_box.gltf"),
+            "--out",
+            out.to_str().unwrap(),
+            "--quality",
+            "draft",
+            "--texel-budget",
+            "4096",
+            "--quiet",
+        ],
+        &[],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let before = snapshot(&out);
     assert!(before.iter().any(|(p, _)| p.ends_with("baked.gltf")));
     let mut child = Command::new(env!("CARGO_BIN_EXE_lightbake"))
-        .args(["bake", &scene("cornell_box.gltf"), "--out", out.to_str().unwrap(), "--samples", "65536", "--texel-budget", "65536", "--force", "--quiet"])
+        .args([
+            "bake",
+            &scene("cornell_box.gltf"),
+            "--out",
+            out.to_str().unwrap(),
+            "--samples",
+            "65536",
+            "--texel-budget",
+            "65536",
+            "--force",
+            "--quiet",
+        ])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -244,7 +354,8 @@ fn an_interrupted_bake_leaves_the_previous_result_intact_and_no_temporary_file()
     // minutes.
     std::thread::sleep(std::time::Duration::from_millis(1500));
     assert!(child.try_wait().unwrap().is_none(), "the long bake is still running when interrupted");
-    let st = Command::new("kill").args(["-INT", &child.id().to_string()]).status().expect("kill -INT");
+    let st =
+        Command::new("kill").args(["-INT", &child.id().to_string()]).status().expect("kill -INT");
     assert!(st.success());
     let t = std::time::Instant::now();
     let o = child.wait_with_output().unwrap();

@@ -43,12 +43,20 @@ fn linear(c: u8) -> f64 {
 #[test]
 fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
     let Some(chrome) = chromium() else {
-        skipped("the_three_js_viewer_shows_the_bake_as_lightbake_render_does", "chromium is not installed (scripts/setup-browser.sh)");
+        skipped(
+            "the_three_js_viewer_shows_the_bake_as_lightbake_render_does",
+            "chromium is not installed (scripts/setup-browser.sh)",
+        );
         return;
     };
     let viewer = root().join("examples/three");
-    if !viewer.join("node_modules/three/package.json").exists() || !viewer.join("node_modules/puppeteer-core/package.json").exists() {
-        skipped("the_three_js_viewer_shows_the_bake_as_lightbake_render_does", "examples/three/node_modules is missing (scripts/setup-browser.sh)");
+    if !viewer.join("node_modules/three/package.json").exists()
+        || !viewer.join("node_modules/puppeteer-core/package.json").exists()
+    {
+        skipped(
+            "the_three_js_viewer_shows_the_bake_as_lightbake_render_does",
+            "examples/three/node_modules is missing (scripts/setup-browser.sh)",
+        );
         return;
     }
     // Bakes go under the served root, in target/.
@@ -79,33 +87,96 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
     // the viewer reads from `extras.lightbake.directional`), and that scene also with the
     // dominant direction and with none (the plain irradiance page, what any MOZ_lightmap
     // loader shows).
-    let cases = [("cornell_box", "srgb", "auto"), ("sunroom", "srgb", "auto"), ("instances", "srgb", "auto"), ("textured", "srgb", "auto"), ("palette", "srgb", "auto"), ("textured", "rgbm", "auto"), ("textured", "srgb", "dominant"), ("textured", "srgb", "none")];
+    let cases = [
+        ("cornell_box", "srgb", "auto"),
+        ("sunroom", "srgb", "auto"),
+        ("instances", "srgb", "auto"),
+        ("textured", "srgb", "auto"),
+        ("palette", "srgb", "auto"),
+        ("textured", "rgbm", "auto"),
+        ("textured", "srgb", "dominant"),
+        ("textured", "srgb", "none"),
+    ];
     for (scene, encoding, directional) in cases {
         let out = work.join(format!("{scene}-{encoding}-{directional}"));
-        let o = lightbake(&["bake", root().join(format!("scenes/{scene}.gltf")).to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "draft", "--texel-budget", "16384", "--png-encoding", encoding, "--directional", directional, "--quiet"]);
+        let o = lightbake(&[
+            "bake",
+            root().join(format!("scenes/{scene}.gltf")).to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quality",
+            "draft",
+            "--texel-budget",
+            "16384",
+            "--png-encoding",
+            encoding,
+            "--directional",
+            directional,
+            "--quiet",
+        ]);
         assert!(o.status.success(), "{scene}: {}", String::from_utf8_lossy(&o.stderr));
         // The CPU render of the EXR pages; every sample clamped to the display range first, as
         // the browser's rasteriser sees it (an emitter's edge pixel then reads its coverage).
         let cpu = out.join("cpu.png");
-        let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", cpu.to_str().unwrap(), "--width", &w.to_string(), "--height", &h.to_string(), "--spp", "16", "--clamp-samples"]);
+        let o = lightbake(&[
+            "render",
+            out.join("baked.gltf").to_str().unwrap(),
+            "--out",
+            cpu.to_str().unwrap(),
+            "--width",
+            &w.to_string(),
+            "--height",
+            &h.to_string(),
+            "--spp",
+            "16",
+            "--clamp-samples",
+        ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let rel = out.join("baked.gltf").strip_prefix(root()).unwrap().display().to_string();
-        let url = format!("http://127.0.0.1:{port}/examples/three/index.html?gltf=/{rel}&width={w}&height={h}");
+        let url = format!(
+            "http://127.0.0.1:{port}/examples/three/index.html?gltf=/{rel}&width={w}&height={h}"
+        );
         let shot = out.join("three.png");
         let o = Command::new("node")
             .arg(viewer.join("screenshot.mjs"))
-            .args([url.as_str(), shot.to_str().unwrap(), &w.to_string(), &h.to_string(), chrome.to_str().unwrap()])
+            .args([
+                url.as_str(),
+                shot.to_str().unwrap(),
+                &w.to_string(),
+                &h.to_string(),
+                chrome.to_str().unwrap(),
+            ])
             .output()
             .expect("run node");
-        assert!(o.status.success(), "{scene}: the viewer failed: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            o.status.success(),
+            "{scene}: the viewer failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         let (bw, bh, browser) = rgb8(&shot);
         let (cw, ch, reference) = rgb8(&cpu);
         assert_eq!((bw, bh), (w, h), "the screenshot is the canvas at device pixel ratio 1");
         assert_eq!((cw, ch), (w, h));
         let n = browser.len() as f64 * 3.0;
-        let mad = browser.iter().zip(&reference).flat_map(|(a, b)| (0..3).map(move |k| (a[k] as f64 - b[k] as f64).abs())).sum::<f64>() / n;
-        let (ea, eb): (f64, f64) = browser.iter().zip(&reference).fold((0.0, 0.0), |(x, y), (a, b)| (x + a.iter().map(|c| linear(*c)).sum::<f64>(), y + b.iter().map(|c| linear(*c)).sum::<f64>()));
-        let l1 = browser.iter().zip(&reference).map(|(a, b)| (0..3).map(|k| (linear(a[k]) - linear(b[k])).abs()).sum::<f64>()).sum::<f64>() / eb;
+        let mad = browser
+            .iter()
+            .zip(&reference)
+            .flat_map(|(a, b)| (0..3).map(move |k| (a[k] as f64 - b[k] as f64).abs()))
+            .sum::<f64>()
+            / n;
+        let (ea, eb): (f64, f64) =
+            browser.iter().zip(&reference).fold((0.0, 0.0), |(x, y), (a, b)| {
+                (
+                    x + a.iter().map(|c| linear(*c)).sum::<f64>(),
+                    y + b.iter().map(|c| linear(*c)).sum::<f64>(),
+                )
+            });
+        let l1 = browser
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (0..3).map(|k| (linear(a[k]) - linear(b[k])).abs()).sum::<f64>())
+            .sum::<f64>()
+            / eb;
         let energy = ea / eb;
         // The same after 4x4 block averaging (linear): what is left of a low-frequency error
         // (a plane read upside down, a wrong light map) once per-pixel shading differences
@@ -116,19 +187,34 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
             for y in 0..bh4 * 4 {
                 for x in 0..bw4 * 4 {
                     for k in 0..3 {
-                        o[((y / 4) * bw4 + x / 4) * 3 + k] += linear(img[y * w as usize + x][k]) / 16.0;
+                        o[((y / 4) * bw4 + x / 4) * 3 + k] +=
+                            linear(img[y * w as usize + x][k]) / 16.0;
                     }
                 }
             }
             o
         };
         let (da, db) = (down(&browser), down(&reference));
-        let l1_down4 = da.iter().zip(&db).map(|(a, b)| (a - b).abs()).sum::<f64>() / db.iter().sum::<f64>();
+        let l1_down4 =
+            da.iter().zip(&db).map(|(a, b)| (a - b).abs()).sum::<f64>() / db.iter().sum::<f64>();
         // The 8-bit pages alone, on the CPU: the same render from the PNG pages against the EXR
         // pages (HDR, so the shadows count at their own scale).
         let hdr = |lm: &str| {
             let img = out.join(format!("{lm}.exr"));
-            let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", img.to_str().unwrap(), "--width", "128", "--height", "128", "--spp", "16", "--lightmaps", lm]);
+            let o = lightbake(&[
+                "render",
+                out.join("baked.gltf").to_str().unwrap(),
+                "--out",
+                img.to_str().unwrap(),
+                "--width",
+                "128",
+                "--height",
+                "128",
+                "--spp",
+                "16",
+                "--lightmaps",
+                lm,
+            ]);
             assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
             lightbake_solver::output::read_exr(&img).unwrap()
         };
@@ -151,7 +237,11 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
         // The 8-bit page's own cost: under 1% everywhere (measured: at most 0.4% with sRGB
         // pages); in the darkest quarter sRGB pages over one intensity band (1.5% on
         // `textured`), RGBM pages do not (measured 0.06%): hold RGBM to 0.5%.
-        assert!(page.rel_l1 < 0.01, "{scene} ({encoding}): the 8-bit pages cost {:.4}", page.rel_l1);
+        assert!(
+            page.rel_l1 < 0.01,
+            "{scene} ({encoding}): the 8-bit pages cost {:.4}",
+            page.rel_l1
+        );
         if encoding == "rgbm" {
             assert!(dark < 0.005, "{scene} (rgbm): darkest quarter {dark:.4}");
         }
@@ -164,13 +254,18 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
         // map, the CPU render averages 16 shaded samples of the full-resolution map, and the
         // bumps on `textured`'s wall are about two pixels wide here. That aliasing is held to
         // 2.5 steps; a real error would also show after 4x4 averaging, held to 1.5%.
-        let directional_on = std::fs::read_to_string(out.join("report.json")).unwrap().contains("\"directional\": \"sh\"") || directional == "dominant";
+        let directional_on = std::fs::read_to_string(out.join("report.json"))
+            .unwrap()
+            .contains("\"directional\": \"sh\"")
+            || directional == "dominant";
         let bar = if directional_on { 2.5 } else { 2.0 };
         if mad > bar {
             failures.push(format!("{scene} ({encoding}, {directional}): mean absolute difference {mad:.2} 8-bit steps"));
         }
         if l1_down4 > 0.015 {
-            failures.push(format!("{scene} ({encoding}, {directional}): relative L1 after 4x4 {l1_down4:.4}"));
+            failures.push(format!(
+                "{scene} ({encoding}, {directional}): relative L1 after 4x4 {l1_down4:.4}"
+            ));
         }
         if (energy - 1.0).abs() > 0.02 {
             failures.push(format!("{scene} ({encoding}, {directional}): energy ratio {energy:.4}"));
@@ -183,8 +278,14 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
     let shots = root().join("target/browser-shots");
     let _ = std::fs::create_dir_all(&shots);
     for scene in ["cornell_box", "textured"] {
-        let _ = std::fs::copy(work.join(format!("{scene}-srgb-auto")).join("three.png"), shots.join(format!("{scene}_three.png")));
-        let _ = std::fs::copy(work.join(format!("{scene}-srgb-auto")).join("cpu.png"), shots.join(format!("{scene}_cpu.png")));
+        let _ = std::fs::copy(
+            work.join(format!("{scene}-srgb-auto")).join("three.png"),
+            shots.join(format!("{scene}_three.png")),
+        );
+        let _ = std::fs::copy(
+            work.join(format!("{scene}-srgb-auto")).join("cpu.png"),
+            shots.join(format!("{scene}_cpu.png")),
+        );
     }
     // Kept on failure, to look at.
     assert!(failures.is_empty(), "{failures:?} (screenshots in {})", work.display());

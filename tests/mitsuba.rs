@@ -30,11 +30,23 @@ fn python() -> PathBuf {
     PY.get_or_init(|| {
         let venv = root().join(".venv");
         let py = venv.join("bin/python");
-        let ok = py.exists() && Command::new(&py).args(["-c", "import mitsuba"]).status().map(|s| s.success()).unwrap_or(false);
+        let ok = py.exists()
+            && Command::new(&py)
+                .args(["-c", "import mitsuba"])
+                .status()
+                .map(|s| s.success())
+                .unwrap_or(false);
         if !ok {
-            let st = Command::new("python3").args(["-m", "venv"]).arg(&venv).status().expect("python3 -m venv");
+            let st = Command::new("python3")
+                .args(["-m", "venv"])
+                .arg(&venv)
+                .status()
+                .expect("python3 -m venv");
             assert!(st.success(), "creating {} failed", venv.display());
-            let st = Command::new(&py).args(["-m", "pip", "install", "--quiet", MITSUBA]).status().expect("pip install mitsuba");
+            let st = Command::new(&py)
+                .args(["-m", "pip", "install", "--quiet", MITSUBA])
+                .status()
+                .expect("pip install mitsuba");
             assert!(st.success(), "pip install {MITSUBA} failed");
         }
         py
@@ -50,7 +62,8 @@ fn fnv(h: &mut u64, bytes: &[u8]) {
 }
 
 fn lightbake(args: &[&str]) {
-    let o = Command::new(env!("CARGO_BIN_EXE_lightbake")).args(args).output().expect("run lightbake");
+    let o =
+        Command::new(env!("CARGO_BIN_EXE_lightbake")).args(args).output().expect("run lightbake");
     assert!(o.status.success(), "lightbake {args:?}: {}", String::from_utf8_lossy(&o.stderr));
 }
 
@@ -61,7 +74,10 @@ fn reference(py: &Path, scene: &Path, max_depth: i32, work: &Path) -> PathBuf {
     if bin.exists() {
         fnv(&mut h, &std::fs::read(&bin).unwrap());
     }
-    fnv(&mut h, format!("{SIZE} {REF_SPP} {max_depth} {MITSUBA} {}", env!("CARGO_PKG_VERSION")).as_bytes());
+    fnv(
+        &mut h,
+        format!("{SIZE} {REF_SPP} {max_depth} {MITSUBA} {}", env!("CARGO_PKG_VERSION")).as_bytes(),
+    );
     // The exporter and the render script decide what the reference shows: a change to either
     // renders it again.
     fnv(&mut h, include_str!("../crates/scene/src/mitsuba.rs").as_bytes());
@@ -74,9 +90,27 @@ fn reference(py: &Path, scene: &Path, max_depth: i32, work: &Path) -> PathBuf {
         let s = SIZE.to_string();
         let spp = REF_SPP.to_string();
         let depth = max_depth.to_string();
-        lightbake(&["export-mitsuba", scene.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--width", &s, "--height", &s, "--spp", &spp, "--max-depth", &depth]);
+        lightbake(&[
+            "export-mitsuba",
+            scene.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--width",
+            &s,
+            "--height",
+            &s,
+            "--spp",
+            &spp,
+            "--max-depth",
+            &depth,
+        ]);
         let tmp = out.with_extension("tmp.exr");
-        let st = Command::new(py).arg(root().join("tests/mitsuba_render.py")).arg(dir.join("scene.xml")).arg(&tmp).status().unwrap();
+        let st = Command::new(py)
+            .arg(root().join("tests/mitsuba_render.py"))
+            .arg(dir.join("scene.xml"))
+            .arg(&tmp)
+            .status()
+            .unwrap();
         assert!(st.success(), "mitsuba render of {} failed", scene.display());
         std::fs::rename(&tmp, &out).unwrap();
     }
@@ -105,10 +139,20 @@ fn bundled_scenes_match_mitsuba_references() {
             // The normal-mapped scene also runs each directional mode (issue 15: `auto` is sh
             // there), at the budget of every row and at 1/16 of it, where a light-map texel
             // holds many of the normal map's bumps and only a directional map can show them.
-            let mut runs: Vec<(&str, &str, &str, &str, &str)> = vec![("path", "on", "clip", "auto", "65536"), ("path", "off", "clip", "auto", "65536"), ("radiosity", "on", "clip", "auto", "65536")];
+            let mut runs: Vec<(&str, &str, &str, &str, &str)> = vec![
+                ("path", "on", "clip", "auto", "65536"),
+                ("path", "off", "clip", "auto", "65536"),
+                ("radiosity", "on", "clip", "auto", "65536"),
+            ];
             if name == "textured" {
                 runs.push(("path", "on", "fold", "auto", "65536"));
-                for (d, b) in [("none", "65536"), ("dominant", "65536"), ("none", "4096"), ("sh", "4096"), ("dominant", "4096")] {
+                for (d, b) in [
+                    ("none", "65536"),
+                    ("dominant", "65536"),
+                    ("none", "4096"),
+                    ("sh", "4096"),
+                    ("dominant", "4096"),
+                ] {
                     runs.push(("path", "on", "clip", d, b));
                 }
             } else {
@@ -120,13 +164,47 @@ fn bundled_scenes_match_mitsuba_references() {
                 }
                 let out = wdir.join(format!("{solver}-{denoise}-{lobe}-{directional}-{budget}"));
                 let t = std::time::Instant::now();
-                lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quality", "medium", "--texel-budget", budget, "--bounces", bounces, "--solver", solver, "--denoise", denoise, "--normal-lobe", lobe, "--directional", directional, "--quiet"]);
+                lightbake(&[
+                    "bake",
+                    scene.to_str().unwrap(),
+                    "--out",
+                    out.to_str().unwrap(),
+                    "--quality",
+                    "medium",
+                    "--texel-budget",
+                    budget,
+                    "--bounces",
+                    bounces,
+                    "--solver",
+                    solver,
+                    "--denoise",
+                    denoise,
+                    "--normal-lobe",
+                    lobe,
+                    "--directional",
+                    directional,
+                    "--quiet",
+                ]);
                 let secs = t.elapsed().as_secs_f64();
-                let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+                let report: serde_json::Value = serde_json::from_str(
+                    &std::fs::read_to_string(out.join("report.json")).unwrap(),
+                )
+                .unwrap();
                 let used = report["settings"]["directional"].as_str().unwrap().to_string();
                 let img = out.join("view.exr");
                 let s = SIZE.to_string();
-                lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", img.to_str().unwrap(), "--width", &s, "--height", &s, "--spp", "64"]);
+                lightbake(&[
+                    "render",
+                    out.join("baked.gltf").to_str().unwrap(),
+                    "--out",
+                    img.to_str().unwrap(),
+                    "--width",
+                    &s,
+                    "--height",
+                    &s,
+                    "--spp",
+                    "64",
+                ]);
                 let (w, h, t_img) = lightbake_solver::output::read_exr(&img).unwrap();
                 let (_, _, r_img) = lightbake_solver::output::read_exr(&reference).unwrap();
                 let m = lightbake_solver::compare::compare(w, h, &t_img, &r_img).unwrap();
@@ -139,7 +217,13 @@ fn bundled_scenes_match_mitsuba_references() {
                     m.rel_l1, m.rel_l1_down4, m.energy_ratio, secs, if !held { "shown" } else if pass { "ok" } else { "FAIL" }
                 ));
                 if name == "textured" && lobe == "clip" && solver == "path" && denoise == "on" {
-                    directional_rows.push((mode, used.clone(), budget.to_string(), m.rel_l1, m.rel_l1_down4));
+                    directional_rows.push((
+                        mode,
+                        used.clone(),
+                        budget.to_string(),
+                        m.rel_l1,
+                        m.rel_l1_down4,
+                    ));
                 }
                 if !pass {
                     failures.push(format!("{name} {mode} {solver} denoise {denoise} directional {used} budget {budget}: {:.4}", m.rel_l1_down4));
@@ -152,8 +236,15 @@ fn bundled_scenes_match_mitsuba_references() {
     // budget the default (sh) is no worse than the plain map (full resolution; 10% after 4x4,
     // where the bumps average out and both are within noise of each other).
     for mode in ["direct", "full GI"] {
-        let get = |d: &str, b: &str| directional_rows.iter().find(|r| r.0 == mode && r.1 == d && r.2 == b).map(|r| (r.3, r.4)).unwrap_or_else(|| panic!("no textured {mode} row for {d} at {b}"));
-        let (plain_small, sh_small, dom_small) = (get("none", "4096"), get("sh", "4096"), get("dominant", "4096"));
+        let get = |d: &str, b: &str| {
+            directional_rows
+                .iter()
+                .find(|r| r.0 == mode && r.1 == d && r.2 == b)
+                .map(|r| (r.3, r.4))
+                .unwrap_or_else(|| panic!("no textured {mode} row for {d} at {b}"))
+        };
+        let (plain_small, sh_small, dom_small) =
+            (get("none", "4096"), get("sh", "4096"), get("dominant", "4096"));
         let best = sh_small.0.min(dom_small.0);
         if best > 0.5 * plain_small.0 {
             failures.push(format!("textured {mode} at 4096 texels: best directional {best:.4} over half the plain map's {:.4}", plain_small.0));
@@ -185,7 +276,8 @@ fn bundled_scenes_match_mitsuba_references() {
     assert!(!stated.is_empty(), "README.md has no <!-- mitsuba-table --> block");
     let mut missing = Vec::new();
     for row in &rows {
-        let c: Vec<String> = row.split('|').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect();
+        let c: Vec<String> =
+            row.split('|').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect();
         let key = &c[..7];
         let Some(s) = stated.iter().find(|s| s.len() >= 10 && &s[..7] == key) else {
             missing.push(key.join(" "));
@@ -201,14 +293,24 @@ fn bundled_scenes_match_mitsuba_references() {
             continue; // shown beside the bar, not held to Mitsuba's convention
         }
         if got > 1.5 * want {
-            failures.push(format!("{}: rel L1 4x4 {got:.4} over 1.5x the README's {want:.4}", key.join(" ")));
+            failures.push(format!(
+                "{}: rel L1 4x4 {got:.4} over 1.5x the README's {want:.4}",
+                key.join(" ")
+            ));
         }
         if (energy - 1.0).abs() > energy_tol {
-            failures.push(format!("{}: energy ratio {energy:.4} beyond 1 +- {energy_tol}", key.join(" ")));
+            failures.push(format!(
+                "{}: energy ratio {energy:.4} beyond 1 +- {energy_tol}",
+                key.join(" ")
+            ));
         }
     }
     assert!(missing.is_empty(), "rows the README's Mitsuba table does not state: {missing:?}");
-    assert_eq!(stated.len(), rows.len(), "the README's Mitsuba table states rows the test no longer measures");
+    assert_eq!(
+        stated.len(),
+        rows.len(),
+        "the README's Mitsuba table states rows the test no longer measures"
+    );
     assert!(failures.is_empty(), "{failures:?}");
 }
 
@@ -228,7 +330,12 @@ fn the_exported_spot_light_follows_gltf_falloff() {
     let _ = std::fs::remove_dir_all(&dir);
     let mut scene = Scene::default();
     scene.materials.push(Material { base_color_factor: Vec4::ONE, ..Default::default() });
-    let c = [Vec3::new(-4.0, 0.0, -4.0), Vec3::new(-4.0, 0.0, 4.0), Vec3::new(4.0, 0.0, 4.0), Vec3::new(4.0, 0.0, -4.0)];
+    let c = [
+        Vec3::new(-4.0, 0.0, -4.0),
+        Vec3::new(-4.0, 0.0, 4.0),
+        Vec3::new(4.0, 0.0, 4.0),
+        Vec3::new(4.0, 0.0, -4.0),
+    ];
     scene.meshes.push(Mesh {
         name: "plane".into(),
         gltf_mesh: 0,
@@ -244,7 +351,9 @@ fn the_exported_spot_light_follows_gltf_falloff() {
         lightmap: None,
         lightmap_directional: None,
     });
-    scene.instances.push(Instance::new(&scene.meshes[0], MeshId(0), 0, "plane".into(), Mat4::IDENTITY).unwrap());
+    scene.instances.push(
+        Instance::new(&scene.meshes[0], MeshId(0), 0, "plane".into(), Mat4::IDENTITY).unwrap(),
+    );
     let (inner, outer, intensity, height) = (0.3f32, 0.6f32, 10.0f32, 2.0f32);
     scene.lights.push(Light {
         name: "spot".into(),
@@ -258,12 +367,31 @@ fn the_exported_spot_light_follows_gltf_falloff() {
     });
     // Camera 6 m up looking down -Y (its -Z), its up along world -Z; 3.2 m across.
     let (cam_h, half) = (6.0f32, 1.6f32);
-    let world_from_camera = Mat4::from_translation(Vec3::new(0.0, cam_h, 0.0)) * Mat4::from_rotation_x(-std::f32::consts::FRAC_PI_2);
-    scene.cameras.push(Camera { name: "top".into(), yfov: 2.0 * (half / cam_h).atan(), aspect_ratio: Some(1.0), znear: 0.1, zfar: None, world_from_camera, node: 0 });
+    let world_from_camera = Mat4::from_translation(Vec3::new(0.0, cam_h, 0.0))
+        * Mat4::from_rotation_x(-std::f32::consts::FRAC_PI_2);
+    scene.cameras.push(Camera {
+        name: "top".into(),
+        yfov: 2.0 * (half / cam_h).atan(),
+        aspect_ratio: Some(1.0),
+        znear: 0.1,
+        zfar: None,
+        world_from_camera,
+        node: 0,
+    });
     let n = 64u32;
-    lightbake_scene::export_mitsuba(&scene, &dir, &MitsubaOptions { width: n, height: n, spp: 64, max_depth: 2, ..Default::default() }).unwrap();
+    lightbake_scene::export_mitsuba(
+        &scene,
+        &dir,
+        &MitsubaOptions { width: n, height: n, spp: 64, max_depth: 2, ..Default::default() },
+    )
+    .unwrap();
     let img = dir.join("spot.exr");
-    let st = Command::new(&py).arg(root().join("tests/mitsuba_render.py")).arg(dir.join("scene.xml")).arg(&img).status().unwrap();
+    let st = Command::new(&py)
+        .arg(root().join("tests/mitsuba_render.py"))
+        .arg(dir.join("scene.xml"))
+        .arg(&img)
+        .status()
+        .unwrap();
     assert!(st.success(), "mitsuba render failed");
     let (w, h, m) = lightbake_solver::output::read_exr(&img).unwrap();
     assert_eq!((w, h), (n, n));
@@ -276,7 +404,9 @@ fn the_exported_spot_light_follows_gltf_falloff() {
             let r2 = x * x + z * z;
             let d2 = height * height + r2;
             let cos = height / d2.sqrt();
-            let want = (intensity * spot_attenuation(cos, inner, outer) * cos / d2 / std::f32::consts::PI) as f64;
+            let want = (intensity * spot_attenuation(cos, inner, outer) * cos
+                / d2
+                / std::f32::consts::PI) as f64;
             let got = m[(j * n + i) as usize].y as f64;
             num += (got - want).abs();
             den += want;
@@ -289,10 +419,15 @@ fn the_exported_spot_light_follows_gltf_falloff() {
         }
     }
     let (all, pen) = (num / den, pnum / pden);
-    eprintln!("spot against glTF's falloff: rel L1 {all:.5} over the image, {pen:.5} in the penumbra");
+    eprintln!(
+        "spot against glTF's falloff: rel L1 {all:.5} over the image, {pen:.5} in the penumbra"
+    );
     let _ = std::fs::remove_dir_all(&dir);
     // Direct light from a point with a pixel's box filter: what is left is the curvature of the
     // profile across a pixel (5 cm, against the centre value) and across a texel of the
     // 1024-texel profile, and Mitsuba's jitter noise: each well under 1%.
-    assert!(all < 0.01 && pen < 0.01, "Mitsuba's spot reads {all:.4} / {pen:.4} (penumbra) off glTF's falloff");
+    assert!(
+        all < 0.01 && pen < 0.01,
+        "Mitsuba's spot reads {all:.4} / {pen:.4} (penumbra) off glTF's falloff"
+    );
 }

@@ -9,7 +9,8 @@ fn root() -> PathBuf {
 }
 
 fn lightbake(args: &[&str]) {
-    let o = Command::new(env!("CARGO_BIN_EXE_lightbake")).args(args).output().expect("run lightbake");
+    let o =
+        Command::new(env!("CARGO_BIN_EXE_lightbake")).args(args).output().expect("run lightbake");
     assert!(o.status.success(), "lightbake {args:?}: {}", String::from_utf8_lossy(&o.stderr));
 }
 
@@ -27,17 +28,41 @@ fn deduplicated_yard_renders_within_tolerance_and_saves_memory() {
     let mut a = vec!["bake", scene.to_str().unwrap(), "--out", plain.to_str().unwrap()];
     a.extend(common);
     lightbake(&a);
-    let mut b = vec!["bake", scene.to_str().unwrap(), "--out", dedup.to_str().unwrap(), "--dedup-tolerance", "0.1"];
+    let mut b = vec![
+        "bake",
+        scene.to_str().unwrap(),
+        "--out",
+        dedup.to_str().unwrap(),
+        "--dedup-tolerance",
+        "0.1",
+    ];
     b.extend(common);
     lightbake(&b);
     let d = &report(&dedup)["dedup"];
     eprintln!("dedup: {d}");
-    assert!(d["blocks_after"].as_u64().unwrap() < d["blocks_before"].as_u64().unwrap() / 2, "most crates own no texels (their charts read others' or constant cells): {d}");
-    assert!(d["bytes_after"].as_u64().unwrap() < d["bytes_before"].as_u64().unwrap(), "the atlas shrinks: {d}");
+    assert!(
+        d["blocks_after"].as_u64().unwrap() < d["blocks_before"].as_u64().unwrap() / 2,
+        "most crates own no texels (their charts read others' or constant cells): {d}"
+    );
+    assert!(
+        d["bytes_after"].as_u64().unwrap() < d["bytes_before"].as_u64().unwrap(),
+        "the atlas shrinks: {d}"
+    );
     assert!(d["texels_after"].as_u64().unwrap() < d["texels_before"].as_u64().unwrap());
     // Renders of the two bakes agree within the tolerance.
     for o in [&plain, &dedup] {
-        lightbake(&["render", o.join("baked.gltf").to_str().unwrap(), "--out", o.join("view.exr").to_str().unwrap(), "--width", "96", "--height", "96", "--spp", "16"]);
+        lightbake(&[
+            "render",
+            o.join("baked.gltf").to_str().unwrap(),
+            "--out",
+            o.join("view.exr").to_str().unwrap(),
+            "--width",
+            "96",
+            "--height",
+            "96",
+            "--spp",
+            "16",
+        ]);
     }
     let (w, h, t) = lightbake_solver::output::read_exr(&dedup.join("view.exr")).unwrap();
     let (_, _, r) = lightbake_solver::output::read_exr(&plain.join("view.exr")).unwrap();
@@ -52,12 +77,16 @@ fn deduplicated_yard_renders_within_tolerance_and_saves_memory() {
     // page, and crates that share a block have identical TEXCOORD_1.
     let l = lightbake_scene::load(&dedup.join("baked.gltf")).unwrap();
     let mut shared = 0;
-    let crates: Vec<&lightbake_scene::Instance> = l.scene.instances.iter().filter(|i| i.name.starts_with("crate")).collect();
+    let crates: Vec<&lightbake_scene::Instance> =
+        l.scene.instances.iter().filter(|i| i.name.starts_with("crate")).collect();
     for (k, a) in crates.iter().enumerate() {
         let ma = &l.scene.meshes[a.mesh.0];
         assert!(ma.uv1.is_some() && ma.lightmap.is_some());
         assert!(dedup.join(ma.lightmap.as_ref().unwrap()).exists());
-        if crates[..k].iter().any(|b| l.scene.meshes[b.mesh.0].uv1 == ma.uv1 && l.scene.meshes[b.mesh.0].lightmap == ma.lightmap) {
+        if crates[..k].iter().any(|b| {
+            l.scene.meshes[b.mesh.0].uv1 == ma.uv1
+                && l.scene.meshes[b.mesh.0].lightmap == ma.lightmap
+        }) {
             shared += 1;
         }
     }
@@ -72,7 +101,19 @@ fn vertex_light_maps_match_the_analytic_sky_and_go_into_color_0() {
     let dir = std::env::temp_dir().join(format!("lb-vertex-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let scene = root().join("scenes/palette.gltf");
-    lightbake(&["bake", scene.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--mode", "vertex", "--samples", "512", "--bounces", "0", "--quiet"]);
+    lightbake(&[
+        "bake",
+        scene.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+        "--mode",
+        "vertex",
+        "--samples",
+        "512",
+        "--bounces",
+        "0",
+        "--quiet",
+    ]);
     let r = report(&dir);
     assert_eq!(r["memory"]["texture_bytes"], 0);
     assert!(r["memory"]["vertex_bytes"].as_u64().unwrap() > 0);
@@ -82,7 +123,8 @@ fn vertex_light_maps_match_the_analytic_sky_and_go_into_color_0() {
     // Ground corners are 4+ m from any crate: sky (0.3, 0.4, 0.6) seen over nearly the whole
     // hemisphere plus the sun, E = pi L + 3 cos(theta): E / pi = L + 3 cos / pi.
     let sun = glam::Vec3::new(0.3, -1.0, 0.2).normalize();
-    let want = glam::Vec3::new(0.3, 0.4, 0.6) + glam::Vec3::splat(3.0 * (-sun.y) / std::f32::consts::PI);
+    let want =
+        glam::Vec3::new(0.3, 0.4, 0.6) + glam::Vec3::splat(3.0 * (-sun.y) / std::f32::consts::PI);
     for c in colors {
         let got = c.truncate();
         assert!(((got - want).abs() / want).max_element() < 0.05, "vertex {got} vs {want}");
@@ -109,21 +151,35 @@ fn deduplication_keeps_the_noise_data_the_report_and_masks_read() {
         denoise: lightbake_solver::bake::DenoiseMode::Off,
         ..Default::default()
     };
-    let hooks = lightbake_solver::integrator::Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: lightbake_solver::bake::no_cancel() };
+    let hooks = lightbake_solver::integrator::Hooks {
+        progress: &lightbake_solver::progress::NoProgress,
+        cancel: lightbake_solver::bake::no_cancel(),
+    };
     let plain = lightbake_solver::bake::bake(&l.scene, &base, &hooks).unwrap();
     let opts = lightbake_solver::bake::BakeOptions { dedup_tolerance: Some(0.1), ..base };
     let dedup = lightbake_solver::bake::bake(&l.scene, &opts, &hooks).unwrap();
     let d = dedup.dedup.as_ref().unwrap();
     assert!(d.blocks_after < d.blocks_before, "the palette merged something: {d:?}");
     let noise = |r: &lightbake_solver::bake::BakeResult| {
-        let (s, m) = r.pages.iter().map(|p| p.sums(|i| p.variance[i])).fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        let (s, m) = r
+            .pages
+            .iter()
+            .map(|p| p.sums(|i| p.variance[i]))
+            .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
         s / m
     };
     let (a, b) = (noise(&plain), noise(&dedup));
-    eprintln!("noise sum: plain {a:.5}, dedup {b:.5}; resolution {:.5} vs {:.5}", plain.resolution_error(), dedup.resolution_error());
+    eprintln!(
+        "noise sum: plain {a:.5}, dedup {b:.5}; resolution {:.5} vs {:.5}",
+        plain.resolution_error(),
+        dedup.resolution_error()
+    );
     assert!(a > 0.0 && (b / a - 1.0).abs() < 0.35, "noise {b} after dedup vs {a} before");
     let (ra, rb) = (plain.resolution_error(), dedup.resolution_error());
-    assert!(ra > 0.0 && (rb / ra - 1.0).abs() < 0.35, "resolution error {rb} after dedup vs {ra} before");
+    assert!(
+        ra > 0.0 && (rb / ra - 1.0).abs() < 0.35,
+        "resolution error {rb} after dedup vs {ra} before"
+    );
     // Every page carries the sample counts the bake took.
     for p in &dedup.pages {
         for i in 0..p.value.len() {
@@ -151,8 +207,12 @@ fn the_readme_palette_row_for_the_yard_holds() {
     // of points (a changed packer or a palette that stopped matching moves them further), and
     // the distinct charts to within 20% (the matching reads noisy light).
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let block = readme.split("<!-- palette-table -->").nth(1).expect("the README has a palette table");
-    let row = block.lines().find(|l| l.starts_with("| palette | 0.05 |")).expect("a row for the yard at 0.05");
+    let block =
+        readme.split("<!-- palette-table -->").nth(1).expect("the README has a palette table");
+    let row = block
+        .lines()
+        .find(|l| l.starts_with("| palette | 0.05 |"))
+        .expect("a row for the yard at 0.05");
     let cells: Vec<&str> = row.split('|').map(str::trim).collect();
     let saved: f64 = cells[4].trim_end_matches('%').parse().unwrap();
     let charts_after: f64 = cells[5].split("->").nth(1).unwrap().trim().parse().unwrap();
@@ -161,12 +221,30 @@ fn the_readme_palette_row_for_the_yard_holds() {
     let scene = root().join("scenes/palette.gltf");
     let (plain, dedup) = (dir.join("plain"), dir.join("dedup"));
     lightbake(&["bake", scene.to_str().unwrap(), "--out", plain.to_str().unwrap(), "--quiet"]);
-    lightbake(&["bake", scene.to_str().unwrap(), "--out", dedup.to_str().unwrap(), "--quiet", "--dedup-tolerance", "0.05"]);
-    let bytes = |d: &std::path::Path| -> f64 { report(d)["texels"]["pages"].as_array().unwrap().iter().map(|p| p["width"].as_f64().unwrap() * p["height"].as_f64().unwrap() * 12.0).sum() };
+    lightbake(&[
+        "bake",
+        scene.to_str().unwrap(),
+        "--out",
+        dedup.to_str().unwrap(),
+        "--quiet",
+        "--dedup-tolerance",
+        "0.05",
+    ]);
+    let bytes = |d: &std::path::Path| -> f64 {
+        report(d)["texels"]["pages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["width"].as_f64().unwrap() * p["height"].as_f64().unwrap() * 12.0)
+            .sum()
+    };
     let measured = 100.0 * (1.0 - bytes(&dedup) / bytes(&plain));
     let after = report(&dedup)["dedup"]["charts_after"].as_f64().unwrap();
     eprintln!("yard at 0.05: {measured:.1}% saved (README {saved}%), {after} charts after (README {charts_after})");
     assert!((measured - saved).abs() <= 2.0, "{measured:.1}% saved, the README says {saved}%");
-    assert!((after / charts_after - 1.0).abs() <= 0.2, "{after} charts after, the README says {charts_after}");
+    assert!(
+        (after / charts_after - 1.0).abs() <= 0.2,
+        "{after} charts after, the README says {charts_after}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -14,10 +14,22 @@ use common::{lightbake, root, skipped, tmp};
 /// (predicted, floor, measured) percentages at full resolution and after 4x4.
 fn readme_row(scene: &str) -> ([f64; 3], [f64; 3]) {
     let text = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let table = text.split("<!-- predicted-table -->").nth(1).expect("README has a <!-- predicted-table --> block");
-    let row = table.lines().find(|l| l.starts_with(&format!("| {scene} | 1x |"))).unwrap_or_else(|| panic!("no {scene} 1x row"));
+    let table = text
+        .split("<!-- predicted-table -->")
+        .nth(1)
+        .expect("README has a <!-- predicted-table --> block");
+    let row = table
+        .lines()
+        .find(|l| l.starts_with(&format!("| {scene} | 1x |")))
+        .unwrap_or_else(|| panic!("no {scene} 1x row"));
     let cells: Vec<&str> = row.split('|').map(|c| c.trim()).collect();
-    let pct = |i: usize| cells[i].trim_end_matches('%').parse::<f64>().unwrap_or_else(|_| panic!("cell {i} of {row}")) / 100.0;
+    let pct = |i: usize| {
+        cells[i]
+            .trim_end_matches('%')
+            .parse::<f64>()
+            .unwrap_or_else(|_| panic!("cell {i} of {row}"))
+            / 100.0
+    };
     // | scene | density | texels/m | texels | predicted | floor | measured | ratio | predicted 4x4 | floor 4x4 | measured 4x4 | ratio 4x4 |
     ([pct(5), pct(6), pct(7)], [pct(9), pct(10), pct(11)])
 }
@@ -30,26 +42,62 @@ fn mean_abs(a: &[glam::Vec3], b: &[glam::Vec3]) -> f64 {
 fn the_cornell_box_prediction_holds_against_mitsuba_as_the_readme_states() {
     let out: PathBuf = common::tmp("predicted", "cornell");
     let scene = root().join("scenes/cornell_box.gltf");
-    let o = lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--force"]);
+    let o = lightbake(&[
+        "bake",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--force",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let view = out.join("view.exr");
-    let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", view.to_str().unwrap(), "--width", "128", "--height", "128", "--spp", "64", "--predict-error"]);
+    let o = lightbake(&[
+        "render",
+        out.join("baked.gltf").to_str().unwrap(),
+        "--out",
+        view.to_str().unwrap(),
+        "--width",
+        "128",
+        "--height",
+        "128",
+        "--spp",
+        "64",
+        "--predict-error",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     let p: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
-    let predicted = [p["predicted_rel_l1"].as_f64().unwrap(), p["predicted_rel_l1_down4"].as_f64().unwrap()];
+    let predicted =
+        [p["predicted_rel_l1"].as_f64().unwrap(), p["predicted_rel_l1_down4"].as_f64().unwrap()];
     // The prediction is the same to the last bit from run to run (two processes, so two hash
     // seeds: its resolution term summed a hash map's values, and its last bits differed).
     let small = out.join("small.exr");
     let predict_small = || {
-        let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", small.to_str().unwrap(), "--width", "32", "--height", "32", "--spp", "16", "--predict-error"]);
+        let o = lightbake(&[
+            "render",
+            out.join("baked.gltf").to_str().unwrap(),
+            "--out",
+            small.to_str().unwrap(),
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "--spp",
+            "16",
+            "--predict-error",
+        ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         String::from_utf8_lossy(&o.stdout).lines().last().unwrap().to_string()
     };
     let (first, second) = (predict_small(), predict_small());
     assert_eq!(first, second, "the predicted error differs between two runs of the same render");
 
-    let read = |f: &str| lightbake_solver::output::read_exr(&root().join("docs/sweep/cornell_box").join(f)).unwrap().2;
+    let read = |f: &str| {
+        lightbake_solver::output::read_exr(&root().join("docs/sweep/cornell_box").join(f))
+            .unwrap()
+            .2
+    };
     let (a, b) = (read("mitsuba_seed0.exr"), read("mitsuba_seed1.exr"));
     let reference: Vec<glam::Vec3> = a.iter().zip(&b).map(|(x, y)| (*x + *y) * 0.5).collect();
     let (_, _, img) = lightbake_solver::output::read_exr(&view).unwrap();
@@ -58,39 +106,67 @@ fn the_cornell_box_prediction_holds_against_mitsuba_as_the_readme_states() {
     // The reference's own error: E|mean - truth| = E|a - b| / 2 for independent halves.
     let down = |x: &[glam::Vec3]| lightbake_solver::compare::downsample(128, 128, x, 4).2;
     let sum = |x: &[glam::Vec3]| x.iter().map(|v| v.element_sum() as f64).sum::<f64>();
-    let floor = [mean_abs(&a, &b) / 2.0 / sum(&reference), mean_abs(&down(&a), &down(&b)) / 2.0 / sum(&down(&reference))];
+    let floor = [
+        mean_abs(&a, &b) / 2.0 / sum(&reference),
+        mean_abs(&down(&a), &down(&b)) / 2.0 / sum(&down(&reference)),
+    ];
 
     let (full, four) = readme_row("cornell_box");
     for (k, stated) in [full, four].into_iter().enumerate() {
         let got = [predicted[k], floor[k], measured[k]];
-        eprintln!("{}: predicted {:.4} floor {:.4} measured {:.4}; README {stated:?}", ["full", "4x4"][k], got[0], got[1], got[2]);
+        eprintln!(
+            "{}: predicted {:.4} floor {:.4} measured {:.4}; README {stated:?}",
+            ["full", "4x4"][k],
+            got[0],
+            got[1],
+            got[2]
+        );
         // The bake is deterministic (bit for bit, whatever the thread count) and so is the
         // render, so the figures reproduce unless the code changes; 10% (relative, at least
         // 0.0005 absolute for the README's two decimals) lets a legitimate change through
         // only with the README updated.
         for (g, s) in got.iter().zip(stated) {
-            assert!((g - s).abs() <= (0.1 * s).max(0.0005), "{} {got:?} against the README's {stated:?}", ["full", "4x4"][k]);
+            assert!(
+                (g - s).abs() <= (0.1 * s).max(0.0005),
+                "{} {got:?} against the README's {stated:?}",
+                ["full", "4x4"][k]
+            );
         }
         // The claim itself: measured within 2x of the prediction combined with the
         // reference's independent error.
         let combined = got[0].hypot(got[1]);
         let ratio = got[2] / combined;
-        assert!((0.5..=2.0).contains(&ratio), "{}: measured / predicted {ratio}", ["full", "4x4"][k]);
+        assert!(
+            (0.5..=2.0).contains(&ratio),
+            "{}: measured / predicted {ratio}",
+            ["full", "4x4"][k]
+        );
     }
     // The README's "How the resolution part falls" row for the Cornell box at 1x: the same
     // default bake's resolution part and the probe's exponent (not measured there: the 0.5
     // default). Deterministic, so 5% (at least 0.0005) lets only a change that updates the
     // README through.
     let text = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let table = text.split("<!-- exponent-table -->").nth(1).expect("README has a <!-- exponent-table --> block");
+    let table = text
+        .split("<!-- exponent-table -->")
+        .nth(1)
+        .expect("README has a <!-- exponent-table --> block");
     let row = table.lines().find(|l| l.starts_with("| cornell_box |")).expect("a cornell_box row");
     let cells: Vec<&str> = row.split('|').map(|c| c.trim()).collect();
-    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
     let res = report["predicted_error"]["bake"]["resolution"].as_f64().unwrap();
     let stated = cells[5].trim_end_matches('%').parse::<f64>().unwrap() / 100.0;
-    assert!((res - stated).abs() <= (0.05 * stated).max(0.0005), "resolution part {res} against the README's {stated}");
+    assert!(
+        (res - stated).abs() <= (0.05 * stated).max(0.0005),
+        "resolution part {res} against the README's {stated}"
+    );
     let x = &report["predicted_error"]["resolution_exponent"];
-    let shown = if x["measured"].as_bool().unwrap() { format!("{:.2}", x["exponent"].as_f64().unwrap()) } else { format!("assumed {}", x["exponent"].as_f64().unwrap()) };
+    let shown = if x["measured"].as_bool().unwrap() {
+        format!("{:.2}", x["exponent"].as_f64().unwrap())
+    } else {
+        format!("assumed {}", x["exponent"].as_f64().unwrap())
+    };
     assert!(cells[3].starts_with(&shown), "exponent {shown} against the README's {}", cells[3]);
     let _ = std::fs::remove_dir_all(out);
 }
@@ -108,25 +184,68 @@ fn the_prediction_holds_where_normal_mapped_bumps_lie_inside_large_texels() {
     // average, 0.60-0.68, and 1.28-1.39 at full resolution.
     let out: PathBuf = common::tmp("predicted", "textured-radiosity");
     let scene = root().join("scenes/textured.gltf");
-    let o = lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--force", "--solver", "radiosity", "--texel-budget", "16384", "--samples", "64", "--normal-lobe", "clip"]);
+    let o = lightbake(&[
+        "bake",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--force",
+        "--solver",
+        "radiosity",
+        "--texel-budget",
+        "16384",
+        "--samples",
+        "64",
+        "--normal-lobe",
+        "clip",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let view = out.join("view.exr");
-    let o = lightbake(&["render", out.join("baked.gltf").to_str().unwrap(), "--out", view.to_str().unwrap(), "--width", "128", "--height", "128", "--spp", "64", "--predict-error"]);
+    let o = lightbake(&[
+        "render",
+        out.join("baked.gltf").to_str().unwrap(),
+        "--out",
+        view.to_str().unwrap(),
+        "--width",
+        "128",
+        "--height",
+        "128",
+        "--spp",
+        "64",
+        "--predict-error",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let p: serde_json::Value = serde_json::from_str(String::from_utf8_lossy(&o.stdout).lines().last().unwrap()).unwrap();
-    let predicted = [p["predicted_rel_l1"].as_f64().unwrap(), p["predicted_rel_l1_down4"].as_f64().unwrap()];
-    let read = |f: &str| lightbake_solver::output::read_exr(&root().join("docs/sweep/textured").join(f)).unwrap().2;
+    let p: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&o.stdout).lines().last().unwrap()).unwrap();
+    let predicted =
+        [p["predicted_rel_l1"].as_f64().unwrap(), p["predicted_rel_l1_down4"].as_f64().unwrap()];
+    let read = |f: &str| {
+        lightbake_solver::output::read_exr(&root().join("docs/sweep/textured").join(f)).unwrap().2
+    };
     let (a, b) = (read("mitsuba_seed0.exr"), read("mitsuba_seed1.exr"));
     let reference: Vec<glam::Vec3> = a.iter().zip(&b).map(|(x, y)| (*x + *y) * 0.5).collect();
     let (_, _, img) = lightbake_solver::output::read_exr(&view).unwrap();
     let m = lightbake_solver::compare::compare(128, 128, &img, &reference).unwrap();
     let down = |x: &[glam::Vec3]| lightbake_solver::compare::downsample(128, 128, x, 4).2;
     let sum = |x: &[glam::Vec3]| x.iter().map(|v| v.element_sum() as f64).sum::<f64>();
-    let floor = [mean_abs(&a, &b) / 2.0 / sum(&reference), mean_abs(&down(&a), &down(&b)) / 2.0 / sum(&down(&reference))];
+    let floor = [
+        mean_abs(&a, &b) / 2.0 / sum(&reference),
+        mean_abs(&down(&a), &down(&b)) / 2.0 / sum(&down(&reference)),
+    ];
     for (k, measured) in [m.rel_l1, m.rel_l1_down4].into_iter().enumerate() {
         let ratio = measured / predicted[k].hypot(floor[k]);
-        eprintln!("{}: predicted {:.4} floor {:.4} measured {measured:.4}: ratio {ratio:.2}", ["full", "4x4"][k], predicted[k], floor[k]);
-        assert!((0.5..=2.0).contains(&ratio), "{}: measured / predicted {ratio}", ["full", "4x4"][k]);
+        eprintln!(
+            "{}: predicted {:.4} floor {:.4} measured {measured:.4}: ratio {ratio:.2}",
+            ["full", "4x4"][k],
+            predicted[k],
+            floor[k]
+        );
+        assert!(
+            (0.5..=2.0).contains(&ratio),
+            "{}: measured / predicted {ratio}",
+            ["full", "4x4"][k]
+        );
     }
     let _ = std::fs::remove_dir_all(out);
 }
@@ -145,14 +264,31 @@ fn a_point_light_under_a_lamp_shade_is_not_read_as_detail_at_few_samples() {
     // whose sum has a standard error about its own size here, so within 0.4-2x.
     let scene = root().join("../shared/scenes/cornell_box_original/scene_pointlight.glb");
     if !scene.exists() {
-        skipped("a_point_light_under_a_lamp_shade_is_not_read_as_detail_at_few_samples", &format!("{} is missing", scene.display()));
+        skipped(
+            "a_point_light_under_a_lamp_shade_is_not_read_as_detail_at_few_samples",
+            &format!("{} is missing", scene.display()),
+        );
         return;
     }
     let resolution = |samples: u32, seed: u32| -> f64 {
         let out = tmp("predicted", &format!("pointlight-{samples}-{seed}"));
-        let o = lightbake(&["bake", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--texel-budget", "65536", "--samples", &samples.to_string(), "--seed", &seed.to_string(), "--quiet"]);
+        let o = lightbake(&[
+            "bake",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--texel-budget",
+            "65536",
+            "--samples",
+            &samples.to_string(),
+            "--seed",
+            &seed.to_string(),
+            "--quiet",
+        ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap())
+                .unwrap();
         let _ = std::fs::remove_dir_all(&out);
         r["predicted_error"]["bake"]["resolution"].as_f64().unwrap()
     };
@@ -160,6 +296,9 @@ fn a_point_light_under_a_lamp_shade_is_not_read_as_detail_at_few_samples() {
     for seed in [1, 2] {
         let few = resolution(4, seed);
         eprintln!("resolution part: 4 samples, seed {seed}: {few:.4}; 64 samples: {full:.4}");
-        assert!((0.4..=2.0).contains(&(few / full)), "4 samples, seed {seed}: {few} against {full} at 64");
+        assert!(
+            (0.4..=2.0).contains(&(few / full)),
+            "4 samples, seed {seed}: {few} against {full} at 64"
+        );
     }
 }

@@ -54,7 +54,15 @@ pub struct ChartOptions {
 
 impl Default for ChartOptions {
     fn default() -> Self {
-        ChartOptions { max_normal_deviation: 60f32.to_radians(), max_chart_stretch: 1.005, hard_edge_angle: 60f32.to_radians(), conformal: true, smooth_dihedral: 5f32.to_radians(), rough_dihedral: 15f32.to_radians(), rough_chart_stretch: 1.02 }
+        ChartOptions {
+            max_normal_deviation: 60f32.to_radians(),
+            max_chart_stretch: 1.005,
+            hard_edge_angle: 60f32.to_radians(),
+            conformal: true,
+            smooth_dihedral: 5f32.to_radians(),
+            rough_dihedral: 15f32.to_radians(),
+            rough_chart_stretch: 1.02,
+        }
     }
 }
 
@@ -107,7 +115,12 @@ struct Surface<'a> {
 }
 
 impl<'a> Surface<'a> {
-    fn new(positions: &'a [Vec3], indices: &'a [u32], material_of: Option<&'a [u32]>, degenerate: &[bool]) -> Surface<'a> {
+    fn new(
+        positions: &'a [Vec3],
+        indices: &'a [u32],
+        material_of: Option<&'a [u32]>,
+        degenerate: &[bool],
+    ) -> Surface<'a> {
         let nt = indices.len() / 3;
         // Weld vertices by exact position.
         let mut weld: HashMap<[u32; 3], u32> = HashMap::new();
@@ -137,7 +150,17 @@ impl<'a> Surface<'a> {
         for (v, &w) in welded.iter().enumerate().rev() {
             first_vertex[w as usize] = v as u32;
         }
-        Surface { positions, indices, material_of, welded, first_vertex, normals, areas, unit, edges }
+        Surface {
+            positions,
+            indices,
+            material_of,
+            welded,
+            first_vertex,
+            normals,
+            areas,
+            unit,
+            edges,
+        }
     }
 
     /// Mean dihedral angle, radians, over edges shared by exactly two faces, weighted by edge
@@ -158,7 +181,11 @@ impl<'a> Surface<'a> {
             sum += w * c.acos() as f64;
             wsum += w;
         }
-        if wsum > 0.0 { (sum / wsum) as f32 } else { 0.0 }
+        if wsum > 0.0 {
+            (sum / wsum) as f32
+        } else {
+            0.0
+        }
     }
 
     fn first_of(&self, welded: u32) -> usize {
@@ -195,7 +222,8 @@ impl<'a> Surface<'a> {
             // its L2^2 is (1 + 1/cos^2 a)/2 and its projected area A cos a. Cosines are taken
             // against the mean when the triangle joins, and all of them are refreshed whenever
             // the chart doubles.
-            let (mut s0, mut s1, mut sc) = (areas[seed] as f64, areas[seed] as f64, areas[seed] as f64);
+            let (mut s0, mut s1, mut sc) =
+                (areas[seed] as f64, areas[seed] as f64, areas[seed] as f64);
             let mut refresh_at = 2usize;
             let budget = stretch_budget.map(|b| (b as f64).powi(2));
             let mut frontier = std::collections::VecDeque::from([seed]);
@@ -229,7 +257,8 @@ impl<'a> Surface<'a> {
                         if let Some(budget) = budget {
                             let c = (unit[u].dot(new_mean) as f64).max(1e-3);
                             let a = areas[u] as f64;
-                            let (n0, n1, nc) = (s0 + a, s1 + a * (1.0 + 1.0 / (c * c)) * 0.5, sc + a * c);
+                            let (n0, n1, nc) =
+                                (s0 + a, s1 + a * (1.0 + 1.0 / (c * c)) * 0.5, sc + a * c);
                             if (n1 / n0) * (nc / n0) > budget {
                                 continue;
                             }
@@ -264,7 +293,13 @@ impl<'a> Surface<'a> {
     /// charts' worth of triangles (`planar_of`, `planar_sizes`: the planar segmentation, a
     /// chart counted by the share of its triangles in the piece); triangles of no kept piece
     /// stay with their planar charts.
-    fn conformal_pieces(&self, tris: Vec<u32>, opts: &ChartOptions, planar_of: &[usize], planar_sizes: &[usize]) -> Vec<Vec<u32>> {
+    fn conformal_pieces(
+        &self,
+        tris: Vec<u32>,
+        opts: &ChartOptions,
+        planar_of: &[usize],
+        planar_sizes: &[usize],
+    ) -> Vec<Vec<u32>> {
         let held = |tris: &[u32]| -> f64 {
             let mut share: HashMap<usize, usize> = HashMap::new();
             for &t in tris {
@@ -284,7 +319,10 @@ impl<'a> Surface<'a> {
             if tris.len() <= MAX_CONFORMAL_TRIANGLES {
                 if let Some(uvs) = conformal_uvs(self.positions, self.indices, &tris, 1.0) {
                     let active = vec![true; tris.len()];
-                    if chart_l2_stretch(self.positions, self.indices, &tris, &uvs) <= opts.max_chart_stretch as f64 && find_overlaps(&tris, &uvs, &active).is_empty() {
+                    if chart_l2_stretch(self.positions, self.indices, &tris, &uvs)
+                        <= opts.max_chart_stretch as f64
+                        && find_overlaps(&tris, &uvs, &active).is_empty()
+                    {
                         out.push(tris);
                         continue;
                     }
@@ -294,12 +332,28 @@ impl<'a> Surface<'a> {
                 continue;
             }
             // Bisect at the median centroid along the longest axis of the piece's bounds.
-            let cents: Vec<Vec3> = tris.iter().map(|&t| tri(self.indices, t as usize).iter().map(|&v| self.positions[v]).sum::<Vec3>() / 3.0).collect();
-            let (lo, hi) = cents.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), c| (l.min(*c), h.max(*c)));
+            let cents: Vec<Vec3> = tris
+                .iter()
+                .map(|&t| {
+                    tri(self.indices, t as usize).iter().map(|&v| self.positions[v]).sum::<Vec3>()
+                        / 3.0
+                })
+                .collect();
+            let (lo, hi) = cents
+                .iter()
+                .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), c| (l.min(*c), h.max(*c)));
             let ext = hi - lo;
-            let axis = if ext.x >= ext.y && ext.x >= ext.z { Vec3::X } else if ext.y >= ext.z { Vec3::Y } else { Vec3::Z };
+            let axis = if ext.x >= ext.y && ext.x >= ext.z {
+                Vec3::X
+            } else if ext.y >= ext.z {
+                Vec3::Y
+            } else {
+                Vec3::Z
+            };
             let mut order: Vec<usize> = (0..tris.len()).collect();
-            order.sort_by(|&a, &b| cents[a].dot(axis).total_cmp(&cents[b].dot(axis)).then(tris[a].cmp(&tris[b])));
+            order.sort_by(|&a, &b| {
+                cents[a].dot(axis).total_cmp(&cents[b].dot(axis)).then(tris[a].cmp(&tris[b]))
+            });
             let half = order.len() / 2;
             for part in [&order[..half], &order[half..]] {
                 let piece: Vec<u32> = part.iter().map(|&k| tris[k]).collect();
@@ -328,15 +382,24 @@ const MIN_BISECTED_TRIANGLES: usize = 32;
 /// least-squares conformal charts (bisected until each maps within the stretch budget without
 /// overlapping itself); the region keeps them where they are fewer than the planar charts the
 /// projection-stretch budget would make of it, and the planar charts otherwise.
-pub fn compute_charts(positions: &[Vec3], indices: &[u32], material_of: Option<&[u32]>, opts: &ChartOptions) -> Charts {
+pub fn compute_charts(
+    positions: &[Vec3],
+    indices: &[u32],
+    material_of: Option<&[u32]>,
+    opts: &ChartOptions,
+) -> Charts {
     use rayon::prelude::*;
     let nt = indices.len() / 3;
-    let degenerate: Vec<bool> = (0..nt).map(|t| is_degenerate(positions, tri(indices, t))).collect();
+    let degenerate: Vec<bool> =
+        (0..nt).map(|t| is_degenerate(positions, tri(indices, t))).collect();
     let surf = Surface::new(positions, indices, material_of, &degenerate);
     let mut opts = *opts;
-    let blend = ((surf.roughness() - opts.smooth_dihedral) / (opts.rough_dihedral - opts.smooth_dihedral).max(1e-6)).clamp(0.0, 1.0);
+    let blend = ((surf.roughness() - opts.smooth_dihedral)
+        / (opts.rough_dihedral - opts.smooth_dihedral).max(1e-6))
+    .clamp(0.0, 1.0);
     if blend > 0.0 {
-        opts.max_chart_stretch = opts.max_chart_stretch + blend * (opts.rough_chart_stretch - opts.max_chart_stretch).max(0.0);
+        opts.max_chart_stretch = opts.max_chart_stretch
+            + blend * (opts.rough_chart_stretch - opts.max_chart_stretch).max(0.0);
     }
     let opts = &opts;
     let mut order: Vec<u32> = (0..nt as u32).filter(|&t| !degenerate[t as usize]).collect();
@@ -345,7 +408,9 @@ pub fn compute_charts(positions: &[Vec3], indices: &[u32], material_of: Option<&
     // 10 cm triangles), and an exact comparison would let that rounding pick the seeds, so the
     // same geometry would chart differently at different places (which the palette, sharing
     // congruent charts, relies on not happening).
-    let area_step = |t: u32| -> i64 { (surf.areas[t as usize].max(f32::MIN_POSITIVE).ln() / 0.01).round() as i64 };
+    let area_step = |t: u32| -> i64 {
+        (surf.areas[t as usize].max(f32::MIN_POSITIVE).ln() / 0.01).round() as i64
+    };
     order.sort_by(|&a, &b| area_step(b).cmp(&area_step(a)).then(a.cmp(&b)));
     let planar = surf.grow(&order, opts, Some(opts.max_chart_stretch));
     let found: Vec<(Vec<u32>, bool)> = if opts.conformal {
@@ -357,7 +422,10 @@ pub fn compute_charts(positions: &[Vec3], indices: &[u32], material_of: Option<&
         }
         let regions = surf.grow(&order, opts, None);
         let planar_sizes: Vec<usize> = planar.iter().map(|c| c.len()).collect();
-        let decided: Vec<Vec<Vec<u32>>> = regions.into_par_iter().map(|region| surf.conformal_pieces(region, opts, &planar_of, &planar_sizes)).collect();
+        let decided: Vec<Vec<Vec<u32>>> = regions
+            .into_par_iter()
+            .map(|region| surf.conformal_pieces(region, opts, &planar_of, &planar_sizes))
+            .collect();
         let mut taken = vec![false; nt];
         let mut out: Vec<(Vec<u32>, bool)> = Vec::new();
         for pieces in decided {
@@ -374,7 +442,11 @@ pub fn compute_charts(positions: &[Vec3], indices: &[u32], material_of: Option<&
             if rest.len() == c.len() {
                 out.push((c, false));
             } else if !rest.is_empty() {
-                out.extend(connected_groups_welded(indices, &surf.welded, &rest).into_iter().map(|g| (g, false)));
+                out.extend(
+                    connected_groups_welded(indices, &surf.welded, &rest)
+                        .into_iter()
+                        .map(|g| (g, false)),
+                );
             }
         }
         out
@@ -395,13 +467,19 @@ pub fn compute_charts(positions: &[Vec3], indices: &[u32], material_of: Option<&
 /// Mean dihedral angle of a mesh, radians (see [`ChartOptions::rough_dihedral`]).
 pub fn roughness(positions: &[Vec3], indices: &[u32]) -> f32 {
     let nt = indices.len() / 3;
-    let degenerate: Vec<bool> = (0..nt).map(|t| is_degenerate(positions, tri(indices, t))).collect();
+    let degenerate: Vec<bool> =
+        (0..nt).map(|t| is_degenerate(positions, tri(indices, t))).collect();
     Surface::new(positions, indices, None, &degenerate).roughness()
 }
 
 /// Conformal UVs (texels at `tpu` per metre, per triangle corner) of the triangles `tris`,
 /// vertices welded by position so that seams of the source mesh inside the chart stay closed.
-pub(crate) fn conformal_uvs(p: &[Vec3], indices: &[u32], tris: &[u32], tpu: f32) -> Option<Vec<[Vec2; 3]>> {
+pub(crate) fn conformal_uvs(
+    p: &[Vec3],
+    indices: &[u32],
+    tris: &[u32],
+    tpu: f32,
+) -> Option<Vec<[Vec2; 3]>> {
     let mut local: HashMap<[u32; 3], u32> = HashMap::new();
     let mut pos = Vec::new();
     let ltris: Vec<[u32; 3]> = tris
@@ -421,7 +499,12 @@ pub(crate) fn conformal_uvs(p: &[Vec3], indices: &[u32], tris: &[u32], tpu: f32)
 }
 
 /// Sander's normalised L2 stretch of one chart's map (1 = isometric up to scale).
-pub(crate) fn chart_l2_stretch(p: &[Vec3], indices: &[u32], tris: &[u32], uvs: &[[Vec2; 3]]) -> f64 {
+pub(crate) fn chart_l2_stretch(
+    p: &[Vec3],
+    indices: &[u32],
+    tris: &[u32],
+    uvs: &[[Vec2; 3]],
+) -> f64 {
     let (mut sum, mut a3s, mut a2s) = (0.0, 0.0, 0.0);
     for (&t, uv) in tris.iter().zip(uvs) {
         let q = tri(indices, t as usize).map(|v| p[v]);
@@ -433,11 +516,17 @@ pub(crate) fn chart_l2_stretch(p: &[Vec3], indices: &[u32], tris: &[u32], uvs: &
             return f64::INFINITY;
         }
     }
-    if a3s > 0.0 { (sum / a3s).sqrt() * (a2s / a3s).sqrt() } else { 1.0 }
+    if a3s > 0.0 {
+        (sum / a3s).sqrt() * (a2s / a3s).sqrt()
+    } else {
+        1.0
+    }
 }
 
+pub(crate) use crate::flatten::{
+    bbox, connected_groups_welded, edge_connected_groups, find_overlaps, weld_by_position,
+};
 pub use crate::flatten::{parameterize, triangles_overlap, FlatChart, Parameterization};
-pub(crate) use crate::flatten::{bbox, connected_groups_welded, edge_connected_groups, find_overlaps, weld_by_position};
 pub use crate::split::split_to_fit;
 
 #[cfg(test)]
@@ -460,9 +549,19 @@ mod roughness_tests {
     fn a_cylinder_side_becomes_few_undistorted_conformal_charts() {
         let m = capped_cylinder();
         let charts = super::compute_charts(&m.positions, &m.indices, None, &Default::default());
-        let planar = super::compute_charts(&m.positions, &m.indices, None, &super::ChartOptions { conformal: false, ..Default::default() });
+        let planar = super::compute_charts(
+            &m.positions,
+            &m.indices,
+            None,
+            &super::ChartOptions { conformal: false, ..Default::default() },
+        );
         let conformal: Vec<_> = charts.charts.iter().filter(|c| c.conformal).collect();
-        assert!(!conformal.is_empty() && charts.charts.len() < planar.charts.len(), "{} charts, {} planar", charts.charts.len(), planar.charts.len());
+        assert!(
+            !conformal.is_empty() && charts.charts.len() < planar.charts.len(),
+            "{} charts, {} planar",
+            charts.charts.len(),
+            planar.charts.len()
+        );
         let par = super::parameterize(&m.positions, &m.indices, &charts, 100.0);
         for c in &par.charts {
             let s = super::chart_l2_stretch(&m.positions, &m.indices, &c.triangles, &c.uvs);

@@ -34,12 +34,18 @@ pub struct Parameterization {
 
 /// Flattens each chart of `charts` for the mesh copy whose world positions are `world_positions`,
 /// at `texels_per_unit` texels per metre, rotated to its smallest bounding box.
-pub fn parameterize(world_positions: &[Vec3], indices: &[u32], charts: &Charts, texels_per_unit: f32) -> Parameterization {
+pub fn parameterize(
+    world_positions: &[Vec3],
+    indices: &[u32],
+    charts: &Charts,
+    texels_per_unit: f32,
+) -> Parameterization {
     let mut out = Vec::new();
     let (mut splits, mut piece_splits) = (0, 0);
     // Edges over positions, not indices: a vertex split for its normal or UV still joins.
     let weld = weld_by_position(world_positions);
-    let mut queue: Vec<(Vec<u32>, bool)> = charts.charts.iter().map(|c| (c.triangles.clone(), c.conformal)).collect();
+    let mut queue: Vec<(Vec<u32>, bool)> =
+        charts.charts.iter().map(|c| (c.triangles.clone(), c.conformal)).collect();
     while let Some((tris, conformal)) = queue.pop() {
         let (flat, rest) = flatten(world_positions, indices, &tris, texels_per_unit, conformal);
         if !rest.is_empty() {
@@ -64,7 +70,11 @@ pub fn parameterize(world_positions: &[Vec3], indices: &[u32], charts: &Charts, 
         }
     }
     // Deterministic order: biggest first, then by first triangle.
-    out.sort_by(|a, b| (b.size.x * b.size.y).total_cmp(&(a.size.x * a.size.y)).then(a.triangles[0].cmp(&b.triangles[0])));
+    out.sort_by(|a, b| {
+        (b.size.x * b.size.y)
+            .total_cmp(&(a.size.x * a.size.y))
+            .then(a.triangles[0].cmp(&b.triangles[0]))
+    });
     Parameterization { charts: out, overlap_splits: splits, piece_splits }
 }
 
@@ -82,7 +92,10 @@ pub(crate) fn weld_by_position(p: &[Vec3]) -> Vec<u32> {
 
 /// Groups of `tris` joined wherever two share a key (union-find), sorted, so the order is
 /// deterministic.
-pub(crate) fn groups_sharing<K: std::hash::Hash + Eq>(tris: &[u32], keys: impl Fn(u32) -> [K; 3]) -> Vec<Vec<u32>> {
+pub(crate) fn groups_sharing<K: std::hash::Hash + Eq>(
+    tris: &[u32],
+    keys: impl Fn(u32) -> [K; 3],
+) -> Vec<Vec<u32>> {
     let mut parent: Vec<usize> = (0..tris.len()).collect();
     fn find(p: &mut [usize], mut i: usize) -> usize {
         while p[i] != i {
@@ -117,7 +130,11 @@ pub(crate) fn groups_sharing<K: std::hash::Hash + Eq>(tris: &[u32], keys: impl F
 
 /// Groups of `tris` connected through shared edges (over welded vertices): triangles that
 /// meet only at a vertex are in different groups.
-pub(crate) fn edge_connected_groups(indices: &[u32], welded: &[u32], tris: &[u32]) -> Vec<Vec<u32>> {
+pub(crate) fn edge_connected_groups(
+    indices: &[u32],
+    welded: &[u32],
+    tris: &[u32],
+) -> Vec<Vec<u32>> {
     groups_sharing(tris, |t| {
         let v = tri(indices, t as usize).map(|i| welded[i]);
         [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])].map(|(a, b)| (a.min(b), a.max(b)))
@@ -125,15 +142,26 @@ pub(crate) fn edge_connected_groups(indices: &[u32], welded: &[u32], tris: &[u32
 }
 
 /// Connected groups over welded (position-identical) vertices.
-pub(crate) fn connected_groups_welded(indices: &[u32], welded: &[u32], tris: &[u32]) -> Vec<Vec<u32>> {
+pub(crate) fn connected_groups_welded(
+    indices: &[u32],
+    welded: &[u32],
+    tris: &[u32],
+) -> Vec<Vec<u32>> {
     groups_sharing(tris, |t| tri(indices, t as usize).map(|i| welded[i]))
 }
 
 /// Flattens one chart, conformally or by projection onto its mean plane; returns the flat
 /// chart of the triangles kept and the triangles that folded over or overlapped others (to be
 /// charted again).
-fn flatten(p: &[Vec3], indices: &[u32], tris: &[u32], tpu: f32, conformal: bool) -> (Option<FlatChart>, Vec<u32>) {
-    let conformal = if conformal && tris.len() > 1 { conformal_uvs(p, indices, tris, tpu) } else { None };
+fn flatten(
+    p: &[Vec3],
+    indices: &[u32],
+    tris: &[u32],
+    tpu: f32,
+    conformal: bool,
+) -> (Option<FlatChart>, Vec<u32>) {
+    let conformal =
+        if conformal && tris.len() > 1 { conformal_uvs(p, indices, tris, tpu) } else { None };
     let mut uvs: Vec<[Vec2; 3]> = match conformal {
         Some(uvs) => uvs,
         None => {
@@ -234,7 +262,9 @@ fn cross2(a: Vec2, b: Vec2) -> f32 {
 }
 
 pub(crate) fn bbox(it: impl Iterator<Item = Vec2>) -> (Vec2, Vec2) {
-    it.fold((Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)), |(l, h), q| (l.min(q), h.max(q)))
+    it.fold((Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)), |(l, h), q| {
+        (l.min(q), h.max(q))
+    })
 }
 
 /// Andrew's monotone chain; returns the hull counter-clockwise.
@@ -248,9 +278,12 @@ fn convex_hull(pts: &[Vec2]) -> Vec<Vec2> {
     let mut h: Vec<Vec2> = Vec::with_capacity(2 * p.len());
     for pass in 0..2 {
         let start = h.len();
-        let it: Box<dyn Iterator<Item = &Vec2>> = if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
+        let it: Box<dyn Iterator<Item = &Vec2>> =
+            if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
         for &q in it {
-            while h.len() >= start + 2 && cross2(h[h.len() - 1] - h[h.len() - 2], q - h[h.len() - 2]) <= 0.0 {
+            while h.len() >= start + 2
+                && cross2(h[h.len() - 1] - h[h.len() - 2], q - h[h.len() - 2]) <= 0.0
+            {
                 h.pop();
             }
             h.push(q);
@@ -272,8 +305,14 @@ pub fn triangles_overlap(a: &[Vec2; 3], b: &[Vec2; 3]) -> bool {
             if axis == Vec2::ZERO {
                 continue;
             }
-            let (amin, amax) = a.iter().map(|q| q.dot(axis)).fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
-            let (bmin, bmax) = b.iter().map(|q| q.dot(axis)).fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+            let (amin, amax) = a
+                .iter()
+                .map(|q| q.dot(axis))
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+            let (bmin, bmax) = b
+                .iter()
+                .map(|q| q.dot(axis))
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
             if amax <= bmin + eps || bmax <= amin + eps {
                 return false;
             }
@@ -314,7 +353,9 @@ pub(crate) fn find_overlaps(tris: &[u32], uvs: &[[Vec2; 3]], active: &[bool]) ->
                             continue;
                         }
                         seen.push(j);
-                        if crate::metrics::overlap_area(&uvs[i], &uvs[j]) > crate::metrics::OVERLAP_EPS {
+                        if crate::metrics::overlap_area(&uvs[i], &uvs[j])
+                            > crate::metrics::OVERLAP_EPS
+                        {
                             hit = true;
                             break 'cells;
                         }
@@ -357,9 +398,18 @@ mod tests {
         // chart (as an overlap split can leave one). Packed as one, they would share the
         // texels around that vertex.
         let v = Vec3::new;
-        let p = vec![v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(1.0, 0.0, -1.0), v(-1.0, 0.0, 0.0), v(-1.0, 0.0, 1.0)];
+        let p = vec![
+            v(0.0, 0.0, 0.0),
+            v(1.0, 0.0, 0.0),
+            v(1.0, 0.0, -1.0),
+            v(-1.0, 0.0, 0.0),
+            v(-1.0, 0.0, 1.0),
+        ];
         let idx = vec![0, 1, 2, 0, 3, 4];
-        let charts = Charts { charts: vec![Chart { triangles: vec![0, 1], conformal: false }], triangle_chart: vec![Some(ChartId(0)); 2] };
+        let charts = Charts {
+            charts: vec![Chart { triangles: vec![0, 1], conformal: false }],
+            triangle_chart: vec![Some(ChartId(0)); 2],
+        };
         let par = parameterize(&p, &idx, &charts, 8.0);
         assert_eq!(par.charts.len(), 2);
         assert_eq!(par.piece_splits, 1);
@@ -382,7 +432,8 @@ mod tests {
             idx.extend([a, c, b, b, c, d]);
         }
         // Orient up.
-        let n = (p[idx[1] as usize] - p[idx[0] as usize]).cross(p[idx[2] as usize] - p[idx[0] as usize]);
+        let n = (p[idx[1] as usize] - p[idx[0] as usize])
+            .cross(p[idx[2] as usize] - p[idx[0] as usize]);
         if n.y < 0.0 {
             for t in idx.chunks_exact_mut(3) {
                 t.swap(1, 2);
@@ -395,7 +446,8 @@ mod tests {
         for c in &par.charts {
             for i in 0..c.uvs.len() {
                 for j in 0..i {
-                    let (ti, tj) = (tri(&idx, c.triangles[i] as usize), tri(&idx, c.triangles[j] as usize));
+                    let (ti, tj) =
+                        (tri(&idx, c.triangles[i] as usize), tri(&idx, c.triangles[j] as usize));
                     if ti.iter().filter(|v| tj.contains(v)).count() >= 2 {
                         continue;
                     }

@@ -39,7 +39,11 @@ pub fn lscm(positions: &[Vec3], tris: &[[u32; 3]]) -> Option<Vec<Vec2>> {
     let tx = normal.any_orthonormal_vector();
     let ty = normal.cross(tx);
     let proj: Vec<DVec2> = p.iter().map(|q| DVec2::new(q.dot(tx), q.dot(ty))).collect();
-    let (lo, hi) = proj.iter().fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(l, h), q| (l.min(*q), h.max(*q)));
+    let (lo, hi) = proj
+        .iter()
+        .fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(l, h), q| {
+            (l.min(*q), h.max(*q))
+        });
     let axis = if hi.x - lo.x >= hi.y - lo.y { DVec2::X } else { DVec2::Y };
     let (mut a, mut b) = (0usize, 0usize);
     for (i, q) in proj.iter().enumerate() {
@@ -63,7 +67,15 @@ pub fn lscm(positions: &[Vec3], tris: &[[u32; 3]]) -> Option<Vec<Vec2>> {
         }
     }
     let m = 2 * k;
-    let pinned = |i: usize| if i == a { Some(proj[a]) } else if i == b { Some(proj[b]) } else { None };
+    let pinned = |i: usize| {
+        if i == a {
+            Some(proj[a])
+        } else if i == b {
+            Some(proj[b])
+        } else {
+            None
+        }
+    };
     let mut normal_eq = TriMat::<f64>::with_capacity((m, m), tris.len() * 2 * 36);
     let mut rhs = vec![0.0f64; m];
     for t in tris {
@@ -109,7 +121,11 @@ pub fn lscm(positions: &[Vec3], tris: &[[u32; 3]]) -> Option<Vec<Vec2>> {
     let mut uv: Vec<DVec2> = vec![DVec2::ZERO; n];
     if m > 0 {
         let csc: CsMat<f64> = normal_eq.to_csc();
-        let ldl = Ldl::new().fill_in_reduction(sprs::FillInReduction::ReverseCuthillMcKee).check_symmetry(sprs::SymmetryCheck::DontCheckSymmetry).numeric(csc.view()).ok()?;
+        let ldl = Ldl::new()
+            .fill_in_reduction(sprs::FillInReduction::ReverseCuthillMcKee)
+            .check_symmetry(sprs::SymmetryCheck::DontCheckSymmetry)
+            .numeric(csc.view())
+            .ok()?;
         let sol: Vec<f64> = ldl.solve(&rhs);
         for i in 0..n {
             uv[i] = match col[i] {
@@ -175,7 +191,8 @@ mod tests {
 
     #[test]
     fn flat_grid_maps_isometrically() {
-        let (p, t) = grid(8, 5, |u, v| Vec3::new(3.0 * u, 0.0, -2.0 * v) + Vec3::new(1e4, 0.0, 1e4));
+        let (p, t) =
+            grid(8, 5, |u, v| Vec3::new(3.0 * u, 0.0, -2.0 * v) + Vec3::new(1e4, 0.0, 1e4));
         let uv = lscm(&p, &t).unwrap();
         let (lo, hi) = edge_ratio_range(&p, &t, &uv);
         assert!(lo > 0.9999 && hi < 1.0001, "{lo} {hi}");

@@ -43,8 +43,16 @@ pub fn touched_texels(uv: &[Vec2; 3], width: u32, height: u32, mut f: impl FnMut
     let y1 = (hi.y.ceil().min(height as f32)) as u32;
     for y in y0..y1 {
         for x in x0..x1 {
-            let sq = [Vec2::new(x as f32, y as f32), Vec2::new(x as f32 + 1.0, y as f32), Vec2::new(x as f32 + 1.0, y as f32 + 1.0)];
-            let sq2 = [Vec2::new(x as f32, y as f32), Vec2::new(x as f32 + 1.0, y as f32 + 1.0), Vec2::new(x as f32, y as f32 + 1.0)];
+            let sq = [
+                Vec2::new(x as f32, y as f32),
+                Vec2::new(x as f32 + 1.0, y as f32),
+                Vec2::new(x as f32 + 1.0, y as f32 + 1.0),
+            ];
+            let sq2 = [
+                Vec2::new(x as f32, y as f32),
+                Vec2::new(x as f32 + 1.0, y as f32 + 1.0),
+                Vec2::new(x as f32, y as f32 + 1.0),
+            ];
             if tri_touches(uv, &sq) || tri_touches(uv, &sq2) {
                 f(x, y);
             }
@@ -64,8 +72,10 @@ fn tri_touches(a: &[Vec2; 3], b: &[Vec2; 3]) -> bool {
             }
             let pa = a.iter().map(|q| q.dot(axis));
             let pb = b.iter().map(|q| q.dot(axis));
-            let (amin, amax) = pa.fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
-            let (bmin, bmax) = pb.fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+            let (amin, amax) =
+                pa.fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+            let (bmin, bmax) =
+                pb.fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
             if amax < bmin || bmax < amin {
                 return false;
             }
@@ -126,11 +136,17 @@ pub fn layout_metrics(instances: &[InstanceInput], u: &Unwrapped) -> LayoutMetri
         charts += by_chart.len();
         let pos = |v: u32| inst.world_positions[uvi.vertex_xref[v as usize] as usize];
         for tris in by_chart.values() {
-            let uv_of = |t: usize| [0, 1, 2].map(|k| uvi.uv_texels[uvi.indices[3 * t + k] as usize]);
+            let uv_of =
+                |t: usize| [0, 1, 2].map(|k| uvi.uv_texels[uvi.indices[3 * t + k] as usize]);
             // A uniform grid over the chart's UV box finds the candidate pairs.
             let boxes: Vec<(Vec2, Vec2)> = tris.iter().map(|&t| bbox3(&uv_of(t))).collect();
-            let (lo, hi) = boxes.iter().fold((Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)), |(l, h), b| (l.min(b.0), h.max(b.1)));
-            let cell = ((hi - lo).max_element() / (tris.len() as f32).sqrt().ceil().max(1.0)).max(1e-6);
+            let (lo, hi) = boxes
+                .iter()
+                .fold((Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)), |(l, h), b| {
+                    (l.min(b.0), h.max(b.1))
+                });
+            let cell =
+                ((hi - lo).max_element() / (tris.len() as f32).sqrt().ceil().max(1.0)).max(1e-6);
             let key = |q: Vec2| (((q.x - lo.x) / cell) as i64, ((q.y - lo.y) / cell) as i64);
             let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
             for (a, &i) in tris.iter().enumerate() {
@@ -154,7 +170,9 @@ pub fn layout_metrics(instances: &[InstanceInput], u: &Unwrapped) -> LayoutMetri
                     }
                 }
             }
-            if pieces_touching_at_a_vertex(tris.iter().map(|&t| [0, 1, 2].map(|k| pos(uvi.indices[3 * t + k])))) {
+            if pieces_touching_at_a_vertex(
+                tris.iter().map(|&t| [0, 1, 2].map(|k| pos(uvi.indices[3 * t + k]))),
+            ) {
                 vertex_joined += 1;
             }
         }
@@ -162,7 +180,8 @@ pub fn layout_metrics(instances: &[InstanceInput], u: &Unwrapped) -> LayoutMetri
     let total: usize = u.pages.iter().map(|p| (p.x * p.y) as usize).sum();
     let used: usize = owner.iter().map(|m| m.len()).sum();
     // Sander's normalisation: scale UV so its total area equals the surface area.
-    let l2 = if area3 > 0.0 { (stretch_sum / area3).sqrt() * (uv_area / area3).sqrt() } else { 1.0 };
+    let l2 =
+        if area3 > 0.0 { (stretch_sum / area3).sqrt() * (uv_area / area3).sqrt() } else { 1.0 };
     LayoutMetrics {
         charts,
         coverage: if total > 0 { uv_area / total as f64 } else { 0.0 },
@@ -265,7 +284,10 @@ mod tests {
         let mut hits = 0u64;
         for y in 0..n {
             for x in 0..n {
-                let q = Vec2::new((x as f32 + 0.5) / n as f32 * 4.0 - 2.0, (y as f32 + 0.5) / n as f32 * 4.0 - 2.0);
+                let q = Vec2::new(
+                    (x as f32 + 0.5) / n as f32 * 4.0 - 2.0,
+                    (y as f32 + 0.5) / n as f32 * 4.0 - 2.0,
+                );
                 if inside(a, q) && inside(b, q) {
                     hits += 1;
                 }
@@ -302,9 +324,15 @@ mod tests {
     #[test]
     fn pieces_joined_at_a_vertex_are_seen() {
         let v = Vec3::new;
-        let bowtie = [[v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(1.0, 0.0, 1.0)], [v(0.0, 0.0, 0.0), v(-1.0, 0.0, 0.0), v(-1.0, 0.0, -1.0)]];
+        let bowtie = [
+            [v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(1.0, 0.0, 1.0)],
+            [v(0.0, 0.0, 0.0), v(-1.0, 0.0, 0.0), v(-1.0, 0.0, -1.0)],
+        ];
         assert!(pieces_touching_at_a_vertex(bowtie.into_iter()));
-        let quad = [[v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(1.0, 0.0, 1.0)], [v(0.0, 0.0, 0.0), v(1.0, 0.0, 1.0), v(0.0, 0.0, 1.0)]];
+        let quad = [
+            [v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(1.0, 0.0, 1.0)],
+            [v(0.0, 0.0, 0.0), v(1.0, 0.0, 1.0), v(0.0, 0.0, 1.0)],
+        ];
         assert!(!pieces_touching_at_a_vertex(quad.into_iter()));
         let apart = [quad[0], [v(5.0, 0.0, 0.0), v(6.0, 0.0, 0.0), v(6.0, 0.0, 1.0)]];
         assert!(!pieces_touching_at_a_vertex(apart.into_iter()));

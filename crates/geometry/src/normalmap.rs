@@ -53,7 +53,12 @@ impl Default for NormalMapOptions {
 
 /// Converts a height map (`width x height`, values in [0, 1], row-major, top row first) to unit
 /// tangent-space normals (x along +s, y along -t as glTF expects, z out of the surface).
-pub fn height_to_normal(heights: &[f32], width: usize, height: usize, opts: &NormalMapOptions) -> Vec<Vec3> {
+pub fn height_to_normal(
+    heights: &[f32],
+    width: usize,
+    height: usize,
+    opts: &NormalMapOptions,
+) -> Vec<Vec3> {
     assert_eq!(heights.len(), width * height, "height map size mismatch");
     let at = |x: isize, y: isize| -> f32 {
         let (w, h) = (width as isize, height as isize);
@@ -69,7 +74,9 @@ pub fn height_to_normal(heights: &[f32], width: usize, height: usize, opts: &Nor
             // (ds, dt): height change per texel along +s (right) and +t (down).
             let (ds, dt) = match opts.derivative {
                 Derivative::Forward => (at(x + 1, y) - at(x, y), at(x, y + 1) - at(x, y)),
-                Derivative::Central => (0.5 * (at(x + 1, y) - at(x - 1, y)), 0.5 * (at(x, y + 1) - at(x, y - 1))),
+                Derivative::Central => {
+                    (0.5 * (at(x + 1, y) - at(x - 1, y)), 0.5 * (at(x, y + 1) - at(x, y - 1)))
+                }
                 Derivative::Sobel => {
                     let gx = (at(x + 1, y - 1) + 2.0 * at(x + 1, y) + at(x + 1, y + 1))
                         - (at(x - 1, y - 1) + 2.0 * at(x - 1, y) + at(x - 1, y + 1));
@@ -106,7 +113,12 @@ mod tests {
     fn flat_height_map_gives_straight_up_normals() {
         let h = vec![0.37; 16 * 8];
         for d in [Derivative::Forward, Derivative::Central, Derivative::Sobel] {
-            let n = height_to_normal(&h, 16, 8, &NormalMapOptions { derivative: d, strength: 5.0, ..Default::default() });
+            let n = height_to_normal(
+                &h,
+                16,
+                8,
+                &NormalMapOptions { derivative: d, strength: 5.0, ..Default::default() },
+            );
             assert!(n.iter().all(|n| (*n - Vec3::Z).length() < 1e-6), "{d:?}");
         }
     }
@@ -124,7 +136,11 @@ mod tests {
             // Interior texels only: borders see the clamp.
             for y in 1..h - 1 {
                 for x in 1..w - 1 {
-                    assert!((n[y * w + x] - expect).length() < 1e-5, "{d:?} at {x},{y}: {}", n[y * w + x]);
+                    assert!(
+                        (n[y * w + x] - expect).length() < 1e-5,
+                        "{d:?} at {x},{y}: {}",
+                        n[y * w + x]
+                    );
                 }
             }
         }
@@ -136,7 +152,12 @@ mod tests {
         // glTF tangent space.
         let (w, h) = (4usize, 32usize);
         let hm: Vec<f32> = (0..w * h).map(|i| (i / w) as f32 / h as f32).collect();
-        let n = height_to_normal(&hm, w, h, &NormalMapOptions { strength: 32.0, border: Border::Clamp, ..Default::default() });
+        let n = height_to_normal(
+            &hm,
+            w,
+            h,
+            &NormalMapOptions { strength: 32.0, border: Border::Clamp, ..Default::default() },
+        );
         assert!(n[5 * w + 1].y > 0.6);
     }
 

@@ -128,7 +128,13 @@ struct Bitmap {
 impl Bitmap {
     fn new(width: u32, height: u32) -> Self {
         let words = (width as usize).div_ceil(64);
-        Bitmap { width, height, words, bits: vec![0; words * height as usize], free_run: vec![width; height as usize] }
+        Bitmap {
+            width,
+            height,
+            words,
+            bits: vec![0; words * height as usize],
+            free_run: vec![width; height as usize],
+        }
     }
     fn row(&self, y: u32) -> &[u64] {
         &self.bits[y as usize * self.words..(y as usize + 1) * self.words]
@@ -200,7 +206,12 @@ fn blocked(occ: &[u64], a: u32, b: u32, tmp: &mut [u64], out: &mut [u64]) {
 }
 
 /// The leftmost feasible column of a footprint at row `y`, if any.
-fn feasible_at(bm: &Bitmap, fp: &Footprint, y: u32, bufs: &mut (Vec<u64>, Vec<u64>, Vec<u64>)) -> Option<u32> {
+fn feasible_at(
+    bm: &Bitmap,
+    fp: &Footprint,
+    y: u32,
+    bufs: &mut (Vec<u64>, Vec<u64>, Vec<u64>),
+) -> Option<u32> {
     let max_x = bm.width - fp.w;
     for (r, s) in fp.rows.iter().enumerate() {
         if let Some((a, b)) = s {
@@ -219,7 +230,9 @@ fn feasible_at(bm: &Bitmap, fp: &Footprint, y: u32, bufs: &mut (Vec<u64>, Vec<u6
         let Some((a, b)) = *s else { continue };
         blocked(bm.row(y + r as u32), a, b, tmp, bad);
         // Stop early when every column up to max_x is blocked.
-        if bad[..whole].iter().all(|w| *w == u64::MAX) && (last_mask == 0 || bad[whole] & last_mask == last_mask) {
+        if bad[..whole].iter().all(|w| *w == u64::MAX)
+            && (last_mask == 0 || bad[whole] & last_mask == last_mask)
+        {
             return None;
         }
     }
@@ -244,33 +257,50 @@ fn find(bm: &Bitmap, fp: &Footprint, from: u32) -> Option<(u32, u32)> {
     (from..(bm.height - fp.h + 1))
         .into_par_iter()
         .with_min_len(16)
-        .map_init(|| (vec![0u64; words], vec![0u64; words], vec![0u64; words]), |bufs, y| feasible_at(bm, fp, y, bufs).map(|x| (x, y)))
+        .map_init(
+            || (vec![0u64; words], vec![0u64; words], vec![0u64; words]),
+            |bufs, y| feasible_at(bm, fp, y, bufs).map(|x| (x, y)),
+        )
         .find_first(Option::is_some)
         .flatten()
 }
 
 /// Packs charts; `group[i]` is the group of chart i (charts of one group share a page).
 /// Fails only if a chart cannot fit an empty page.
-pub fn pack_charts(shapes: &[ChartShape], group: &[usize], opts: &PackOptions) -> Result<Atlas, GeometryError> {
+pub fn pack_charts(
+    shapes: &[ChartShape],
+    group: &[usize],
+    opts: &PackOptions,
+) -> Result<Atlas, GeometryError> {
     let pad = opts.padding;
     let max = opts.max_atlas_size.max(8);
-    let fps: Vec<[Footprint; 2]> = shapes.iter().map(|s| [footprint(s, false, pad), footprint(s, true, pad)]).collect();
+    let fps: Vec<[Footprint; 2]> =
+        shapes.iter().map(|s| [footprint(s, false, pad), footprint(s, true, pad)]).collect();
     for (i, f) in fps.iter().enumerate() {
         if !shapes[i].size.is_finite() || f.iter().all(|f| f.w > max || f.h > max) {
-            return Err(GeometryError::ChartTooLarge { chart: i, size: shapes[i].size, max_atlas_size: max });
+            return Err(GeometryError::ChartTooLarge {
+                chart: i,
+                size: shapes[i].size,
+                max_atlas_size: max,
+            });
         }
     }
     let area = |i: usize| fps[i][0].rows.iter().flatten().map(|(a, b)| (b - a) as f64).sum::<f64>();
     let total: f64 = (0..shapes.len()).map(area).sum();
     let widest = fps.iter().map(|f| f[0].w.min(f[1].w)).max().unwrap_or(1);
-    let width = ((total * 1.1).sqrt().ceil() as u32).max(widest).div_ceil(4).saturating_mul(4).clamp(widest.min(max), max);
+    let width = ((total * 1.1).sqrt().ceil() as u32)
+        .max(widest)
+        .div_ceil(4)
+        .saturating_mul(4)
+        .clamp(widest.min(max), max);
 
     let ngroups = group.iter().copied().max().map_or(0, |g| g + 1);
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); ngroups];
     for (i, &g) in group.iter().enumerate() {
         members[g].push(i);
     }
-    let mut placements = vec![Placement { page: 0, offset: Vec2::ZERO, rotated: false }; shapes.len()];
+    let mut placements =
+        vec![Placement { page: 0, offset: Vec2::ZERO, rotated: false }; shapes.len()];
     let mut pages: Vec<UVec2> = Vec::new();
     let mut remaining: Vec<usize> = (0..ngroups).filter(|&g| !members[g].is_empty()).collect();
     while !remaining.is_empty() {
@@ -300,7 +330,11 @@ pub fn pack_charts(shapes: &[ChartShape], group: &[usize], opts: &PackOptions) -
                 None => {
                     if on_page.len() == 1 {
                         let c = members[on_page[0]][0];
-                        return Err(GeometryError::ChartTooLarge { chart: c, size: shapes[c].size, max_atlas_size: max });
+                        return Err(GeometryError::ChartTooLarge {
+                            chart: c,
+                            size: shapes[c].size,
+                            max_atlas_size: max,
+                        });
                     }
                     let g = on_page.pop().unwrap();
                     next.insert(0, g);
@@ -317,30 +351,63 @@ type Placed = Vec<(usize, Vec2, bool)>;
 /// Packs a page at several widths around `width` (in parallel) and keeps the one with the
 /// smallest area: with few, large charts the page's aspect matters more than any placement.
 /// Ties go to the narrower width, so the result does not depend on scheduling.
-fn best_page(shapes: &[ChartShape], fps: &[[Footprint; 2]], members: &[Vec<usize>], groups: &[usize], width: u32, widest: u32, max: u32) -> Option<(Placed, u32, u32)> {
+fn best_page(
+    shapes: &[ChartShape],
+    fps: &[[Footprint; 2]],
+    members: &[Vec<usize>],
+    groups: &[usize],
+    width: u32,
+    widest: u32,
+    max: u32,
+) -> Option<(Placed, u32, u32)> {
     use rayon::prelude::*;
     let charts: usize = groups.iter().map(|&g| members[g].len()).sum();
     // Many small charts pack to nearly the same density at any width; few large ones do not.
-    let factors: &[f64] = if charts > 2000 { &[1.0] } else if charts > 200 { &[0.9, 1.0, 1.15] } else { &[0.8, 0.87, 0.93, 1.0, 1.07, 1.15, 1.25, 1.4] };
-    let mut widths: Vec<u32> = factors.iter().map(|f| ((width as f64 * f).round() as u32).div_ceil(4).saturating_mul(4).clamp(widest.min(max), max)).collect();
+    let factors: &[f64] = if charts > 2000 {
+        &[1.0]
+    } else if charts > 200 {
+        &[0.9, 1.0, 1.15]
+    } else {
+        &[0.8, 0.87, 0.93, 1.0, 1.07, 1.15, 1.25, 1.4]
+    };
+    let mut widths: Vec<u32> = factors
+        .iter()
+        .map(|f| {
+            ((width as f64 * f).round() as u32)
+                .div_ceil(4)
+                .saturating_mul(4)
+                .clamp(widest.min(max), max)
+        })
+        .collect();
     widths.sort_unstable();
     widths.dedup();
-    let tried: Vec<Option<(Placed, u32, u32)>> = widths.par_iter().map(|&w| try_page(shapes, fps, members, groups, w, max)).collect();
+    let tried: Vec<Option<(Placed, u32, u32)>> =
+        widths.par_iter().map(|&w| try_page(shapes, fps, members, groups, w, max)).collect();
     tried.into_iter().flatten().min_by_key(|(_, w, h)| (*w as u64 * *h as u64, *w))
 }
 
-fn try_page(shapes: &[ChartShape], fps: &[[Footprint; 2]], members: &[Vec<usize>], groups: &[usize], width: u32, max: u32) -> Option<(Placed, u32, u32)> {
+fn try_page(
+    shapes: &[ChartShape],
+    fps: &[[Footprint; 2]],
+    members: &[Vec<usize>],
+    groups: &[usize],
+    width: u32,
+    max: u32,
+) -> Option<(Placed, u32, u32)> {
     let mut charts: Vec<usize> = groups.iter().flat_map(|&g| members[g].iter().copied()).collect();
     // Largest footprints first, ties by index for determinism.
     charts.sort_by(|&a, &b| {
         let (ha, hb) = (fps[a][0].h.min(fps[a][0].w), fps[b][0].h.min(fps[b][0].w));
-        hb.cmp(&ha).then(fps[b][0].w.max(fps[b][0].h).cmp(&fps[a][0].w.max(fps[a][0].h))).then(a.cmp(&b))
+        hb.cmp(&ha)
+            .then(fps[b][0].w.max(fps[b][0].h).cmp(&fps[a][0].w.max(fps[a][0].h)))
+            .then(a.cmp(&b))
     });
     let mut bm = Bitmap::new(width, max);
     let mut placed = Vec::with_capacity(charts.len());
     // Occupancy only grows, so an identical footprint can never fit below the row where the
     // last one went: start its search there.
-    let mut hint: std::collections::HashMap<(u32, u32, Vec<Option<(u32, u32)>>), u32> = std::collections::HashMap::new();
+    let mut hint: std::collections::HashMap<(u32, u32, Vec<Option<(u32, u32)>>), u32> =
+        std::collections::HashMap::new();
     let (mut used_w, mut used_h) = (0u32, 0u32);
     for i in charts {
         let key = |f: &Footprint| (f.w, f.h, f.rows.clone());
@@ -348,7 +415,13 @@ fn try_page(shapes: &[ChartShape], fps: &[[Footprint; 2]], members: &[Vec<usize>
         let a = find(&bm, &fps[i][0], hint.get(&k0).copied().unwrap_or(0)).map(|p| (p, false));
         let b = find(&bm, &fps[i][1], hint.get(&k1).copied().unwrap_or(0)).map(|p| (p, true));
         let ((x, y), rot) = match (a, b) {
-            (Some(a), Some(b)) => if (b.0 .1, b.0 .0) < (a.0 .1, a.0 .0) { b } else { a },
+            (Some(a), Some(b)) => {
+                if (b.0 .1, b.0 .0) < (a.0 .1, a.0 .0) {
+                    b
+                } else {
+                    a
+                }
+            }
             (Some(a), None) => a,
             (None, Some(b)) => b,
             (None, None) => return None,
@@ -363,7 +436,9 @@ fn try_page(shapes: &[ChartShape], fps: &[[Footprint; 2]], members: &[Vec<usize>
         used_w = used_w.max(x + fp.w);
         used_h = used_h.max(y + fp.h);
         // The footprint grid starts `pad` texels before the chart's own grid.
-        let pad = (fp.w - ((if rot { shapes[i].size.y } else { shapes[i].size.x } + 0.5).ceil() as u32 + 1)) / 2;
+        let pad = (fp.w
+            - ((if rot { shapes[i].size.y } else { shapes[i].size.x } + 0.5).ceil() as u32 + 1))
+            / 2;
         let off = Vec2::new((x + pad) as f32 + 0.5, (y + pad) as f32 + 0.5);
         placed.push((i, off, rot));
     }
@@ -378,7 +453,9 @@ mod tests {
     fn touched_texels_of_different_charts_stay_padding_apart() {
         // Right triangles and full rectangles of many sizes, on a small page limit so several
         // pages are needed.
-        let sizes: Vec<Vec2> = (0..200).map(|i| Vec2::new(3.0 + (i * 7 % 23) as f32 * 1.37, 2.0 + (i * 5 % 17) as f32 * 0.91)).collect();
+        let sizes: Vec<Vec2> = (0..200)
+            .map(|i| Vec2::new(3.0 + (i * 7 % 23) as f32 * 1.37, 2.0 + (i * 5 % 17) as f32 * 0.91))
+            .collect();
         let group: Vec<usize> = (0..200).map(|i| i / 3).collect();
         let opts = PackOptions { padding: 2, max_atlas_size: 128 };
         let tris: Vec<Vec<[Vec2; 3]>> = sizes
@@ -392,10 +469,12 @@ mod tests {
                 t
             })
             .collect();
-        let shapes: Vec<ChartShape> = sizes.iter().zip(&tris).map(|(s, t)| ChartShape { size: *s, uvs: t }).collect();
+        let shapes: Vec<ChartShape> =
+            sizes.iter().zip(&tris).map(|(s, t)| ChartShape { size: *s, uvs: t }).collect();
         let atlas = pack_charts(&shapes, &group, &opts).unwrap();
         assert!(atlas.pages.len() > 1, "forced onto several pages");
-        let mut owner: std::collections::HashMap<(usize, i64, i64), usize> = std::collections::HashMap::new();
+        let mut owner: std::collections::HashMap<(usize, i64, i64), usize> =
+            std::collections::HashMap::new();
         for (i, (sh, p)) in shapes.iter().zip(&atlas.placements).enumerate() {
             let page = atlas.pages[p.page];
             for t in sh.uvs {
@@ -405,7 +484,10 @@ mod tests {
                 });
                 // Every corner lies inside its page.
                 for v in q {
-                    assert!(v.x >= 0.0 && v.y >= 0.0 && v.x <= page.x as f32 && v.y <= page.y as f32, "chart {i} outside its page");
+                    assert!(
+                        v.x >= 0.0 && v.y >= 0.0 && v.x <= page.x as f32 && v.y <= page.y as f32,
+                        "chart {i} outside its page"
+                    );
                 }
             }
         }
@@ -413,13 +495,17 @@ mod tests {
             for dy in -2..=2 {
                 for dx in -2..=2 {
                     if let Some(&j) = owner.get(&(pg, x + dx, y + dy)) {
-                        assert!(j == i || dx.abs() >= 2 || dy.abs() >= 2, "charts {i} and {j} closer than the padding");
+                        assert!(
+                            j == i || dx.abs() >= 2 || dy.abs() >= 2,
+                            "charts {i} and {j} closer than the padding"
+                        );
                     }
                 }
             }
         }
         for g in 0..group.iter().max().unwrap() + 1 {
-            let pages: std::collections::HashSet<usize> = (0..200).filter(|&i| group[i] == g).map(|i| atlas.placements[i].page).collect();
+            let pages: std::collections::HashSet<usize> =
+                (0..200).filter(|&i| group[i] == g).map(|i| atlas.placements[i].page).collect();
             assert_eq!(pages.len(), 1);
         }
     }

@@ -29,7 +29,11 @@ pub fn split_to_fit(chart: FlatChart, limit: f32) -> Vec<FlatChart> {
         ids.sort_unstable();
         let uvs: Vec<[Vec2; 3]> = ids.iter().map(|&t| chart.uvs[t]).collect();
         let (lo, hi) = bbox(uvs.iter().flatten().copied());
-        FlatChart { triangles: ids.iter().map(|&t| chart.triangles[t]).collect(), uvs: uvs.iter().map(|uv| uv.map(|q| q - lo)).collect(), size: hi - lo }
+        FlatChart {
+            triangles: ids.iter().map(|&t| chart.triangles[t]).collect(),
+            uvs: uvs.iter().map(|uv| uv.map(|q| q - lo)).collect(),
+            size: hi - lo,
+        }
     };
     let (a, b) = (piece(&order[..k]), piece(&order[k..]));
     let mut out = split_to_fit(a, limit);

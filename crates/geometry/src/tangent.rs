@@ -117,7 +117,11 @@ pub fn compute_tangents(
             // Gram-Schmidt: remove the normal component of s.
             let s = s_acc[v] - nrm * nrm.dot(s_acc[v]);
             let len = s.length();
-            if len > 1e-20 && len.is_finite() && s_acc[v].length() > 0.0 && len > 1e-4 * s_acc[v].length() {
+            if len > 1e-20
+                && len.is_finite()
+                && s_acc[v].length() > 0.0
+                && len > 1e-4 * s_acc[v].length()
+            {
                 let s = s / len;
                 let w = if nrm.cross(s).dot(t_acc[v]) < 0.0 { -1.0 } else { 1.0 };
                 Vec4::new(s.x, s.y, s.z, w)
@@ -156,7 +160,10 @@ mod tests {
                 expect.push((u, -v));
             }
             // Counter-clockwise seen from outside.
-            let ccw = (p[base as usize + 1] - p[base as usize]).cross(p[base as usize + 2] - p[base as usize]).dot(nrm) > 0.0;
+            let ccw = (p[base as usize + 1] - p[base as usize])
+                .cross(p[base as usize + 2] - p[base as usize])
+                .dot(nrm)
+                > 0.0;
             if ccw {
                 idx.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
             } else {
@@ -178,7 +185,10 @@ mod tests {
                 if m == TangentMethod::Lengyel {
                     // Exact on a cube.
                     assert!((t.truncate() - es).length() < 1e-5, "{m:?} vertex {i}: {t} vs {es}");
-                    assert!((bit - et).length() < 1e-5, "{m:?} vertex {i}: bitangent {bit} vs {et}");
+                    assert!(
+                        (bit - et).length() < 1e-5,
+                        "{m:?} vertex {i}: bitangent {bit} vs {et}"
+                    );
                 } else {
                     // The approximative method lets the quad's diagonal pull the tangent off
                     // the axis (by 30 degrees at a corner of one triangle); handedness is right.

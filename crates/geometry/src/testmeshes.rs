@@ -43,7 +43,11 @@ pub fn cube() -> TestMesh {
         for (su, sv) in [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)] {
             p.push(n * 0.5 + u * su + v * sv);
         }
-        if u.cross(v).dot(n) > 0.0 { quad(&mut idx, b, b + 1, b + 2, b + 3) } else { quad(&mut idx, b, b + 3, b + 2, b + 1) }
+        if u.cross(v).dot(n) > 0.0 {
+            quad(&mut idx, b, b + 1, b + 2, b + 3)
+        } else {
+            quad(&mut idx, b, b + 3, b + 2, b + 1)
+        }
     }
     TestMesh { name: "cube", positions: p, indices: idx }
 }
@@ -52,16 +56,43 @@ pub fn cube() -> TestMesh {
 pub fn icosphere(subdivisions: u32) -> TestMesh {
     let t = (1.0 + 5f32.sqrt()) / 2.0;
     let mut p: Vec<Vec3> = [
-        (-1.0, t, 0.0), (1.0, t, 0.0), (-1.0, -t, 0.0), (1.0, -t, 0.0),
-        (0.0, -1.0, t), (0.0, 1.0, t), (0.0, -1.0, -t), (0.0, 1.0, -t),
-        (t, 0.0, -1.0), (t, 0.0, 1.0), (-t, 0.0, -1.0), (-t, 0.0, 1.0),
+        (-1.0, t, 0.0),
+        (1.0, t, 0.0),
+        (-1.0, -t, 0.0),
+        (1.0, -t, 0.0),
+        (0.0, -1.0, t),
+        (0.0, 1.0, t),
+        (0.0, -1.0, -t),
+        (0.0, 1.0, -t),
+        (t, 0.0, -1.0),
+        (t, 0.0, 1.0),
+        (-t, 0.0, -1.0),
+        (-t, 0.0, 1.0),
     ]
     .iter()
     .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
     .collect();
     let mut f: Vec<[u32; 3]> = vec![
-        [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8],
-        [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
     ];
     for _ in 0..subdivisions {
         let mut mid = std::collections::HashMap::new();
@@ -82,7 +113,14 @@ pub fn icosphere(subdivisions: u32) -> TestMesh {
 }
 
 /// A grid-parameterised surface of `nu x nv` quads; `closed_u`/`closed_v` weld the seam.
-fn grid(name: &'static str, nu: u32, nv: u32, closed_u: bool, closed_v: bool, f: impl Fn(f32, f32) -> Vec3) -> TestMesh {
+fn grid(
+    name: &'static str,
+    nu: u32,
+    nv: u32,
+    closed_u: bool,
+    closed_v: bool,
+    f: impl Fn(f32, f32) -> Vec3,
+) -> TestMesh {
     let (cu, cv) = (if closed_u { nu } else { nu + 1 }, if closed_v { nv } else { nv + 1 });
     let mut p = Vec::with_capacity((cu * cv) as usize);
     for j in 0..cv {
@@ -125,7 +163,11 @@ pub fn capped_cylinder() -> TestMesh {
         }
         for i in 0..48 {
             let (x, z) = (b + i, b + (i + 1) % 48);
-            if up { m.indices.extend([c, x, z]) } else { m.indices.extend([c, z, x]) }
+            if up {
+                m.indices.extend([c, x, z])
+            } else {
+                m.indices.extend([c, z, x])
+            }
         }
     }
     m
@@ -138,7 +180,11 @@ fn add_box(m: &mut TestMesh, lo: Vec3, hi: Vec3, inward: bool) {
         m.positions.push(lo + (*q + Vec3::splat(0.5)) * (hi - lo));
     }
     for t in c.indices.chunks_exact(3) {
-        if inward { m.indices.extend([b + t[0], b + t[2], b + t[1]]) } else { m.indices.extend([b + t[0], b + t[1], b + t[2]]) }
+        if inward {
+            m.indices.extend([b + t[0], b + t[2], b + t[1]])
+        } else {
+            m.indices.extend([b + t[0], b + t[1], b + t[2]])
+        }
     }
 }
 
@@ -148,7 +194,12 @@ pub fn room_with_boxes() -> TestMesh {
     add_box(&mut m, Vec3::ZERO, Vec3::new(6.0, 3.0, 5.0), true);
     for k in 0..5 {
         let x = 0.5 + k as f32 * 1.1;
-        add_box(&mut m, Vec3::new(x, 0.0, 1.0 + 0.3 * k as f32), Vec3::new(x + 0.8, 0.4 + 0.3 * k as f32, 1.8 + 0.3 * k as f32), false);
+        add_box(
+            &mut m,
+            Vec3::new(x, 0.0, 1.0 + 0.3 * k as f32),
+            Vec3::new(x + 0.8, 0.4 + 0.3 * k as f32, 1.8 + 0.3 * k as f32),
+            false,
+        );
     }
     m
 }
@@ -180,21 +231,90 @@ pub fn defect_corpus() -> Vec<TestMesh> {
     let v = Vec3::new;
     vec![
         // A good quad plus a triangle of zero area (all three vertices collinear).
-        TestMesh { name: "zero_area_face", positions: vec![v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(1.0, 0.0, 1.0), v(0.0, 0.0, 1.0), v(2.0, 0.0, 0.0), v(3.0, 0.0, 0.0), v(4.0, 0.0, 0.0)], indices: vec![0, 2, 1, 0, 3, 2, 4, 5, 6] },
+        TestMesh {
+            name: "zero_area_face",
+            positions: vec![
+                v(0.0, 0.0, 0.0),
+                v(1.0, 0.0, 0.0),
+                v(1.0, 0.0, 1.0),
+                v(0.0, 0.0, 1.0),
+                v(2.0, 0.0, 0.0),
+                v(3.0, 0.0, 0.0),
+                v(4.0, 0.0, 0.0),
+            ],
+            indices: vec![0, 2, 1, 0, 3, 2, 4, 5, 6],
+        },
         // Two vertices at the same place (an edge of zero length).
-        TestMesh { name: "degenerate_edge", positions: vec![v(0.0, 0.0, 0.0), v(0.0, 0.0, 0.0), v(1.0, 0.0, 1.0), v(1.0, 0.0, 0.0)], indices: vec![0, 2, 3, 1, 2, 0] },
+        TestMesh {
+            name: "degenerate_edge",
+            positions: vec![v(0.0, 0.0, 0.0), v(0.0, 0.0, 0.0), v(1.0, 0.0, 1.0), v(1.0, 0.0, 0.0)],
+            indices: vec![0, 2, 3, 1, 2, 0],
+        },
         // Triangles thinner than 1e-6 of their length.
-        TestMesh { name: "sliver", positions: vec![v(0.0, 0.0, 0.0), v(10.0, 0.0, 0.0), v(5.0, 0.0, 1e-6), v(0.0, 0.0, 1.0), v(10.0, 0.0, 1.0)], indices: vec![0, 2, 1, 0, 3, 2, 2, 3, 4, 2, 4, 1] },
+        TestMesh {
+            name: "sliver",
+            positions: vec![
+                v(0.0, 0.0, 0.0),
+                v(10.0, 0.0, 0.0),
+                v(5.0, 0.0, 1e-6),
+                v(0.0, 0.0, 1.0),
+                v(10.0, 0.0, 1.0),
+            ],
+            indices: vec![0, 2, 1, 0, 3, 2, 2, 3, 4, 2, 4, 1],
+        },
         // The same vertices repeated (unwelded soup).
-        TestMesh { name: "duplicate_vertices", positions: vec![v(0.0, 0.0, 0.0), v(0.0, 0.0, 1.0), v(1.0, 0.0, 1.0), v(0.0, 0.0, 0.0), v(1.0, 0.0, 1.0), v(1.0, 0.0, 0.0)], indices: vec![0, 1, 2, 3, 4, 5] },
+        TestMesh {
+            name: "duplicate_vertices",
+            positions: vec![
+                v(0.0, 0.0, 0.0),
+                v(0.0, 0.0, 1.0),
+                v(1.0, 0.0, 1.0),
+                v(0.0, 0.0, 0.0),
+                v(1.0, 0.0, 1.0),
+                v(1.0, 0.0, 0.0),
+            ],
+            indices: vec![0, 1, 2, 3, 4, 5],
+        },
         // Three faces sharing one edge (a fin).
-        TestMesh { name: "non_manifold_edge", positions: vec![v(0.0, 0.0, 0.0), v(0.0, 0.0, 1.0), v(1.0, 0.0, 0.5), v(-1.0, 0.0, 0.5), v(0.0, 1.0, 0.5)], indices: vec![0, 1, 2, 1, 0, 3, 0, 1, 4] },
+        TestMesh {
+            name: "non_manifold_edge",
+            positions: vec![
+                v(0.0, 0.0, 0.0),
+                v(0.0, 0.0, 1.0),
+                v(1.0, 0.0, 0.5),
+                v(-1.0, 0.0, 0.5),
+                v(0.0, 1.0, 0.5),
+            ],
+            indices: vec![0, 1, 2, 1, 0, 3, 0, 1, 4],
+        },
         // Coincident faces (the same triangle twice) and a flipped copy.
-        TestMesh { name: "coincident_faces", positions: vec![v(0.0, 0.0, 0.0), v(0.0, 0.0, 1.0), v(1.0, 0.0, 0.0)], indices: vec![0, 1, 2, 0, 1, 2, 0, 2, 1] },
+        TestMesh {
+            name: "coincident_faces",
+            positions: vec![v(0.0, 0.0, 0.0), v(0.0, 0.0, 1.0), v(1.0, 0.0, 0.0)],
+            indices: vec![0, 1, 2, 0, 1, 2, 0, 2, 1],
+        },
         // A T-junction: a vertex in the middle of a neighbour's edge.
-        TestMesh { name: "t_junction", positions: vec![v(0.0, 0.0, 0.0), v(2.0, 0.0, 0.0), v(1.0, 0.0, 1.0), v(0.0, 0.0, -1.0), v(1.0, 0.0, 0.0), v(2.0, 0.0, -1.0)], indices: vec![0, 2, 1, 0, 4, 3, 4, 1, 5, 4, 5, 3] },
+        TestMesh {
+            name: "t_junction",
+            positions: vec![
+                v(0.0, 0.0, 0.0),
+                v(2.0, 0.0, 0.0),
+                v(1.0, 0.0, 1.0),
+                v(0.0, 0.0, -1.0),
+                v(1.0, 0.0, 0.0),
+                v(2.0, 0.0, -1.0),
+            ],
+            indices: vec![0, 2, 1, 0, 4, 3, 4, 1, 5, 4, 5, 3],
+        },
         // Far from the origin (10 km): precision of projection.
-        TestMesh { name: "far_from_origin", positions: [v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(1.0, 0.0, 1.0), v(0.0, 0.0, 1.0)].iter().map(|p| *p + v(1e4, 50.0, -1e4)).collect(), indices: vec![0, 2, 1, 0, 3, 2] },
+        TestMesh {
+            name: "far_from_origin",
+            positions: [v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(1.0, 0.0, 1.0), v(0.0, 0.0, 1.0)]
+                .iter()
+                .map(|p| *p + v(1e4, 50.0, -1e4))
+                .collect(),
+            indices: vec![0, 2, 1, 0, 3, 2],
+        },
         open_scan(24),
         boundary_fan_over_2pi(),
     ]

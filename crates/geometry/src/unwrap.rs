@@ -115,9 +115,16 @@ pub fn surface_area(instances: &[InstanceInput]) -> f64 {
 }
 
 /// Charts every mesh once and lays out every instance.
-pub fn unwrap(meshes: &[MeshInput], instances: &[InstanceInput], opts: &UnwrapOptions) -> Result<Unwrapped, GeometryError> {
+pub fn unwrap(
+    meshes: &[MeshInput],
+    instances: &[InstanceInput],
+    opts: &UnwrapOptions,
+) -> Result<Unwrapped, GeometryError> {
     // Segmentation depends only on the local mesh: shared by its instances.
-    let charts: Vec<Charts> = meshes.par_iter().map(|m| compute_charts(m.positions, m.indices, None, &opts.chart)).collect();
+    let charts: Vec<Charts> = meshes
+        .par_iter()
+        .map(|m| compute_charts(m.positions, m.indices, None, &opts.chart))
+        .collect();
     layout_charted(&charts, instances, opts)
 }
 
@@ -128,8 +135,16 @@ pub fn unwrap(meshes: &[MeshInput], instances: &[InstanceInput], opts: &UnwrapOp
 /// `opts.density` is ignored and `opts.pack.max_atlas_size` becomes `resolution`. Fails with
 /// [`GeometryError::CannotFit`] when even a tiny density does not fit one page (more
 /// instances than a page can hold).
-pub fn unwrap_to_resolution(meshes: &[MeshInput], instances: &[InstanceInput], opts: &UnwrapOptions, resolution: u32) -> Result<Unwrapped, GeometryError> {
-    let charts: Vec<Charts> = meshes.par_iter().map(|m| compute_charts(m.positions, m.indices, None, &opts.chart)).collect();
+pub fn unwrap_to_resolution(
+    meshes: &[MeshInput],
+    instances: &[InstanceInput],
+    opts: &UnwrapOptions,
+    resolution: u32,
+) -> Result<Unwrapped, GeometryError> {
+    let charts: Vec<Charts> = meshes
+        .par_iter()
+        .map(|m| compute_charts(m.positions, m.indices, None, &opts.chart))
+        .collect();
     let area = surface_area(instances);
     if !(area > 0.0) || resolution == 0 {
         return Err(GeometryError::BadDensity(0.0));
@@ -140,7 +155,11 @@ pub fn unwrap_to_resolution(meshes: &[MeshInput], instances: &[InstanceInput], o
         let mut o = o;
         o.density = Density::TexelsPerUnit(tpu);
         let u = layout_charted(&charts, instances, &o).ok()?;
-        (u.pages.len() == 1 && !u.density_reduced && u.pages[0].x <= resolution && u.pages[0].y <= resolution).then_some(u)
+        (u.pages.len() == 1
+            && !u.density_reduced
+            && u.pages[0].x <= resolution
+            && u.pages[0].y <= resolution)
+            .then_some(u)
     };
     // Above this density the charts' area alone exceeds the page.
     let mut hi = (resolution as f64 * resolution as f64 / area).sqrt() as f32;
@@ -155,7 +174,9 @@ pub fn unwrap_to_resolution(meshes: &[MeshInput], instances: &[InstanceInput], o
         hi = lo;
         lo *= 0.7;
     }
-    let Some(mut best) = best else { return Err(GeometryError::CannotFit { max_atlas_size: resolution }) };
+    let Some(mut best) = best else {
+        return Err(GeometryError::CannotFit { max_atlas_size: resolution });
+    };
     while hi > 1.002 * lo {
         let mid = 0.5 * (lo + hi);
         match at(mid) {
@@ -175,7 +196,11 @@ pub fn unwrap_to_resolution(meshes: &[MeshInput], instances: &[InstanceInput], o
 }
 
 /// The layout stage of [`unwrap`] for charts already computed (one [`Charts`] per mesh).
-pub fn layout_charted(charts: &[Charts], instances: &[InstanceInput], opts: &UnwrapOptions) -> Result<Unwrapped, GeometryError> {
+pub fn layout_charted(
+    charts: &[Charts],
+    instances: &[InstanceInput],
+    opts: &UnwrapOptions,
+) -> Result<Unwrapped, GeometryError> {
     let area = surface_area(instances);
     let mut tpu = match opts.density {
         Density::TexelsPerUnit(t) => t,
@@ -199,7 +224,12 @@ pub fn layout_charted(charts: &[Charts], instances: &[InstanceInput], opts: &Unw
         let pars: Vec<_> = instances
             .par_iter()
             .map(|i| {
-                let mut p = parameterize(i.world_positions, i.world_indices, &charts[i.mesh], tpu * i.scale);
+                let mut p = parameterize(
+                    i.world_positions,
+                    i.world_indices,
+                    &charts[i.mesh],
+                    tpu * i.scale,
+                );
                 // Keep the density: split a chart that does not fit a page.
                 let before = p.charts.len();
                 p.charts = p.charts.into_iter().flat_map(|c| split_to_fit(c, limit)).collect();
@@ -233,14 +263,18 @@ pub fn layout_charted(charts: &[Charts], instances: &[InstanceInput], opts: &Unw
             reduced = true;
             continue;
         }
-        let shapes: Vec<ChartShape> = pars.iter().flat_map(|p| p.charts.iter().map(|c| ChartShape { size: c.size, uvs: &c.uvs })).collect();
+        let shapes: Vec<ChartShape> = pars
+            .iter()
+            .flat_map(|p| p.charts.iter().map(|c| ChartShape { size: c.size, uvs: &c.uvs }))
+            .collect();
         let atlas = match pack_charts(&shapes, &group, &opts.pack) {
             Ok(a) => a,
             Err(GeometryError::ChartTooLarge { chart, size, .. }) => {
                 // An instance's charts together exceed a page (an instance lives on one page):
                 // lower the density.
                 if lowered_for.is_none() {
-                    lowered_for = Some((group.get(chart).copied().unwrap_or(0), size.max_element()));
+                    lowered_for =
+                        Some((group.get(chart).copied().unwrap_or(0), size.max_element()));
                 }
                 tpu *= 0.7;
                 reduced = true;

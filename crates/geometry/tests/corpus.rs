@@ -9,8 +9,14 @@ use lightbake_geometry::unwrap::{unwrap, Density, InstanceInput, MeshInput, Unwr
 
 fn check(m: &TestMesh, texels_per_unit: f32) -> lightbake_geometry::metrics::LayoutMetrics {
     let meshes = [MeshInput { positions: &m.positions, indices: &m.indices }];
-    let insts = [InstanceInput { mesh: 0, world_positions: &m.positions, world_indices: &m.indices, scale: 1.0 }];
-    let opts = UnwrapOptions { density: Density::TexelsPerUnit(texels_per_unit), ..Default::default() };
+    let insts = [InstanceInput {
+        mesh: 0,
+        world_positions: &m.positions,
+        world_indices: &m.indices,
+        scale: 1.0,
+    }];
+    let opts =
+        UnwrapOptions { density: Density::TexelsPerUnit(texels_per_unit), ..Default::default() };
     let u = unwrap(&meshes, &insts, &opts).unwrap_or_else(|e| panic!("{}: {e}", m.name));
     let iu = &u.instances[0];
     assert!(iu.uv.iter().all(|q| q.is_finite()), "{}: non-finite UV", m.name);
@@ -20,8 +26,16 @@ fn check(m: &TestMesh, texels_per_unit: f32) -> lightbake_geometry::metrics::Lay
     }
     let met = layout_metrics(&insts, &u);
     assert_eq!(met.shared_texels, 0, "{}: texels claimed by two charts", m.name);
-    assert_eq!(met.overlapping_pairs, 0, "{}: overlap inside a chart ({} texel^2)", m.name, met.overlap_area);
-    assert_eq!(met.vertex_joined_charts, 0, "{}: a chart of pieces joined only at a vertex", m.name);
+    assert_eq!(
+        met.overlapping_pairs, 0,
+        "{}: overlap inside a chart ({} texel^2)",
+        m.name, met.overlap_area
+    );
+    assert_eq!(
+        met.vertex_joined_charts, 0,
+        "{}: a chart of pieces joined only at a vertex",
+        m.name
+    );
     // Zero-area faces have no chart (so no texels).
     for t in 0..m.indices.len() / 3 {
         let tri = [0, 1, 2].map(|k| m.indices[3 * t + k] as usize);
@@ -44,7 +58,10 @@ fn defect_corpus_keeps_every_invariant() {
 fn smooth_meshes_have_low_stretch_and_no_overlaps() {
     for (m, tpu) in [(icosphere(3), 64.0), (torus(), 64.0), (capped_cylinder(), 64.0)] {
         let met = check(&m, tpu);
-        eprintln!("{}: {} charts, coverage {:.3}, L2 {:.4}", m.name, met.charts, met.coverage, met.l2_stretch);
+        eprintln!(
+            "{}: {} charts, coverage {:.3}, L2 {:.4}",
+            m.name, met.charts, met.coverage, met.l2_stretch
+        );
         assert!(met.l2_stretch <= 1.01, "{}: L2 stretch {}", m.name, met.l2_stretch);
     }
 }
@@ -55,7 +72,12 @@ fn a_fan_past_two_pi_at_a_boundary_vertex_is_split_until_nothing_overlaps() {
     // angles sum to 450 degrees), and every overlapping pair shares the centre vertex: the
     // exact overlap area over all pairs of a chart must still be zero.
     let m = boundary_fan_over_2pi();
-    let charts = lightbake_geometry::chart::compute_charts(&m.positions, &m.indices, None, &Default::default());
+    let charts = lightbake_geometry::chart::compute_charts(
+        &m.positions,
+        &m.indices,
+        None,
+        &Default::default(),
+    );
     assert_eq!(charts.charts.len(), 1, "one chart before flattening");
     let par = lightbake_geometry::chart::parameterize(&m.positions, &m.indices, &charts, 16.0);
     assert!(par.overlap_splits > 0, "the wrapped part is split off");
@@ -69,7 +91,10 @@ fn rough_open_meshes_have_no_fold_overs_nor_vertex_joined_pieces() {
     // (noisy_terrain(128)) and 123 (open_scan(316)) charts of pieces joined at a vertex.
     for m in [noisy_terrain(48), open_scan(120)] {
         let met = check(&m, 32.0);
-        eprintln!("{}: {} charts, coverage {:.3}, overlap {} texel^2", m.name, met.charts, met.coverage, met.overlap_area);
+        eprintln!(
+            "{}: {} charts, coverage {:.3}, overlap {} texel^2",
+            m.name, met.charts, met.coverage, met.overlap_area
+        );
     }
 }
 
@@ -81,8 +106,16 @@ fn at_a_resolution_the_torus_fills_its_page_as_xatlas_does() {
     // under its optimum: assert 0.53.
     let m = torus();
     let mi = [MeshInput { positions: &m.positions, indices: &m.indices }];
-    let ii = [InstanceInput { mesh: 0, world_positions: &m.positions, world_indices: &m.indices, scale: 1.0 }];
-    let opts = UnwrapOptions { pack: lightbake_geometry::pack::PackOptions { padding: 2, max_atlas_size: 1024 }, ..Default::default() };
+    let ii = [InstanceInput {
+        mesh: 0,
+        world_positions: &m.positions,
+        world_indices: &m.indices,
+        scale: 1.0,
+    }];
+    let opts = UnwrapOptions {
+        pack: lightbake_geometry::pack::PackOptions { padding: 2, max_atlas_size: 1024 },
+        ..Default::default()
+    };
     let u = lightbake_geometry::unwrap::unwrap_to_resolution(&mi, &ii, &opts, 1024).unwrap();
     assert_eq!(u.pages, vec![glam::UVec2::splat(1024)]);
     let met = layout_metrics(&ii, &u);
@@ -94,7 +127,11 @@ fn at_a_resolution_the_torus_fills_its_page_as_xatlas_does() {
 #[test]
 fn far_from_origin_layout_matches_the_one_at_the_origin() {
     let far = defect_corpus().into_iter().find(|m| m.name == "far_from_origin").unwrap();
-    let near = TestMesh { name: "near", positions: far.positions.iter().map(|p| *p - Vec3::new(1e4, 50.0, -1e4)).collect(), indices: far.indices.clone() };
+    let near = TestMesh {
+        name: "near",
+        positions: far.positions.iter().map(|p| *p - Vec3::new(1e4, 50.0, -1e4)).collect(),
+        indices: far.indices.clone(),
+    };
     let a = check(&far, 16.0);
     let b = check(&near, 16.0);
     assert!((a.coverage - b.coverage).abs() < 1e-3, "{} vs {}", a.coverage, b.coverage);
@@ -112,7 +149,14 @@ fn tessellated_wall(w: f32, h: f32, nx: usize, ny: usize) -> (Vec<Vec3>, Vec<u32
     let mut idx = Vec::new();
     for j in 0..ny {
         for i in 0..nx {
-            idx.extend([at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            idx.extend([
+                at(i, j),
+                at(i + 1, j),
+                at(i + 1, j + 1),
+                at(i, j),
+                at(i + 1, j + 1),
+                at(i, j + 1),
+            ]);
         }
     }
     (p, idx)
@@ -137,7 +181,12 @@ fn a_chart_larger_than_a_page_is_split_and_the_density_kept() {
     assert!(u.pages.iter().all(|s| s.x <= 1024 && s.y <= 1024));
     // The same wall as two triangles cannot be split: the density is lowered, and the layout
     // says which instance needed how much.
-    let quad = [Vec3::ZERO, Vec3::new(12.0, 0.0, 0.0), Vec3::new(12.0, 2.0, 0.0), Vec3::new(0.0, 2.0, 0.0)];
+    let quad = [
+        Vec3::ZERO,
+        Vec3::new(12.0, 0.0, 0.0),
+        Vec3::new(12.0, 2.0, 0.0),
+        Vec3::new(0.0, 2.0, 0.0),
+    ];
     let qi = [0u32, 1, 2, 0, 2, 3];
     let meshes = [MeshInput { positions: &quad, indices: &qi }];
     let insts = [InstanceInput { mesh: 0, world_positions: &quad, world_indices: &qi, scale: 1.0 }];
@@ -150,10 +199,22 @@ fn a_chart_larger_than_a_page_is_split_and_the_density_kept() {
 
 /// Per triangle of one instance's layout: its chart (renumbered by first appearance) and its
 /// light-map UV edge lengths, texels.
-fn chart_signature(u: &lightbake_geometry::unwrap::Unwrapped, inst: usize) -> (Vec<Option<u32>>, Vec<[f32; 3]>) {
+fn chart_signature(
+    u: &lightbake_geometry::unwrap::Unwrapped,
+    inst: usize,
+) -> (Vec<Option<u32>>, Vec<[f32; 3]>) {
     let iu = &u.instances[inst];
     let mut renumber = std::collections::HashMap::new();
-    let charts = iu.triangle_chart.iter().map(|c| c.map(|c| { let n = renumber.len() as u32; *renumber.entry(c).or_insert(n) })).collect();
+    let charts = iu
+        .triangle_chart
+        .iter()
+        .map(|c| {
+            c.map(|c| {
+                let n = renumber.len() as u32;
+                *renumber.entry(c).or_insert(n)
+            })
+        })
+        .collect();
     let lengths = iu
         .indices
         .chunks_exact(3)
@@ -180,16 +241,35 @@ fn congruent_meshes_get_the_same_charts_and_raster_wherever_they_are() {
         m.positions.iter().map(|p| turn * *p + Vec3::new(3.0, 0.0, 0.0)).collect(),
     ];
     let other = torus();
-    let mut meshes: Vec<MeshInput> = copies.iter().map(|p| MeshInput { positions: p, indices: &m.indices }).collect();
+    let mut meshes: Vec<MeshInput> =
+        copies.iter().map(|p| MeshInput { positions: p, indices: &m.indices }).collect();
     meshes.insert(1, MeshInput { positions: &other.positions, indices: &other.indices });
-    let insts: Vec<InstanceInput> = meshes.iter().enumerate().map(|(k, mi)| InstanceInput { mesh: k, world_positions: mi.positions, world_indices: mi.indices, scale: 1.0 }).collect();
-    let u = unwrap(&meshes, &insts, &UnwrapOptions { density: Density::TexelsPerUnit(24.0), ..Default::default() }).unwrap();
+    let insts: Vec<InstanceInput> = meshes
+        .iter()
+        .enumerate()
+        .map(|(k, mi)| InstanceInput {
+            mesh: k,
+            world_positions: mi.positions,
+            world_indices: mi.indices,
+            scale: 1.0,
+        })
+        .collect();
+    let u = unwrap(
+        &meshes,
+        &insts,
+        &UnwrapOptions { density: Density::TexelsPerUnit(24.0), ..Default::default() },
+    )
+    .unwrap();
     let (charts0, len0) = chart_signature(&u, 0);
     assert!(charts0.iter().flatten().max().unwrap() >= &2, "the cylinder has several charts");
     for inst in [2, 3] {
         let (charts, len) = chart_signature(&u, inst);
         assert_eq!(charts, charts0, "copy {inst}: a different chart partition");
-        let worst = len.iter().zip(&len0).flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs())).fold(0.0f32, f32::max);
+        let worst = len
+            .iter()
+            .zip(&len0)
+            .flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs()))
+            .fold(0.0f32, f32::max);
         assert!(worst < 1e-3, "copy {inst}: UV edge lengths differ by {worst} texels");
     }
 }

@@ -45,8 +45,10 @@ fn uv_sphere(nu: usize, nv: usize, wobble: f32) -> (Vec<Vec3>, Vec<Vec3>, Vec<Ve
             let (u, v) = (i as f32 / nu as f32, j as f32 / nv as f32);
             // A smooth warp of the grid when wobble > 0: rows undulate and columns bunch up,
             // so triangles are no longer alike but the surface and its UVs stay smooth.
-            let lon = (u + 0.03 * wobble * (u * std::f32::consts::TAU * 2.0).sin()) * std::f32::consts::TAU;
-            let lat = (-70.0 + 140.0 * v + wobble * 3.0 * (u * std::f32::consts::TAU * 3.0).sin()).to_radians();
+            let lon = (u + 0.03 * wobble * (u * std::f32::consts::TAU * 2.0).sin())
+                * std::f32::consts::TAU;
+            let lat = (-70.0 + 140.0 * v + wobble * 3.0 * (u * std::f32::consts::TAU * 3.0).sin())
+                .to_radians();
             let q = Vec3::new(lat.cos() * lon.cos(), lat.sin(), -lat.cos() * lon.sin());
             p.push(q);
             n.push(q);
@@ -56,7 +58,14 @@ fn uv_sphere(nu: usize, nv: usize, wobble: f32) -> (Vec<Vec3>, Vec<Vec3>, Vec<Ve
     let id = |i: usize, j: usize| (j * (nu + 1) + i) as u32;
     for j in 0..nv {
         for i in 0..nu {
-            idx.extend([id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            idx.extend([
+                id(i, j),
+                id(i + 1, j),
+                id(i + 1, j + 1),
+                id(i, j),
+                id(i + 1, j + 1),
+                id(i, j + 1),
+            ]);
         }
     }
     (p, n, uv, idx)

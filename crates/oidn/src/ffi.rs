@@ -31,7 +31,11 @@ impl Device {
         if code == sys::OIDNError_OIDN_ERROR_NONE {
             return Ok(());
         }
-        let text = if msg.is_null() { format!("error {code}") } else { unsafe { CStr::from_ptr(msg) }.to_string_lossy().into_owned() };
+        let text = if msg.is_null() {
+            format!("error {code}")
+        } else {
+            unsafe { CStr::from_ptr(msg) }.to_string_lossy().into_owned()
+        };
         Err(OidnError(text))
     }
 }
@@ -45,7 +49,12 @@ impl Drop for Device {
 
 /// See [`super::denoise_lightmap`] (and, with `directional`, [`super::denoise_directional`]);
 /// the caller checked that `rgb` holds `3 w h` finite floats.
-pub(super) fn denoise_lightmap(w: usize, h: usize, rgb: &mut [f32], directional: bool) -> Result<(), OidnError> {
+pub(super) fn denoise_lightmap(
+    w: usize,
+    h: usize,
+    rgb: &mut [f32],
+    directional: bool,
+) -> Result<(), OidnError> {
     let dev = Device::cpu()?;
     // SAFETY: the filter handle is checked and released below; the shared image points at
     // `rgb`, which outlives the filter's execution and has exactly 3 w h floats (checked
@@ -58,7 +67,17 @@ pub(super) fn denoise_lightmap(w: usize, h: usize, rgb: &mut [f32], directional:
         }
         let ptr = rgb.as_mut_ptr() as *mut std::os::raw::c_void;
         for name in [c"color", c"output"] {
-            sys::oidnSetSharedFilterImage(f, name.as_ptr(), ptr, sys::OIDNFormat_OIDN_FORMAT_FLOAT3, w, h, 0, 0, 0);
+            sys::oidnSetSharedFilterImage(
+                f,
+                name.as_ptr(),
+                ptr,
+                sys::OIDNFormat_OIDN_FORMAT_FLOAT3,
+                w,
+                h,
+                0,
+                0,
+                0,
+            );
         }
         if directional {
             sys::oidnSetFilterBool(f, c"directional".as_ptr(), true);
@@ -70,4 +89,3 @@ pub(super) fn denoise_lightmap(w: usize, h: usize, rgb: &mut [f32], directional:
         r
     }
 }
-

@@ -34,7 +34,10 @@ impl std::error::Error for OidnError {}
 /// every texel. Without the `oidn` feature, an error that says so.
 pub fn denoise_lightmap(width: u32, height: u32, rgb: &mut [f32]) -> Result<(), OidnError> {
     if rgb.len() != 3 * width as usize * height as usize {
-        return Err(OidnError(format!("image of {} floats for {width} x {height} texels", rgb.len())));
+        return Err(OidnError(format!(
+            "image of {} floats for {width} x {height} texels",
+            rgb.len()
+        )));
     }
     if rgb.iter().any(|x| !x.is_finite()) {
         return Err(OidnError("the light map holds a NaN or infinite texel".into()));
@@ -51,7 +54,10 @@ pub fn denoise_lightmap(width: u32, height: u32, rgb: &mut [f32]) -> Result<(), 
 /// `oidn` feature, an error that says so.
 pub fn denoise_directional(width: u32, height: u32, rgb: &mut [f32]) -> Result<(), OidnError> {
     if rgb.len() != 3 * width as usize * height as usize {
-        return Err(OidnError(format!("image of {} floats for {width} x {height} texels", rgb.len())));
+        return Err(OidnError(format!(
+            "image of {} floats for {width} x {height} texels",
+            rgb.len()
+        )));
     }
     if rgb.iter().any(|x| !(x.abs() <= 1.0)) {
         return Err(OidnError("a directional coefficient lies outside [-1, 1] (or is NaN)".into()));
@@ -67,7 +73,9 @@ fn run(width: u32, height: u32, rgb: &mut [f32], directional: bool) -> Result<()
     #[cfg(feature = "oidn")]
     return ffi::denoise_lightmap(width as usize, height as usize, rgb, directional);
     #[cfg(not(feature = "oidn"))]
-    Err(OidnError("lightbake was built without the `oidn` feature (see scripts/setup-oidn.sh)".into()))
+    Err(OidnError(
+        "lightbake was built without the `oidn` feature (see scripts/setup-oidn.sh)".into(),
+    ))
 }
 
 #[cfg(test)]
@@ -112,7 +120,12 @@ mod tests {
                 })
             })
             .collect();
-        let err = |v: &[f32]| v.chunks_exact(3).map(|c| (0..3).map(|k| (c[k] - want[k]).abs()).sum::<f32>()).sum::<f32>() / v.len() as f32;
+        let err = |v: &[f32]| {
+            v.chunks_exact(3)
+                .map(|c| (0..3).map(|k| (c[k] - want[k]).abs()).sum::<f32>())
+                .sum::<f32>()
+                / v.len() as f32
+        };
         let before = err(&rgb);
         denoise_directional(w, h, &mut rgb).expect("OIDN runs");
         let after = err(&rgb);

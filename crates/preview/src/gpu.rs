@@ -46,7 +46,16 @@ fn address(w: Wrap) -> wgpu::AddressMode {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn texture(device: &wgpu::Device, queue: &wgpu::Queue, label: &str, format: wgpu::TextureFormat, width: u32, height: u32, bytes_per_texel: u32, data: &[u8]) -> wgpu::TextureView {
+fn texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    label: &str,
+    format: wgpu::TextureFormat,
+    width: u32,
+    height: u32,
+    bytes_per_texel: u32,
+    data: &[u8],
+) -> wgpu::TextureView {
     let size = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
     let t = device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
@@ -59,9 +68,18 @@ fn texture(device: &wgpu::Device, queue: &wgpu::Queue, label: &str, format: wgpu
         view_formats: &[],
     });
     queue.write_texture(
-        wgpu::TexelCopyTextureInfo { texture: &t, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+        wgpu::TexelCopyTextureInfo {
+            texture: &t,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
         data,
-        wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(width * bytes_per_texel), rows_per_image: Some(height) },
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(width * bytes_per_texel),
+            rows_per_image: Some(height),
+        },
         size,
     );
     t.create_view(&Default::default())
@@ -69,16 +87,52 @@ fn texture(device: &wgpu::Device, queue: &wgpu::Queue, label: &str, format: wgpu
 
 impl GpuScene {
     /// Uploads `scene` for drawing with `renderer`.
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, scene: &PreviewScene, renderer: &Renderer) -> GpuScene {
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &PreviewScene,
+        renderer: &Renderer,
+    ) -> GpuScene {
         // wgpu rejects empty buffers in draws; one degenerate vertex and index keep them valid.
-        let verts = if scene.vertices.is_empty() { vec![crate::Vertex::default()] } else { scene.vertices.clone() };
+        let verts = if scene.vertices.is_empty() {
+            vec![crate::Vertex::default()]
+        } else {
+            scene.vertices.clone()
+        };
         let idx = if scene.indices.is_empty() { vec![0u32; 3] } else { scene.indices.clone() };
-        let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("vertices"), contents: bytemuck::cast_slice(&verts), usage: wgpu::BufferUsages::VERTEX });
-        let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("indices"), contents: bytemuck::cast_slice(&idx), usage: wgpu::BufferUsages::INDEX });
+        let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("vertices"),
+            contents: bytemuck::cast_slice(&verts),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("indices"),
+            contents: bytemuck::cast_slice(&idx),
+            usage: wgpu::BufferUsages::INDEX,
+        });
 
-        let white = texture(device, queue, "white", wgpu::TextureFormat::Rgba8UnormSrgb, 1, 1, 4, &[255; 4]);
-        let black = texture(device, queue, "no light map", wgpu::TextureFormat::Rgba32Float, 1, 1, 16, bytemuck::cast_slice(&[0f32; 4]));
-        let all_valid = texture(device, queue, "no mask", wgpu::TextureFormat::R8Unorm, 1, 1, 1, &[255]);
+        let white = texture(
+            device,
+            queue,
+            "white",
+            wgpu::TextureFormat::Rgba8UnormSrgb,
+            1,
+            1,
+            4,
+            &[255; 4],
+        );
+        let black = texture(
+            device,
+            queue,
+            "no light map",
+            wgpu::TextureFormat::Rgba32Float,
+            1,
+            1,
+            16,
+            bytemuck::cast_slice(&[0f32; 4]),
+        );
+        let all_valid =
+            texture(device, queue, "no mask", wgpu::TextureFormat::R8Unorm, 1, 1, 1, &[255]);
         let linear_sampler = |u: Wrap, v: Wrap| {
             device.create_sampler(&wgpu::SamplerDescriptor {
                 label: Some("material"),
@@ -96,25 +150,68 @@ impl GpuScene {
             .scene
             .textures
             .iter()
-            .map(|t| (texture(device, queue, &t.name, wgpu::TextureFormat::Rgba8UnormSrgb, t.width, t.height, 4, bytemuck::cast_slice(&t.rgba8)), linear_sampler(t.wrap_s, t.wrap_t)))
+            .map(|t| {
+                (
+                    texture(
+                        device,
+                        queue,
+                        &t.name,
+                        wgpu::TextureFormat::Rgba8UnormSrgb,
+                        t.width,
+                        t.height,
+                        4,
+                        bytemuck::cast_slice(&t.rgba8),
+                    ),
+                    linear_sampler(t.wrap_s, t.wrap_t),
+                )
+            })
             .collect();
         // Normal maps are linear data: a UNORM view of the same texels.
         let normal_textures: Vec<wgpu::TextureView> = scene
             .scene
             .textures
             .iter()
-            .map(|t| texture(device, queue, &format!("{} (linear)", t.name), wgpu::TextureFormat::Rgba8Unorm, t.width, t.height, 4, bytemuck::cast_slice(&t.rgba8)))
+            .map(|t| {
+                texture(
+                    device,
+                    queue,
+                    &format!("{} (linear)", t.name),
+                    wgpu::TextureFormat::Rgba8Unorm,
+                    t.width,
+                    t.height,
+                    4,
+                    bytemuck::cast_slice(&t.rgba8),
+                )
+            })
             .collect();
         let float_texture = |label: &str, w: u32, h: u32, v: &[Vec3]| {
             let rgba: Vec<f32> = v.iter().flat_map(|v| [v.x, v.y, v.z, 1.0]).collect();
-            texture(device, queue, label, wgpu::TextureFormat::Rgba32Float, w, h, 16, bytemuck::cast_slice(&rgba))
+            texture(
+                device,
+                queue,
+                label,
+                wgpu::TextureFormat::Rgba32Float,
+                w,
+                h,
+                16,
+                bytemuck::cast_slice(&rgba),
+            )
         };
         // Per page, its directional planes (as stored: SH a, b_x, b_y, b_z; dominant s d).
         let planes: Vec<Vec<wgpu::TextureView>> = scene
             .pages
             .iter()
             .enumerate()
-            .map(|(i, p)| p.directional.as_ref().map_or(Vec::new(), |(_, pl)| pl.iter().enumerate().map(|(k, v)| float_texture(&format!("page {i} plane {k}"), p.width, p.height, v)).collect()))
+            .map(|(i, p)| {
+                p.directional.as_ref().map_or(Vec::new(), |(_, pl)| {
+                    pl.iter()
+                        .enumerate()
+                        .map(|(k, v)| {
+                            float_texture(&format!("page {i} plane {k}"), p.width, p.height, v)
+                        })
+                        .collect()
+                })
+            })
             .collect();
         let pages: Vec<(wgpu::TextureView, Option<wgpu::TextureView>)> = scene
             .pages
@@ -122,8 +219,28 @@ impl GpuScene {
             .enumerate()
             .map(|(i, p)| {
                 let rgba: Vec<f32> = p.values.iter().flat_map(|v| [v.x, v.y, v.z, 1.0]).collect();
-                let values = texture(device, queue, &format!("light map {i}"), wgpu::TextureFormat::Rgba32Float, p.width, p.height, 16, bytemuck::cast_slice(&rgba));
-                let mask = p.mask.as_ref().map(|m| texture(device, queue, &format!("mask {i}"), wgpu::TextureFormat::R8Unorm, p.width, p.height, 1, m));
+                let values = texture(
+                    device,
+                    queue,
+                    &format!("light map {i}"),
+                    wgpu::TextureFormat::Rgba32Float,
+                    p.width,
+                    p.height,
+                    16,
+                    bytemuck::cast_slice(&rgba),
+                );
+                let mask = p.mask.as_ref().map(|m| {
+                    texture(
+                        device,
+                        queue,
+                        &format!("mask {i}"),
+                        wgpu::TextureFormat::R8Unorm,
+                        p.width,
+                        p.height,
+                        1,
+                        m,
+                    )
+                });
                 (values, mask)
             })
             .collect();
@@ -135,9 +252,16 @@ impl GpuScene {
             let base = m.base_color_texture.and_then(|r| textures.get(r.texture.0));
             let emissive = m.emissive_texture.and_then(|r| textures.get(r.texture.0));
             let page = item.page.and_then(|p| pages.get(p));
-            let page_planes = item.page.and_then(|p| planes.get(p)).map_or(&[][..], |v| v.as_slice());
-            let mode = item.page.and_then(|p| scene.pages.get(p)).and_then(|p| p.directional.as_ref()).map(|d| d.0);
-            let normal_map = m.normal_texture.and_then(|r| normal_textures.get(r.texture.0).map(|v| (v, &textures[r.texture.0].1)));
+            let page_planes =
+                item.page.and_then(|p| planes.get(p)).map_or(&[][..], |v| v.as_slice());
+            let mode = item
+                .page
+                .and_then(|p| scene.pages.get(p))
+                .and_then(|p| p.directional.as_ref())
+                .map(|d| d.0);
+            let normal_map = m.normal_texture.and_then(|r| {
+                normal_textures.get(r.texture.0).map(|v| (v, &textures[r.texture.0].1))
+            });
             let u = DrawUniform {
                 base_color: m.base_color_factor.to_array(),
                 emission: m.emission().extend(0.0).to_array(),
@@ -147,7 +271,13 @@ impl GpuScene {
                     AlphaMode::Blend => 2,
                 },
                 double_sided: m.double_sided as u32,
-                lightmap: if page.is_some() { 1 } else if item.vertex_lightmap { 2 } else { 0 },
+                lightmap: if page.is_some() {
+                    1
+                } else if item.vertex_lightmap {
+                    2
+                } else {
+                    0
+                },
                 has_mask: page.is_some_and(|p| p.1.is_some()) as u32,
                 alpha_cutoff: m.alpha_cutoff,
                 transmission: m.transmission,
@@ -160,7 +290,11 @@ impl GpuScene {
                 normal_scale: m.normal_scale,
                 pad: [0.0; 3],
             };
-            let ub = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("draw"), contents: bytemuck::bytes_of(&u), usage: wgpu::BufferUsages::UNIFORM });
+            let ub = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("draw"),
+                contents: bytemuck::bytes_of(&u),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
             let (bt, bs) = base.map_or((&white, &default_sampler), |(v, s)| (v, s));
             let (et, es) = emissive.map_or((&white, &default_sampler), |(v, s)| (v, s));
             let lm = page.map_or(&black, |p| &p.0);
@@ -172,24 +306,65 @@ impl GpuScene {
                 layout: &renderer.draw_layout,
                 entries: &[
                     wgpu::BindGroupEntry { binding: 0, resource: ub.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(bt) },
-                    wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(bs) },
-                    wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(et) },
-                    wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::Sampler(es) },
-                    wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::TextureView(lm) },
-                    wgpu::BindGroupEntry { binding: 6, resource: wgpu::BindingResource::TextureView(mask) },
-                    wgpu::BindGroupEntry { binding: 7, resource: wgpu::BindingResource::TextureView(plane(0)) },
-                    wgpu::BindGroupEntry { binding: 8, resource: wgpu::BindingResource::TextureView(plane(1)) },
-                    wgpu::BindGroupEntry { binding: 9, resource: wgpu::BindingResource::TextureView(plane(2)) },
-                    wgpu::BindGroupEntry { binding: 10, resource: wgpu::BindingResource::TextureView(plane(3)) },
-                    wgpu::BindGroupEntry { binding: 11, resource: wgpu::BindingResource::TextureView(nt) },
-                    wgpu::BindGroupEntry { binding: 12, resource: wgpu::BindingResource::Sampler(ns) },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(bt),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: wgpu::BindingResource::Sampler(bs),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: wgpu::BindingResource::TextureView(et),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: wgpu::BindingResource::Sampler(es),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 5,
+                        resource: wgpu::BindingResource::TextureView(lm),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 6,
+                        resource: wgpu::BindingResource::TextureView(mask),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 7,
+                        resource: wgpu::BindingResource::TextureView(plane(0)),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 8,
+                        resource: wgpu::BindingResource::TextureView(plane(1)),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 9,
+                        resource: wgpu::BindingResource::TextureView(plane(2)),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 10,
+                        resource: wgpu::BindingResource::TextureView(plane(3)),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 11,
+                        resource: wgpu::BindingResource::TextureView(nt),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 12,
+                        resource: wgpu::BindingResource::Sampler(ns),
+                    },
                 ],
             }));
             if item.blended {
-                let range = item.first_index as usize..(item.first_index + item.index_count) as usize;
+                let range =
+                    item.first_index as usize..(item.first_index + item.index_count) as usize;
                 for t in scene.indices[range].chunks_exact(3) {
-                    let c = t.iter().map(|&i| Vec3::from(scene.vertices[i as usize].position)).sum::<Vec3>() / 3.0;
+                    let c = t
+                        .iter()
+                        .map(|&i| Vec3::from(scene.vertices[i as usize].position))
+                        .sum::<Vec3>()
+                        / 3.0;
                     blended.push((k, [t[0], t[1], t[2]], c));
                 }
             }
@@ -201,7 +376,12 @@ impl GpuScene {
     /// is deterministic), as an index list and runs `(item, first index, index count)` of
     /// consecutive triangles that share an item.
     pub fn sorted_blended(&self, eye: Vec3) -> (Vec<u32>, Vec<(usize, u32, u32)>) {
-        let mut order: Vec<(f32, usize)> = self.blended.iter().enumerate().map(|(i, (_, _, c))| (c.distance_squared(eye), i)).collect();
+        let mut order: Vec<(f32, usize)> = self
+            .blended
+            .iter()
+            .enumerate()
+            .map(|(i, (_, _, c))| (c.distance_squared(eye), i))
+            .collect();
         order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         let mut indices = Vec::with_capacity(order.len() * 3);
         let mut runs: Vec<(usize, u32, u32)> = Vec::new();

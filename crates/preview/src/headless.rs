@@ -24,7 +24,12 @@ impl Gpu {
             let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
             desc.backends = backends;
             let instance = wgpu::Instance::new(desc.with_env());
-            match pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions { power_preference: wgpu::PowerPreference::HighPerformance, force_fallback_adapter: false, compatible_surface: None, apply_limit_buckets: false })) {
+            match pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+                power_preference: wgpu::PowerPreference::HighPerformance,
+                force_fallback_adapter: false,
+                compatible_surface: None,
+                apply_limit_buckets: false,
+            })) {
                 Ok(adapter) => return Gpu::from_adapter(&adapter),
                 Err(e) => last = e.to_string(),
             }
@@ -36,7 +41,12 @@ impl Gpu {
     pub fn from_adapter(adapter: &wgpu::Adapter) -> Result<Gpu, PreviewError> {
         let info = adapter.get_info();
         let limits = wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits());
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor { label: Some("lightbake preview"), required_limits: limits, ..Default::default() })).map_err(|e| PreviewError::Device(e.to_string()))?;
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("lightbake preview"),
+            required_limits: limits,
+            ..Default::default()
+        }))
+        .map_err(|e| PreviewError::Device(e.to_string()))?;
         Ok(Gpu { device, queue, info })
     }
 
@@ -50,7 +60,14 @@ impl Gpu {
 /// (a box filter over a regular grid, as `lightbake render` averages jittered ones) and returns
 /// linear radiance, row-major, top row first. With `view.linear_output` false, the values are
 /// tone-mapped (but not sRGB-encoded) instead.
-pub fn render_linear(gpu: &Gpu, scene: &PreviewScene, view: &ViewParams, width: u32, height: u32, supersample: u32) -> Result<Vec<Vec3>, PreviewError> {
+pub fn render_linear(
+    gpu: &Gpu,
+    scene: &PreviewScene,
+    view: &ViewParams,
+    width: u32,
+    height: u32,
+    supersample: u32,
+) -> Result<Vec<Vec3>, PreviewError> {
     let max = gpu.max_side();
     if width == 0 || height == 0 || width > max || height > max {
         return Err(PreviewError::BadSize { width, height, max });
@@ -91,14 +108,37 @@ pub fn render_linear(gpu: &Gpu, scene: &PreviewScene, view: &ViewParams, width: 
     Ok(out)
 }
 
-fn read_rgba32f(gpu: &Gpu, texture: &wgpu::Texture, w: u32, h: u32) -> Result<Vec<f32>, PreviewError> {
+fn read_rgba32f(
+    gpu: &Gpu,
+    texture: &wgpu::Texture,
+    w: u32,
+    h: u32,
+) -> Result<Vec<f32>, PreviewError> {
     let row = w * 16;
-    let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-    let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor { label: Some("readback"), size: (padded * h) as u64, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+    let padded =
+        row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: (padded * h) as u64,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
     let mut encoder = gpu.device.create_command_encoder(&Default::default());
     encoder.copy_texture_to_buffer(
-        wgpu::TexelCopyTextureInfo { texture, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
-        wgpu::TexelCopyBufferInfo { buffer: &buffer, layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: Some(h) } },
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded),
+                rows_per_image: Some(h),
+            },
+        },
         wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
     );
     gpu.queue.submit(Some(encoder.finish()));
@@ -107,8 +147,12 @@ fn read_rgba32f(gpu: &Gpu, texture: &wgpu::Texture, w: u32, h: u32) -> Result<Ve
     slice.map_async(wgpu::MapMode::Read, move |r| {
         tx.send(r).ok();
     });
-    gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| PreviewError::Readback(e.to_string()))?;
-    rx.recv().map_err(|e| PreviewError::Readback(e.to_string()))?.map_err(|e| PreviewError::Readback(e.to_string()))?;
+    gpu.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| PreviewError::Readback(e.to_string()))?;
+    rx.recv()
+        .map_err(|e| PreviewError::Readback(e.to_string()))?
+        .map_err(|e| PreviewError::Readback(e.to_string()))?;
     let data = slice.get_mapped_range().map_err(|e| PreviewError::Readback(e.to_string()))?;
     let mut out = Vec::with_capacity((w * h * 4) as usize);
     for y in 0..h as usize {
@@ -141,13 +185,26 @@ pub struct ScreenshotOptions {
 
 impl Default for ScreenshotOptions {
     fn default() -> Self {
-        ScreenshotOptions { width: 256, height: 256, supersample: 4, camera: 0, mode: crate::ViewMode::Composite, exposure: 1.0, reinhard: false }
+        ScreenshotOptions {
+            width: 256,
+            height: 256,
+            supersample: 4,
+            camera: 0,
+            mode: crate::ViewMode::Composite,
+            exposure: 1.0,
+            reinhard: false,
+        }
     }
 }
 
 /// Renders a camera view and writes it as a tone-mapped PNG (the same tone map, in the same
 /// code, as `lightbake render`) or a linear EXR, atomically. Returns the linear image.
-pub fn screenshot(gpu: &Gpu, scene: &PreviewScene, opts: &ScreenshotOptions, out: &std::path::Path) -> Result<Vec<Vec3>, PreviewError> {
+pub fn screenshot(
+    gpu: &Gpu,
+    scene: &PreviewScene,
+    opts: &ScreenshotOptions,
+    out: &std::path::Path,
+) -> Result<Vec<Vec3>, PreviewError> {
     let cam = scene.camera(opts.camera)?;
     let mut view = ViewParams::from_camera(&cam, scene.scene.sky.unwrap_or(Vec3::ZERO));
     view.mode = opts.mode;

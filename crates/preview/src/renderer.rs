@@ -32,7 +32,14 @@ pub enum ViewMode {
 
 impl ViewMode {
     /// Every mode, in the order the window's number keys select them.
-    pub const ALL: [ViewMode; 6] = [ViewMode::Composite, ViewMode::Lightmap, ViewMode::BaseColor, ViewMode::TexelGrid, ViewMode::InvalidTexels, ViewMode::Direction];
+    pub const ALL: [ViewMode; 6] = [
+        ViewMode::Composite,
+        ViewMode::Lightmap,
+        ViewMode::BaseColor,
+        ViewMode::TexelGrid,
+        ViewMode::InvalidTexels,
+        ViewMode::Direction,
+    ];
 
     /// Parses the command-line name (`composite`, `lightmap`, `basecolor`, `grid`, `invalid`,
     /// `direction`).
@@ -97,8 +104,12 @@ impl ViewParams {
     /// Clip-space from world for an image of aspect `width / height` (wgpu depth 0..1).
     pub fn clip_from_world(&self, aspect: f32) -> Mat4 {
         let proj = match self.zfar {
-            Some(f) if f > self.znear => glam::camera::rh::proj::directx::perspective(self.yfov, aspect, self.znear, f),
-            _ => glam::camera::rh::proj::directx::perspective_infinite(self.yfov, aspect, self.znear),
+            Some(f) if f > self.znear => {
+                glam::camera::rh::proj::directx::perspective(self.yfov, aspect, self.znear, f)
+            }
+            _ => {
+                glam::camera::rh::proj::directx::perspective_infinite(self.yfov, aspect, self.znear)
+            }
         };
         proj * self.world_from_camera.inverse()
     }
@@ -151,20 +162,38 @@ pub struct Renderer {
 }
 
 fn uniform_entry(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry { binding, visibility, ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None }, count: None }
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
 }
 
 fn texture_entry(binding: u32, filterable: bool) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::FRAGMENT,
-        ty: wgpu::BindingType::Texture { sample_type: wgpu::TextureSampleType::Float { filterable }, view_dimension: wgpu::TextureViewDimension::D2, multisampled: false },
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable },
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
         count: None,
     }
 }
 
 fn sampler_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry { binding, visibility: wgpu::ShaderStages::FRAGMENT, ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering), count: None }
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+        count: None,
+    }
 }
 
 impl Renderer {
@@ -172,8 +201,14 @@ impl Renderer {
     /// the hardware's sRGB encoding; a UNORM one gets it in the shader; a float one receives
     /// tone-mapped linear values (or, with [`ViewParams::linear_output`], raw radiance).
     pub fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Renderer {
-        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("lightbake preview"), source: wgpu::ShaderSource::Wgsl(include_str!("preview.wgsl").into()) });
-        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("frame"), entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX_FRAGMENT)] });
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("lightbake preview"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("preview.wgsl").into()),
+        });
+        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("frame"),
+            entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX_FRAGMENT)],
+        });
         let draw_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("draw"),
             entries: &[
@@ -193,31 +228,59 @@ impl Renderer {
                 sampler_entry(12),
             ],
         });
-        let tone_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("tone"), entries: &[uniform_entry(0, wgpu::ShaderStages::FRAGMENT), texture_entry(1, false)] });
+        let tone_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("tone"),
+            entries: &[uniform_entry(0, wgpu::ShaderStages::FRAGMENT), texture_entry(1, false)],
+        });
         let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("frame"),
             size: std::mem::size_of::<FrameUniform>() as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let frame_bind = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("frame"), layout: &frame_layout, entries: &[wgpu::BindGroupEntry { binding: 0, resource: frame_buffer.as_entire_binding() }] });
+        let frame_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("frame"),
+            layout: &frame_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame_buffer.as_entire_binding(),
+            }],
+        });
         let tone_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("tone"),
             size: std::mem::size_of::<ToneUniform>() as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let surface_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("surface"), bind_group_layouts: &[Some(&frame_layout), Some(&draw_layout)], immediate_size: 0 });
+        let surface_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("surface"),
+            bind_group_layouts: &[Some(&frame_layout), Some(&draw_layout)],
+            immediate_size: 0,
+        });
         let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x2, 2 => Float32x2, 3 => Float32x4, 4 => Float32x3, 5 => Float32x4];
-        let vertex_layout = wgpu::VertexBufferLayout { array_stride: std::mem::size_of::<crate::Vertex>() as u64, step_mode: wgpu::VertexStepMode::Vertex, attributes: &attributes };
+        let vertex_layout = wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<crate::Vertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &attributes,
+        };
         let surface = |label: &str, blend: bool| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(&surface_layout),
-                vertex: wgpu::VertexState { module: &shader, entry_point: Some("vs_main"), compilation_options: Default::default(), buffers: &[Some(vertex_layout.clone())] },
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(vertex_layout.clone())],
+                },
                 // No culling: single-sided back faces are drawn (black) and occlude, as in the
                 // CPU renderer and in Mitsuba.
-                primitive: wgpu::PrimitiveState { topology: wgpu::PrimitiveTopology::TriangleList, front_face: wgpu::FrontFace::Ccw, cull_mode: None, ..Default::default() },
+                primitive: wgpu::PrimitiveState {
+                    topology: wgpu::PrimitiveTopology::TriangleList,
+                    front_face: wgpu::FrontFace::Ccw,
+                    cull_mode: None,
+                    ..Default::default()
+                },
                 depth_stencil: Some(wgpu::DepthStencilState {
                     format: DEPTH_FORMAT,
                     // Blended surfaces test depth against the opaque ones but do not write it,
@@ -232,7 +295,11 @@ impl Renderer {
                     module: &shader,
                     entry_point: Some("fs_main"),
                     compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState { format: HDR_FORMAT, blend: blend.then_some(wgpu::BlendState::ALPHA_BLENDING), write_mask: wgpu::ColorWrites::ALL })],
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: HDR_FORMAT,
+                        blend: blend.then_some(wgpu::BlendState::ALPHA_BLENDING),
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
                 }),
                 multiview_mask: None,
                 cache: None,
@@ -240,11 +307,20 @@ impl Renderer {
         };
         let opaque = surface("opaque", false);
         let blended = surface("blended", true);
-        let tone_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("tone"), bind_group_layouts: &[Some(&tone_layout)], immediate_size: 0 });
+        let tone_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("tone"),
+            bind_group_layouts: &[Some(&tone_layout)],
+            immediate_size: 0,
+        });
         let tone = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("tone"),
             layout: Some(&tone_pipeline_layout),
-            vertex: wgpu::VertexState { module: &shader, entry_point: Some("vs_fullscreen"), compilation_options: Default::default(), buffers: &[] },
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_fullscreen"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
             primitive: Default::default(),
             depth_stencil: None,
             multisample: Default::default(),
@@ -252,12 +328,28 @@ impl Renderer {
                 module: &shader,
                 entry_point: Some("fs_tone"),
                 compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState { format: target_format, blend: None, write_mask: wgpu::ColorWrites::ALL })],
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: target_format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
             }),
             multiview_mask: None,
             cache: None,
         });
-        Renderer { target_format, draw_layout, frame_buffer, frame_bind, tone_layout, tone_buffer, opaque, blended, tone, targets: None, blend_indices: None }
+        Renderer {
+            target_format,
+            draw_layout,
+            frame_buffer,
+            frame_bind,
+            tone_layout,
+            tone_buffer,
+            opaque,
+            blended,
+            tone,
+            targets: None,
+            blend_indices: None,
+        }
     }
 
     /// The target format this renderer draws into.
@@ -272,15 +364,34 @@ impl Renderer {
         let extent = wgpu::Extent3d { width: size.0, height: size.1, depth_or_array_layers: 1 };
         let make = |label: &str, format: wgpu::TextureFormat, usage: wgpu::TextureUsages| {
             device
-                .create_texture(&wgpu::TextureDescriptor { label: Some(label), size: extent, mip_level_count: 1, sample_count: 1, dimension: wgpu::TextureDimension::D2, format, usage, view_formats: &[] })
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: extent,
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage,
+                    view_formats: &[],
+                })
                 .create_view(&Default::default())
         };
-        let hdr_view = make("hdr", HDR_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING);
+        let hdr_view = make(
+            "hdr",
+            HDR_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+        );
         let depth_view = make("depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);
         let tone_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("tone"),
             layout: &self.tone_layout,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: self.tone_buffer.as_entire_binding() }, wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&hdr_view) }],
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: self.tone_buffer.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&hdr_view),
+                },
+            ],
         });
         self.targets = Some(Targets { size, hdr_view, depth_view, tone_bind });
     }
@@ -288,13 +399,34 @@ impl Renderer {
     /// Draws `scene` as seen by `view` into `target` (a view of a `width x height` texture of
     /// this renderer's format) and submits the work to `queue`.
     #[allow(clippy::too_many_arguments)]
-    pub fn render(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &GpuScene, view: &ViewParams, target: &wgpu::TextureView, width: u32, height: u32) {
+    pub fn render(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &GpuScene,
+        view: &ViewParams,
+        target: &wgpu::TextureView,
+        width: u32,
+        height: u32,
+    ) {
         let (width, height) = (width.max(1), height.max(1));
         self.ensure_targets(device, (width, height));
-        let frame = FrameUniform { clip_from_world: view.clip_from_world(width as f32 / height as f32).to_cols_array_2d(), mode: view.mode.index(), pad: [0; 3] };
+        let frame = FrameUniform {
+            clip_from_world: view.clip_from_world(width as f32 / height as f32).to_cols_array_2d(),
+            mode: view.mode.index(),
+            pad: [0; 3],
+        };
         queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&frame));
-        let encode_srgb = matches!(self.target_format, wgpu::TextureFormat::Rgba8Unorm | wgpu::TextureFormat::Bgra8Unorm);
-        let tone = ToneUniform { exposure: view.exposure, reinhard: view.reinhard as u32, encode_srgb: encode_srgb as u32, passthrough: view.linear_output as u32 };
+        let encode_srgb = matches!(
+            self.target_format,
+            wgpu::TextureFormat::Rgba8Unorm | wgpu::TextureFormat::Bgra8Unorm
+        );
+        let tone = ToneUniform {
+            exposure: view.exposure,
+            reinhard: view.reinhard as u32,
+            encode_srgb: encode_srgb as u32,
+            passthrough: view.linear_output as u32,
+        };
         queue.write_buffer(&self.tone_buffer, 0, bytemuck::bytes_of(&tone));
 
         // The painter's algorithm over blended triangles: farthest centroid first. Sorting
@@ -304,7 +436,12 @@ impl Renderer {
             let bytes: &[u8] = bytemuck::cast_slice(&order);
             let need = bytes.len() as u64;
             if self.blend_indices.as_ref().is_none_or(|(_, cap)| *cap < need) {
-                let buffer = device.create_buffer(&wgpu::BufferDescriptor { label: Some("blended indices"), size: need.next_power_of_two(), usage: wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+                let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("blended indices"),
+                    size: need.next_power_of_two(),
+                    usage: wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
                 self.blend_indices = Some((buffer, need.next_power_of_two()));
             }
             if let Some((b, _)) = &self.blend_indices {
@@ -313,7 +450,8 @@ impl Renderer {
         }
 
         let Some(targets) = self.targets.as_ref() else { return };
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("preview") });
+        let mut encoder = device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("preview") });
         {
             let bg = view.background;
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -322,9 +460,24 @@ impl Renderer {
                     view: &targets.hdr_view,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color { r: bg.x as f64, g: bg.y as f64, b: bg.z as f64, a: 1.0 }), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: bg.x as f64,
+                            g: bg.y as f64,
+                            b: bg.z as f64,
+                            a: 1.0,
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
                 })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment { view: &targets.depth_view, depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }), stencil_ops: None }),
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &targets.depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
                 timestamp_writes: None,
                 occlusion_query_set: None,
                 multiview_mask: None,
@@ -336,7 +489,11 @@ impl Renderer {
             for (item, bind) in scene.items.iter().zip(&scene.binds) {
                 if !item.blended {
                     pass.set_bind_group(1, bind, &[]);
-                    pass.draw_indexed(item.first_index..item.first_index + item.index_count, 0, 0..1);
+                    pass.draw_indexed(
+                        item.first_index..item.first_index + item.index_count,
+                        0,
+                        0..1,
+                    );
                 }
             }
             if let (Some((buffer, _)), false) = (&self.blend_indices, order.is_empty()) {
@@ -355,7 +512,10 @@ impl Renderer {
                     view: target,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
                 })],
                 depth_stencil_attachment: None,
                 timestamp_writes: None,

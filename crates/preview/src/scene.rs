@@ -99,20 +99,32 @@ impl PreviewScene {
                     page_of.insert(uri.clone(), pages.len());
                     let mut page = read_page(&base.join(uri))?;
                     if let Some((mode, uris)) = &m.lightmap_directional {
-                        let planes = lightbake_solver::render::read_directional(base, mode, uris, (page.width, page.height)).map_err(|e| PreviewError::Lightmap { path: base.join(uris.first().map_or("", |u| u.as_str())), message: e.to_string() })?;
+                        let planes = lightbake_solver::render::read_directional(
+                            base,
+                            mode,
+                            uris,
+                            (page.width, page.height),
+                        )
+                        .map_err(|e| PreviewError::Lightmap {
+                            path: base.join(uris.first().map_or("", |u| u.as_str())),
+                            message: e.to_string(),
+                        })?;
                         page.directional = Some(planes);
                     }
                     pages.push(page);
                 }
             }
         }
-        let mesh_page: Vec<Option<usize>> = loaded.scene.meshes.iter().map(|m| m.lightmap.as_ref().map(|u| page_of[u])).collect();
+        let mesh_page: Vec<Option<usize>> =
+            loaded.scene.meshes.iter().map(|m| m.lightmap.as_ref().map(|u| page_of[u])).collect();
         let mut scene = loaded.scene;
         // The preview's background is one colour: a recorded sky map shows as its mean
         // radiance (the light maps already hold the light it casts).
         if let Some(uri) = &scene.sky_map {
             let p = base.join(uri);
-            let map = lightbake_solver::sky::EnvMap::load(&p).map_err(|e| PreviewError::Lightmap { path: p.clone(), message: format!("sky map: {e}") })?;
+            let map = lightbake_solver::sky::EnvMap::load(&p).map_err(|e| {
+                PreviewError::Lightmap { path: p.clone(), message: format!("sky map: {e}") }
+            })?;
             scene.sky = Some(map.mean());
         }
         Ok(PreviewScene::new(scene, pages, &mesh_page))
@@ -121,7 +133,11 @@ impl PreviewScene {
     /// Flattens `scene`, reading mesh `m`'s light map from `pages[mesh_page[m]]` (with its
     /// `TEXCOORD_1`); meshes without one use their `COLOR_0` vertex light map if any, else
     /// show black where lit (only emission).
-    pub fn new(scene: Scene, pages: Vec<LightmapPage>, mesh_page: &[Option<usize>]) -> PreviewScene {
+    pub fn new(
+        scene: Scene,
+        pages: Vec<LightmapPage>,
+        mesh_page: &[Option<usize>],
+    ) -> PreviewScene {
         let mut vertices = Vec::new();
         let mut indices = Vec::new();
         let mut items = Vec::new();
@@ -130,16 +146,33 @@ impl PreviewScene {
             if inst.indices.is_empty() {
                 continue;
             }
-            let page = mesh_page.get(inst.mesh.0).copied().flatten().filter(|p| *p < pages.len() && mesh.uv1.is_some());
+            let page = mesh_page
+                .get(inst.mesh.0)
+                .copied()
+                .flatten()
+                .filter(|p| *p < pages.len() && mesh.uv1.is_some());
             let base = vertices.len() as u32;
-            let normal_mapped = scene.materials.get(mesh.material.0).is_some_and(|m| m.normal_texture.is_some());
-            let (tangents, _) = lightbake_solver::surface::instance_tangents(inst, mesh.uv0.as_deref(), normal_mapped);
+            let normal_mapped =
+                scene.materials.get(mesh.material.0).is_some_and(|m| m.normal_texture.is_some());
+            let (tangents, _) = lightbake_solver::surface::instance_tangents(
+                inst,
+                mesh.uv0.as_deref(),
+                normal_mapped,
+            );
             for (v, p) in inst.positions.iter().enumerate() {
                 let uv0 = mesh.uv0.as_ref().map_or(Vec2::ZERO, |u| u[v]);
                 let uv1 = mesh.uv1.as_ref().map_or(Vec2::ZERO, |u| u[v]);
-                let color = mesh.colors.as_ref().map_or(Vec4::ZERO, |c| c[v].truncate().extend(1.0));
+                let color =
+                    mesh.colors.as_ref().map_or(Vec4::ZERO, |c| c[v].truncate().extend(1.0));
                 let normal = inst.normals.get(v).copied().unwrap_or(Vec3::Y);
-                vertices.push(Vertex { position: p.to_array(), uv0: uv0.to_array(), uv1: uv1.to_array(), color: color.to_array(), normal: normal.to_array(), tangent: tangents[v].to_array() });
+                vertices.push(Vertex {
+                    position: p.to_array(),
+                    uv0: uv0.to_array(),
+                    uv1: uv1.to_array(),
+                    color: color.to_array(),
+                    normal: normal.to_array(),
+                    tangent: tangents[v].to_array(),
+                });
             }
             let first_index = indices.len() as u32;
             indices.extend(inst.indices.iter().map(|i| i + base));
@@ -185,12 +218,25 @@ impl PreviewScene {
 }
 
 fn read_page(exr: &Path) -> Result<LightmapPage, PreviewError> {
-    let (width, height, values) = lightbake_solver::output::read_exr(exr).map_err(|e| PreviewError::Lightmap { path: exr.to_owned(), message: e.to_string() })?;
+    let (width, height, values) = lightbake_solver::output::read_exr(exr)
+        .map_err(|e| PreviewError::Lightmap { path: exr.to_owned(), message: e.to_string() })?;
     let mask_path = mask_path(exr);
     let mask = if mask_path.exists() {
-        let img = image::open(&mask_path).map_err(|e| PreviewError::Lightmap { path: mask_path.clone(), message: e.to_string() })?.into_luma8();
+        let img = image::open(&mask_path)
+            .map_err(|e| PreviewError::Lightmap {
+                path: mask_path.clone(),
+                message: e.to_string(),
+            })?
+            .into_luma8();
         if img.width() != width || img.height() != height {
-            return Err(PreviewError::Lightmap { path: mask_path, message: format!("mask is {}x{}, its page {width}x{height}", img.width(), img.height()) });
+            return Err(PreviewError::Lightmap {
+                path: mask_path,
+                message: format!(
+                    "mask is {}x{}, its page {width}x{height}",
+                    img.width(),
+                    img.height()
+                ),
+            });
         }
         Some(img.into_raw())
     } else {

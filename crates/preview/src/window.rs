@@ -35,7 +35,15 @@ pub struct WindowOptions {
 
 impl Default for WindowOptions {
     fn default() -> Self {
-        WindowOptions { width: 960, height: 720, camera: 0, mode: ViewMode::Composite, exposure: 1.0, reinhard: false, frames: None }
+        WindowOptions {
+            width: 960,
+            height: 720,
+            camera: 0,
+            mode: ViewMode::Composite,
+            exposure: 1.0,
+            reinhard: false,
+            frames: None,
+        }
     }
 }
 
@@ -59,7 +67,12 @@ impl Orbit {
         let eye = world_from_camera.transform_point3(Vec3::ZERO);
         let forward = world_from_camera.transform_vector3(-Vec3::Z).normalize_or(-Vec3::Z);
         let back = -forward;
-        Orbit { target: eye + forward * distance, distance, yaw: back.x.atan2(back.z), pitch: back.y.clamp(-1.0, 1.0).asin() }
+        Orbit {
+            target: eye + forward * distance,
+            distance,
+            yaw: back.x.atan2(back.z),
+            pitch: back.y.clamp(-1.0, 1.0).asin(),
+        }
     }
 
     /// Camera frame to world for this orbit.
@@ -95,17 +108,34 @@ struct App {
 
 impl App {
     fn start(&mut self, event_loop: &ActiveEventLoop) -> Result<(), PreviewError> {
-        let attrs = Window::default_attributes().with_title("lightbake preview").with_inner_size(winit::dpi::PhysicalSize::new(self.opts.width, self.opts.height));
-        let window = Arc::new(event_loop.create_window(attrs).map_err(|e| PreviewError::Window(e.to_string()))?);
-        let mut desc = wgpu::InstanceDescriptor::new_with_display_handle(Box::new(event_loop.owned_display_handle()));
+        let attrs = Window::default_attributes()
+            .with_title("lightbake preview")
+            .with_inner_size(winit::dpi::PhysicalSize::new(self.opts.width, self.opts.height));
+        let window = Arc::new(
+            event_loop.create_window(attrs).map_err(|e| PreviewError::Window(e.to_string()))?,
+        );
+        let mut desc = wgpu::InstanceDescriptor::new_with_display_handle(Box::new(
+            event_loop.owned_display_handle(),
+        ));
         desc.backends = wgpu::Backends::VULKAN | wgpu::Backends::GL;
         let instance = wgpu::Instance::new(desc.with_env());
-        let surface = instance.create_surface(window.clone()).map_err(|e| PreviewError::Window(e.to_string()))?;
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions { power_preference: wgpu::PowerPreference::HighPerformance, force_fallback_adapter: false, compatible_surface: Some(&surface), apply_limit_buckets: false }))
-            .map_err(|e| PreviewError::NoAdapter(e.to_string()))?;
+        let surface = instance
+            .create_surface(window.clone())
+            .map_err(|e| PreviewError::Window(e.to_string()))?;
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: Some(&surface),
+            apply_limit_buckets: false,
+        }))
+        .map_err(|e| PreviewError::NoAdapter(e.to_string()))?;
         let gpu = crate::headless::Gpu::from_adapter(&adapter)?;
         let size = window.inner_size();
-        let mut config = surface.get_default_config(&adapter, size.width.max(1), size.height.max(1)).ok_or_else(|| PreviewError::Window("the surface is not supported by the adapter".into()))?;
+        let mut config = surface
+            .get_default_config(&adapter, size.width.max(1), size.height.max(1))
+            .ok_or_else(|| {
+                PreviewError::Window("the surface is not supported by the adapter".into())
+            })?;
         // Prefer an sRGB format, so that the hardware encodes what the tone map produces.
         let caps = surface.get_capabilities(&adapter);
         if let Some(f) = caps.formats.iter().copied().find(|f| f.is_srgb()) {
@@ -115,24 +145,45 @@ impl App {
         let renderer = Renderer::new(&gpu.device, config.format);
         let scene = GpuScene::new(&gpu.device, &gpu.queue, &self.preview, &renderer);
         window.request_redraw();
-        self.state = Some(State { window, surface, device: gpu.device, queue: gpu.queue, config, renderer, scene });
+        self.state = Some(State {
+            window,
+            surface,
+            device: gpu.device,
+            queue: gpu.queue,
+            config,
+            renderer,
+            scene,
+        });
         Ok(())
     }
 
     fn draw(&mut self) -> Result<bool, PreviewError> {
         let Some(st) = self.state.as_mut() else { return Ok(false) };
         let frame = match st.surface.get_current_texture() {
-            wgpu::CurrentSurfaceTexture::Success(t) | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
+            wgpu::CurrentSurfaceTexture::Success(t)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
             wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
                 st.surface.configure(&st.device, &st.config);
                 return Ok(false);
             }
-            wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => return Ok(false),
-            wgpu::CurrentSurfaceTexture::Validation => return Err(PreviewError::Window("surface validation error".into())),
+            wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => {
+                return Ok(false)
+            }
+            wgpu::CurrentSurfaceTexture::Validation => {
+                return Err(PreviewError::Window("surface validation error".into()))
+            }
         };
         let target = frame.texture.create_view(&Default::default());
         self.view.world_from_camera = self.orbit.world_from_camera();
-        st.renderer.render(&st.device, &st.queue, &st.scene, &self.view, &target, st.config.width, st.config.height);
+        st.renderer.render(
+            &st.device,
+            &st.queue,
+            &st.scene,
+            &self.view,
+            &target,
+            st.config.width,
+            st.config.height,
+        );
         st.queue.present(frame);
         Ok(true)
     }
@@ -178,18 +229,32 @@ impl ApplicationHandler for App {
             WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed => {
                 match event.logical_key.as_ref() {
                     Key::Named(NamedKey::Escape) => event_loop.exit(),
-                    Key::Character("+") | Key::Character("=") => self.view.exposure *= std::f32::consts::SQRT_2,
+                    Key::Character("+") | Key::Character("=") => {
+                        self.view.exposure *= std::f32::consts::SQRT_2
+                    }
                     Key::Character("-") => self.view.exposure /= std::f32::consts::SQRT_2,
-                    Key::Character("r") | Key::Character("R") => self.view.reinhard = !self.view.reinhard,
+                    Key::Character("r") | Key::Character("R") => {
+                        self.view.reinhard = !self.view.reinhard
+                    }
                     Key::Character(c) => {
-                        if let Some(m) = c.parse::<usize>().ok().and_then(|d| d.checked_sub(1)).and_then(|i| ViewMode::ALL.get(i)) {
+                        if let Some(m) = c
+                            .parse::<usize>()
+                            .ok()
+                            .and_then(|d| d.checked_sub(1))
+                            .and_then(|i| ViewMode::ALL.get(i))
+                        {
                             self.view.mode = *m;
                         }
                     }
                     _ => {}
                 }
                 if let Some(st) = &self.state {
-                    st.window.set_title(&format!("lightbake preview: {:?}, exposure {:.2}{}", self.view.mode, self.view.exposure, if self.view.reinhard { ", Reinhard" } else { "" }));
+                    st.window.set_title(&format!(
+                        "lightbake preview: {:?}, exposure {:.2}{}",
+                        self.view.mode,
+                        self.view.exposure,
+                        if self.view.reinhard { ", Reinhard" } else { "" }
+                    ));
                 }
             }
             WindowEvent::MouseInput { state, button: MouseButton::Left, .. } => {
@@ -199,7 +264,8 @@ impl ApplicationHandler for App {
                 self.cursor = (position.x, position.y);
                 if let Some((x0, y0)) = self.drag {
                     self.orbit.yaw -= ((position.x - x0) * 0.005) as f32;
-                    self.orbit.pitch = (self.orbit.pitch + ((position.y - y0) * 0.005) as f32).clamp(-1.55, 1.55);
+                    self.orbit.pitch =
+                        (self.orbit.pitch + ((position.y - y0) * 0.005) as f32).clamp(-1.55, 1.55);
                     self.drag = Some((position.x, position.y));
                 }
             }
@@ -232,7 +298,17 @@ pub fn run(preview: PreviewScene, opts: WindowOptions) -> Result<(), PreviewErro
     let orbit = Orbit::from_camera(cam.world_from_camera, distance);
     let event_loop = EventLoop::new().map_err(|e| PreviewError::Window(e.to_string()))?;
     event_loop.set_control_flow(ControlFlow::Poll);
-    let mut app = App { preview, opts, view, orbit, state: None, drag: None, cursor: (0.0, 0.0), frames: 0, error: None };
+    let mut app = App {
+        preview,
+        opts,
+        view,
+        orbit,
+        state: None,
+        drag: None,
+        cursor: (0.0, 0.0),
+        frames: 0,
+        error: None,
+    };
     event_loop.run_app(&mut app).map_err(|e| PreviewError::Window(e.to_string()))?;
     match app.error {
         Some(e) => Err(e),
@@ -246,7 +322,12 @@ mod tests {
 
     #[test]
     fn orbit_reproduces_the_camera_it_starts_from() {
-        let cam = glam::camera::rh::view::look_at_mat4(Vec3::new(1.0, 2.0, 5.0), Vec3::new(0.0, 0.5, 0.0), Vec3::Y).inverse();
+        let cam = glam::camera::rh::view::look_at_mat4(
+            Vec3::new(1.0, 2.0, 5.0),
+            Vec3::new(0.0, 0.5, 0.0),
+            Vec3::Y,
+        )
+        .inverse();
         let o = Orbit::from_camera(cam, 3.0);
         let back = o.world_from_camera();
         assert!(back.abs_diff_eq(cam, 1e-4), "{back:?} vs {cam:?}");

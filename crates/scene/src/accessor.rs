@@ -27,19 +27,35 @@ fn read_component(bytes: &[u8], t: DataType, normalized: bool) -> f32 {
         DataType::F32 => f32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]),
         DataType::U8 => {
             let v = bytes[0] as f32;
-            if normalized { v / 255.0 } else { v }
+            if normalized {
+                v / 255.0
+            } else {
+                v
+            }
         }
         DataType::I8 => {
             let v = bytes[0] as i8 as f32;
-            if normalized { (v / 127.0).max(-1.0) } else { v }
+            if normalized {
+                (v / 127.0).max(-1.0)
+            } else {
+                v
+            }
         }
         DataType::U16 => {
             let v = u16::from_le_bytes([bytes[0], bytes[1]]) as f32;
-            if normalized { v / 65535.0 } else { v }
+            if normalized {
+                v / 65535.0
+            } else {
+                v
+            }
         }
         DataType::I16 => {
             let v = i16::from_le_bytes([bytes[0], bytes[1]]) as f32;
-            if normalized { (v / 32767.0).max(-1.0) } else { v }
+            if normalized {
+                (v / 32767.0).max(-1.0)
+            } else {
+                v
+            }
         }
         DataType::U32 => u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]) as f32,
     }
@@ -55,7 +71,10 @@ fn read_index(bytes: &[u8], t: DataType) -> AccessorResult<u32> {
 }
 
 /// The bytes of a buffer view, checked against its buffer.
-pub(crate) fn view_bytes<'a>(view: &gltf::buffer::View, buffers: &'a [Vec<u8>]) -> AccessorResult<&'a [u8]> {
+pub(crate) fn view_bytes<'a>(
+    view: &gltf::buffer::View,
+    buffers: &'a [Vec<u8>],
+) -> AccessorResult<&'a [u8]> {
     let data = buffers
         .get(view.buffer().index())
         .ok_or_else(|| format!("bufferViews[{}] names a missing buffer", view.index()))?;
@@ -107,7 +126,10 @@ pub(crate) fn read_vec<const N: usize>(
 ) -> AccessorResult<Vec<[f32; N]>> {
     let dims = accessor.dimensions().multiplicity();
     if dims != N {
-        return Err(format!("expected {N} components per element, found {:?}", accessor.dimensions()));
+        return Err(format!(
+            "expected {N} components per element, found {:?}",
+            accessor.dimensions()
+        ));
     }
     let t = accessor.data_type();
     let cs = component_size(t);
@@ -131,7 +153,9 @@ pub(crate) fn read_vec<const N: usize>(
         }
     } else {
         if count > MAX_IMPLICIT {
-            return Err(format!("{count} elements without a buffer view (more than {MAX_IMPLICIT})"));
+            return Err(format!(
+                "{count} elements without a buffer view (more than {MAX_IMPLICIT})"
+            ));
         }
         out = vec![[0.0f32; N]; count];
     }
@@ -149,9 +173,9 @@ pub(crate) fn read_vec<const N: usize>(
         let vget = strided(vb, sparse.values().offset(), elem, elem, n)?;
         for k in 0..n {
             let idx = read_index(iget(k), it)? as usize;
-            let slot = out
-                .get_mut(idx)
-                .ok_or_else(|| format!("sparse index {idx} is past the accessor's count {count}"))?;
+            let slot = out.get_mut(idx).ok_or_else(|| {
+                format!("sparse index {idx} is past the accessor's count {count}")
+            })?;
             *slot = decode(vget(k));
         }
     }
@@ -159,7 +183,10 @@ pub(crate) fn read_vec<const N: usize>(
 }
 
 /// Reads a scalar index accessor as `u32`.
-pub(crate) fn read_indices(accessor: &gltf::Accessor, buffers: &[Vec<u8>]) -> AccessorResult<Vec<u32>> {
+pub(crate) fn read_indices(
+    accessor: &gltf::Accessor,
+    buffers: &[Vec<u8>],
+) -> AccessorResult<Vec<u32>> {
     if accessor.dimensions() != Dimensions::Scalar {
         return Err(format!("index accessor must be SCALAR, found {:?}", accessor.dimensions()));
     }

@@ -19,7 +19,9 @@ mod write;
 
 pub use error::{Result, SceneError};
 pub use load::{load, load_from_slice, Loaded};
-pub use mitsuba::{export_mitsuba, spot_attenuation, spot_profile, MitsubaOptions, SPOT_PROFILE_SIZE};
+pub use mitsuba::{
+    export_mitsuba, spot_attenuation, spot_profile, MitsubaOptions, SPOT_PROFILE_SIZE,
+};
 pub use model::*;
 pub use texture::{srgb_to_linear, Sampled};
 pub use write::{write_atomic, write_gltf, BakedOutput, InstanceLightmap, LightmapPage};

@@ -31,7 +31,8 @@ pub struct Loaded {
 /// Never panics on bad input: every problem is a [`SceneError`] naming the file and, where
 /// there is one, the JSON path of the culprit.
 pub fn load(path: &Path) -> Result<Loaded> {
-    let bytes = std::fs::read(path).map_err(|source| SceneError::Io { path: path.to_owned(), source })?;
+    let bytes =
+        std::fs::read(path).map_err(|source| SceneError::Io { path: path.to_owned(), source })?;
     let base = path.parent().map(Path::to_owned).unwrap_or_default();
     load_from_slice(&bytes, &base, path)
 }
@@ -39,7 +40,8 @@ pub fn load(path: &Path) -> Result<Loaded> {
 /// Loads a glTF or GLB held in memory; external URIs are resolved against `base_dir`, and
 /// `name` is the file named in errors.
 pub fn load_from_slice(bytes: &[u8], base_dir: &Path, name: &Path) -> Result<Loaded> {
-    let mut cx = Loader { path: name.to_owned(), base_dir: base_dir.to_owned(), warnings: Vec::new() };
+    let mut cx =
+        Loader { path: name.to_owned(), base_dir: base_dir.to_owned(), warnings: Vec::new() };
     let gltf = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| cx.gltf_err(e))?;
     // gltf-json 1.4's validator indexes `accessors` with a primitive's POSITION before checking
     // that the index exists, and panics on a file that names a missing accessor: check first.
@@ -55,7 +57,11 @@ pub fn load_from_slice(bytes: &[u8], base_dir: &Path, name: &Path) -> Result<Loa
                         };
                         return Err(cx.invalid(
                             format!("meshes[{mi}].primitives[{pi}].attributes.{name}"),
-                            format!("accessor {} does not exist (the file has {})", acc.value(), root.accessors.len()),
+                            format!(
+                                "accessor {} does not exist (the file has {})",
+                                acc.value(),
+                                root.accessors.len()
+                            ),
                         ));
                     }
                 }
@@ -66,7 +72,9 @@ pub fn load_from_slice(bytes: &[u8], base_dir: &Path, name: &Path) -> Result<Loa
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| cx.gltf_err(e))?;
     for ext in gltf.extensions_required() {
         if !SUPPORTED_REQUIRED.contains(&ext) {
-            return Err(cx.invalid("extensionsRequired", format!("unsupported required extension {ext}")));
+            return Err(
+                cx.invalid("extensionsRequired", format!("unsupported required extension {ext}"))
+            );
         }
     }
     let buffers = cx.load_buffers(&gltf)?;
@@ -85,13 +93,21 @@ pub fn load_from_slice(bytes: &[u8], base_dir: &Path, name: &Path) -> Result<Loa
             if c.len() == 3 && c.iter().all(|x| x.is_finite() && *x >= 0.0) {
                 scene.sky = Some(Vec3::new(c[0], c[1], c[2]));
             } else {
-                return Err(cx.invalid("scenes[0].extras.sky_radiance", "must be three finite non-negative numbers".into()));
+                return Err(cx.invalid(
+                    "scenes[0].extras.sky_radiance",
+                    "must be three finite non-negative numbers".into(),
+                ));
             }
         }
         if let Some(m) = v.get("sky_map") {
             match m.as_str() {
                 Some(uri) if !uri.is_empty() => scene.sky_map = Some(uri.to_owned()),
-                _ => return Err(cx.invalid("scenes[0].extras.sky_map", "must be a non-empty URI string".into())),
+                _ => {
+                    return Err(cx.invalid(
+                        "scenes[0].extras.sky_map",
+                        "must be a non-empty URI string".into(),
+                    ))
+                }
             }
         }
     }
@@ -108,7 +124,8 @@ pub fn load_from_slice(bytes: &[u8], base_dir: &Path, name: &Path) -> Result<Loa
         }
     };
     let mut mesh_ids: HashMap<(usize, usize), Option<MeshId>> = HashMap::new();
-    let mut stack: Vec<(gltf::Node, Mat4, usize)> = roots.into_iter().map(|n| (n, Mat4::IDENTITY, 0)).collect();
+    let mut stack: Vec<(gltf::Node, Mat4, usize)> =
+        roots.into_iter().map(|n| (n, Mat4::IDENTITY, 0)).collect();
     let node_count = gltf.document.nodes().len();
     let mut visits = 0usize;
     while let Some((node, parent, depth)) = stack.pop() {
@@ -116,10 +133,15 @@ pub fn load_from_slice(bytes: &[u8], base_dir: &Path, name: &Path) -> Result<Loa
         // file can make that exponential, so bound the total.
         visits += 1;
         if visits > 4_000_000 {
-            return Err(cx.invalid("nodes", "the node hierarchy expands to more than 4 million node instances".into()));
+            return Err(cx.invalid(
+                "nodes",
+                "the node hierarchy expands to more than 4 million node instances".into(),
+            ));
         }
         if depth > node_count {
-            return Err(cx.invalid(format!("nodes[{}]", node.index()), "node hierarchy has a cycle".into()));
+            return Err(
+                cx.invalid(format!("nodes[{}]", node.index()), "node hierarchy has a cycle".into())
+            );
         }
         let local = Mat4::from_cols_array_2d(&node.transform().matrix());
         if !local.is_finite() {
@@ -130,7 +152,10 @@ pub fn load_from_slice(bytes: &[u8], base_dir: &Path, name: &Path) -> Result<Loa
         }
         let world = parent * local;
         if !world.is_finite() {
-            return Err(cx.invalid(format!("nodes[{}]", node.index()), "composed transform overflows".into()));
+            return Err(cx.invalid(
+                format!("nodes[{}]", node.index()),
+                "composed transform overflows".into(),
+            ));
         }
         if let Some(mesh) = node.mesh() {
             for prim in mesh.primitives() {
@@ -172,7 +197,10 @@ pub fn load_from_slice(bytes: &[u8], base_dir: &Path, name: &Path) -> Result<Loa
     for (i, m) in scene.materials.iter_mut().enumerate() {
         let c = m.base_color_factor;
         if c.truncate().max_element() > 1.0 {
-            cx.warn(format!("materials[{i}].pbrMetallicRoughness.baseColorFactor"), "albedo above 1 does not conserve energy".into());
+            cx.warn(
+                format!("materials[{i}].pbrMetallicRoughness.baseColorFactor"),
+                "albedo above 1 does not conserve energy".into(),
+            );
         }
     }
     Ok(Loaded { scene, warnings: cx.warnings })
@@ -223,7 +251,8 @@ impl Loader {
         }
         let decoded = percent_decode(uri);
         let file = self.base_dir.join(&decoded);
-        std::fs::read(&file).map_err(|e| self.invalid(json_path, format!("cannot read {}: {e}", file.display())))
+        std::fs::read(&file)
+            .map_err(|e| self.invalid(json_path, format!("cannot read {}: {e}", file.display())))
     }
 
     fn load_buffers(&self, gltf: &gltf::Gltf) -> Result<Vec<Vec<u8>>> {
@@ -231,10 +260,9 @@ impl Loader {
         for b in gltf.buffers() {
             let jp = format!("buffers[{}]", b.index());
             let mut data = match b.source() {
-                gltf::buffer::Source::Bin => gltf
-                    .blob
-                    .clone()
-                    .ok_or_else(|| self.invalid(&jp, "refers to the GLB binary chunk but there is none".into()))?,
+                gltf::buffer::Source::Bin => gltf.blob.clone().ok_or_else(|| {
+                    self.invalid(&jp, "refers to the GLB binary chunk but there is none".into())
+                })?,
                 gltf::buffer::Source::Uri(uri) => self.read_uri(uri, &jp)?,
             };
             if data.len() < b.length() {
@@ -251,7 +279,8 @@ impl Loader {
 
     fn load_textures(&self, gltf: &gltf::Document, buffers: &[Vec<u8>]) -> Result<Vec<Texture>> {
         let doc = gltf;
-        let mut decoded: HashMap<usize, (u32, u32, Vec<[u8; 4]>, Vec<u8>, String, String)> = HashMap::new();
+        let mut decoded: HashMap<usize, (u32, u32, Vec<[u8; 4]>, Vec<u8>, String, String)> =
+            HashMap::new();
         let mut out = Vec::new();
         for tex in doc.textures() {
             let img = tex.source();
@@ -259,26 +288,41 @@ impl Loader {
             // `Image::source` unwraps fields that validation does not guarantee; check first.
             let json = &gltf.as_json().images[img.index()];
             match (&json.buffer_view, &json.mime_type, &json.uri) {
-                (Some(_), None, _) => return Err(self.invalid(&jp, "image in a buffer view needs a mimeType".into())),
-                (None, _, None) => return Err(self.invalid(&jp, "image has neither a uri nor a bufferView".into())),
+                (Some(_), None, _) => {
+                    return Err(self.invalid(&jp, "image in a buffer view needs a mimeType".into()))
+                }
+                (None, _, None) => {
+                    return Err(self.invalid(&jp, "image has neither a uri nor a bufferView".into()))
+                }
                 _ => {}
             }
             if !decoded.contains_key(&img.index()) {
                 let (bytes, mime, name) = match img.source() {
                     gltf::image::Source::View { view, mime_type } => {
-                        let bytes = crate::accessor::view_bytes(&view, buffers).map_err(|m| self.invalid(&jp, m))?;
-                        (bytes.to_vec(), mime_type.to_string(), img.name().unwrap_or("embedded").to_string())
+                        let bytes = crate::accessor::view_bytes(&view, buffers)
+                            .map_err(|m| self.invalid(&jp, m))?;
+                        (
+                            bytes.to_vec(),
+                            mime_type.to_string(),
+                            img.name().unwrap_or("embedded").to_string(),
+                        )
                     }
                     gltf::image::Source::Uri { uri, mime_type } => {
                         let bytes = self.read_uri(uri, &jp)?;
                         let mime = mime_type.map(str::to_string).unwrap_or_else(|| {
-                            if uri.to_ascii_lowercase().ends_with(".jpg") || uri.to_ascii_lowercase().ends_with(".jpeg") {
+                            if uri.to_ascii_lowercase().ends_with(".jpg")
+                                || uri.to_ascii_lowercase().ends_with(".jpeg")
+                            {
                                 "image/jpeg".into()
                             } else {
                                 "image/png".into()
                             }
                         });
-                        let name = if uri.starts_with("data:") { "embedded".to_string() } else { uri.to_string() };
+                        let name = if uri.starts_with("data:") {
+                            "embedded".to_string()
+                        } else {
+                            uri.to_string()
+                        };
                         (bytes, mime, name)
                     }
                 };
@@ -315,18 +359,25 @@ impl Loader {
     fn material(&mut self, m: &gltf::Material) -> Material {
         let pbr = m.pbr_metallic_roughness();
         let tref = |info: Option<gltf::texture::Info>| {
-            info.map(|i| TextureRef { texture: TextureId(i.texture().index()), tex_coord: i.tex_coord() })
+            info.map(|i| TextureRef {
+                texture: TextureId(i.texture().index()),
+                tex_coord: i.tex_coord(),
+            })
         };
         Material {
-            name: m.name().map(str::to_string).unwrap_or_else(|| format!("material{}", m.index().unwrap_or(0))),
+            name: m
+                .name()
+                .map(str::to_string)
+                .unwrap_or_else(|| format!("material{}", m.index().unwrap_or(0))),
             base_color_factor: Vec4::from_array(pbr.base_color_factor()),
             base_color_texture: tref(pbr.base_color_texture()),
             emissive_factor: Vec3::from_array(m.emissive_factor()),
             emissive_strength: m.emissive_strength().unwrap_or(1.0),
             emissive_texture: tref(m.emissive_texture()),
-            normal_texture: m
-                .normal_texture()
-                .map(|n| TextureRef { texture: TextureId(n.texture().index()), tex_coord: n.tex_coord() }),
+            normal_texture: m.normal_texture().map(|n| TextureRef {
+                texture: TextureId(n.texture().index()),
+                tex_coord: n.tex_coord(),
+            }),
             normal_scale: m.normal_texture().map(|n| n.scale()).unwrap_or(1.0),
             alpha_mode: match m.alpha_mode() {
                 gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
@@ -368,19 +419,28 @@ impl Loader {
             .map(Vec3::from_array)
             .collect();
         if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
-            return Err(ctx("attributes.POSITION", &pos_acc, format!("vertex {i} is not finite (NaN or Inf)")));
+            return Err(ctx(
+                "attributes.POSITION",
+                &pos_acc,
+                format!("vertex {i} is not finite (NaN or Inf)"),
+            ));
         }
         let n = positions.len();
         let read_attr = |sem: gltf::Semantic, name: &str| -> Result<Option<Vec<Vec4>>> {
             let Some(acc) = attr(sem) else { return Ok(None) };
             let dims = acc.dimensions().multiplicity();
             let v: Vec<Vec4> = match dims {
-                2 => read_vec::<2>(&acc, buffers).map(|v| v.into_iter().map(|a| Vec4::new(a[0], a[1], 0.0, 0.0)).collect()),
-                3 => read_vec::<3>(&acc, buffers).map(|v| v.into_iter().map(|a| Vec4::new(a[0], a[1], a[2], 1.0)).collect()),
-                4 => read_vec::<4>(&acc, buffers).map(|v| v.into_iter().map(Vec4::from_array).collect()),
+                2 => read_vec::<2>(&acc, buffers)
+                    .map(|v| v.into_iter().map(|a| Vec4::new(a[0], a[1], 0.0, 0.0)).collect()),
+                3 => read_vec::<3>(&acc, buffers)
+                    .map(|v| v.into_iter().map(|a| Vec4::new(a[0], a[1], a[2], 1.0)).collect()),
+                4 => read_vec::<4>(&acc, buffers)
+                    .map(|v| v.into_iter().map(Vec4::from_array).collect()),
                 d => Err(format!("unexpected {d}-component attribute")),
             }
-            .map_err(|m| self.invalid(format!("{jp}.attributes.{name} (accessors[{}])", acc.index()), m))?;
+            .map_err(|m| {
+                self.invalid(format!("{jp}.attributes.{name} (accessors[{}])", acc.index()), m)
+            })?;
             if v.len() != n {
                 return Err(self.invalid(
                     format!("{jp}.attributes.{name}"),
@@ -388,7 +448,9 @@ impl Loader {
                 ));
             }
             if v.iter().any(|x| !x.is_finite()) {
-                return Err(self.invalid(format!("{jp}.attributes.{name}"), "contains NaN or Inf".into()));
+                return Err(
+                    self.invalid(format!("{jp}.attributes.{name}"), "contains NaN or Inf".into())
+                );
             }
             Ok(Some(v))
         };
@@ -400,8 +462,9 @@ impl Loader {
 
         let raw_indices: Vec<u32> = match prim.indices() {
             Some(acc) => {
-                let idx = read_indices(&acc, buffers)
-                    .map_err(|m| self.invalid(format!("{jp}.indices (accessors[{}])", acc.index()), m))?;
+                let idx = read_indices(&acc, buffers).map_err(|m| {
+                    self.invalid(format!("{jp}.indices (accessors[{}])", acc.index()), m)
+                })?;
                 if let Some(bad) = idx.iter().find(|&&i| i as usize >= n) {
                     return Err(self.invalid(
                         format!("{jp}.indices (accessors[{}])", acc.index()),
@@ -416,7 +479,11 @@ impl Loader {
             Mode::TriangleStrip => (2..raw_indices.len())
                 .flat_map(|i| {
                     let (a, b, c) = (raw_indices[i - 2], raw_indices[i - 1], raw_indices[i]);
-                    if i % 2 == 0 { [a, b, c] } else { [b, a, c] }
+                    if i % 2 == 0 {
+                        [a, b, c]
+                    } else {
+                        [b, a, c]
+                    }
                 })
                 .collect(),
             Mode::TriangleFan => (2..raw_indices.len())
@@ -424,7 +491,13 @@ impl Loader {
                 .collect(),
             _ => {
                 if raw_indices.len() % 3 != 0 {
-                    self.warn(&jp, format!("{} indices is not a multiple of 3; the rest is dropped", raw_indices.len()));
+                    self.warn(
+                        &jp,
+                        format!(
+                            "{} indices is not a multiple of 3; the rest is dropped",
+                            raw_indices.len()
+                        ),
+                    );
                 }
                 let k = raw_indices.len() / 3 * 3;
                 raw_indices[..k].to_vec()
@@ -449,7 +522,10 @@ impl Loader {
                     })
                     .collect();
                 if fixed > 0 {
-                    self.warn(format!("{jp}.attributes.NORMAL"), format!("{fixed} zero-length normals recomputed from faces"));
+                    self.warn(
+                        format!("{jp}.attributes.NORMAL"),
+                        format!("{fixed} zero-length normals recomputed from faces"),
+                    );
                 }
                 out
             }
@@ -460,15 +536,23 @@ impl Loader {
             None => default_material,
         };
         Ok(Some(Mesh {
-            name: format!("{}#{}", mesh.name().unwrap_or(&format!("mesh{}", mesh.index())), prim.index()),
+            name: format!(
+                "{}#{}",
+                mesh.name().unwrap_or(&format!("mesh{}", mesh.index())),
+                prim.index()
+            ),
             gltf_mesh: mesh.index(),
             gltf_primitive: prim.index(),
             positions,
             normals,
-            tangents: tangents.map(|t| t.into_iter().map(|t| {
-                let xyz = t.truncate().normalize_or_zero();
-                Vec4::new(xyz.x, xyz.y, xyz.z, if t.w < 0.0 { -1.0 } else { 1.0 })
-            }).collect()),
+            tangents: tangents.map(|t| {
+                t.into_iter()
+                    .map(|t| {
+                        let xyz = t.truncate().normalize_or_zero();
+                        Vec4::new(xyz.x, xyz.y, xyz.z, if t.w < 0.0 { -1.0 } else { 1.0 })
+                    })
+                    .collect()
+            }),
             uv0: uv0.map(|v| v.into_iter().map(|a| Vec2::new(a.x, a.y)).collect()),
             uv1: uv1.map(|v| v.into_iter().map(|a| Vec2::new(a.x, a.y)).collect()),
             colors,
@@ -481,14 +565,26 @@ impl Loader {
             lightmap_directional: prim.extras().as_ref().and_then(|raw| {
                 let v: serde_json::Value = serde_json::from_str(raw.get()).ok()?;
                 let d = v.get("lightbake")?.get("directional")?;
-                let planes = d.get("planes")?.as_array()?.iter().filter_map(|p| p.as_str().map(str::to_string)).collect();
+                let planes = d
+                    .get("planes")?
+                    .as_array()?
+                    .iter()
+                    .filter_map(|p| p.as_str().map(str::to_string))
+                    .collect();
                 Some((d.get("mode")?.as_str()?.to_string(), planes))
             }),
         }))
     }
 
-    fn instance(&mut self, mesh: &Mesh, id: MeshId, node: &gltf::Node, world_from_local: Mat4) -> Option<Instance> {
-        let name = node.name().map(str::to_string).unwrap_or_else(|| format!("node{}", node.index()));
+    fn instance(
+        &mut self,
+        mesh: &Mesh,
+        id: MeshId,
+        node: &gltf::Node,
+        world_from_local: Mat4,
+    ) -> Option<Instance> {
+        let name =
+            node.name().map(str::to_string).unwrap_or_else(|| format!("node{}", node.index()));
         match Instance::new(mesh, id, node.index(), name, world_from_local) {
             Ok(i) => Some(i),
             Err(why) => {
@@ -498,7 +594,12 @@ impl Loader {
         }
     }
 
-    fn light(&mut self, light: &gltf::khr_lights_punctual::Light, node: &gltf::Node, world: Mat4) -> Result<Light> {
+    fn light(
+        &mut self,
+        light: &gltf::khr_lights_punctual::Light,
+        node: &gltf::Node,
+        world: Mat4,
+    ) -> Result<Light> {
         use gltf::khr_lights_punctual::Kind;
         let jp = format!("extensions.KHR_lights_punctual.lights[{}]", light.index());
         let extra_f32 = |key: &str| -> Option<f32> {
@@ -508,17 +609,29 @@ impl Loader {
         };
         let kind = match light.kind() {
             Kind::Point => LightKind::Point,
-            Kind::Spot { inner_cone_angle, outer_cone_angle } => LightKind::Spot { inner_cone_angle, outer_cone_angle },
-            Kind::Directional => LightKind::Directional { angular_diameter: extra_f32("angular_diameter").unwrap_or(0.0).max(0.0) },
+            Kind::Spot { inner_cone_angle, outer_cone_angle } => {
+                LightKind::Spot { inner_cone_angle, outer_cone_angle }
+            }
+            Kind::Directional => LightKind::Directional {
+                angular_diameter: extra_f32("angular_diameter").unwrap_or(0.0).max(0.0),
+            },
         };
         let intensity = light.intensity();
         let color = Vec3::from_array(light.color());
         if !intensity.is_finite() || !color.is_finite() || intensity < 0.0 {
-            return Err(self.invalid(jp, format!("intensity {intensity} / colour {color} is not a finite non-negative value")));
+            return Err(self.invalid(
+                jp,
+                format!(
+                    "intensity {intensity} / colour {color} is not a finite non-negative value"
+                ),
+            ));
         }
         let direction = world.transform_vector3(Vec3::NEG_Z).normalize_or(Vec3::NEG_Y);
         Ok(Light {
-            name: light.name().map(str::to_string).unwrap_or_else(|| format!("light{}", light.index())),
+            name: light
+                .name()
+                .map(str::to_string)
+                .unwrap_or_else(|| format!("light{}", light.index())),
             kind,
             color,
             intensity,
@@ -535,7 +648,10 @@ impl Loader {
                 // Cameras ignore scale: rebuild a rigid frame from the transform.
                 let (_, rot, t) = world.to_scale_rotation_translation();
                 Some(Camera {
-                    name: camera.name().map(str::to_string).unwrap_or_else(|| format!("camera{}", camera.index())),
+                    name: camera
+                        .name()
+                        .map(str::to_string)
+                        .unwrap_or_else(|| format!("camera{}", camera.index())),
                     yfov: p.yfov(),
                     aspect_ratio: p.aspect_ratio(),
                     znear: p.znear(),
@@ -545,7 +661,10 @@ impl Loader {
                 })
             }
             gltf::camera::Projection::Orthographic(_) => {
-                self.warn(format!("cameras[{}]", camera.index()), "orthographic camera skipped".into());
+                self.warn(
+                    format!("cameras[{}]", camera.index()),
+                    "orthographic camera skipped".into(),
+                );
                 None
             }
         }

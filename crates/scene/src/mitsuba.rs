@@ -81,7 +81,11 @@ fn ply(inst: &Instance, mesh: &Mesh) -> Vec<u8> {
     if has_uv {
         header.push_str("property float u\nproperty float v\n");
     }
-    let _ = write!(header, "element face {}\nproperty list uchar int vertex_indices\nend_header\n", inst.indices.len() / 3);
+    let _ = write!(
+        header,
+        "element face {}\nproperty list uchar int vertex_indices\nend_header\n",
+        inst.indices.len() / 3
+    );
     out.extend_from_slice(header.as_bytes());
     for i in 0..n {
         for c in inst.positions[i].to_array().iter().chain(inst.normals[i].to_array().iter()) {
@@ -104,7 +108,10 @@ fn ply(inst: &Instance, mesh: &Mesh) -> Vec<u8> {
 /// Writes `dir/scene.xml`, `dir/meshes/*.ply` and `dir/textures/*`.
 pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Result<()> {
     let werr = |message: String| SceneError::Write { path: dir.join("scene.xml"), message };
-    let cam = scene.cameras.get(opts.camera).ok_or_else(|| werr(format!("the scene has no camera {}", opts.camera)))?;
+    let cam = scene
+        .cameras
+        .get(opts.camera)
+        .ok_or_else(|| werr(format!("the scene has no camera {}", opts.camera)))?;
     if opts.width == 0 || opts.height == 0 || opts.spp == 0 {
         return Err(werr("width, height and spp must be positive".into()));
     }
@@ -120,7 +127,11 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
     }
     let mut x = String::new();
     let _ = writeln!(x, "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<!-- Exported by lightbake {} -->\n<scene version=\"3.0.0\">", env!("CARGO_PKG_VERSION"));
-    let _ = writeln!(x, "  <integrator type=\"path\"><integer name=\"max_depth\" value=\"{}\"/></integrator>", opts.max_depth);
+    let _ = writeln!(
+        x,
+        "  <integrator type=\"path\"><integer name=\"max_depth\" value=\"{}\"/></integrator>",
+        opts.max_depth
+    );
     let to_world = cam.world_from_camera * Mat4::from_scale(Vec3::new(-1.0, 1.0, -1.0));
     let _ = writeln!(
         x,
@@ -136,7 +147,10 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
     let mut tex_files = std::collections::HashMap::new();
     for (mi, m) in scene.materials.iter().enumerate() {
         let albedo = m.base_color_factor.truncate().clamp(Vec3::ZERO, Vec3::ONE);
-        let refl = match m.base_color_texture.and_then(|r| scene.textures.get(r.texture.0).map(|t| (r, t))) {
+        let refl = match m
+            .base_color_texture
+            .and_then(|r| scene.textures.get(r.texture.0).map(|t| (r, t)))
+        {
             Some((r, t)) => {
                 let file = tex_files.entry(r.texture.0).or_insert_with(|| {
                     let ext = if t.mime_type.contains("jpeg") { "jpg" } else { "png" };
@@ -153,7 +167,9 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
             None => format!("<rgb name=\"reflectance\" value=\"{}\"/>", rgb(albedo)),
         };
         let mut bsdf = format!("<bsdf type=\"diffuse\">{refl}</bsdf>");
-        if let Some(t) = m.normal_texture.and_then(|r| scene.textures.get(r.texture.0).map(|t| (r, t))) {
+        if let Some(t) =
+            m.normal_texture.and_then(|r| scene.textures.get(r.texture.0).map(|t| (r, t)))
+        {
             // Mitsuba's normalmap uses the frame (dp/du, n x dp/du): the same as glTF's for
             // unmirrored UVs; it has no handedness, so mirrored UVs and normalTexture.scale are
             // not reproduced. Its default shadowing function (Estevez et al. 2019, against the
@@ -178,7 +194,10 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
         write_atomic(&dir.join(&file), &ply(inst, mesh))?;
         let m = &scene.materials[mesh.material.0];
         let emitter = if m.is_emissive() {
-            format!("<emitter type=\"area\"><rgb name=\"radiance\" value=\"{}\"/></emitter>", rgb(m.emission()))
+            format!(
+                "<emitter type=\"area\"><rgb name=\"radiance\" value=\"{}\"/></emitter>",
+                rgb(m.emission())
+            )
         } else {
             String::new()
         };
@@ -196,7 +215,11 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
                 let up = if l.direction.y.abs() > 0.99 { Vec3::X } else { Vec3::Y };
                 let file = format!("textures/spot{li}.exr");
                 let profile = spot_profile(inner_cone_angle, outer_cone_angle, SPOT_PROFILE_SIZE);
-                write_atomic(&dir.join(&file), &grey_exr(SPOT_PROFILE_SIZE, &profile).map_err(|e| SceneError::Write { path: dir.join(&file), message: e })?)?;
+                write_atomic(
+                    &dir.join(&file),
+                    &grey_exr(SPOT_PROFILE_SIZE, &profile)
+                        .map_err(|e| SceneError::Write { path: dir.join(&file), message: e })?,
+                )?;
                 let _ = writeln!(
                     x,
                     "  <emitter type=\"spot\"><transform name=\"to_world\"><lookat origin=\"{}, {}, {}\" target=\"{}, {}, {}\" up=\"{}, {}, {}\"/></transform><rgb name=\"intensity\" value=\"{}\"/><float name=\"cutoff_angle\" value=\"{}\"/><float name=\"beam_width\" value=\"{}\"/><texture type=\"bitmap\" name=\"texture\"><string name=\"filename\" value=\"{file}\"/><boolean name=\"raw\" value=\"true\"/><string name=\"filter_type\" value=\"bilinear\"/><string name=\"wrap_mode\" value=\"clamp\"/></texture></emitter>",
@@ -229,7 +252,11 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
         }
     }
     if let Some(sky) = opts.sky.or(scene.sky).filter(|s| s.max_element() > 0.0) {
-        let _ = writeln!(x, "  <emitter type=\"constant\"><rgb name=\"radiance\" value=\"{}\"/></emitter>", rgb(sky));
+        let _ = writeln!(
+            x,
+            "  <emitter type=\"constant\"><rgb name=\"radiance\" value=\"{}\"/></emitter>",
+            rgb(sky)
+        );
     }
     x.push_str("</scene>\n");
     write_atomic(&dir.join("scene.xml"), x.as_bytes())
@@ -276,10 +303,18 @@ fn grey_exr(size: usize, v: &[f32]) -> std::result::Result<Vec<u8>, String> {
         let g = v[y * size + x];
         (g, g, g)
     });
-    let encoding = Encoding { compression: Compression::ZIP16, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
+    let encoding = Encoding {
+        compression: Compression::ZIP16,
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    };
     let layer = Layer::new((size, size), LayerAttributes::default(), encoding, channels);
     let mut bytes = std::io::Cursor::new(Vec::new());
-    Image::from_layer(layer).write().non_parallel().to_buffered(&mut bytes).map_err(|e| e.to_string())?;
+    Image::from_layer(layer)
+        .write()
+        .non_parallel()
+        .to_buffered(&mut bytes)
+        .map_err(|e| e.to_string())?;
     Ok(bytes.into_inner())
 }
 
@@ -301,7 +336,10 @@ mod tests {
         let mut penumbra = 0;
         for j in 0..n {
             for i in 0..n {
-                let (x, y) = ((2.0 * (i as f64 + 0.5) / n as f64 - 1.0) * tan, (2.0 * (j as f64 + 0.5) / n as f64 - 1.0) * tan);
+                let (x, y) = (
+                    (2.0 * (i as f64 + 0.5) / n as f64 - 1.0) * tan,
+                    (2.0 * (j as f64 + 0.5) / n as f64 - 1.0) * tan,
+                );
                 let cos = 1.0 / (1.0 + x * x + y * y).sqrt();
                 let t = ((cos - co) / (ci - co)).clamp(0.0, 1.0);
                 let got = p[j * n + i] as f64;

@@ -109,7 +109,13 @@ impl Instance {
     /// (the inverse transpose of the upper 3x3, so non-uniform scale keeps them perpendicular to
     /// the surface), tangents by the matrix itself, and the winding reversed where the
     /// determinant is negative. Fails (with the reason) for singular or overflowing transforms.
-    pub fn new(mesh: &Mesh, id: MeshId, node: usize, name: String, world_from_local: Mat4) -> Result<Instance, String> {
+    pub fn new(
+        mesh: &Mesh,
+        id: MeshId,
+        node: usize,
+        name: String,
+        world_from_local: Mat4,
+    ) -> Result<Instance, String> {
         let m3 = glam::Mat3::from_mat4(world_from_local);
         let det = m3.determinant();
         if !det.is_normal() {
@@ -117,11 +123,13 @@ impl Instance {
         }
         let normal_from_local = m3.inverse().transpose();
         let flipped = det < 0.0;
-        let positions: Vec<Vec3> = mesh.positions.iter().map(|&p| world_from_local.transform_point3(p)).collect();
+        let positions: Vec<Vec3> =
+            mesh.positions.iter().map(|&p| world_from_local.transform_point3(p)).collect();
         if positions.iter().any(|p| !p.is_finite()) {
             return Err("world positions overflow".into());
         }
-        let normals = mesh.normals.iter().map(|&n| (normal_from_local * n).normalize_or(Vec3::Y)).collect();
+        let normals =
+            mesh.normals.iter().map(|&n| (normal_from_local * n).normalize_or(Vec3::Y)).collect();
         let tangents = mesh.tangents.as_ref().map(|ts| {
             ts.iter()
                 .map(|t| {
@@ -136,7 +144,17 @@ impl Instance {
                 t.swap(1, 2);
             }
         }
-        Ok(Instance { mesh: id, node, name, world_from_local, flipped, positions, normals, tangents, indices })
+        Ok(Instance {
+            mesh: id,
+            node,
+            name,
+            world_from_local,
+            flipped,
+            positions,
+            normals,
+            tangents,
+            indices,
+        })
     }
 }
 

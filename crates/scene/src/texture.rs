@@ -5,7 +5,11 @@ use glam::{Vec2, Vec4};
 
 /// Converts one sRGB-encoded channel in [0, 1] to linear.
 pub fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
 }
 
 /// Something that can be sampled at a texture coordinate.
@@ -22,7 +26,11 @@ fn wrap(i: i64, n: u32, mode: Wrap) -> usize {
         Wrap::Clamp => i.clamp(0, n - 1),
         Wrap::Mirror => {
             let p = i.rem_euclid(2 * n);
-            if p < n { p } else { 2 * n - 1 - p }
+            if p < n {
+                p
+            } else {
+                2 * n - 1 - p
+            }
         }
     }) as usize
 }
@@ -35,7 +43,12 @@ impl Texture {
         let p = self.rgba8[yi * self.width as usize + xi];
         let f = |c: u8| c as f32 / 255.0;
         if srgb {
-            Vec4::new(srgb_to_linear(f(p[0])), srgb_to_linear(f(p[1])), srgb_to_linear(f(p[2])), f(p[3]))
+            Vec4::new(
+                srgb_to_linear(f(p[0])),
+                srgb_to_linear(f(p[1])),
+                srgb_to_linear(f(p[2])),
+                f(p[3]),
+            )
         } else {
             Vec4::new(f(p[0]), f(p[1]), f(p[2]), f(p[3]))
         }
@@ -63,7 +76,16 @@ mod tests {
     use super::*;
 
     fn tex(px: Vec<[u8; 4]>, w: u32, h: u32, m: Wrap) -> Texture {
-        Texture { name: "t".into(), width: w, height: h, rgba8: px, wrap_s: m, wrap_t: m, encoded: vec![], mime_type: "image/png".into() }
+        Texture {
+            name: "t".into(),
+            width: w,
+            height: h,
+            rgba8: px,
+            wrap_s: m,
+            wrap_t: m,
+            encoded: vec![],
+            mime_type: "image/png".into(),
+        }
     }
 
     #[test]

@@ -108,10 +108,12 @@ impl Bin {
         self.views.len() - 1
     }
     fn floats<const N: usize>(&mut self, items: &[[f32; N]], with_bounds: bool) -> usize {
-        let bytes: Vec<u8> = items.iter().flat_map(|a| a.iter().flat_map(|f| f.to_le_bytes())).collect();
+        let bytes: Vec<u8> =
+            items.iter().flat_map(|a| a.iter().flat_map(|f| f.to_le_bytes())).collect();
         let view = self.view(&bytes, Some(34962));
         let ty = ["SCALAR", "VEC2", "VEC3", "VEC4"][N - 1];
-        let mut acc = json!({"bufferView": view, "componentType": 5126, "count": items.len(), "type": ty});
+        let mut acc =
+            json!({"bufferView": view, "componentType": 5126, "count": items.len(), "type": ty});
         if with_bounds && !items.is_empty() {
             let mut lo = [f32::INFINITY; N];
             let mut hi = [f32::NEG_INFINITY; N];
@@ -144,7 +146,8 @@ fn wrap_code(w: Wrap) -> u32 {
 }
 
 fn material_json(m: &Material, used: &mut Vec<&'static str>) -> Value {
-    let tex = |t: &Option<TextureRef>| t.map(|r| json!({"index": r.texture.0, "texCoord": r.tex_coord}));
+    let tex =
+        |t: &Option<TextureRef>| t.map(|r| json!({"index": r.texture.0, "texCoord": r.tex_coord}));
     let mut pbr = json!({"baseColorFactor": m.base_color_factor.to_array(), "metallicFactor": 0.0, "roughnessFactor": 1.0});
     if let Some(t) = tex(&m.base_color_texture) {
         pbr["baseColorTexture"] = t;
@@ -156,7 +159,8 @@ fn material_json(m: &Material, used: &mut Vec<&'static str>) -> Value {
         v["emissiveFactor"] = json!((m.emissive_factor / peak).to_array());
         let strength = m.emissive_strength * peak;
         if strength != 1.0 {
-            v["extensions"] = json!({"KHR_materials_emissive_strength": {"emissiveStrength": strength}});
+            v["extensions"] =
+                json!({"KHR_materials_emissive_strength": {"emissiveStrength": strength}});
             push_unique(used, "KHR_materials_emissive_strength");
         }
     }
@@ -164,7 +168,8 @@ fn material_json(m: &Material, used: &mut Vec<&'static str>) -> Value {
         v["emissiveTexture"] = t;
     }
     if let Some(r) = m.normal_texture {
-        v["normalTexture"] = json!({"index": r.texture.0, "texCoord": r.tex_coord, "scale": m.normal_scale});
+        v["normalTexture"] =
+            json!({"index": r.texture.0, "texCoord": r.tex_coord, "scale": m.normal_scale});
     }
     match m.alpha_mode {
         AlphaMode::Opaque => {}
@@ -207,7 +212,8 @@ pub fn write_gltf(scene: &Scene, baked: Option<&BakedOutput>, path: &Path) -> Re
         samplers.push(json!({"wrapS": wrap_code(t.wrap_s), "wrapT": wrap_code(t.wrap_t), "magFilter": 9729, "minFilter": 9987}));
         textures.push(json!({"source": i, "sampler": i}));
     }
-    let mut materials: Vec<Value> = scene.materials.iter().map(|m| material_json(m, &mut used)).collect();
+    let mut materials: Vec<Value> =
+        scene.materials.iter().map(|m| material_json(m, &mut used)).collect();
 
     // Light-map page textures, referenced by URI so engines load the PNG beside the file.
     let mut page_texture = Vec::new();
@@ -215,7 +221,9 @@ pub fn write_gltf(scene: &Scene, baked: Option<&BakedOutput>, path: &Path) -> Re
     if let Some(b) = baked {
         for p in &b.pages {
             images.push(json!({"uri": p.png_uri, "mimeType": "image/png", "name": p.exr_uri}));
-            samplers.push(json!({"wrapS": 33071, "wrapT": 33071, "magFilter": 9729, "minFilter": 9729}));
+            samplers.push(
+                json!({"wrapS": 33071, "wrapT": 33071, "magFilter": 9729, "minFilter": 9729}),
+            );
             textures.push(json!({"source": images.len() - 1, "sampler": samplers.len() - 1}));
             page_texture.push(textures.len() - 1);
         }
@@ -224,17 +232,25 @@ pub fn write_gltf(scene: &Scene, baked: Option<&BakedOutput>, path: &Path) -> Re
     let mut meshes: Vec<Value> = Vec::new();
     let mut shared_mesh: HashMap<MeshId, usize> = HashMap::new();
     let mut nodes: Vec<Value> = Vec::new();
-    let count = |v: Option<&Vec<Option<InstanceLightmap>>>, i: usize| v.and_then(|v| v.get(i).cloned().flatten());
+    let count = |v: Option<&Vec<Option<InstanceLightmap>>>, i: usize| {
+        v.and_then(|v| v.get(i).cloned().flatten())
+    };
     for (ii, inst) in scene.instances.iter().enumerate() {
         let mesh = &scene.meshes[inst.mesh.0];
         let lm = count(baked.map(|b| &b.instances), ii);
         let vcol = baked.and_then(|b| b.vertex_colors.get(ii).cloned().flatten());
         if let Some(l) = &lm {
-            if l.uv1.len() != l.vertex_xref.len() || l.vertex_xref.iter().any(|&v| v as usize >= mesh.positions.len()) || l.indices.iter().any(|&i| i as usize >= l.uv1.len()) {
+            if l.uv1.len() != l.vertex_xref.len()
+                || l.vertex_xref.iter().any(|&v| v as usize >= mesh.positions.len())
+                || l.indices.iter().any(|&i| i as usize >= l.uv1.len())
+            {
                 return Err(werr(format!("instance {ii}: inconsistent light-map vertex data")));
             }
             if l.page >= baked.map_or(0, |b| b.pages.len()) {
-                return Err(werr(format!("instance {ii}: light-map page {} does not exist", l.page)));
+                return Err(werr(format!(
+                    "instance {ii}: light-map page {} does not exist",
+                    l.page
+                )));
             }
         }
         let own = lm.is_some() || vcol.is_some();
@@ -246,7 +262,8 @@ pub fn write_gltf(scene: &Scene, baked: Option<&BakedOutput>, path: &Path) -> Re
                 Some(l) => l.vertex_xref.iter().map(|&v| v as usize).collect(),
                 None => (0..mesh.positions.len()).collect(),
             };
-            let gather = |v: &[Vec3]| -> Vec<[f32; 3]> { xref.iter().map(|&i| v[i].to_array()).collect() };
+            let gather =
+                |v: &[Vec3]| -> Vec<[f32; 3]> { xref.iter().map(|&i| v[i].to_array()).collect() };
             let pos = gather(&mesh.positions);
             let mut attrs = serde_json::Map::new();
             attrs.insert("POSITION".into(), json!(bin.floats(&pos, true)));
@@ -269,7 +286,9 @@ pub fn write_gltf(scene: &Scene, baked: Option<&BakedOutput>, path: &Path) -> Re
             }
             let colors: Option<Vec<[f32; 4]>> = match &vcol {
                 Some(c) => Some(xref.iter().map(|&i| [c[i].x, c[i].y, c[i].z, 1.0]).collect()),
-                None => mesh.colors.as_ref().map(|c| xref.iter().map(|&i| c[i].to_array()).collect()),
+                None => {
+                    mesh.colors.as_ref().map(|c| xref.iter().map(|&i| c[i].to_array()).collect())
+                }
             };
             if let Some(c) = colors {
                 attrs.insert("COLOR_0".into(), json!(bin.floats(&c, false)));
@@ -302,13 +321,16 @@ pub fn write_gltf(scene: &Scene, baked: Option<&BakedOutput>, path: &Path) -> Re
                 }),
                 None => mesh.material.0,
             };
-            let mut prim = json!({"attributes": attrs, "indices": idx, "material": material, "mode": 4});
+            let mut prim =
+                json!({"attributes": attrs, "indices": idx, "material": material, "mode": 4});
             if let Some(l) = &lm {
                 let b = baked.unwrap();
                 push_unique(&mut used, "MOZ_lightmap");
-                prim["extras"] = json!({"lightbake": {"lightmap": b.pages[l.page].exr_uri, "page": l.page}});
+                prim["extras"] =
+                    json!({"lightbake": {"lightmap": b.pages[l.page].exr_uri, "page": l.page}});
                 if let Some((mode, planes)) = &b.pages[l.page].directional {
-                    prim["extras"]["lightbake"]["directional"] = json!({"mode": mode, "planes": planes});
+                    prim["extras"]["lightbake"]["directional"] =
+                        json!({"mode": mode, "planes": planes});
                 }
             }
             meshes.push(json!({"name": mesh.name, "primitives": [prim]}));
@@ -327,7 +349,8 @@ pub fn write_gltf(scene: &Scene, baked: Option<&BakedOutput>, path: &Path) -> Re
             LightKind::Point => lj["type"] = json!("point"),
             LightKind::Spot { inner_cone_angle, outer_cone_angle } => {
                 lj["type"] = json!("spot");
-                lj["spot"] = json!({"innerConeAngle": inner_cone_angle, "outerConeAngle": outer_cone_angle});
+                lj["spot"] =
+                    json!({"innerConeAngle": inner_cone_angle, "outerConeAngle": outer_cone_angle});
             }
             LightKind::Directional { angular_diameter } => {
                 lj["type"] = json!("directional");

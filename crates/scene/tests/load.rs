@@ -51,7 +51,9 @@ fn three_level_hierarchy_with_non_uniform_scale_gives_perpendicular_unit_normals
         q1.x, q1.y, q1.z, q1.w, q2.x, q2.y, q2.z, q2.w
     );
     let l = load_str(&triangle_gltf(&nodes, "[0]")).unwrap();
-    let world = Mat4::from_scale(Vec3::new(2.0, 1.0, 0.5)) * Mat4::from_rotation_translation(q1, Vec3::new(1.0, 2.0, 3.0)) * Mat4::from_quat(q2);
+    let world = Mat4::from_scale(Vec3::new(2.0, 1.0, 0.5))
+        * Mat4::from_rotation_translation(q1, Vec3::new(1.0, 2.0, 3.0))
+        * Mat4::from_quat(q2);
     let inst = &l.scene.instances[0];
     let want = [Vec3::ZERO, Vec3::X, Vec3::Y].map(|p| world.transform_point3(p));
     for (a, b) in inst.positions.iter().zip(want) {
@@ -61,7 +63,10 @@ fn three_level_hierarchy_with_non_uniform_scale_gives_perpendicular_unit_normals
     let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize();
     for n in &inst.normals {
         assert!((n.length() - 1.0).abs() < 1e-5);
-        assert!(n.dot(p[1] - p[0]).abs() < 1e-5 && n.dot(p[2] - p[0]).abs() < 1e-5, "normal {n} not perpendicular");
+        assert!(
+            n.dot(p[1] - p[0]).abs() < 1e-5 && n.dot(p[2] - p[0]).abs() < 1e-5,
+            "normal {n} not perpendicular"
+        );
         assert!(n.dot(face) > 0.999);
     }
     // The plain matrix would tilt the normal off the surface: make sure the test can tell.
@@ -77,7 +82,9 @@ fn mirrored_instance_flips_its_winding() {
     assert!(inst.flipped);
     let p = &inst.positions;
     let t = &inst.indices;
-    let face = (p[t[1] as usize] - p[t[0] as usize]).cross(p[t[2] as usize] - p[t[0] as usize]).normalize();
+    let face = (p[t[1] as usize] - p[t[0] as usize])
+        .cross(p[t[2] as usize] - p[t[0] as usize])
+        .normalize();
     // Counter-clockwise front still agrees with the (mirrored) normal.
     assert!(face.dot(inst.normals[0]) > 0.999, "{face} vs {}", inst.normals[0]);
 }
@@ -105,7 +112,10 @@ fn expect_err(bytes: &[u8], needle: &str) {
         Err(e) => {
             let m = e.to_string();
             assert!(m.contains("broken.gltf"), "error names the file: {m}");
-            assert!(m.to_lowercase().contains(&needle.to_lowercase()), "error {m:?} should mention {needle:?}");
+            assert!(
+                m.to_lowercase().contains(&needle.to_lowercase()),
+                "error {m:?} should mention {needle:?}"
+            );
         }
     }
 }
@@ -122,13 +132,37 @@ fn broken_files_give_errors_that_name_the_problem() {
     let glb = std::fs::read(dir.join("t.glb")).unwrap();
     expect_err(&glb[..glb.len() / 2], "invalid glTF");
     // Accessor past its buffer view.
-    expect_err(good.replace(r#""count":3,"type":"VEC3","min""#, r#""count":30,"type":"VEC3","min""#).as_bytes(), "accessors[0]");
+    expect_err(
+        good.replace(r#""count":3,"type":"VEC3","min""#, r#""count":30,"type":"VEC3","min""#)
+            .as_bytes(),
+        "accessors[0]",
+    );
     // Missing external buffer.
-    let missing = good.replace(&good[good.find("data:").unwrap()..good.rfind('"').unwrap()], "nope.bin");
+    let missing =
+        good.replace(&good[good.find("data:").unwrap()..good.rfind('"').unwrap()], "nope.bin");
     expect_err(missing.as_bytes(), "buffers[0]");
     // NaN position: patch the first float to NaN.
     let mut bin = Vec::new();
-    for c in [f32::NAN, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0] {
+    for c in [
+        f32::NAN,
+        0.0,
+        0.0,
+        1.0,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+        0.0,
+        0.0,
+        1.0,
+        0.0,
+        0.0,
+        1.0,
+    ] {
         bin.extend((c as f32).to_le_bytes());
     }
     let b64 = base64::engine::general_purpose::STANDARD.encode(&bin);
@@ -146,10 +180,18 @@ fn broken_files_give_errors_that_name_the_problem() {
     let req = good.replace(r#""asset":{"version":"2.0"}"#, r#""asset":{"version":"2.0"},"extensionsRequired":["KHR_draco_mesh_compression"],"extensionsUsed":["KHR_draco_mesh_compression"]"#);
     expect_err(req.as_bytes(), "KHR_draco_mesh_compression");
     // NaN transform.
-    let nan_t = good.replace(r#"[{"mesh":0}]"#, r#"[{"mesh":0,"matrix":[1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1e39]}]"#);
+    let nan_t = good.replace(
+        r#"[{"mesh":0}]"#,
+        r#"[{"mesh":0,"matrix":[1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1e39]}]"#,
+    );
     match load_str(&nan_t) {
-        Err(e) => assert!(e.to_string().contains("nodes[0]") || e.to_string().contains("invalid glTF"), "{e}"),
-        Ok(l) => assert!(l.scene.instances.iter().all(|i| i.positions.iter().all(|p| p.is_finite()))),
+        Err(e) => assert!(
+            e.to_string().contains("nodes[0]") || e.to_string().contains("invalid glTF"),
+            "{e}"
+        ),
+        Ok(l) => {
+            assert!(l.scene.instances.iter().all(|i| i.positions.iter().all(|p| p.is_finite())))
+        }
     }
     std::fs::remove_dir_all(dir).ok();
 }
@@ -157,7 +199,10 @@ fn broken_files_give_errors_that_name_the_problem() {
 #[test]
 fn non_triangle_primitives_are_skipped_with_a_warning_and_zero_normals_recomputed() {
     let good = triangle_gltf(r#"[{"mesh":0}]"#, "[0]");
-    let lines = good.replace(r#""attributes":{"POSITION":0,"NORMAL":1}"#, r#""attributes":{"POSITION":0,"NORMAL":1},"mode":1"#);
+    let lines = good.replace(
+        r#""attributes":{"POSITION":0,"NORMAL":1}"#,
+        r#""attributes":{"POSITION":0,"NORMAL":1},"mode":1"#,
+    );
     let l = load_str(&lines).unwrap();
     assert!(l.scene.instances.is_empty());
     assert!(l.warnings.iter().any(|w| w.message.contains("skipped")), "{:?}", l.warnings);
@@ -186,7 +231,10 @@ fn write_then_load_gives_the_same_scene() {
             }
             assert_eq!(a.lights.len(), b.lights.len());
             for (l, m) in a.lights.iter().zip(&b.lights) {
-                assert!((l.direction - m.direction).length() < 1e-5 && (l.position - m.position).length() < 1e-5);
+                assert!(
+                    (l.direction - m.direction).length() < 1e-5
+                        && (l.position - m.position).length() < 1e-5
+                );
                 assert_eq!(l.kind, m.kind);
             }
             assert_eq!(a.cameras.len(), b.cameras.len());
@@ -226,12 +274,16 @@ fn random_mutations_of_the_bundled_scenes_never_panic() {
     // range, counts, component types), which byte flips rarely produce.
     for k in 0..2000 {
         let text = String::from_utf8_lossy(&inputs[1 + 2 * (k % 2)]).into_owned();
-        let digits: Vec<usize> = text.char_indices().filter(|(_, c)| c.is_ascii_digit()).map(|(i, _)| i).collect();
+        let digits: Vec<usize> =
+            text.char_indices().filter(|(_, c)| c.is_ascii_digit()).map(|(i, _)| i).collect();
         let at = digits[(next() as usize) % digits.len()];
         let end = text[at..].find(|c: char| !c.is_ascii_digit()).map_or(text.len(), |e| at + e);
-        let value = ["0", "1", "7", "4294967295", "65535", "5126", "-1", "999999999999"][(next() % 8) as usize];
+        let value = ["0", "1", "7", "4294967295", "65535", "5126", "-1", "999999999999"]
+            [(next() % 8) as usize];
         let mutated = format!("{}{}{}", &text[..at], value, &text[end..]);
-        let r = std::panic::catch_unwind(|| load_from_slice(mutated.as_bytes(), &scenes_dir(), Path::new("mutant.gltf")).is_ok());
+        let r = std::panic::catch_unwind(|| {
+            load_from_slice(mutated.as_bytes(), &scenes_dir(), Path::new("mutant.gltf")).is_ok()
+        });
         match r {
             Ok(ok) => outcomes[ok as usize] += 1,
             Err(_) => panic!("JSON mutation {k} panicked: {value} at byte {at}"),
@@ -252,7 +304,9 @@ fn random_mutations_of_the_bundled_scenes_never_panic() {
                 }
             }
         }
-        let r = std::panic::catch_unwind(|| load_from_slice(&bytes, &scenes_dir(), Path::new("mutant.gltf")).is_ok());
+        let r = std::panic::catch_unwind(|| {
+            load_from_slice(&bytes, &scenes_dir(), Path::new("mutant.gltf")).is_ok()
+        });
         match r {
             Ok(ok) => outcomes[ok as usize] += 1,
             Err(_) => panic!("mutation {k} panicked"),

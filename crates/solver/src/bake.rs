@@ -11,7 +11,9 @@ use crate::surface::{BakeScene, InstanceLayout};
 use crate::texels::rasterize;
 use crate::SolverError;
 use glam::{Vec2, Vec3};
-use lightbake_geometry::unwrap::{unwrap, Density, InstanceInput, MeshInput, UnwrapOptions, Unwrapped};
+use lightbake_geometry::unwrap::{
+    unwrap, Density, InstanceInput, MeshInput, UnwrapOptions, Unwrapped,
+};
 use lightbake_scene::Scene;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -185,7 +187,8 @@ impl BakeOptions {
     /// Whether a denoiser runs that leaves the punctual lights' part of each texel unfiltered
     /// (both do: the built-in filter and OIDN), so the solver keeps that part apart.
     pub fn keeps_punctual(&self) -> bool {
-        self.denoiser().is_some() || (self.denoise == DenoiseMode::Oidn && self.mode != Mode::Vertex)
+        self.denoiser().is_some()
+            || (self.denoise == DenoiseMode::Oidn && self.mode != Mode::Vertex)
     }
 
     /// The denoiser settings, when texture light maps are denoised.
@@ -204,7 +207,10 @@ impl BakeOptions {
         if let Some(d) = self.directional {
             return (d, format!("directional light maps: {d:?} (--directional)").to_lowercase());
         }
-        let normal_maps = scene.instances.iter().any(|i| scene.materials[scene.meshes[i.mesh.0].material.0].normal_texture.is_some());
+        let normal_maps = scene
+            .instances
+            .iter()
+            .any(|i| scene.materials[scene.meshes[i.mesh.0].material.0].normal_texture.is_some());
         match (normal_maps, self.mode, self.solver) {
             (false, _, _) => (Directional::None, "directional light maps: none (no normal maps)".into()),
             (true, Mode::Vertex, _) => (Directional::None, "directional light maps: none (vertex light maps only)".into()),
@@ -287,7 +293,10 @@ pub struct BakeResult {
 pub fn unwrap_options(opts: &BakeOptions) -> UnwrapOptions {
     UnwrapOptions {
         density: opts.density,
-        pack: lightbake_geometry::pack::PackOptions { padding: opts.padding, max_atlas_size: opts.max_atlas },
+        pack: lightbake_geometry::pack::PackOptions {
+            padding: opts.padding,
+            max_atlas_size: opts.max_atlas,
+        },
         ..Default::default()
     }
 }
@@ -299,15 +308,33 @@ pub fn layout(scene: &Scene, opts: &BakeOptions) -> Result<Unwrapped, SolverErro
 
 /// [`layout`], or with `resolution`, the densest layout that fits one `resolution x
 /// resolution` page ([`lightbake_geometry::unwrap::unwrap_to_resolution`]).
-pub fn layout_with(scene: &Scene, opts: &BakeOptions, resolution: Option<u32>) -> Result<Unwrapped, SolverError> {
-    let meshes: Vec<MeshInput> = scene.meshes.iter().map(|m| MeshInput { positions: &m.positions, indices: &m.indices }).collect();
+pub fn layout_with(
+    scene: &Scene,
+    opts: &BakeOptions,
+    resolution: Option<u32>,
+) -> Result<Unwrapped, SolverError> {
+    let meshes: Vec<MeshInput> = scene
+        .meshes
+        .iter()
+        .map(|m| MeshInput { positions: &m.positions, indices: &m.indices })
+        .collect();
     let insts: Vec<InstanceInput> = scene
         .instances
         .iter()
-        .map(|i| InstanceInput { mesh: i.mesh.0, world_positions: &i.positions, world_indices: &i.indices, scale: 1.0 })
+        .map(|i| InstanceInput {
+            mesh: i.mesh.0,
+            world_positions: &i.positions,
+            world_indices: &i.indices,
+            scale: 1.0,
+        })
         .collect();
     Ok(match resolution {
-        Some(r) => lightbake_geometry::unwrap::unwrap_to_resolution(&meshes, &insts, &unwrap_options(opts), r)?,
+        Some(r) => lightbake_geometry::unwrap::unwrap_to_resolution(
+            &meshes,
+            &insts,
+            &unwrap_options(opts),
+            r,
+        )?,
         None => unwrap(&meshes, &insts, &unwrap_options(opts))?,
     })
 }
@@ -317,7 +344,11 @@ pub fn instance_layouts(u: &Unwrapped) -> Vec<InstanceLayout> {
     u.instances
         .iter()
         .map(|iu| {
-            let tris: Vec<[Vec2; 3]> = iu.indices.chunks_exact(3).map(|t| [0, 1, 2].map(|k| iu.uv_texels[t[k] as usize])).collect();
+            let tris: Vec<[Vec2; 3]> = iu
+                .indices
+                .chunks_exact(3)
+                .map(|t| [0, 1, 2].map(|k| iu.uv_texels[t[k] as usize]))
+                .collect();
             let tris = tris
                 .into_iter()
                 .zip(&iu.triangle_chart)
@@ -344,7 +375,11 @@ pub fn memory_estimate(scene: &Scene, layout: &Unwrapped, opts: &BakeOptions) ->
     // The punctual part kept apart for the denoiser: two half sums at four sample points while
     // solving (4 x 24 bytes) and the page's value and half-difference (24 bytes); with
     // directional planes, their punctual part too (4 x 48 bytes while solving, 12 a plane).
-    let punctual = if opts.keeps_punctual() && !scene.lights.is_empty() { 4 * 24 + 24 + if planes > 0 { 4 * 48 + 12 * planes } else { 0 } } else { 0 };
+    let punctual = if opts.keeps_punctual() && !scene.lights.is_empty() {
+        4 * 24 + 24 + if planes > 0 { 4 * 48 + 12 * planes } else { 0 }
+    } else {
+        0
+    };
     tris * 300 + texels * (4 * 12 + 80 + radiosity + directional + punctual)
 }
 
@@ -384,10 +419,18 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResu
     Ok(r)
 }
 
-fn bake_adapted(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
+fn bake_adapted(
+    scene: &Scene,
+    opts: &BakeOptions,
+    hooks: &Hooks,
+) -> Result<BakeResult, SolverError> {
     let mut r = bake_once(scene, opts, hooks)?;
     let Some(target) = opts.target_error else { return Ok(r) };
-    if opts.mode == Mode::Vertex || opts.page_shard.is_some() || !opts.adapt_density || target <= 0.0 {
+    if opts.mode == Mode::Vertex
+        || opts.page_shard.is_some()
+        || !opts.adapt_density
+        || target <= 0.0
+    {
         return Ok(r);
     }
     let mut steps = Vec::new();
@@ -422,7 +465,9 @@ fn bake_adapted(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<Bake
 /// One bake at one density: first splits instances too large for a page at that density
 /// ([`crate::split`]), so the density is kept.
 fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
-    let Some((parts, splits)) = crate::split::split_for_pages(scene, opts) else { return bake_scene(scene, opts, hooks) };
+    let Some((parts, splits)) = crate::split::split_for_pages(scene, opts) else {
+        return bake_scene(scene, opts, hooks);
+    };
     let mut r = bake_scene(&parts, opts, hooks)?;
     for s in &splits {
         let line = format!(
@@ -447,31 +492,55 @@ fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRes
 fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
     let mut times = StageTimes::default();
     let mut warnings = Vec::new();
-    let used: std::collections::HashSet<usize> = scene.instances.iter().map(|i| scene.meshes[i.mesh.0].material.0).collect();
+    let used: std::collections::HashSet<usize> =
+        scene.instances.iter().map(|i| scene.meshes[i.mesh.0].material.0).collect();
     for (mi, m) in scene.materials.iter().enumerate() {
         if used.contains(&mi) && m.base_color_factor.truncate().max_element() >= 1.0 {
-            warnings.push(format!("material {}: albedo {} clamped below 1 to conserve energy", m.name, m.base_color_factor.truncate()));
+            warnings.push(format!(
+                "material {}: albedo {} clamped below 1 to conserve energy",
+                m.name,
+                m.base_color_factor.truncate()
+            ));
         }
     }
     let t = Instant::now();
     let textures = opts.mode != Mode::Vertex;
     let p = hooks.progress;
-    let triangles: u64 = scene.instances.iter().map(|i| (scene.meshes[i.mesh.0].indices.len() / 3) as u64).sum();
+    let triangles: u64 =
+        scene.instances.iter().map(|i| (scene.meshes[i.mesh.0].indices.len() / 3) as u64).sum();
     let layout = if textures {
         stage(p, "unwrap", triangles, "triangles", || layout(scene, opts))?
     } else {
         // Vertex light maps need no charting: an empty layout.
-        Unwrapped { pages: vec![], instances: vec![], texels_per_unit: 0.0, chart_count: 0, overlap_splits: 0, density_reduced: false, size_splits: 0, lowered_for: None }
+        Unwrapped {
+            pages: vec![],
+            instances: vec![],
+            texels_per_unit: 0.0,
+            chart_count: 0,
+            overlap_splits: 0,
+            density_reduced: false,
+            size_splits: 0,
+            lowered_for: None,
+        }
     };
     if layout.density_reduced {
         let at = layout.lowered_for.map_or(String::new(), |(i, size)| {
             let name = scene.instances.get(i).map_or("?", |n| n.name.as_str());
-            format!(": instance {i} ({name:?}) needed {size:.0} texels on a side where a page holds {}", opts.max_atlas)
+            format!(
+                ": instance {i} ({name:?}) needed {size:.0} texels on a side where a page holds {}",
+                opts.max_atlas
+            )
         });
-        warnings.push(format!("texel density lowered to {:.3} texels/m so the largest chart fits a page{at}", layout.texels_per_unit));
+        warnings.push(format!(
+            "texel density lowered to {:.3} texels/m so the largest chart fits a page{at}",
+            layout.texels_per_unit
+        ));
     }
     if layout.size_splits > 0 {
-        warnings.push(format!("charts larger than a page were split into {} more pieces to keep {:.3} texels/m", layout.size_splits, layout.texels_per_unit));
+        warnings.push(format!(
+            "charts larger than a page were split into {} more pieces to keep {:.3} texels/m",
+            layout.size_splits, layout.texels_per_unit
+        ));
     }
     times.unwrap = t.elapsed().as_secs_f64();
     let estimate = memory_estimate(scene, &layout, opts);
@@ -483,7 +552,9 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
     let t = Instant::now();
     let pages: Vec<(u32, u32)> = layout.pages.iter().map(|p| (p.x, p.y)).collect();
     let lay = if textures { instance_layouts(&layout) } else { vec![None; scene.instances.len()] };
-    let mut bs = stage(p, "bvh", triangles, "triangles", || BakeScene::new(scene, &lay, pages, opts.bvh_quality))?;
+    let mut bs = stage(p, "bvh", triangles, "triangles", || {
+        BakeScene::new(scene, &lay, pages, opts.bvh_quality)
+    })?;
     bs.lobe = opts.normal_lobe;
     if bs.tangent_fallbacks > 0 {
         warnings.push(format!("{} vertices of normal-mapped meshes had degenerate UVs: tangent frame from the normal alone", bs.tangent_fallbacks));
@@ -497,7 +568,10 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
     let plan = stage(p, "plan", 1, "steps", || derive(&bs, sky.as_ref(), opts.tolerance, 2048));
     times.plan = t.elapsed().as_secs_f64();
     if plan.bounce_cap_binds && opts.bounces.is_none() {
-        warnings.push(format!("bounce cap: {} bounces fall short of the tolerance {} (albedo {:.3}); see the plan", plan.bounces, opts.tolerance, plan.max_albedo));
+        warnings.push(format!(
+            "bounce cap: {} bounces fall short of the tolerance {} (albedo {:.3}); see the plan",
+            plan.bounces, opts.tolerance, plan.max_albedo
+        ));
     }
     let bounces = opts.bounces.unwrap_or(plan.bounces);
     // Under a target error the cap defaults to 16x the preset (at least 1024).
@@ -517,12 +591,30 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
     let mut plan = plan;
     plan.reasons.push(why);
     let directional = if textures { directional } else { Directional::None };
-    let st = SolveSettings { samples, seed: opts.seed, solver: opts.solver, tolerance: opts.tolerance, sky, target_error: opts.target_error, page_shard: opts.page_shard, denoise: opts.denoiser(), keep_punctual: textures && opts.keeps_punctual(), directional };
+    let st = SolveSettings {
+        samples,
+        seed: opts.seed,
+        solver: opts.solver,
+        tolerance: opts.tolerance,
+        sky,
+        target_error: opts.target_error,
+        page_shard: opts.page_shard,
+        denoise: opts.denoiser(),
+        keep_punctual: textures && opts.keeps_punctual(),
+        directional,
+    };
     let t = Instant::now();
-    let (mut pages, mut rays, mut done) = if textures { solve(&bs, &plan, &texels, &st, bounces, hooks)? } else { (vec![], RayCounts::default(), bounces) };
+    let (mut pages, mut rays, mut done) = if textures {
+        solve(&bs, &plan, &texels, &st, bounces, hooks)?
+    } else {
+        (vec![], RayCounts::default(), bounces)
+    };
     let vertex = if opts.mode != Mode::Texture {
         if opts.solver == Solver::Radiosity {
-            warnings.push("vertex light maps use the path solver (radiosity gathers from light-map textures)".into());
+            warnings.push(
+                "vertex light maps use the path solver (radiosity gathers from light-map textures)"
+                    .into(),
+            );
         }
         let (v, c) = crate::integrator::solve_vertices(&bs, &plan, &st, bounces, hooks)?;
         rays = rays.add(c);
@@ -543,7 +635,9 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
     }
     let t = Instant::now();
     let denoise = match (opts.denoiser(), textures) {
-        (Some(o), true) => Some(stage(p, "denoise", pages.len() as u64, "pages", || crate::denoise::denoise_pages(&bs, &texels, &mut pages, &o))),
+        (Some(o), true) => Some(stage(p, "denoise", pages.len() as u64, "pages", || {
+            crate::denoise::denoise_pages(&bs, &texels, &mut pages, &o)
+        })),
         _ => None,
     };
     times.denoise = t.elapsed().as_secs_f64();
@@ -565,7 +659,8 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
         for p in pages.iter_mut() {
             let rings = opts.padding.max(1);
             if let Some(d) = &p.directional {
-                let planes = d.planes.iter().map(|v| crate::dilate::dilated_values(p, v, rings)).collect();
+                let planes =
+                    d.planes.iter().map(|v| crate::dilate::dilated_values(p, v, rings)).collect();
                 p.directional.as_mut().unwrap().planes = planes;
             }
             p.value = crate::dilate::dilated(p, rings);
@@ -576,7 +671,9 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
     let denoise = match (opts.denoise, textures) {
         (DenoiseMode::Oidn, true) => {
             let t = Instant::now();
-            let d = stage(p, "denoise (oidn)", pages.len() as u64, "pages", || crate::denoise::oidn_pages(&mut pages, opts.padding.max(1)))?;
+            let d = stage(p, "denoise (oidn)", pages.len() as u64, "pages", || {
+                crate::denoise::oidn_pages(&mut pages, opts.padding.max(1))
+            })?;
             times.denoise = t.elapsed().as_secs_f64();
             Some(d)
         }
@@ -605,16 +702,43 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
         None
     };
     times.stitch = t.elapsed().as_secs_f64();
-    let mut result = BakeResult { layout, pages, plan, rays, bounces: done, samples, times, warnings, vertex, dedup: None, denoise, seams, shard_seams, scene: None, splits: Vec::new() };
+    let mut result = BakeResult {
+        layout,
+        pages,
+        plan,
+        rays,
+        bounces: done,
+        samples,
+        times,
+        warnings,
+        vertex,
+        dedup: None,
+        denoise,
+        seams,
+        shard_seams,
+        scene: None,
+        splits: Vec::new(),
+    };
     if let (Some(tol), true) = (opts.dedup_tolerance, textures) {
         if opts.page_shard.is_some() {
-            return Err(SolverError::Unsupported("deduplication needs every page: it cannot run on a page shard".into()));
+            return Err(SolverError::Unsupported(
+                "deduplication needs every page: it cannot run on a page shard".into(),
+            ));
         }
         let t = Instant::now();
-        let mut stats = stage(p, "dedup", scene.instances.len() as u64, "instances", || crate::palette::dedup(scene, &mut result.layout, &mut result.pages, &unwrap_options(opts), tol))?;
+        let mut stats = stage(p, "dedup", scene.instances.len() as u64, "instances", || {
+            crate::palette::dedup(
+                scene,
+                &mut result.layout,
+                &mut result.pages,
+                &unwrap_options(opts),
+                tol,
+            )
+        })?;
         result.times.dedup = t.elapsed().as_secs_f64();
         // The re-stitch's per-texel inputs leave the stats here, used or not.
-        let (weights, changed) = (std::mem::take(&mut stats.texel_weights), std::mem::take(&mut stats.texel_changed));
+        let (weights, changed) =
+            (std::mem::take(&mut stats.texel_weights), std::mem::take(&mut stats.texel_changed));
         if opts.stitch_seams {
             // Copies, cells and reduced charts meet their neighbours within the tolerance, not
             // exactly: the seams they touch are stitched again on the repacked pages (every
@@ -622,10 +746,21 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
             // value by how much surface reads it, so a coarse or shared texel stays and the
             // fine side meets it.
             let t = Instant::now();
-            bs.set_light_map_layout(&instance_layouts(&result.layout), result.layout.pages.iter().map(|p| (p.x, p.y)).collect());
+            bs.set_light_map_layout(
+                &instance_layouts(&result.layout),
+                result.layout.pages.iter().map(|p| (p.x, p.y)).collect(),
+            );
             let o = crate::seams::SeamOptions::default();
             let found = crate::seams::find_seams(&bs, &o);
-            let mut st = stage(p, "seams (palette)", result.pages.len() as u64, "pages", || crate::seams::stitch_weighted(&mut result.pages, &found, &o, Some(&weights), Some(&changed)))?;
+            let mut st = stage(p, "seams (palette)", result.pages.len() as u64, "pages", || {
+                crate::seams::stitch_weighted(
+                    &mut result.pages,
+                    &found,
+                    &o,
+                    Some(&weights),
+                    Some(&changed),
+                )
+            })?;
             st.cross_page_edges = found.iter().filter(|e| e.crosses_pages()).count();
             stats.seams = Some(st);
             result.times.stitch += t.elapsed().as_secs_f64();

@@ -126,14 +126,28 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3, tri: &[Vec3; 3]) -> Vec3 {
     let extent = (tri[0].max(tri[1]).max(tri[2]) - tri[0].min(tri[1]).min(tri[2])).max_element();
     let d = POINT_ERROR * (n.abs().dot(mag) + extent);
     let o = p + n * d;
-    let away = |x: f32, nk: f32| if nk > 0.0 { x.next_up() } else if nk < 0.0 { x.next_down() } else { x };
+    let away = |x: f32, nk: f32| {
+        if nk > 0.0 {
+            x.next_up()
+        } else if nk < 0.0 {
+            x.next_down()
+        } else {
+            x
+        }
+    };
     Vec3::new(away(o.x, n.x), away(o.y, n.y), away(o.z, n.z))
 }
 
 /// Woop, Benthin and Wald 2013: watertight ray/triangle intersection. Returns `(t, b1, b2)`
 /// for a hit with `tmin < t < tmax`, both faces.
 #[inline]
-pub fn intersect_watertight(org: Vec3, dir: Vec3, tri: &[Vec3; 3], tmin: f32, tmax: f32) -> Option<(f32, f32, f32)> {
+pub fn intersect_watertight(
+    org: Vec3,
+    dir: Vec3,
+    tri: &[Vec3; 3],
+    tmin: f32,
+    tmax: f32,
+) -> Option<(f32, f32, f32)> {
     WatertightRay::new(org, dir).intersect(tri, tmin, tmax)
 }
 
@@ -157,7 +171,17 @@ impl WatertightRay {
     pub fn new(org: Vec3, dir: Vec3) -> WatertightRay {
         // Permute so that the largest direction component is z.
         let ad = dir.abs();
-        let kz = if ad.x > ad.y { if ad.x > ad.z { 0 } else { 2 } } else if ad.y > ad.z { 1 } else { 2 };
+        let kz = if ad.x > ad.y {
+            if ad.x > ad.z {
+                0
+            } else {
+                2
+            }
+        } else if ad.y > ad.z {
+            1
+        } else {
+            2
+        };
         let mut kx = (kz + 1) % 3;
         let mut ky = (kx + 1) % 3;
         if dir[kz] < 0.0 {
@@ -188,7 +212,8 @@ impl WatertightRay {
         let mut w = bx * ay - by * ax;
         if u == 0.0 || v == 0.0 || w == 0.0 {
             // Fall back to double precision on the edges, as the paper prescribes.
-            let (cxd, cyd, bxd, byd, axd, ayd) = (cx as f64, cy as f64, bx as f64, by as f64, ax as f64, ay as f64);
+            let (cxd, cyd, bxd, byd, axd, ayd) =
+                (cx as f64, cy as f64, bx as f64, by as f64, ax as f64, ay as f64);
             u = (cxd * byd - cyd * bxd) as f32;
             v = (axd * cyd - ayd * cxd) as f32;
             w = (bxd * ayd - byd * axd) as f32;
@@ -221,7 +246,11 @@ impl SceneBvh {
         }
         let tris: Vec<Triangle> = triangles
             .iter()
-            .map(|t| Triangle { v0: Vec3A::from(t[0]), v1: Vec3A::from(t[1]), v2: Vec3A::from(t[2]) })
+            .map(|t| Triangle {
+                v0: Vec3A::from(t[0]),
+                v1: Vec3A::from(t[1]),
+                v2: Vec3A::from(t[2]),
+            })
             .collect();
         let params = match quality {
             BvhQuality::Fast => BvhBuildParams::fast_build(),
@@ -240,7 +269,13 @@ impl SceneBvh {
 
     /// The closest hit along `dir` (unit) from `org` within `(0, tmax)`, both faces;
     /// `accept(triangle, b1, b2)` may reject a hit (alpha cut-outs).
-    pub fn closest(&self, org: Vec3, dir: Vec3, tmax: f32, mut accept: impl FnMut(u32, f32, f32) -> bool) -> Option<Hit> {
+    pub fn closest(
+        &self,
+        org: Vec3,
+        dir: Vec3,
+        tmax: f32,
+        mut accept: impl FnMut(u32, f32, f32) -> bool,
+    ) -> Option<Hit> {
         let dir = sanitize_direction(dir);
         let (start, slack) = backoff(org, dir);
         let ray = Ray::new(Vec3A::from(start), Vec3A::from(dir), 0.0, tmax + slack);
@@ -259,7 +294,10 @@ impl SceneBvh {
             };
             // The exact ray from `org`: only hits strictly in front of it count.
             match exact.intersect(tri, 0.0, tmax) {
-                Some((t, b1, b2)) if best.is_none_or(|b| t < b.t || tri_id < b.triangle) && accept(tri_id, b1, b2) => {
+                Some((t, b1, b2))
+                    if best.is_none_or(|b| t < b.t || tri_id < b.triangle)
+                        && accept(tri_id, b1, b2) =>
+                {
                     best = Some(Hit { triangle: tri_id, t, uv: [b1, b2] });
                     // In the traversal's parameter (from `start`), rounded up: it may cull
                     // only boxes that lie wholly beyond this hit.
@@ -273,7 +311,13 @@ impl SceneBvh {
 
     /// Whether anything blocks the segment from `org` along `dir` (unit) up to `tmax`; `accept`
     /// as in [`SceneBvh::closest`].
-    pub fn occluded(&self, org: Vec3, dir: Vec3, tmax: f32, mut accept: impl FnMut(u32, f32, f32) -> bool) -> bool {
+    pub fn occluded(
+        &self,
+        org: Vec3,
+        dir: Vec3,
+        tmax: f32,
+        mut accept: impl FnMut(u32, f32, f32) -> bool,
+    ) -> bool {
         let dir = sanitize_direction(dir);
         let (start, slack) = backoff(org, dir);
         let ray = Ray::new(Vec3A::from(start), Vec3A::from(dir), 0.0, tmax + slack);
@@ -362,10 +406,22 @@ mod tests {
             let size = [0.05, 0.3, 1.5][i % 3];
             let e1 = (Vec3::new(u(), u(), u()) - 0.5) * size;
             // Every seventh a sliver: its third vertex a hair off the first edge.
-            let e2 = if i % 7 == 0 { e1 * 0.5 + Vec3::splat(1e-5) } else { (Vec3::new(u(), u(), u()) - 0.5) * size };
+            let e2 = if i % 7 == 0 {
+                e1 * 0.5 + Vec3::splat(1e-5)
+            } else {
+                (Vec3::new(u(), u(), u()) - 0.5) * size
+            };
             tris.push([c, c + e1, c + e2]);
         }
-        let rays: Vec<(Vec3, Vec3, f32)> = (0..2000).map(|_| (Vec3::new(u(), u(), u()) * 6.0 - 3.0, (Vec3::new(u(), u(), u()) - 0.5).normalize_or(Vec3::Y), 0.5 + 4.0 * u())).collect();
+        let rays: Vec<(Vec3, Vec3, f32)> = (0..2000)
+            .map(|_| {
+                (
+                    Vec3::new(u(), u(), u()) * 6.0 - 3.0,
+                    (Vec3::new(u(), u(), u()) - 0.5).normalize_or(Vec3::Y),
+                    0.5 + 4.0 * u(),
+                )
+            })
+            .collect();
         for quality in [BvhQuality::Fast, BvhQuality::Medium, BvhQuality::High] {
             let bvh = SceneBvh::build(tris.clone(), quality).unwrap();
             let (mut hits, mut blocked) = (0, 0);
@@ -374,29 +430,46 @@ mod tests {
                 let dir = sanitize_direction(raw_dir);
                 let mut want: Option<(f32, u32)> = None;
                 for (i, t) in tris.iter().enumerate() {
-                    if let Some((th, _, _)) = intersect_watertight(org, dir, t, 0.0, f32::INFINITY) {
+                    if let Some((th, _, _)) = intersect_watertight(org, dir, t, 0.0, f32::INFINITY)
+                    {
                         if want.is_none_or(|w| th < w.0 || (th == w.0 && (i as u32) < w.1)) {
                             want = Some((th, i as u32));
                         }
                     }
                 }
-                let got = bvh.closest(org, raw_dir, f32::INFINITY, |_, _, _| true).map(|h| (h.t, h.triangle));
+                let got = bvh
+                    .closest(org, raw_dir, f32::INFINITY, |_, _, _| true)
+                    .map(|h| (h.t, h.triangle));
                 assert_eq!(got, want, "{quality:?}: ray from {org} along {dir}");
-                let want_blocked = tris.iter().any(|t| intersect_watertight(org, dir, t, 0.0, tmax).is_some());
-                assert_eq!(bvh.occluded(org, raw_dir, tmax, |_, _, _| true), want_blocked, "{quality:?}: shadow ray from {org} along {dir} to {tmax}");
+                let want_blocked =
+                    tris.iter().any(|t| intersect_watertight(org, dir, t, 0.0, tmax).is_some());
+                assert_eq!(
+                    bvh.occluded(org, raw_dir, tmax, |_, _, _| true),
+                    want_blocked,
+                    "{quality:?}: shadow ray from {org} along {dir} to {tmax}"
+                );
                 hits += got.is_some() as u32;
                 blocked += want_blocked as u32;
             }
             // Both answers occur often enough to mean something.
-            assert!(hits > 200 && hits < 1900 && blocked > 100 && blocked < 1900, "{quality:?}: {hits} hits, {blocked} blocked of 2000");
+            assert!(
+                hits > 200 && hits < 1900 && blocked > 100 && blocked < 1900,
+                "{quality:?}: {hits} hits, {blocked} blocked of 2000"
+            );
         }
     }
 
     #[test]
     fn negative_zero_direction_still_hits() {
-        let bvh = SceneBvh::build(vec![[Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 1.0)]], BvhQuality::Medium).unwrap();
+        let bvh = SceneBvh::build(
+            vec![[Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 1.0)]],
+            BvhQuality::Medium,
+        )
+        .unwrap();
         let dir = Vec3::new(-0.0, -1.0, -0.0);
-        assert!(bvh.closest(Vec3::new(0.0, 5.0, 0.0), dir, f32::INFINITY, |_, _, _| true).is_some());
+        assert!(bvh
+            .closest(Vec3::new(0.0, 5.0, 0.0), dir, f32::INFINITY, |_, _, _| true)
+            .is_some());
         assert!(bvh.occluded(Vec3::new(0.0, 5.0, 0.0), dir, 10.0, |_, _, _| true));
     }
 
@@ -406,7 +479,8 @@ mod tests {
         let bvh = SceneBvh::build(tris.clone(), BvhQuality::High).unwrap();
         for (i, t) in tris.iter().enumerate().step_by(7) {
             let c = (t[0] + t[1] + t[2]) / 3.0;
-            let h = bvh.closest(c + Vec3::Y * 5.0, Vec3::NEG_Y, f32::INFINITY, |_, _, _| true).unwrap();
+            let h =
+                bvh.closest(c + Vec3::Y * 5.0, Vec3::NEG_Y, f32::INFINITY, |_, _, _| true).unwrap();
             // The centroid is hit on this triangle (it is a height field, so nothing else is above).
             assert_eq!(h.triangle as usize, i);
         }
@@ -416,12 +490,19 @@ mod tests {
     #[test]
     fn offset_origin_escapes_surface_at_every_scale() {
         for scale in [1e-3f32, 1.0, 1e3, 1e5] {
-            let tri = [Vec3::new(-1.0, 0.0, -1.0) * scale + Vec3::splat(scale), Vec3::new(1.0, 0.0, -1.0) * scale + Vec3::splat(scale), Vec3::new(0.0, 0.0, 1.0) * scale + Vec3::splat(scale)];
+            let tri = [
+                Vec3::new(-1.0, 0.0, -1.0) * scale + Vec3::splat(scale),
+                Vec3::new(1.0, 0.0, -1.0) * scale + Vec3::splat(scale),
+                Vec3::new(0.0, 0.0, 1.0) * scale + Vec3::splat(scale),
+            ];
             let bvh = SceneBvh::build(vec![tri], BvhQuality::Medium).unwrap();
             let p = (tri[0] + tri[1] + tri[2]) / 3.0;
             let o = offset_ray_origin(p, Vec3::Y, &tri);
             for d in [Vec3::new(1.0, 0.001, 0.0), Vec3::new(0.3, 1.0, 0.2)] {
-                assert!(!bvh.occluded(o, d.normalize(), f32::INFINITY, |_, _, _| true), "scale {scale}");
+                assert!(
+                    !bvh.occluded(o, d.normalize(), f32::INFINITY, |_, _, _| true),
+                    "scale {scale}"
+                );
             }
         }
     }
@@ -431,11 +512,35 @@ mod tests {
         // Twelve triangles of a closed cube; rays from inside in every direction must hit.
         let cube = |s: f32, o: Vec3| -> Vec<[Vec3; 3]> {
             let v = |x: f32, y: f32, z: f32| Vec3::new(x, y, z) * s + o;
-            let c = [v(-1., -1., -1.), v(1., -1., -1.), v(1., 1., -1.), v(-1., 1., -1.), v(-1., -1., 1.), v(1., -1., 1.), v(1., 1., 1.), v(-1., 1., 1.)];
-            let q = [[0, 1, 2, 3], [4, 5, 6, 7], [0, 1, 5, 4], [2, 3, 7, 6], [0, 3, 7, 4], [1, 2, 6, 5]];
-            q.iter().flat_map(|f| [[c[f[0]], c[f[1]], c[f[2]]], [c[f[0]], c[f[2]], c[f[3]]]]).collect()
+            let c = [
+                v(-1., -1., -1.),
+                v(1., -1., -1.),
+                v(1., 1., -1.),
+                v(-1., 1., -1.),
+                v(-1., -1., 1.),
+                v(1., -1., 1.),
+                v(1., 1., 1.),
+                v(-1., 1., 1.),
+            ];
+            let q = [
+                [0, 1, 2, 3],
+                [4, 5, 6, 7],
+                [0, 1, 5, 4],
+                [2, 3, 7, 6],
+                [0, 3, 7, 4],
+                [1, 2, 6, 5],
+            ];
+            q.iter()
+                .flat_map(|f| [[c[f[0]], c[f[1]], c[f[2]]], [c[f[0]], c[f[2]], c[f[3]]]])
+                .collect()
         };
-        for (scale, offset) in [(1e-3f32, Vec3::ZERO), (1.0, Vec3::ZERO), (1e3, Vec3::ZERO), (1.0, Vec3::new(5000.0, 20.0, -3000.0)), (1e-3, Vec3::new(0.5, 0.0, 0.0))] {
+        for (scale, offset) in [
+            (1e-3f32, Vec3::ZERO),
+            (1.0, Vec3::ZERO),
+            (1e3, Vec3::ZERO),
+            (1.0, Vec3::new(5000.0, 20.0, -3000.0)),
+            (1e-3, Vec3::new(0.5, 0.0, 0.0)),
+        ] {
             let bvh = SceneBvh::build(cube(scale, offset), BvhQuality::Medium).unwrap();
             let mut misses = 0;
             let mut rng = crate::sampling::Rng::new(1, 2, 3, 4);
@@ -465,7 +570,8 @@ mod offset_tests {
     fn offset_origins_never_self_hit_far_from_the_origin() {
         let o = Vec3::new(1e4, 50.0, -1e4);
         let v = |x: f32, z: f32| Vec3::new(x, 0.0, z) + o;
-        let tris = vec![[v(0.0, 0.0), v(1.0, 1.0), v(1.0, 0.0)], [v(0.0, 0.0), v(0.0, 1.0), v(1.0, 1.0)]];
+        let tris =
+            vec![[v(0.0, 0.0), v(1.0, 1.0), v(1.0, 0.0)], [v(0.0, 0.0), v(0.0, 1.0), v(1.0, 1.0)]];
         let bvh = SceneBvh::build(tris.clone(), BvhQuality::Medium).unwrap();
         let mut rng = crate::sampling::Rng::new(1, 2, 3, 4);
         let mut hits = 0;
@@ -475,7 +581,11 @@ mod offset_tests {
             let t = &tris[0];
             let p = t[0] * (1.0 - b1 - b2) + t[1] * b1 + t[2] * b2;
             let org = offset_ray_origin(p, Vec3::Y, t);
-            assert!(org.y - p.y < 1e-4, "the offset is micrometres, not millimetres: {}", org.y - p.y);
+            assert!(
+                org.y - p.y < 1e-4,
+                "the offset is micrometres, not millimetres: {}",
+                org.y - p.y
+            );
             let d = crate::sampling::cosine_hemisphere(Vec3::Y, rng.vec2());
             hits += bvh.closest(org, d, f32::INFINITY, |_, _, _| true).is_some() as u32;
         }

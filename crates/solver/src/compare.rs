@@ -24,7 +24,14 @@ pub struct Metrics {
 
 fn check(w: u32, h: u32, t: &[Vec3], r: &[Vec3]) -> Result<(), SolverError> {
     if t.len() != r.len() || t.len() != (w * h) as usize || w == 0 || h == 0 {
-        return Err(SolverError::Output { path: "compare".into(), message: format!("images differ in size or are empty ({} vs {} pixels)", t.len(), r.len()) });
+        return Err(SolverError::Output {
+            path: "compare".into(),
+            message: format!(
+                "images differ in size or are empty ({} vs {} pixels)",
+                t.len(),
+                r.len()
+            ),
+        });
     }
     Ok(())
 }
@@ -66,7 +73,12 @@ pub fn compare(w: u32, h: u32, test: &[Vec3], reference: &[Vec3]) -> Result<Metr
         .sum::<f64>()
         / n;
     let mean = |v: &[Vec3]| v.iter().map(|p| p.element_sum() as f64).sum::<f64>() / v.len() as f64;
-    Ok(Metrics { rel_l1: rel_l1(test, reference), rel_l1_down4, rel_mse, energy_ratio: mean(test) / mean(reference).max(1e-30) })
+    Ok(Metrics {
+        rel_l1: rel_l1(test, reference),
+        rel_l1_down4,
+        rel_mse,
+        energy_ratio: mean(test) / mean(reference).max(1e-30),
+    })
 }
 
 /// Relative RMS error of `test` against the converged truth that two independent, unbiased
@@ -102,12 +114,19 @@ pub struct TruthError {
 
 /// See [`TruthError`]: `half_a` and `half_b` are independent renders of the reference (same
 /// size as `test`), each unbiased.
-pub fn truth_rel_rmse(w: u32, h: u32, test: &[Vec3], half_a: &[Vec3], half_b: &[Vec3]) -> Result<TruthError, SolverError> {
+pub fn truth_rel_rmse(
+    w: u32,
+    h: u32,
+    test: &[Vec3],
+    half_a: &[Vec3],
+    half_b: &[Vec3],
+) -> Result<TruthError, SolverError> {
     check(w, h, test, half_a)?;
     check(w, h, test, half_b)?;
     let one = |t: &[Vec3], a: &[Vec3], b: &[Vec3]| -> (f64, f64) {
         let n = (t.len() * 3) as f64;
-        let mean = a.iter().zip(b).map(|(a, b)| 0.5 * (*a + *b).element_sum() as f64).sum::<f64>() / n;
+        let mean =
+            a.iter().zip(b).map(|(a, b)| 0.5 * (*a + *b).element_sum() as f64).sum::<f64>() / n;
         let floor = (0.1 * mean).powi(2).max(1e-30);
         let (mut s, mut s2) = (0.0f64, 0.0f64);
         for i in 0..t.len() {
@@ -123,7 +142,8 @@ pub fn truth_rel_rmse(w: u32, h: u32, test: &[Vec3], half_a: &[Vec3], half_b: &[
         let se_mse = ((s2 / n - mse * mse).max(0.0) / (n - 1.0).max(1.0)).sqrt();
         let rmse = mse.max(0.0).sqrt();
         // Through the root: d sqrt(x) = dx / (2 sqrt x), bounded by sqrt(dx) near 0.
-        let se = if rmse > 0.0 { (se_mse / (2.0 * rmse)).min(se_mse.sqrt()) } else { se_mse.sqrt() };
+        let se =
+            if rmse > 0.0 { (se_mse / (2.0 * rmse)).min(se_mse.sqrt()) } else { se_mse.sqrt() };
         (rmse, se)
     };
     let (rel_rmse, standard_error) = one(test, half_a, half_b);
@@ -140,7 +160,13 @@ pub fn truth_rel_rmse(w: u32, h: u32, test: &[Vec3], half_a: &[Vec3], half_b: &[
 
 /// Writes a false-colour image of the per-pixel relative error `|t - r| / (|r| + 0.01)`:
 /// black 0, through blue and green, to red at 20% and above.
-pub fn write_diff(path: &Path, w: u32, h: u32, test: &[Vec3], reference: &[Vec3]) -> Result<(), SolverError> {
+pub fn write_diff(
+    path: &Path,
+    w: u32,
+    h: u32,
+    test: &[Vec3],
+    reference: &[Vec3],
+) -> Result<(), SolverError> {
     check(w, h, test, reference)?;
     let v: Vec<Vec3> = test
         .iter()
@@ -149,7 +175,13 @@ pub fn write_diff(path: &Path, w: u32, h: u32, test: &[Vec3], reference: &[Vec3]
             let e = ((*a - *b).abs().element_sum() / (b.abs().element_sum() + 0.03)).min(0.2) / 0.2;
             // A simple ramp black -> blue -> green -> red, in display values, undone to linear so
             // write_png's sRGB encoding shows it as designed.
-            let c = if e < 0.33 { Vec3::new(0.0, 0.0, e / 0.33) } else if e < 0.66 { Vec3::new(0.0, (e - 0.33) / 0.33, 1.0 - (e - 0.33) / 0.33) } else { Vec3::new((e - 0.66) / 0.34, 1.0 - (e - 0.66) / 0.34, 0.0) };
+            let c = if e < 0.33 {
+                Vec3::new(0.0, 0.0, e / 0.33)
+            } else if e < 0.66 {
+                Vec3::new(0.0, (e - 0.33) / 0.33, 1.0 - (e - 0.33) / 0.33)
+            } else {
+                Vec3::new((e - 0.66) / 0.34, 1.0 - (e - 0.66) / 0.34, 0.0)
+            };
             c.map(|x| lightbake_scene::srgb_to_linear(x.clamp(0.0, 1.0)))
         })
         .collect();
@@ -170,9 +202,19 @@ mod tests {
         // 10% brighter everywhere: relative L1 0.1, energy ratio 1.1.
         let t: Vec<Vec3> = r.iter().map(|p| *p * 1.1).collect();
         let m = compare(w, h, &t, &r).unwrap();
-        assert!((m.rel_l1 - 0.1).abs() < 1e-6 && (m.rel_l1_down4 - 0.1).abs() < 1e-6 && (m.energy_ratio - 1.1).abs() < 1e-6);
+        assert!(
+            (m.rel_l1 - 0.1).abs() < 1e-6
+                && (m.rel_l1_down4 - 0.1).abs() < 1e-6
+                && (m.energy_ratio - 1.1).abs() < 1e-6
+        );
         // Zero-mean checkerboard noise: large per-pixel L1, almost none after downsampling.
-        let n: Vec<Vec3> = r.iter().enumerate().map(|(i, p)| *p + Vec3::splat(if (i % 2 == 0) ^ ((i / 16) % 2 == 0) { 0.2 } else { -0.2 })).collect();
+        let n: Vec<Vec3> = r
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                *p + Vec3::splat(if (i % 2 == 0) ^ ((i / 16) % 2 == 0) { 0.2 } else { -0.2 })
+            })
+            .collect();
         let m = compare(w, h, &n, &r).unwrap();
         assert!(m.rel_l1 > 0.2 && m.rel_l1_down4 < 1e-6, "{m:?}");
         assert!(compare(w, h, &r[..10], &r).is_err());
@@ -191,20 +233,32 @@ mod tests {
             let (u1, u2) = (rng.f32().max(1e-7), rng.f32());
             (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
         };
-        let truth: Vec<Vec3> = (0..w * h).map(|i| Vec3::new(0.3, 0.5, 0.7) * (1.0 + 0.5 * ((i % w) as f32 / w as f32))).collect();
+        let truth: Vec<Vec3> = (0..w * h)
+            .map(|i| Vec3::new(0.3, 0.5, 0.7) * (1.0 + 0.5 * ((i % w) as f32 / w as f32)))
+            .collect();
         let (ref_sd, test_sd) = (0.08f32, 0.02f32);
-        let mut noisy = |s: f32| -> Vec<Vec3> { truth.iter().map(|t| *t + Vec3::new(gauss(&mut rng), gauss(&mut rng), gauss(&mut rng)) * s).collect() };
+        let mut noisy = |s: f32| -> Vec<Vec3> {
+            truth
+                .iter()
+                .map(|t| *t + Vec3::new(gauss(&mut rng), gauss(&mut rng), gauss(&mut rng)) * s)
+                .collect()
+        };
         let (a, b, test) = (noisy(ref_sd), noisy(ref_sd), noisy(test_sd));
         // A 1% bias too, so the test image's error is not only noise.
         let test: Vec<Vec3> = test.iter().map(|x| *x * 1.01).collect();
         // The closed form the estimate aims at, with the same divisor (the reference's mean from
         // the halves, as the estimate takes it).
         let rel = |x: &[Vec3], t: &[Vec3], a: &[Vec3], b: &[Vec3]| -> f64 {
-            let m = a.iter().zip(b).map(|(a, b)| 0.5 * (*a + *b).element_sum() as f64).sum::<f64>() / (a.len() * 3) as f64;
-            let sum: f64 = x.iter().zip(t).map(|(x, t)| {
-                let xbar = x.element_sum() as f64 / 3.0;
-                ((*x - *t) * (*x - *t)).element_sum() as f64 / (xbar * xbar + (0.1 * m).powi(2))
-            }).sum();
+            let m = a.iter().zip(b).map(|(a, b)| 0.5 * (*a + *b).element_sum() as f64).sum::<f64>()
+                / (a.len() * 3) as f64;
+            let sum: f64 = x
+                .iter()
+                .zip(t)
+                .map(|(x, t)| {
+                    let xbar = x.element_sum() as f64 / 3.0;
+                    ((*x - *t) * (*x - *t)).element_sum() as f64 / (xbar * xbar + (0.1 * m).powi(2))
+                })
+                .sum();
             (sum / (x.len() * 3) as f64).sqrt()
         };
         let exact = rel(&test, &truth, &a, &b);
@@ -212,13 +266,24 @@ mod tests {
         let r: Vec<Vec3> = a.iter().zip(&b).map(|(a, b)| (*a + *b) * 0.5).collect();
         let naive = rel(&test, &r, &a, &b);
         eprintln!("exact {exact:.5}, naive {naive:.5}, estimate {e:?}");
-        assert!(naive > 2.0 * exact, "the reference noise should dominate the naive figure: {naive} vs {exact}");
-        assert!((e.rel_rmse - exact).abs() < 3.0 * e.standard_error && (e.rel_rmse / exact - 1.0).abs() < 0.1, "{e:?} vs exact {exact}");
+        assert!(
+            naive > 2.0 * exact,
+            "the reference noise should dominate the naive figure: {naive} vs {exact}"
+        );
+        assert!(
+            (e.rel_rmse - exact).abs() < 3.0 * e.standard_error
+                && (e.rel_rmse / exact - 1.0).abs() < 0.1,
+            "{e:?} vs exact {exact}"
+        );
         // After 4x4 the test's noise averages down too: compare with the exact 4x4 figure.
         let d4 = |v: &[Vec3]| downsample(w, h, v, 4).2;
         let exact4 = rel(&d4(&test), &d4(&truth), &d4(&a), &d4(&b));
         eprintln!("exact 4x4 {exact4:.5}");
-        assert!((e.rel_rmse_down4 - exact4).abs() < 3.0 * e.standard_error_down4 && (e.rel_rmse_down4 / exact4 - 1.0).abs() < 0.15, "{e:?} vs exact {exact4}");
+        assert!(
+            (e.rel_rmse_down4 - exact4).abs() < 3.0 * e.standard_error_down4
+                && (e.rel_rmse_down4 / exact4 - 1.0).abs() < 0.15,
+            "{e:?} vs exact {exact4}"
+        );
         // The truth itself measures (about) zero.
         let z = truth_rel_rmse(w, h, &truth, &a, &b).unwrap();
         assert!(z.rel_rmse < 3.0 * z.standard_error + 1e-9, "{z:?}");

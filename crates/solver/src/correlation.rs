@@ -53,7 +53,12 @@ impl TexelCorrelation {
     /// positive `variance[i]` (the valid texels that have an error estimate); `width x height`
     /// texels, rows first. `full()` where nothing can be measured (no residual at all: every
     /// value 0).
-    pub fn measure(width: u32, height: u32, variance: &[f32], residual: &[f32]) -> TexelCorrelation {
+    pub fn measure(
+        width: u32,
+        height: u32,
+        variance: &[f32],
+        residual: &[f32],
+    ) -> TexelCorrelation {
         let (w, h) = (width as i64, height as i64);
         // The residual as it is, not in units of each texel's own standard deviation: that is
         // the 3x3 mean of the residual's own square, which follows the field where it is
@@ -62,10 +67,18 @@ impl TexelCorrelation {
         // `tests/denoise.rs` at 16 samples per texel, 0.69 against the true error's 0.86 at one
         // texel; as it is, 0.84 against 0.85). So the noisier texels weigh more, as they do in
         // a render's error.
-        let z: Vec<Option<f32>> = variance.iter().zip(residual).map(|(v, d)| (*v > 0.0 && v.is_finite() && d.is_finite()).then_some(*d)).collect();
+        let z: Vec<Option<f32>> = variance
+            .iter()
+            .zip(residual)
+            .map(|(v, d)| (*v > 0.0 && v.is_finite() && d.is_finite()).then_some(*d))
+            .collect();
         let lag = MAX_LAG as i64;
         // One half of the offsets (the other half repeats the pairs).
-        let offsets: Vec<(i64, i64)> = (0..=lag).flat_map(|dy| (-lag..=lag).map(move |dx| (dx, dy))).filter(|&(dx, dy)| dy > 0 || dx > 0).filter(|&(dx, dy)| dist(dx, dy) <= MAX_LAG).collect();
+        let offsets: Vec<(i64, i64)> = (0..=lag)
+            .flat_map(|dy| (-lag..=lag).map(move |dx| (dx, dy)))
+            .filter(|&(dx, dy)| dy > 0 || dx > 0)
+            .filter(|&(dx, dy)| dist(dx, dy) <= MAX_LAG)
+            .collect();
         // Per offset, sum z_a z_b, z_a^2, z_b^2 over the pairs: each offset's sums are
         // accumulated in a fixed order, so the result does not depend on the thread count.
         let sums: Vec<[f64; 3]> = offsets
@@ -110,7 +123,8 @@ impl TexelCorrelation {
     /// [`TexelCorrelation::measure`] on a page's variance and the luminance of its residual
     /// half-difference (after denoising: what the denoiser left).
     pub fn of_page(p: &crate::page::PageResult) -> TexelCorrelation {
-        let residual: Vec<f32> = p.half_difference.iter().map(|d| crate::page::luminance(*d)).collect();
+        let residual: Vec<f32> =
+            p.half_difference.iter().map(|d| crate::page::luminance(*d)).collect();
         TexelCorrelation::measure(p.width, p.height, &p.variance, &residual)
     }
 
@@ -172,7 +186,8 @@ mod tests {
                 let mut s = 0.0;
                 for dy in -k..=k {
                     for dx in -k..=k {
-                        let (xx, yy) = ((x + dx).rem_euclid(w as i64), (y + dy).rem_euclid(h as i64));
+                        let (xx, yy) =
+                            ((x + dx).rem_euclid(w as i64), (y + dy).rem_euclid(h as i64));
                         s += white[(yy * w as i64 + xx) as usize];
                     }
                 }
@@ -204,7 +219,11 @@ mod tests {
             }
             let expect = s / n;
             // 65k texels, correlated over 25: a standard error of about 0.02 per bin.
-            assert!((c.rho[r] as f64 - expect).abs() < 0.05, "lag {r}: {} against {expect}", c.rho[r]);
+            assert!(
+                (c.rho[r] as f64 - expect).abs() < 0.05,
+                "lag {r}: {} against {expect}",
+                c.rho[r]
+            );
         }
         // Boxes 5 apart do not overlap: the sequence ends by lag 7 (diagonal offsets of
         // distance up to 5.66 overlap a little, and noise adds a lag or two).
@@ -217,7 +236,8 @@ mod tests {
         let d = boxed_noise(w, h, 0, 3);
         let c = TexelCorrelation::measure(w as u32, h as u32, &vec![1.0 / 12.0; w * h], &d);
         assert!(c.rho.iter().skip(1).all(|r| *r < 0.05), "{:?}", c.rho);
-        let none = TexelCorrelation::measure(w as u32, h as u32, &vec![1.0; w * h], &vec![0.0; w * h]);
+        let none =
+            TexelCorrelation::measure(w as u32, h as u32, &vec![1.0; w * h], &vec![0.0; w * h]);
         assert_eq!(none, TexelCorrelation::full());
     }
 

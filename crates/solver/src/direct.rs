@@ -36,7 +36,13 @@ impl EmitterTable {
         }
         let total: f64 = w.iter().sum();
         let mut acc = 0.0;
-        let cdf = w.iter().map(|x| { acc += x; (acc / total) as f32 }).collect();
+        let cdf = w
+            .iter()
+            .map(|x| {
+                acc += x;
+                (acc / total) as f32
+            })
+            .collect();
         let mut pick_pdf = vec![0.0; s.tris.len()];
         for (k, &t) in tris.iter().enumerate() {
             pick_pdf[t as usize] = (w[k] / total) as f32;
@@ -66,10 +72,15 @@ impl EmitterTable {
     }
 }
 
-
 /// Irradiance from one punctual light at `sp` (with a shadow ray), and the direction towards
 /// the light (zero irradiance: any direction).
-pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, rays: &mut u64) -> (Vec3, Vec3) {
+pub fn punctual(
+    s: &BakeScene,
+    light: &Light,
+    sp: &SurfacePoint,
+    rng: &mut Rng,
+    rays: &mut u64,
+) -> (Vec3, Vec3) {
     let origin = s.offset(sp.p, sp.ng, sp.triangle);
     match light.kind {
         LightKind::Directional { angular_diameter } => {
@@ -109,7 +120,11 @@ pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, 
             if let LightKind::Spot { inner_cone_angle, outer_cone_angle } = light.kind {
                 // glTF's smooth falloff (squared, linear in cos between the cones): the same
                 // function the Mitsuba exporter projects, so the reference sees this falloff.
-                att = lightbake_scene::spot_attenuation(light.direction.dot(-dir), inner_cone_angle, outer_cone_angle);
+                att = lightbake_scene::spot_attenuation(
+                    light.direction.dot(-dir),
+                    inner_cone_angle,
+                    outer_cone_angle,
+                );
             }
             if let Some(r) = light.range {
                 // glTF's recommended window: clamp(1 - (d/r)^4, 0, 1)^2 ... kept physical
@@ -129,7 +144,8 @@ pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, 
             // The inverse square in f64, then saturated below f32::MAX / 4 (so that a few
             // lights' sums stay finite): only a texel nearer than 1e-19 m to a light of
             // 1e30 W/sr gets there, and it stays a (huge) number rather than inf or NaN.
-            let e = (light.intensity as f64 * (att * cos) as f64 / dist2).min(f32::MAX as f64 / 4.0) as f32;
+            let e = (light.intensity as f64 * (att * cos) as f64 / dist2).min(f32::MAX as f64 / 4.0)
+                as f32;
             (tr * light.color * e, dir)
         }
     }
@@ -138,14 +154,26 @@ pub fn punctual(s: &BakeScene, light: &Light, sp: &SurfacePoint, rng: &mut Rng, 
 /// Power-heuristic weight of `a` against `b`.
 pub fn power_heuristic(a: f32, b: f32) -> f32 {
     let (a2, b2) = (a * a, b * b);
-    if a2 + b2 > 0.0 { a2 / (a2 + b2) } else { 0.0 }
+    if a2 + b2 > 0.0 {
+        a2 / (a2 + b2)
+    } else {
+        0.0
+    }
 }
 
 /// Irradiance from the emissive triangles by one light sample, and its direction; with `mis`,
 /// weighted by the power heuristic against hemisphere sampling (which then must also run): the
 /// cosine lobe, or with `uniform_mix` = m the mixture `(1 - m) cos / pi + m / 2pi` (the first
 /// ray of a [`crate::directional::Directional::Sh`] texel sample).
-pub fn emissive(s: &BakeScene, table: &EmitterTable, sp: &SurfacePoint, rng: &mut Rng, rays: &mut u64, mis: bool, uniform_mix: f32) -> (Vec3, Vec3) {
+pub fn emissive(
+    s: &BakeScene,
+    table: &EmitterTable,
+    sp: &SurfacePoint,
+    rng: &mut Rng,
+    rays: &mut u64,
+    mis: bool,
+    uniform_mix: f32,
+) -> (Vec3, Vec3) {
     if table.is_empty() {
         return (Vec3::ZERO, Vec3::ZERO);
     }
@@ -181,7 +209,11 @@ pub fn emissive(s: &BakeScene, table: &EmitterTable, sp: &SurfacePoint, rng: &mu
     }
     let le = tr * s.emission(t, s.uv0_at(t, b1, b2));
     let pi = std::f32::consts::PI;
-    let pdf_bsdf = if uniform_mix > 0.0 { (1.0 - uniform_mix) * cos / pi + uniform_mix / (2.0 * pi) } else { cos / pi };
+    let pdf_bsdf = if uniform_mix > 0.0 {
+        (1.0 - uniform_mix) * cos / pi + uniform_mix / (2.0 * pi)
+    } else {
+        cos / pi
+    };
     let w = if mis { power_heuristic(pdf_light, pdf_bsdf) } else { 1.0 };
     (le * cos * w / pdf_light, dir)
 }

@@ -113,7 +113,11 @@ pub struct DirectionalPage {
 impl DirectionalPage {
     /// An all-zero page of `texels` texels.
     pub fn zeros(mode: Directional, texels: usize) -> DirectionalPage {
-        DirectionalPage { mode, planes: vec![vec![Vec3::ZERO; texels]; mode.planes()], half_difference: Vec::new() }
+        DirectionalPage {
+            mode,
+            planes: vec![vec![Vec3::ZERO; texels]; mode.planes()],
+            half_difference: Vec::new(),
+        }
     }
 
     /// The planes as written: SH as accumulated; dominant as `s d` (direction times
@@ -121,7 +125,19 @@ impl DirectionalPage {
     pub fn stored(&self) -> Vec<Vec<Vec3>> {
         match self.mode {
             Directional::Dominant => {
-                let v = self.planes[0].iter().zip(&self.planes[1]).map(|(v, w)| if w.x > 0.0 { (*v / w.x).clamp_length_max(1.0) } else { Vec3::ZERO }).collect();
+                let v = self.planes[0]
+                    .iter()
+                    .zip(&self.planes[1])
+                    .map(
+                        |(v, w)| {
+                            if w.x > 0.0 {
+                                (*v / w.x).clamp_length_max(1.0)
+                            } else {
+                                Vec3::ZERO
+                            }
+                        },
+                    )
+                    .collect();
                 vec![v]
             }
             _ => self.planes.clone(),
@@ -135,7 +151,14 @@ pub(crate) type DirSums = [Vec3; 4];
 /// Adds one contribution to `sums`: `radiance_over_pdf` is the sample's `L / pdf` along the
 /// unit direction `dir` (RGB), `e_over_pi` its irradiance contribution over pi, `punctual`
 /// whether a punctual light's shadow ray made it.
-pub(crate) fn accumulate(mode: Directional, sums: &mut DirSums, dir: Vec3, radiance_over_pdf: Vec3, e_over_pi: Vec3, punctual: bool) {
+pub(crate) fn accumulate(
+    mode: Directional,
+    sums: &mut DirSums,
+    dir: Vec3,
+    radiance_over_pdf: Vec3,
+    e_over_pi: Vec3,
+    punctual: bool,
+) {
     match mode {
         Directional::None => {}
         Directional::Sh => {
@@ -166,7 +189,13 @@ pub(crate) fn mixture_pdf(cos: f32) -> f32 {
 /// pi `base` for the vertex normal `n_vertex` and the texel's stored planes (bilinearly read;
 /// [`DirectionalPage::stored`]). Both normals unit, world space. Equals `base` when the two
 /// normals are equal.
-pub fn reconstruct(mode: Directional, base: Vec3, planes: &[Vec3], n_vertex: Vec3, n_mapped: Vec3) -> Vec3 {
+pub fn reconstruct(
+    mode: Directional,
+    base: Vec3,
+    planes: &[Vec3],
+    n_vertex: Vec3,
+    n_mapped: Vec3,
+) -> Vec3 {
     match mode {
         Directional::None => base,
         Directional::Sh => {
@@ -174,8 +203,12 @@ pub fn reconstruct(mode: Directional, base: Vec3, planes: &[Vec3], n_vertex: Vec
             let b = |c: usize| Vec3::new(bx[c], by[c], bz[c]);
             let mut out = base;
             for c in 0..3 {
-                let (num, den) = (sh_radiance_response(a[c], b(c), n_vertex, n_mapped), sh_radiance_response(a[c], b(c), n_vertex, n_vertex));
-                out[c] = if den > 1e-6 * a[c].abs().max(1e-30) { base[c] * num / den } else { base[c] };
+                let (num, den) = (
+                    sh_radiance_response(a[c], b(c), n_vertex, n_mapped),
+                    sh_radiance_response(a[c], b(c), n_vertex, n_vertex),
+                );
+                out[c] =
+                    if den > 1e-6 * a[c].abs().max(1e-30) { base[c] * num / den } else { base[c] };
             }
             out
         }
@@ -214,7 +247,11 @@ fn sh_radiance_response(a: f32, b: Vec3, n: Vec3, m: Vec3) -> f32 {
     let h = ((q - disc.sqrt()) / 6.0).clamp(0.0, a);
     let u = a - h;
     let dir = b - h * n;
-    let sun = if u > 1e-7 * a && dir.length_squared() > 0.0 { 4.0 * u * m.dot(dir.normalize()).max(0.0) } else { 0.0 };
+    let sun = if u > 1e-7 * a && dir.length_squared() > 0.0 {
+        4.0 * u * m.dot(dir.normalize()).max(0.0)
+    } else {
+        0.0
+    };
     h * (1.0 + m.dot(n)) + sun
 }
 
@@ -231,7 +268,10 @@ mod tests {
         let n = Vec3::new(t.sin(), 0.0, t.cos());
         let e = reconstruct(Directional::Sh, Vec3::ONE, &planes, Vec3::Z, n);
         assert!((e.x - (1.0 + t.cos()) / 2.0).abs() < 1e-6, "{e}");
-        assert_eq!(reconstruct(Directional::Sh, Vec3::splat(0.7), &planes, Vec3::Z, Vec3::Z), Vec3::splat(0.7));
+        assert_eq!(
+            reconstruct(Directional::Sh, Vec3::splat(0.7), &planes, Vec3::Z, Vec3::Z),
+            Vec3::splat(0.7)
+        );
     }
 
     #[test]
@@ -257,7 +297,12 @@ mod tests {
         for deg in [-60.0f32, -30.0, 0.0, 20.0, 45.0] {
             let m = Vec3::new(deg.to_radians().sin(), 0.0, deg.to_radians().cos());
             let e = reconstruct(Directional::Sh, Vec3::splat(truth(Vec3::Z)), &planes, Vec3::Z, m);
-            assert!((e.x - truth(m)).abs() < 1e-4 * truth(Vec3::Z), "tilt {deg}: {} against {}", e.x, truth(m));
+            assert!(
+                (e.x - truth(m)).abs() < 1e-4 * truth(Vec3::Z),
+                "tilt {deg}: {} against {}",
+                e.x,
+                truth(m)
+            );
         }
     }
 

@@ -32,8 +32,17 @@ pub fn write_exr(path: &Path, width: u32, height: u32, v: &[Vec3]) -> Result<(),
     });
     // ZIP over scan lines in increasing order: lossless, and the same bytes every time (the
     // default, RLE tiles in unspecified order, is not).
-    let encoding = Encoding { compression: Compression::ZIP16, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
-    let layer = Layer::new((width as usize, height as usize), LayerAttributes::default(), encoding, channels);
+    let encoding = Encoding {
+        compression: Compression::ZIP16,
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    };
+    let layer = Layer::new(
+        (width as usize, height as usize),
+        LayerAttributes::default(),
+        encoding,
+        channels,
+    );
     Image::from_layer(layer).write().non_parallel().to_file(&tmp).map_err(|e| io(path, e))?;
     std::fs::rename(&tmp, path).map_err(|e| io(path, e))
 }
@@ -56,7 +65,11 @@ pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Vec3>), SolverError> {
 /// sRGB transfer of one linear channel.
 pub fn linear_to_srgb(c: f32) -> f32 {
     let c = c.clamp(0.0, 1.0);
-    if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
+    if c <= 0.003_130_8 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
 }
 
 /// How linear values become display values.
@@ -86,7 +99,13 @@ impl ToneMap {
 }
 
 /// Writes a tone-mapped PNG.
-pub fn write_png(path: &Path, width: u32, height: u32, v: &[Vec3], tm: &ToneMap) -> Result<(), SolverError> {
+pub fn write_png(
+    path: &Path,
+    width: u32,
+    height: u32,
+    v: &[Vec3],
+    tm: &ToneMap,
+) -> Result<(), SolverError> {
     let mut img = image::RgbImage::new(width, height);
     for (i, p) in img.pixels_mut().enumerate() {
         p.0 = tm.apply(v[i]);
@@ -105,14 +124,25 @@ pub fn write_png(path: &Path, width: u32, height: u32, v: &[Vec3], tm: &ToneMap)
 /// their relative precision (an sRGB page divided by one intensity gives a shadow 100x under
 /// the page's peak only a few codes). Bilinear filtering of RGBM interpolates `rgb` and `a`
 /// apart, which errs where neighbours' `a` differ (a few percent at a hard shadow edge).
-pub fn write_png_rgbm(path: &Path, width: u32, height: u32, v: &[Vec3], range: f32) -> Result<(), SolverError> {
+pub fn write_png_rgbm(
+    path: &Path,
+    width: u32,
+    height: u32,
+    v: &[Vec3],
+    range: f32,
+) -> Result<(), SolverError> {
     let mut img = image::RgbaImage::new(width, height);
     let range = range.max(1e-30);
     for (i, p) in img.pixels_mut().enumerate() {
         let c = v[i].max(Vec3::ZERO);
         let m = ((c.max_element() / range * 255.0).ceil() / 255.0).clamp(1.0 / 255.0, 1.0);
         let rgb = (c / (m * range)).clamp(Vec3::ZERO, Vec3::ONE);
-        p.0 = [(rgb.x * 255.0).round() as u8, (rgb.y * 255.0).round() as u8, (rgb.z * 255.0).round() as u8, (m * 255.0).round() as u8];
+        p.0 = [
+            (rgb.x * 255.0).round() as u8,
+            (rgb.y * 255.0).round() as u8,
+            (rgb.z * 255.0).round() as u8,
+            (m * 255.0).round() as u8,
+        ];
     }
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d).map_err(|e| io(path, e))?;
@@ -132,12 +162,34 @@ pub const MASK_INVALID: u8 = 128;
 pub const MASK_EMPTY: u8 = 0;
 
 /// Writes a page's texel mask (see [`MASK_VALID`]) as a grey PNG, atomically.
-pub fn write_mask_png(path: &Path, width: u32, height: u32, covered: &[bool], invalid: &[bool]) -> Result<(), SolverError> {
+pub fn write_mask_png(
+    path: &Path,
+    width: u32,
+    height: u32,
+    covered: &[bool],
+    invalid: &[bool],
+) -> Result<(), SolverError> {
     if covered.len() != (width * height) as usize || invalid.len() != covered.len() {
-        return Err(io(path, format!("bad mask size {width}x{height} for {} values", covered.len())));
+        return Err(io(
+            path,
+            format!("bad mask size {width}x{height} for {} values", covered.len()),
+        ));
     }
-    let px = covered.iter().zip(invalid).map(|(&c, &i)| if !c { MASK_EMPTY } else if i { MASK_INVALID } else { MASK_VALID }).collect();
-    let img = image::GrayImage::from_raw(width, height, px).ok_or_else(|| io(path, "mask buffer size"))?;
+    let px = covered
+        .iter()
+        .zip(invalid)
+        .map(|(&c, &i)| {
+            if !c {
+                MASK_EMPTY
+            } else if i {
+                MASK_INVALID
+            } else {
+                MASK_VALID
+            }
+        })
+        .collect();
+    let img = image::GrayImage::from_raw(width, height, px)
+        .ok_or_else(|| io(path, "mask buffer size"))?;
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d).map_err(|e| io(path, e))?;
     }
@@ -147,7 +199,13 @@ pub fn write_mask_png(path: &Path, width: u32, height: u32, covered: &[bool], in
 }
 
 /// Writes linear values as EXR or tone-mapped PNG by extension.
-pub fn write_image(path: &Path, width: u32, height: u32, v: &[Vec3], tm: &ToneMap) -> Result<(), SolverError> {
+pub fn write_image(
+    path: &Path,
+    width: u32,
+    height: u32,
+    v: &[Vec3],
+    tm: &ToneMap,
+) -> Result<(), SolverError> {
     match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
         Some("exr") => write_exr(path, width, height, v),
         Some("png") => write_png(path, width, height, v, tm),
@@ -163,7 +221,9 @@ mod tests {
     fn exr_round_trip_is_exact() {
         let dir = std::env::temp_dir().join(format!("lb-exr-{}", std::process::id()));
         let p = dir.join("a.exr");
-        let v: Vec<Vec3> = (0..12).map(|i| Vec3::new(i as f32 * 0.37, 1e-4 * i as f32, 1000.0 + i as f32)).collect();
+        let v: Vec<Vec3> = (0..12)
+            .map(|i| Vec3::new(i as f32 * 0.37, 1e-4 * i as f32, 1000.0 + i as f32))
+            .collect();
         write_exr(&p, 4, 3, &v).unwrap();
         let (w, h, r) = read_exr(&p).unwrap();
         assert_eq!((w, h), (4, 3));

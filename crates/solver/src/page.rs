@@ -67,7 +67,11 @@ pub struct PunctualPart {
 impl PunctualPart {
     /// `n` zero texels, with `planes` zero directional planes.
     pub fn zeros(n: usize, planes: usize) -> PunctualPart {
-        PunctualPart { value: vec![Vec3::ZERO; n], half_difference: vec![Vec3::ZERO; n], planes: vec![vec![Vec3::ZERO; n]; planes] }
+        PunctualPart {
+            value: vec![Vec3::ZERO; n],
+            half_difference: vec![Vec3::ZERO; n],
+            planes: vec![vec![Vec3::ZERO; n]; planes],
+        }
     }
 }
 
@@ -82,7 +86,20 @@ impl PageResult {
     /// A page of `width x height` texels, all zero and uncovered.
     pub fn empty(width: u32, height: u32) -> PageResult {
         let k = (width * height) as usize;
-        PageResult { width, height, value: vec![Vec3::ZERO; k], variance: vec![0.0; k], covered: vec![false; k], invalid: vec![false; k], samples: vec![0; k], detail: vec![0.0; k], half_difference: vec![Vec3::ZERO; k], probe: None, directional: None, punctual: None }
+        PageResult {
+            width,
+            height,
+            value: vec![Vec3::ZERO; k],
+            variance: vec![0.0; k],
+            covered: vec![false; k],
+            invalid: vec![false; k],
+            samples: vec![0; k],
+            detail: vec![0.0; k],
+            half_difference: vec![Vec3::ZERO; k],
+            probe: None,
+            directional: None,
+            punctual: None,
+        }
     }
 
     /// Whether texel `i` has samples and is not invalid: the texels later stages may read.
@@ -108,7 +125,11 @@ impl PageResult {
     /// of a render, which sums absolute errors over the image and divides by its sum).
     pub fn noise(&self) -> f64 {
         let (s, m) = self.sums(|i| self.variance[i]);
-        if m > 0.0 { (2.0 / std::f64::consts::PI).sqrt() * s / m } else { 0.0 }
+        if m > 0.0 {
+            (2.0 / std::f64::consts::PI).sqrt() * s / m
+        } else {
+            0.0
+        }
     }
 }
 
@@ -136,5 +157,10 @@ pub fn bilinear(v: &[Vec3], w: u32, h: u32, uv: Vec2) -> Vec3 {
 /// The four texels (indices into the page) and weights that [`bilinear`] blends at `uv`.
 pub fn bilinear_taps(w: u32, h: u32, uv: Vec2) -> [(u32, f32); 4] {
     let ([x0, x1], [y0, y1], f) = bilinear_footprint(w, h, uv);
-    [(y0 * w + x0, (1.0 - f.x) * (1.0 - f.y)), (y0 * w + x1, f.x * (1.0 - f.y)), (y1 * w + x0, (1.0 - f.x) * f.y), (y1 * w + x1, f.x * f.y)]
+    [
+        (y0 * w + x0, (1.0 - f.x) * (1.0 - f.y)),
+        (y0 * w + x1, f.x * (1.0 - f.y)),
+        (y1 * w + x0, (1.0 - f.x) * f.y),
+        (y1 * w + x1, f.x * f.y),
+    ]
 }

@@ -43,7 +43,9 @@ pub struct EffectPlan {
 impl EffectPlan {
     /// Whether hemisphere rays must be traced for a bake with `bounces` bounces.
     pub fn hemisphere_rays(&self, bounces: u32) -> bool {
-        bounces > 0 || (self.sky_visible && self.sky_radiance.max_element() > 0.0) || self.emissive_triangles > 0
+        bounces > 0
+            || (self.sky_visible && self.sky_radiance.max_element() > 0.0)
+            || self.emissive_triangles > 0
     }
 }
 
@@ -52,13 +54,26 @@ pub const BOUNCE_CAP: u32 = 256;
 
 /// Derives the plan. `tolerance` is the energy fraction below which a bounce is not worth
 /// simulating; `probe_rays` the number of rays cast to decide whether the sky is visible.
-pub fn derive(s: &BakeScene, sky: Option<&crate::sky::Sky>, tolerance: f32, probe_rays: u32) -> EffectPlan {
+pub fn derive(
+    s: &BakeScene,
+    sky: Option<&crate::sky::Sky>,
+    tolerance: f32,
+    probe_rays: u32,
+) -> EffectPlan {
     let sc = s.scene;
     let mut reasons = Vec::new();
-    let punctual = sc.lights.iter().filter(|l| !matches!(l.kind, LightKind::Directional { .. })).count();
+    let punctual =
+        sc.lights.iter().filter(|l| !matches!(l.kind, LightKind::Directional { .. })).count();
     let sun = sc.lights.len() - punctual;
-    let emissive = s.tris.iter().enumerate().filter(|(t, d)| d.area > 0.0 && s.material(*t as u32).is_emissive()).count();
-    reasons.push(format!("{punctual} point/spot and {sun} directional lights: one shadow ray each per sample"));
+    let emissive = s
+        .tris
+        .iter()
+        .enumerate()
+        .filter(|(t, d)| d.area > 0.0 && s.material(*t as u32).is_emissive())
+        .count();
+    reasons.push(format!(
+        "{punctual} point/spot and {sun} directional lights: one shadow ray each per sample"
+    ));
     reasons.push(if emissive > 0 {
         format!("{emissive} emissive triangles: sampled by power with a solid-angle pdf")
     } else {
@@ -80,7 +95,10 @@ pub fn derive(s: &BakeScene, sky: Option<&crate::sky::Sky>, tolerance: f32, prob
             cdf.push(acc);
         }
         let pick_in = |lo: usize, hi: usize, u: f64| -> Option<u32> {
-            let (a, b) = (if lo == 0 { 0.0 } else { cdf[lo - 1] }, cdf.get(hi.wrapping_sub(1)).copied().unwrap_or(0.0));
+            let (a, b) = (
+                if lo == 0 { 0.0 } else { cdf[lo - 1] },
+                cdf.get(hi.wrapping_sub(1)).copied().unwrap_or(0.0),
+            );
             if !(b > a) {
                 return None;
             }
@@ -115,7 +133,10 @@ pub fn derive(s: &BakeScene, sky: Option<&crate::sky::Sky>, tolerance: f32, prob
             for side in sides {
                 let sp = s.point(t, b1, b2, -side);
                 let dir = cosine_hemisphere(sp.ng, rng.vec2());
-                if s.bvh.closest(s.offset(sp.p, sp.ng, sp.triangle), dir, f32::INFINITY, |_, _, _| true).is_none() {
+                if s.bvh
+                    .closest(s.offset(sp.p, sp.ng, sp.triangle), dir, f32::INFINITY, |_, _, _| true)
+                    .is_none()
+                {
                     sky_visible = true;
                 }
             }
@@ -131,12 +152,17 @@ pub fn derive(s: &BakeScene, sky: Option<&crate::sky::Sky>, tolerance: f32, prob
     let alpha = sc.materials.iter().any(|m| m.alpha_mode != AlphaMode::Opaque);
     let transmission = sc.materials.iter().any(|m| m.transmission > 0.0);
     reasons.push(if alpha || transmission {
-        "alpha-masked, blended or transmissive materials: traversal tests opacity at each hit".into()
+        "alpha-masked, blended or transmissive materials: traversal tests opacity at each hit"
+            .into()
     } else {
         "all opaque: traversal without an opacity callback".into()
     });
     let normal_maps = sc.materials.iter().any(|m| m.normal_texture.is_some());
-    reasons.push(if normal_maps { "normal maps: irradiance at the perturbed normal".into() } else { "no normal maps".into() });
+    reasons.push(if normal_maps {
+        "normal maps: irradiance at the perturbed normal".into()
+    } else {
+        "no normal maps".into()
+    });
     let used: std::collections::HashSet<u32> = s.tris.iter().map(|d| d.material).collect();
     let max_albedo = used
         .iter()
@@ -152,7 +178,11 @@ pub fn derive(s: &BakeScene, sky: Option<&crate::sky::Sky>, tolerance: f32, prob
             c.max_element().clamp(0.0, 0.999)
         })
         .fold(0.0f32, f32::max);
-    let wanted = if max_albedo <= 0.0 { 0.0 } else { (tolerance.ln() / max_albedo.ln()).ceil().max(1.0) as f64 };
+    let wanted = if max_albedo <= 0.0 {
+        0.0
+    } else {
+        (tolerance.ln() / max_albedo.ln()).ceil().max(1.0) as f64
+    };
     let bounce_cap_binds = wanted > BOUNCE_CAP as f64;
     let bounces = wanted.min(BOUNCE_CAP as f64) as u32;
     reasons.push(if bounce_cap_binds {

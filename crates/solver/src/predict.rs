@@ -19,7 +19,11 @@ pub struct PredictedError {
 impl PredictedError {
     fn from_sums(k: f64, s: [f64; 4]) -> PredictedError {
         if s[3] > 0.0 {
-            PredictedError { noise: k * s[0] / s[3], resolution: k * s[1] / s[3], total: k * s[2] / s[3] }
+            PredictedError {
+                noise: k * s[0] / s[3],
+                resolution: k * s[1] / s[3],
+                total: k * s[2] / s[3],
+            }
         } else {
             PredictedError::default()
         }
@@ -63,10 +67,20 @@ impl BakeResult {
     /// pooled); [`ASSUMED_EXPONENT`] with `measured = false` where the probe did not run or
     /// saw too little detail.
     pub fn resolution_exponent(&self) -> ResolutionExponent {
-        let pooled = crate::integrator::ProbeStats::pooled(self.pages.iter().filter_map(|p| p.probe.as_ref()));
+        let pooled = crate::integrator::ProbeStats::pooled(
+            self.pages.iter().filter_map(|p| p.probe.as_ref()),
+        );
         match pooled.resolution_exponent() {
-            Some((exponent, se)) => ResolutionExponent { exponent, standard_error: se.is_finite().then_some(se), measured: true },
-            None => ResolutionExponent { exponent: ASSUMED_EXPONENT, standard_error: None, measured: false },
+            Some((exponent, se)) => ResolutionExponent {
+                exponent,
+                standard_error: se.is_finite().then_some(se),
+                measured: true,
+            },
+            None => ResolutionExponent {
+                exponent: ASSUMED_EXPONENT,
+                standard_error: None,
+                measured: false,
+            },
         }
     }
 
@@ -86,7 +100,10 @@ impl BakeResult {
                 let mut s = [0.0f64; 4];
                 for i in 0..p.value.len() {
                     if p.valid(i) {
-                        let (v, d) = (p.variance[i].max(0.0) as f64, p.detail.get(i).copied().unwrap_or(0.0).max(0.0) as f64);
+                        let (v, d) = (
+                            p.variance[i].max(0.0) as f64,
+                            p.detail.get(i).copied().unwrap_or(0.0).max(0.0) as f64,
+                        );
                         s[0] += v.sqrt();
                         s[1] += d.sqrt();
                         s[2] += (v + d).sqrt();

@@ -31,7 +31,13 @@ impl Progress for NoProgress {
 
 /// Runs `f` as one stage of `total` units that reports them all when it returns (also on
 /// error): for stages too short or too coarse to report finer.
-pub fn stage<T>(p: &dyn Progress, name: &str, total: u64, unit: &'static str, f: impl FnOnce() -> T) -> T {
+pub fn stage<T>(
+    p: &dyn Progress,
+    name: &str,
+    total: u64,
+    unit: &'static str,
+    f: impl FnOnce() -> T,
+) -> T {
     p.begin(name, total, unit);
     let r = f();
     p.advance(total);

@@ -6,8 +6,8 @@
 use crate::bvh::BvhQuality;
 use crate::correlation::{combined_variance, TexelCorrelation};
 use crate::directional::{reconstruct, Directional};
-use crate::page::{bilinear, bilinear_taps, luminance};
 use crate::output::read_exr;
+use crate::page::{bilinear, bilinear_taps, luminance};
 use crate::sampling::Rng;
 use crate::surface::{BakeScene, InstanceLayout, SurfacePoint};
 use crate::SolverError;
@@ -42,7 +42,15 @@ pub struct RenderOptions {
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        RenderOptions { width: 256, height: 256, spp: 16, camera: 0, sky: None, seed: 0, clamp_samples: false }
+        RenderOptions {
+            width: 256,
+            height: 256,
+            spp: 16,
+            camera: 0,
+            sky: None,
+            seed: 0,
+            clamp_samples: false,
+        }
     }
 }
 
@@ -70,7 +78,11 @@ pub fn load_lit<'a>(scene: &'a Scene, base_dir: &Path) -> Result<LitScene<'a>, S
 pub type PageReader<'r> = dyn Fn(&Path) -> Result<(u32, u32, Vec<Vec3>), SolverError> + 'r;
 
 /// See [`load_lit`] and [`PageReader`].
-pub fn load_lit_with<'a>(scene: &'a Scene, base_dir: &Path, read: &PageReader) -> Result<LitScene<'a>, SolverError> {
+pub fn load_lit_with<'a>(
+    scene: &'a Scene,
+    base_dir: &Path,
+    read: &PageReader,
+) -> Result<LitScene<'a>, SolverError> {
     let mut page_of: HashMap<String, u32> = HashMap::new();
     let mut sizes = Vec::new();
     let mut pages = Vec::new();
@@ -98,7 +110,11 @@ pub fn load_lit_with<'a>(scene: &'a Scene, base_dir: &Path, read: &PageReader) -
         };
         let (w, h) = sizes[page as usize];
         let scale = Vec2::new(w as f32, h as f32);
-        let tris = inst.indices.chunks_exact(3).map(|t| [0, 1, 2].map(|k| uv1[t[k] as usize] * scale)).collect();
+        let tris = inst
+            .indices
+            .chunks_exact(3)
+            .map(|t| [0, 1, 2].map(|k| uv1[t[k] as usize] * scale))
+            .collect();
         layout.push(Some((page, tris)));
     }
     let bake = BakeScene::new(scene, &layout, sizes, BvhQuality::default())?;
@@ -115,21 +131,37 @@ pub fn load_lit_with<'a>(scene: &'a Scene, base_dir: &Path, read: &PageReader) -
 /// Reads a page's directional planes (`extras.lightbake.directional`: the mode and the URIs,
 /// relative to `base_dir`; linear EXR, the page's `size`), checking the mode, the plane count
 /// and each plane's size.
-pub fn read_directional(base_dir: &Path, mode: &str, uris: &[String], size: (u32, u32)) -> Result<(Directional, Vec<Vec<Vec3>>), SolverError> {
+pub fn read_directional(
+    base_dir: &Path,
+    mode: &str,
+    uris: &[String],
+    size: (u32, u32),
+) -> Result<(Directional, Vec<Vec<Vec3>>), SolverError> {
     let m = match mode {
         "sh" => Directional::Sh,
         "dominant" => Directional::Dominant,
-        other => return Err(SolverError::Unsupported(format!("extras.lightbake.directional: unknown mode {other:?} (sh or dominant)"))),
+        other => {
+            return Err(SolverError::Unsupported(format!(
+                "extras.lightbake.directional: unknown mode {other:?} (sh or dominant)"
+            )))
+        }
     };
     if uris.len() != m.file_suffixes().len() {
-        return Err(SolverError::Unsupported(format!("extras.lightbake.directional: mode {mode} has {} planes, the file names {}", m.file_suffixes().len(), uris.len())));
+        return Err(SolverError::Unsupported(format!(
+            "extras.lightbake.directional: mode {mode} has {} planes, the file names {}",
+            m.file_suffixes().len(),
+            uris.len()
+        )));
     }
     let mut planes = Vec::new();
     for u in uris {
         let path = base_dir.join(u);
         let (w, h, v) = read_exr(&path)?;
         if (w, h) != size {
-            return Err(SolverError::Output { path, message: format!("directional plane is {w}x{h}, its page {}x{}", size.0, size.1) });
+            return Err(SolverError::Output {
+                path,
+                message: format!("directional plane is {w}x{h}, its page {}x{}", size.0, size.1),
+            });
         }
         planes.push(v);
     }
@@ -150,7 +182,11 @@ pub fn camera_ray(cam: &Camera, width: u32, height: u32, px: f32, py: f32) -> (V
 pub fn render(lit: &LitScene, opts: &RenderOptions) -> Result<Vec<Vec3>, SolverError> {
     let s = &lit.bake;
     let cam = s.scene.cameras.get(opts.camera).ok_or(SolverError::NoCamera(opts.camera))?;
-    let sky = opts.sky.clone().or(s.scene.sky.map(crate::sky::Sky::Constant)).unwrap_or(crate::sky::Sky::Constant(Vec3::ZERO));
+    let sky = opts
+        .sky
+        .clone()
+        .or(s.scene.sky.map(crate::sky::Sky::Constant))
+        .unwrap_or(crate::sky::Sky::Constant(Vec3::ZERO));
     let (w, h) = (opts.width.max(1), opts.height.max(1));
     let n = opts.spp.max(1);
     let img: Vec<Vec3> = (0..(w * h) as usize)
@@ -158,7 +194,9 @@ pub fn render(lit: &LitScene, opts: &RenderOptions) -> Result<Vec<Vec3>, SolverE
         .map(|i| {
             let mut sum = Vec3::ZERO;
             let clamp = if opts.clamp_samples { Vec3::ONE } else { Vec3::INFINITY };
-            for_each_camera_sample(cam, w, h, i as u32, opts.seed, n, |o, d, rng| sum += radiance(lit, o, d, &sky, rng).min(clamp));
+            for_each_camera_sample(cam, w, h, i as u32, opts.seed, n, |o, d, rng| {
+                sum += radiance(lit, o, d, &sky, rng).min(clamp)
+            });
             sum / n as f32
         })
         .collect();
@@ -168,7 +206,15 @@ pub fn render(lit: &LitScene, opts: &RenderOptions) -> Result<Vec<Vec3>, SolverE
 /// Calls `f` with each of pixel `i`'s `n` camera rays (origin, unit direction) and the pixel's
 /// random stream, jittered over an `n_x x n_y` grid. [`render`] and [`render_noise`] share it,
 /// so the noise estimate follows the very samples of the render.
-fn for_each_camera_sample(cam: &Camera, w: u32, h: u32, i: u32, seed: u64, n: u32, mut f: impl FnMut(Vec3, Vec3, &mut Rng)) {
+fn for_each_camera_sample(
+    cam: &Camera,
+    w: u32,
+    h: u32,
+    i: u32,
+    seed: u64,
+    n: u32,
+    mut f: impl FnMut(Vec3, Vec3, &mut Rng),
+) {
     let (x, y) = ((i % w) as f32, (i / w) as f32);
     let mut rng = Rng::new(seed, 0xCA3E, i as u64, 0);
     let nx = (n as f32).sqrt().ceil() as u32;
@@ -184,7 +230,12 @@ fn for_each_camera_sample(cam: &Camera, w: u32, h: u32, i: u32, seed: u64, n: u3
 /// The surface a camera ray sees (alpha-tested and blended surfaces stop it with their
 /// opacity's probability, see [`crate::transparency`]), with the hit's barycentrics of
 /// vertices 1 and 2, and the tint of the surfaces the ray passed on its way.
-fn visible(s: &BakeScene, o: Vec3, d: Vec3, rng: &mut Rng) -> (Option<(SurfacePoint, [f32; 2])>, Vec3) {
+fn visible(
+    s: &BakeScene,
+    o: Vec3,
+    d: Vec3,
+    rng: &mut Rng,
+) -> (Option<(SurfacePoint, [f32; 2])>, Vec3) {
     let (hit, tint) = s.trace(o, d, rng);
     (hit.map(|hit| (s.point(hit.triangle, hit.uv[0], hit.uv[1], d), hit.uv)), tint)
 }
@@ -222,7 +273,8 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut R
         } else if let Some(c) = lit.vertex[t as usize] {
             // Gouraud-interpolated vertex light map, multiplied like the texture one.
             let b = [1.0 - hb[0] - hb[1], hb[0], hb[1]];
-            l += s.base_color(s.material(t), sp.uv0).truncate() * (c[0] * b[0] + c[1] * b[1] + c[2] * b[2]);
+            l += s.base_color(s.material(t), sp.uv0).truncate()
+                * (c[0] * b[0] + c[1] * b[1] + c[2] * b[2]);
         }
     }
     tint * l
@@ -257,7 +309,15 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut R
 /// after 4x4 measured 0.35x their prediction with all of it shared. A page without a share
 /// reads 1 (all of it shared: the model before).
 /// Rows of blocks, top first.
-pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], texel_share: &[f32], opts: &RenderOptions, block: u32, correlation: &[TexelCorrelation]) -> Result<Vec<f32>, SolverError> {
+pub fn render_noise(
+    lit: &LitScene,
+    variance: &[Vec<f32>],
+    detail: &[Vec<f32>],
+    texel_share: &[f32],
+    opts: &RenderOptions,
+    block: u32,
+    correlation: &[TexelCorrelation],
+) -> Result<Vec<f32>, SolverError> {
     let s = &lit.bake;
     let cam = s.scene.cameras.get(opts.camera).ok_or(SolverError::NoCamera(opts.camera))?;
     let (w, h) = (opts.width.max(1), opts.height.max(1));
@@ -286,19 +346,28 @@ pub fn render_noise(lit: &LitScene, variance: &[Vec<f32>], detail: &[Vec<f32>], 
             // coefficients and of coefficient x detail. Ordered, so that their sum below does
             // not depend on a hash order (a hash map's made the prediction's last bits differ
             // from run to run).
-            let mut cells: std::collections::BTreeMap<(u32, u32), (f32, f32)> = std::collections::BTreeMap::new();
+            let mut cells: std::collections::BTreeMap<(u32, u32), (f32, f32)> =
+                std::collections::BTreeMap::new();
             for py in by * k..(by + 1) * k {
                 for px in bx * k..(bx + 1) * k {
                     for_each_camera_sample(cam, w, h, py * w + px, opts.seed, n, |o, d, rng| {
                         let (seen, tint) = visible(s, o, d, rng);
                         let Some((sp, hb)) = seen else { return };
-                        let Some((page, luv)) = lightmap_uv(s, sp.triangle, hb).filter(|_| s.lit_side(&sp)) else { return };
-                        let base = luminance(tint * s.base_color(s.material(sp.triangle), sp.uv0).truncate());
+                        let Some((page, luv)) =
+                            lightmap_uv(s, sp.triangle, hb).filter(|_| s.lit_side(&sp))
+                        else {
+                            return;
+                        };
+                        let base = luminance(
+                            tint * s.base_color(s.material(sp.triangle), sp.uv0).truncate(),
+                        );
                         let (pw, ph) = s.pages[page as usize];
                         let mut d_here = 0.0f32;
                         for (t, wgt) in bilinear_taps(pw, ph, luv) {
                             *coef.entry((page, t)).or_default() += base * wgt * norm;
-                            if let Some(d) = detail.get(page as usize).and_then(|d| d.get(t as usize)) {
+                            if let Some(d) =
+                                detail.get(page as usize).and_then(|d| d.get(t as usize))
+                            {
                                 d_here += wgt * d;
                             }
                         }

@@ -15,16 +15,20 @@ use std::path::Path;
 impl BakeResult {
     /// Total texels with samples, and the fraction of them that were invalid.
     pub fn texel_stats(&self) -> (usize, f64) {
-        let covered: usize = self.pages.iter().map(|p| p.covered.iter().filter(|c| **c).count()).sum();
-        let invalid: usize = self.pages.iter().map(|p| p.invalid.iter().filter(|c| **c).count()).sum();
+        let covered: usize =
+            self.pages.iter().map(|p| p.covered.iter().filter(|c| **c).count()).sum();
+        let invalid: usize =
+            self.pages.iter().map(|p| p.invalid.iter().filter(|c| **c).count()).sum();
         (covered, if covered > 0 { invalid as f64 / covered as f64 } else { 0.0 })
     }
 
     /// Bytes of the baked lighting: light-map texels (RGB f32, the EXR payload before
     /// compression) and vertex colours (RGBA f32 in COLOR_0).
     pub fn memory(&self) -> serde_json::Value {
-        let texel_bytes: u64 = self.pages.iter().map(|p| p.width as u64 * p.height as u64 * 12).sum();
-        let vertex_bytes: u64 = self.vertex.as_ref().map_or(0, |v| v.iter().map(|x| x.len() as u64 * 16).sum());
+        let texel_bytes: u64 =
+            self.pages.iter().map(|p| p.width as u64 * p.height as u64 * 12).sum();
+        let vertex_bytes: u64 =
+            self.vertex.as_ref().map_or(0, |v| v.iter().map(|x| x.len() as u64 * 16).sum());
         json!({"texture_bytes": texel_bytes, "vertex_bytes": vertex_bytes})
     }
 
@@ -65,15 +69,29 @@ impl BakeResult {
     /// bilinearly, miss the lighting at their own sample points (see
     /// [`crate::page::PageResult::detail`]).
     pub fn resolution_error(&self) -> f64 {
-        let (s, m) = self.pages.iter().map(|p| p.sums(|i| p.detail.get(i).copied().unwrap_or(0.0))).fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
-        if m > 0.0 { (2.0 / std::f64::consts::PI).sqrt() * s / m } else { 0.0 }
+        let (s, m) = self
+            .pages
+            .iter()
+            .map(|p| p.sums(|i| p.detail.get(i).copied().unwrap_or(0.0)))
+            .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        if m > 0.0 {
+            (2.0 / std::f64::consts::PI).sqrt() * s / m
+        } else {
+            0.0
+        }
     }
 
     /// Writes `dir/baked.gltf` (+ `.bin`), `dir/lightmaps/page<N>.exr`, `.png` and
     /// `.mask.png` (texel validity, see [`crate::output::MASK_VALID`]), and
     /// `dir/report.json`. Every file is written under a temporary name and renamed; the glTF,
     /// which references the rest, last.
-    pub fn write(&self, scene: &Scene, opts: &BakeOptions, dir: &Path, extra_report: serde_json::Value) -> Result<(), SolverError> {
+    pub fn write(
+        &self,
+        scene: &Scene,
+        opts: &BakeOptions,
+        dir: &Path,
+        extra_report: serde_json::Value,
+    ) -> Result<(), SolverError> {
         // The scene the bake ran on (instances split for pages, when any were).
         let scene = self.scene.as_deref().unwrap_or(scene);
         let mut pages = Vec::new();
@@ -91,21 +109,63 @@ impl BakeResult {
                 // luminance of irradiance / pi, signed: how the errors of a denoised map's
                 // neighbours are correlated, `correlation::TexelCorrelation::measure`), for
                 // `lightbake render --predict-error`.
-                let err: Vec<Vec3> = (0..p.value.len()).map(|k| Vec3::new(p.variance[k], p.detail.get(k).copied().unwrap_or(0.0), crate::page::luminance(p.half_difference[k]))).collect();
-                write_exr(&dir.join(format!("lightmaps/page{i}.error.exr")), p.width, p.height, &err)?;
-                write_mask_png(&dir.join(format!("lightmaps/page{i}.mask.png")), p.width, p.height, &p.covered, &p.invalid)?;
+                let err: Vec<Vec3> = (0..p.value.len())
+                    .map(|k| {
+                        Vec3::new(
+                            p.variance[k],
+                            p.detail.get(k).copied().unwrap_or(0.0),
+                            crate::page::luminance(p.half_difference[k]),
+                        )
+                    })
+                    .collect();
+                write_exr(
+                    &dir.join(format!("lightmaps/page{i}.error.exr")),
+                    p.width,
+                    p.height,
+                    &err,
+                )?;
+                write_mask_png(
+                    &dir.join(format!("lightmaps/page{i}.mask.png")),
+                    p.width,
+                    p.height,
+                    &p.covered,
+                    &p.invalid,
+                )?;
                 if let Some(d) = &p.directional {
                     for (plane, suffix) in d.stored().iter().zip(d.mode.file_suffixes()) {
-                        write_exr(&dir.join(format!("lightmaps/page{i}.{suffix}.exr")), p.width, p.height, plane)?;
+                        write_exr(
+                            &dir.join(format!("lightmaps/page{i}.{suffix}.exr")),
+                            p.width,
+                            p.height,
+                            plane,
+                        )?;
                     }
                 }
                 owned.push(json!({"page": i, "png_intensity": scale}));
             }
             let directional = p.directional.as_ref().map(|d| {
-                let mode = serde_json::to_value(d.mode).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
-                (mode, d.mode.file_suffixes().iter().map(|s| format!("lightmaps/page{i}.{s}.exr")).collect())
+                let mode = serde_json::to_value(d.mode)
+                    .ok()
+                    .and_then(|v| v.as_str().map(str::to_string))
+                    .unwrap_or_default();
+                (
+                    mode,
+                    d.mode
+                        .file_suffixes()
+                        .iter()
+                        .map(|s| format!("lightmaps/page{i}.{s}.exr"))
+                        .collect(),
+                )
             });
-            pages.push(LightmapPage { exr_uri: exr, png_uri: png, png_intensity: scale, png_rgbm: rgbm, width: p.width, height: p.height, directional });
+            pages.push(LightmapPage {
+                exr_uri: exr,
+                png_uri: png,
+                png_intensity: scale,
+                png_rgbm: rgbm,
+                width: p.width,
+                height: p.height,
+                directional,
+            });
         }
         // A page shard's seams that cross pages, for `lightbake merge`; a folder that held
         // another bake loses any stale list.
@@ -114,7 +174,8 @@ impl BakeResult {
             Some(edges) => {
                 let out = |e: String| SolverError::Output { path: seams_path.clone(), message: e };
                 let text = serde_json::to_string(edges).map_err(|e| out(e.to_string()))?;
-                lightbake_scene::write_atomic(&seams_path, text.as_bytes()).map_err(|e| out(e.to_string()))?;
+                lightbake_scene::write_atomic(&seams_path, text.as_bytes())
+                    .map_err(|e| out(e.to_string()))?;
             }
             None => {
                 let _ = std::fs::remove_file(&seams_path);
@@ -124,9 +185,17 @@ impl BakeResult {
             .layout
             .instances
             .iter()
-            .map(|iu| Some(InstanceLightmap { page: iu.page, vertex_xref: iu.vertex_xref.clone(), indices: iu.indices.clone(), uv1: iu.uv.clone() }))
+            .map(|iu| {
+                Some(InstanceLightmap {
+                    page: iu.page,
+                    vertex_xref: iu.vertex_xref.clone(),
+                    indices: iu.indices.clone(),
+                    uv1: iu.uv.clone(),
+                })
+            })
             .collect();
-        let vertex_colors = self.vertex.clone().map(|v| v.into_iter().map(Some).collect()).unwrap_or_default();
+        let vertex_colors =
+            self.vertex.clone().map(|v| v.into_iter().map(Some).collect()).unwrap_or_default();
         let baked = BakedOutput { pages, instances, vertex_colors, asset_extras: None };
         let (covered, invalid) = self.texel_stats();
         let predicted = self.predicted_error();
@@ -186,7 +255,10 @@ impl BakeResult {
             "warnings": self.warnings,
             "extra": extra_report,
         });
-        let text = serde_json::to_string_pretty(&report).map_err(|e| SolverError::Output { path: dir.join("report.json"), message: e.to_string() })?;
+        let text = serde_json::to_string_pretty(&report).map_err(|e| SolverError::Output {
+            path: dir.join("report.json"),
+            message: e.to_string(),
+        })?;
         lightbake_scene::write_atomic(&dir.join("report.json"), text.as_bytes())?;
         // The glTF records the sky this bake used (the command line's, if it overrode the
         // scene's), so `render` and `preview` show the same sky through windows and behind
@@ -217,13 +289,24 @@ impl BakeResult {
 /// page's intensity is at least 1, so a dim page is not stretched over the 8 bits.
 pub fn png_scale(value: &[Vec3], rgbm: bool) -> f32 {
     let peak = value.iter().map(|v| v.max_element()).fold(0.0f32, f32::max).max(1e-6);
-    if rgbm { peak } else { peak.max(1.0) }
+    if rgbm {
+        peak
+    } else {
+        peak.max(1.0)
+    }
 }
 
 /// Writes page `i`'s value as `dir/lightmaps/page<i>.exr` (linear, lossless) and `.png`
 /// (RGBM or sRGB over [`png_scale`]); returns the PNG's intensity. `lightbake merge` writes
 /// the pages it stitches again with it, so they match a single bake's byte for byte.
-pub fn write_page_value(dir: &Path, i: usize, width: u32, height: u32, value: &[Vec3], rgbm: bool) -> Result<f32, SolverError> {
+pub fn write_page_value(
+    dir: &Path,
+    i: usize,
+    width: u32,
+    height: u32,
+    value: &[Vec3],
+    rgbm: bool,
+) -> Result<f32, SolverError> {
     let scale = png_scale(value, rgbm);
     write_exr(&dir.join(format!("lightmaps/page{i}.exr")), width, height, value)?;
     let png = dir.join(format!("lightmaps/page{i}.png"));

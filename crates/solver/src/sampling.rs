@@ -99,15 +99,26 @@ mod tests {
         // E[cos] under pdf cos/pi is 2/3.
         let mut r = Rng::new(1, 2, 3, 4);
         let n = Vec3::new(0.3, 0.9, -0.2).normalize();
-        let m: f64 = (0..200_000).map(|_| cosine_hemisphere(n, r.vec2()).dot(n) as f64).sum::<f64>() / 200_000.0;
+        let m: f64 =
+            (0..200_000).map(|_| cosine_hemisphere(n, r.vec2()).dot(n) as f64).sum::<f64>()
+                / 200_000.0;
         assert!((m - 2.0 / 3.0).abs() < 0.003, "{m}");
     }
 
     #[test]
     fn streams_differ_and_repeat() {
-        let a: Vec<u32> = { let mut r = Rng::new(7, 0, 0, 1); (0..4).map(|_| r.next_u32()).collect() };
-        let b: Vec<u32> = { let mut r = Rng::new(7, 0, 0, 1); (0..4).map(|_| r.next_u32()).collect() };
-        let c: Vec<u32> = { let mut r = Rng::new(7, 0, 0, 2); (0..4).map(|_| r.next_u32()).collect() };
+        let a: Vec<u32> = {
+            let mut r = Rng::new(7, 0, 0, 1);
+            (0..4).map(|_| r.next_u32()).collect()
+        };
+        let b: Vec<u32> = {
+            let mut r = Rng::new(7, 0, 0, 1);
+            (0..4).map(|_| r.next_u32()).collect()
+        };
+        let c: Vec<u32> = {
+            let mut r = Rng::new(7, 0, 0, 2);
+            (0..4).map(|_| r.next_u32()).collect()
+        };
         assert_eq!(a, b);
         assert_ne!(a, c);
     }

@@ -96,7 +96,8 @@ pub fn find_seams(s: &BakeScene, o: &SeamOptions) -> Vec<SeamEdge> {
     };
     // Edge key (the two ends, ordered) -> (triangle, corner at the key's first end, corner at
     // its second end).
-    let mut edges: FxHashMap<((i64, i64, i64), (i64, i64, i64)), Vec<(u32, usize, usize)>> = FxHashMap::default();
+    let mut edges: FxHashMap<((i64, i64, i64), (i64, i64, i64)), Vec<(u32, usize, usize)>> =
+        FxHashMap::default();
     for (t, d) in s.tris.iter().enumerate() {
         if d.lm.is_none() || !(d.area > 0.0) {
             continue;
@@ -138,7 +139,21 @@ pub fn find_seams(s: &BakeScene, o: &SeamOptions) -> Vec<SeamEdge> {
     // The hash map's order is not the scene's: sort for a deterministic system, same-page
     // edges first.
     out.sort_by(|a, b| {
-        let k = |e: &SeamEdge| [(e.pages[0] != e.pages[1]) as u32 as f32, e.pages[0] as f32, e.pages[1] as f32, e.side1[0].x, e.side1[0].y, e.side1[1].x, e.side1[1].y, e.side2[0].x, e.side2[0].y, e.side2[1].x, e.side2[1].y];
+        let k = |e: &SeamEdge| {
+            [
+                (e.pages[0] != e.pages[1]) as u32 as f32,
+                e.pages[0] as f32,
+                e.pages[1] as f32,
+                e.side1[0].x,
+                e.side1[0].y,
+                e.side1[1].x,
+                e.side1[1].y,
+                e.side2[0].x,
+                e.side2[0].y,
+                e.side2[1].x,
+                e.side2[1].y,
+            ]
+        };
         k(a).partial_cmp(&k(b)).unwrap_or(std::cmp::Ordering::Equal)
     });
     out
@@ -180,14 +195,23 @@ fn mismatch(pages: &[PageResult], samples: &[Sample]) -> f64 {
         d += (la - lb).abs();
         m += 0.5 * (la + lb);
     }
-    if m > 0.0 { d / m } else { 0.0 }
+    if m > 0.0 {
+        d / m
+    } else {
+        0.0
+    }
 }
 
 /// Stitches the seams of dilated pages in place, both passes (see the module docs); returns
 /// the mismatch before and after. With `across_pages` false only the first pass runs (a page
 /// shard, which has no other page's texels): its cross-page edges are left to
 /// [`stitch_across_pages`] in `lightbake merge`.
-pub fn stitch(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions, across_pages: bool) -> Result<SeamStats, SolverError> {
+pub fn stitch(
+    pages: &mut [PageResult],
+    edges: &[SeamEdge],
+    o: &SeamOptions,
+    across_pages: bool,
+) -> Result<SeamStats, SolverError> {
     let all = seam_samples(edges, o);
     let before = mismatch(pages, &all);
     let cross: Vec<SeamEdge> = edges.iter().filter(|e| e.crosses_pages()).copied().collect();
@@ -211,7 +235,11 @@ pub fn stitch(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions, acr
 /// The second pass (see the module docs): solves again, from the pages as they are, over the
 /// texels that the samples of `edges` crossing pages read, with every sample of `edges` that
 /// reads one of them. Nothing changes where no edge crosses pages.
-pub fn stitch_across_pages(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions) -> Result<SeamStats, SolverError> {
+pub fn stitch_across_pages(
+    pages: &mut [PageResult],
+    edges: &[SeamEdge],
+    o: &SeamOptions,
+) -> Result<SeamStats, SolverError> {
     let mut marked: Vec<Vec<bool>> = pages.iter().map(|p| vec![false; p.value.len()]).collect();
     let cross: Vec<SeamEdge> = edges.iter().filter(|e| e.crosses_pages()).copied().collect();
     for &(p, a, b) in &seam_samples(&cross, o) {
@@ -228,7 +256,12 @@ pub fn stitch_across_pages(pages: &mut [PageResult], edges: &[SeamEdge], o: &Sea
     let cross_before = mismatch(pages, &cross_samples);
     let mut st = if cross.is_empty() {
         let m = mismatch(pages, &seam_samples(edges, o));
-        SeamStats { edges: edges.len(), mismatch_before: m, mismatch_after: m, ..Default::default() }
+        SeamStats {
+            edges: edges.len(),
+            mismatch_before: m,
+            mismatch_after: m,
+            ..Default::default()
+        }
     } else {
         stitch_weighted(pages, edges, o, None, Some(&marked))?
     };
@@ -246,16 +279,29 @@ pub fn stitch_across_pages(pages: &mut [PageResult], edges: &[SeamEdge], o: &Sea
 /// samples none of whose texels is marked there are left out of the solve (pages stitched
 /// before, where only the marked texels changed since); the mismatch is still reported over
 /// every sample.
-pub fn stitch_weighted(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOptions, weights: Option<&[Vec<f32>]>, only: Option<&[Vec<bool>]>) -> Result<SeamStats, SolverError> {
+pub fn stitch_weighted(
+    pages: &mut [PageResult],
+    edges: &[SeamEdge],
+    o: &SeamOptions,
+    weights: Option<&[Vec<f32>]>,
+    only: Option<&[Vec<bool>]>,
+) -> Result<SeamStats, SolverError> {
     let all = seam_samples(edges, o);
     let before = mismatch(pages, &all);
     let marked = |p: u32, uv: Vec2| {
         let pg = &pages[p as usize];
-        bilinear_taps(pg.width, pg.height, uv).iter().any(|&(t, w)| w > 0.0 && only.is_some_and(|m| m.get(p as usize).and_then(|m| m.get(t as usize)).copied().unwrap_or(false)))
+        bilinear_taps(pg.width, pg.height, uv).iter().any(|&(t, w)| {
+            w > 0.0
+                && only.is_some_and(|m| {
+                    m.get(p as usize).and_then(|m| m.get(t as usize)).copied().unwrap_or(false)
+                })
+        })
     };
     let samples: Vec<Sample> = match only {
         None => all.clone(),
-        Some(_) => all.iter().copied().filter(|&(p, a, b)| marked(p[0], a) || marked(p[1], b)).collect(),
+        Some(_) => {
+            all.iter().copied().filter(|&(p, a, b)| marked(p[0], a) || marked(p[1], b)).collect()
+        }
     };
     // Variables: every texel a seam sample reads, numbered in order of first use.
     let mut index: FxHashMap<(u32, u32), usize> = FxHashMap::default();
@@ -280,14 +326,22 @@ pub fn stitch_weighted(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOpt
     }
     let n = vars.len();
     if n == 0 {
-        return Ok(SeamStats { edges: edges.len(), samples: all.len(), texels: 0, mismatch_before: before, mismatch_after: before, ..Default::default() });
+        return Ok(SeamStats {
+            edges: edges.len(),
+            samples: all.len(),
+            texels: 0,
+            mismatch_before: before,
+            mismatch_after: before,
+            ..Default::default()
+        });
     }
     let lambda = o.lambda as f64;
-    let texel_w = |p: u32, t: u32| -> f64 { weights.and_then(|w| w.get(p as usize)?.get(t as usize).copied()).map_or(1.0, |w| w.max(1.0) as f64) };
-    let prior: Vec<f64> = vars
-        .iter()
-        .map(|&(p, t)| lambda * texel_w(p, t))
-        .collect();
+    let texel_w = |p: u32, t: u32| -> f64 {
+        weights
+            .and_then(|w| w.get(p as usize)?.get(t as usize).copied())
+            .map_or(1.0, |w| w.max(1.0) as f64)
+    };
+    let prior: Vec<f64> = vars.iter().map(|&(p, t)| lambda * texel_w(p, t)).collect();
     // Seam samples all weigh 1, texels their area: a seam between two coarse sides closes only
     // part way (2.1% -> 1.1% in the palette's test of two floors at 1/16), since moving a
     // texel that stands for 256 would shift the light of a large part of either chart (weighing
@@ -310,10 +364,18 @@ pub fn stitch_weighted(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOpt
         .fill_in_reduction(sprs::FillInReduction::ReverseCuthillMcKee)
         .check_symmetry(sprs::SymmetryCheck::DontCheckSymmetry)
         .numeric(csc.view())
-        .map_err(|e| SolverError::Unsupported(format!("seam stitching: the seam system could not be factorised ({e:?})")))?;
+        .map_err(|e| {
+            SolverError::Unsupported(format!(
+                "seam stitching: the seam system could not be factorised ({e:?})"
+            ))
+        })?;
     let mut solved = vec![Vec3::ZERO; n];
     for c in 0..3 {
-        let rhs: Vec<f64> = vars.iter().zip(&prior).map(|(&(p, t), l)| l * pages[p as usize].value[t as usize][c] as f64).collect();
+        let rhs: Vec<f64> = vars
+            .iter()
+            .zip(&prior)
+            .map(|(&(p, t), l)| l * pages[p as usize].value[t as usize][c] as f64)
+            .collect();
         let x: Vec<f64> = ldl.solve(&rhs);
         for (v, xi) in solved.iter_mut().zip(&x) {
             // Least squares can undershoot below zero next to a bright seam: light is never
@@ -326,5 +388,12 @@ pub fn stitch_weighted(pages: &mut [PageResult], edges: &[SeamEdge], o: &SeamOpt
             pages[p as usize].value[t as usize] = *v;
         }
     }
-    Ok(SeamStats { edges: edges.len(), samples: all.len(), texels: n, mismatch_before: before, mismatch_after: mismatch(pages, &all), ..Default::default() })
+    Ok(SeamStats {
+        edges: edges.len(),
+        samples: all.len(),
+        texels: n,
+        mismatch_before: before,
+        mismatch_after: mismatch(pages, &all),
+        ..Default::default()
+    })
 }

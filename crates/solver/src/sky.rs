@@ -35,10 +35,16 @@ impl EnvMap {
     pub fn load(path: &Path) -> Result<EnvMap, SolverError> {
         let (width, height, texels) = read_exr(path)?;
         if width == 0 || height == 0 {
-            return Err(SolverError::Output { path: path.to_owned(), message: "sky map has zero size".into() });
+            return Err(SolverError::Output {
+                path: path.to_owned(),
+                message: "sky map has zero size".into(),
+            });
         }
         if let Some(i) = texels.iter().position(|t| !t.is_finite() || t.min_element() < 0.0) {
-            return Err(SolverError::Output { path: path.to_owned(), message: format!("sky map pixel {i} is negative, NaN or Inf") });
+            return Err(SolverError::Output {
+                path: path.to_owned(),
+                message: format!("sky map pixel {i} is negative, NaN or Inf"),
+            });
         }
         Ok(EnvMap { width, height, texels })
     }
@@ -106,6 +112,9 @@ mod tests {
         assert!(m.radiance(Vec3::NEG_Y).x >= 4.0, "down reads the bottom row");
         let uni = EnvMap { width: 8, height: 4, texels: vec![Vec3::splat(2.5); 32] };
         assert!((uni.mean() - Vec3::splat(2.5)).length() < 1e-5);
-        assert!((uni.radiance(Vec3::new(0.3, -0.2, 0.9).normalize()) - Vec3::splat(2.5)).length() < 1e-6);
+        assert!(
+            (uni.radiance(Vec3::new(0.3, -0.2, 0.9).normalize()) - Vec3::splat(2.5)).length()
+                < 1e-6
+        );
     }
 }

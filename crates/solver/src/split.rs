@@ -45,9 +45,20 @@ pub fn split_for_pages(scene: &Scene, opts: &BakeOptions) -> Option<(Scene, Vec<
     if opts.mode == Mode::Vertex || scene.instances.is_empty() {
         return None;
     }
-    let area = |p: &[Vec3], ix: &[u32], t: usize| 0.5 * (p[ix[3 * t + 1] as usize] - p[ix[3 * t] as usize]).cross(p[ix[3 * t + 2] as usize] - p[ix[3 * t] as usize]).length() as f64;
+    let area = |p: &[Vec3], ix: &[u32], t: usize| {
+        0.5 * (p[ix[3 * t + 1] as usize] - p[ix[3 * t] as usize])
+            .cross(p[ix[3 * t + 2] as usize] - p[ix[3 * t] as usize])
+            .length() as f64
+    };
     // The unwrap's own surface area, so the budget density below is the one it derives.
-    let instance_area = |i: &Instance| surface_area(&[InstanceInput { mesh: i.mesh.0, world_positions: &i.positions, world_indices: &i.indices, scale: 1.0 }]);
+    let instance_area = |i: &Instance| {
+        surface_area(&[InstanceInput {
+            mesh: i.mesh.0,
+            world_positions: &i.positions,
+            world_indices: &i.indices,
+            scale: 1.0,
+        }])
+    };
     let tpu = match opts.density {
         Density::TexelsPerUnit(t) => t as f64,
         // As the unwrap derives it.
@@ -68,7 +79,9 @@ pub fn split_for_pages(scene: &Scene, opts: &BakeOptions) -> Option<(Scene, Vec<
     let page = side * side;
     let budget = PAGE_FILL * page;
     // Quick test first: the surface area alone, before any charting.
-    let candidates: Vec<usize> = (0..scene.instances.len()).filter(|&i| instance_area(&scene.instances[i]) * tpu * tpu > budget).collect();
+    let candidates: Vec<usize> = (0..scene.instances.len())
+        .filter(|&i| instance_area(&scene.instances[i]) * tpu * tpu > budget)
+        .collect();
     if candidates.is_empty() {
         return None;
     }
@@ -84,14 +97,18 @@ pub fn split_for_pages(scene: &Scene, opts: &BakeOptions) -> Option<(Scene, Vec<
         let charts = compute_charts(&inst.positions, &inst.indices, None, &chart_opts);
         let nt = inst.indices.len() / 3;
         // Per chart: texel area padded as a square chart would be, and its centroid.
-        let mut cs: Vec<(f64, Vec3, Vec<usize>)> = vec![(0.0, Vec3::ZERO, Vec::new()); charts.charts.len()];
+        let mut cs: Vec<(f64, Vec3, Vec<usize>)> =
+            vec![(0.0, Vec3::ZERO, Vec::new()); charts.charts.len()];
         let mut loose = Vec::new();
         for t in 0..nt {
             match charts.triangle_chart[t] {
                 Some(c) => {
                     let e = &mut cs[c.0 as usize];
                     let a = area(&inst.positions, &inst.indices, t);
-                    let centre = (0..3).map(|k| inst.positions[inst.indices[3 * t + k] as usize]).sum::<Vec3>() / 3.0;
+                    let centre = (0..3)
+                        .map(|k| inst.positions[inst.indices[3 * t + k] as usize])
+                        .sum::<Vec3>()
+                        / 3.0;
                     e.0 += a;
                     e.1 += centre * a as f32;
                     e.2.push(t);
@@ -106,9 +123,17 @@ pub fn split_for_pages(scene: &Scene, opts: &BakeOptions) -> Option<(Scene, Vec<
             continue;
         }
         // Along the instance's longest axis, so parts are compact pieces of the surface.
-        let (lo, hi) = inst.positions.iter().fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(l, h), p| (l.min(*p), h.max(*p)));
+        let (lo, hi) = inst
+            .positions
+            .iter()
+            .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(l, h), p| {
+                (l.min(*p), h.max(*p))
+            });
         let axis = (hi - lo).max_position();
-        let centre = |t: usize| (0..3).map(|k| inst.positions[inst.indices[3 * t + k] as usize][axis]).sum::<f32>() / 3.0;
+        let centre = |t: usize| {
+            (0..3).map(|k| inst.positions[inst.indices[3 * t + k] as usize][axis]).sum::<f32>()
+                / 3.0
+        };
         // A chart larger than a part is cut too, into runs of its triangles along the axis
         // (one triangle larger than a page stays whole: the layout lowers the density for it).
         let mut units: Vec<(f64, Vec3, Vec<usize>)> = Vec::new();
@@ -125,7 +150,9 @@ pub fn split_for_pages(scene: &Scene, opts: &BakeOptions) -> Option<(Scene, Vec<
                 if !run.2.is_empty() && padded(run.0 + a) > budget {
                     units.push(std::mem::take(&mut run));
                 }
-                let mid = (0..3).map(|k| inst.positions[inst.indices[3 * t + k] as usize]).sum::<Vec3>() / 3.0;
+                let mid =
+                    (0..3).map(|k| inst.positions[inst.indices[3 * t + k] as usize]).sum::<Vec3>()
+                        / 3.0;
                 run.0 += a;
                 run.1 += mid * a as f32;
                 run.2.push(t);
@@ -134,7 +161,8 @@ pub fn split_for_pages(scene: &Scene, opts: &BakeOptions) -> Option<(Scene, Vec<
                 units.push(run);
             }
         }
-        let key = |c: &(f64, Vec3, Vec<usize>)| if c.0 > 0.0 { c.1[axis] as f64 / c.0 } else { 0.0 };
+        let key =
+            |c: &(f64, Vec3, Vec<usize>)| if c.0 > 0.0 { c.1[axis] as f64 / c.0 } else { 0.0 };
         units.sort_by(|a, b| key(a).total_cmp(&key(b)).then(a.2[0].cmp(&b.2[0])));
         let cs = units;
         let mut parts: Vec<Vec<usize>> = vec![Vec::new()];
@@ -158,10 +186,23 @@ pub fn split_for_pages(scene: &Scene, opts: &BakeOptions) -> Option<(Scene, Vec<
             out.meshes.push(part);
             let id = MeshId(out.meshes.len() - 1);
             // The transform already placed the whole instance, so it places every part.
-            let placed = Instance::new(&out.meshes[id.0], id, inst.node, format!("{}#{k}", inst.name), inst.world_from_local).ok()?;
+            let placed = Instance::new(
+                &out.meshes[id.0],
+                id,
+                inst.node,
+                format!("{}#{k}", inst.name),
+                inst.world_from_local,
+            )
+            .ok()?;
             out.instances.push(placed);
         }
-        splits.push(InstanceSplit { instance: ii, name: inst.name.clone(), parts: out.instances.len() - first, texels: total, page_texels: page });
+        splits.push(InstanceSplit {
+            instance: ii,
+            name: inst.name.clone(),
+            parts: out.instances.len() - first,
+            texels: total,
+            page_texels: page,
+        });
     }
     if splits.is_empty() {
         return None;

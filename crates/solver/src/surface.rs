@@ -74,7 +74,9 @@ impl SurfacePoint {
             return 0.0;
         }
         match lobe {
-            NormalLobe::Fold => self.ns.dot(dir).max(0.0) + self.ns.dot(dir - 2.0 * g * self.ng).max(0.0),
+            NormalLobe::Fold => {
+                self.ns.dot(dir).max(0.0) + self.ns.dot(dir - 2.0 * g * self.ng).max(0.0)
+            }
             NormalLobe::Clip => self.ns.dot(dir).max(0.0),
         }
     }
@@ -86,7 +88,11 @@ impl SurfacePoint {
     pub fn sample_lobe(&self, u: Vec2, lobe: NormalLobe) -> Vec3 {
         let d = crate::sampling::cosine_hemisphere(self.ns, u);
         let g = self.ng.dot(d);
-        if g < 0.0 && lobe == NormalLobe::Fold { (d - 2.0 * g * self.ng).normalize_or(self.ng) } else { d }
+        if g < 0.0 && lobe == NormalLobe::Fold {
+            (d - 2.0 * g * self.ng).normalize_or(self.ng)
+        } else {
+            d
+        }
     }
 }
 
@@ -116,12 +122,23 @@ pub struct BakeScene<'a> {
 /// file's `TANGENT`, else, for a normal-mapped material, Lengyel's from `TEXCOORD_0` (glTF's
 /// bitangent, the normal map's +Y, points towards decreasing v, as MikkTSpace gives it on
 /// `(u, 1 - v)`: v is flipped so the handedness sign means the same), else +X.
-pub fn instance_tangents(inst: &lightbake_scene::Instance, uv0: Option<&[Vec2]>, normal_mapped: bool) -> (Vec<Vec4>, usize) {
+pub fn instance_tangents(
+    inst: &lightbake_scene::Instance,
+    uv0: Option<&[Vec2]>,
+    normal_mapped: bool,
+) -> (Vec<Vec4>, usize) {
     match (&inst.tangents, normal_mapped) {
         (Some(t), _) => (t.clone(), 0),
         (None, true) => {
-            let flipped: Option<Vec<Vec2>> = uv0.map(|u| u.iter().map(|t| Vec2::new(t.x, 1.0 - t.y)).collect());
-            let f = compute_tangents(&inst.positions, &inst.normals, flipped.as_deref(), &inst.indices, TangentMethod::Lengyel);
+            let flipped: Option<Vec<Vec2>> =
+                uv0.map(|u| u.iter().map(|t| Vec2::new(t.x, 1.0 - t.y)).collect());
+            let f = compute_tangents(
+                &inst.positions,
+                &inst.normals,
+                flipped.as_deref(),
+                &inst.indices,
+                TangentMethod::Lengyel,
+            );
             (f.tangents, f.fallback_vertices)
         }
         (None, false) => (vec![Vec4::X; inst.positions.len()], 0),
@@ -135,7 +152,12 @@ pub type InstanceLayout = Option<(u32, Vec<[Vec2; 3]>)>;
 impl<'a> BakeScene<'a> {
     /// Flattens `scene` with the given light-map layout (one entry per instance; `None` for
     /// instances with no light map) and builds the BVH.
-    pub fn new(scene: &'a Scene, layout: &[InstanceLayout], pages: Vec<(u32, u32)>, quality: BvhQuality) -> Result<Self, SolverError> {
+    pub fn new(
+        scene: &'a Scene,
+        layout: &[InstanceLayout],
+        pages: Vec<(u32, u32)>,
+        quality: BvhQuality,
+    ) -> Result<Self, SolverError> {
         let mut tris = Vec::with_capacity(scene.triangle_count());
         let mut world = Vec::with_capacity(scene.triangle_count());
         let mut fallbacks = 0;
@@ -166,10 +188,22 @@ impl<'a> BakeScene<'a> {
                 world.push(p);
             }
         }
-        let alpha_test = scene.materials.iter().any(|m| m.alpha_mode != AlphaMode::Opaque || m.transmission > 0.0);
+        let alpha_test = scene
+            .materials
+            .iter()
+            .any(|m| m.alpha_mode != AlphaMode::Opaque || m.transmission > 0.0);
         let extent = scene.bounds().map_or(1.0, |b| (b.max - b.min).length());
         let bvh = SceneBvh::build(world, quality)?;
-        Ok(BakeScene { scene, bvh, tris, pages, alpha_test, tangent_fallbacks: fallbacks, extent, lobe: NormalLobe::default() })
+        Ok(BakeScene {
+            scene,
+            bvh,
+            tris,
+            pages,
+            alpha_test,
+            tangent_fallbacks: fallbacks,
+            extent,
+            lobe: NormalLobe::default(),
+        })
     }
 
     /// Replaces the light-map layout (as [`BakeScene::new`] takes it) and the page sizes, the
@@ -244,9 +278,16 @@ impl<'a> BakeScene<'a> {
             AlphaMode::Opaque => 1.0 - m.transmission.clamp(0.0, 1.0),
             AlphaMode::Mask => {
                 let a = self.base_color(m, self.uv0_at(t, b1, b2)).w;
-                if a >= m.alpha_cutoff { 1.0 } else { 0.0 }
+                if a >= m.alpha_cutoff {
+                    1.0
+                } else {
+                    0.0
+                }
             }
-            AlphaMode::Blend => self.base_color(m, self.uv0_at(t, b1, b2)).w.clamp(0.0, 1.0) * (1.0 - m.transmission.clamp(0.0, 1.0)),
+            AlphaMode::Blend => {
+                self.base_color(m, self.uv0_at(t, b1, b2)).w.clamp(0.0, 1.0)
+                    * (1.0 - m.transmission.clamp(0.0, 1.0))
+            }
         }
     }
 
@@ -279,11 +320,16 @@ impl<'a> BakeScene<'a> {
         let Some(tex) = self.scene.textures.get(r.texture.0) else { return ns };
         let d = &self.tris[t as usize];
         let tg = d.tangent[0] * b0 + d.tangent[1] * b1 + d.tangent[2] * b2;
-        let tan = (tg.truncate() - ns * ns.dot(tg.truncate())).normalize_or(lightbake_geometry::tangent::orthonormal_basis(ns).0);
+        let tan = (tg.truncate() - ns * ns.dot(tg.truncate()))
+            .normalize_or(lightbake_geometry::tangent::orthonormal_basis(ns).0);
         let w = if tg.w < 0.0 { -1.0 } else { 1.0 };
         let bit = ns.cross(tan) * w;
         let s = tex.sample(uv0, false);
-        let tn = Vec3::new((2.0 * s.x - 1.0) * m.normal_scale, (2.0 * s.y - 1.0) * m.normal_scale, 2.0 * s.z - 1.0);
+        let tn = Vec3::new(
+            (2.0 * s.x - 1.0) * m.normal_scale,
+            (2.0 * s.y - 1.0) * m.normal_scale,
+            2.0 * s.z - 1.0,
+        );
         (tan * tn.x + bit * tn.y + ns * tn.z).normalize_or(ns)
     }
 

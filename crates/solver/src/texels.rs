@@ -35,7 +35,9 @@ impl PageTexels {
     }
     /// Number of texels with samples.
     pub fn covered(&self) -> usize {
-        (0..(self.width * self.height) as usize).filter(|&i| self.start[i + 1] > self.start[i]).count()
+        (0..(self.width * self.height) as usize)
+            .filter(|&i| self.start[i + 1] > self.start[i])
+            .count()
     }
 }
 
@@ -51,7 +53,11 @@ fn barycentric(p: Vec2, a: Vec2, b: Vec2, c: Vec2) -> Option<(f32, f32, f32)> {
 
 fn closest_on_segment(p: Vec2, a: Vec2, b: Vec2) -> (Vec2, f32) {
     let ab = b - a;
-    let t = if ab.length_squared() > 0.0 { ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if ab.length_squared() > 0.0 {
+        ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     (a + ab * t, t)
 }
 
@@ -79,7 +85,8 @@ pub fn rasterize(s: &BakeScene) -> Vec<PageTexels> {
                 let p = Vec2::new(x as f32 + sx, y as f32 + sy);
                 if let Some((b0, b1, b2)) = barycentric(p, uv[0], uv[1], uv[2]) {
                     if b0 >= 0.0 && b1 >= 0.0 && b2 >= 0.0 {
-                        texels[(y * w + x) as usize].push(TexelSample { triangle: t as u32, b: [b1, b2] });
+                        texels[(y * w + x) as usize]
+                            .push(TexelSample { triangle: t as u32, b: [b1, b2] });
                         got = true;
                     }
                 }

@@ -44,7 +44,10 @@ impl Passed {
     fn tint(mut self, s: &BakeScene, keep: impl Fn(u32, f32, f32) -> bool) -> Vec3 {
         self.0.sort_by_key(|p| p.0);
         self.0.dedup_by_key(|p| p.0);
-        self.0.iter().filter(|p| keep(p.0, p.1, p.2)).fold(Vec3::ONE, |acc, &(t, b1, b2)| acc * s.pass_tint(t, b1, b2))
+        self.0
+            .iter()
+            .filter(|p| keep(p.0, p.1, p.2))
+            .fold(Vec3::ONE, |acc, &(t, b1, b2)| acc * s.pass_tint(t, b1, b2))
     }
 }
 
@@ -91,7 +94,11 @@ impl BakeScene<'_> {
     /// the surfaces passed.
     pub fn transmittance(&self, org: Vec3, dir: Vec3, dist: f32, rng: &mut Rng) -> Vec3 {
         if !self.alpha_test {
-            return if self.bvh.occluded(org, dir, dist, |_, _, _| true) { Vec3::ZERO } else { Vec3::ONE };
+            return if self.bvh.occluded(org, dir, dist, |_, _, _| true) {
+                Vec3::ZERO
+            } else {
+                Vec3::ONE
+            };
         }
         let key = RayKey::draw(rng);
         let mut passed = Passed::default();
@@ -102,6 +109,10 @@ impl BakeScene<'_> {
             }
             stops
         });
-        if blocked { Vec3::ZERO } else { passed.tint(self, |_, _, _| true) }
+        if blocked {
+            Vec3::ZERO
+        } else {
+            passed.tint(self, |_, _, _| true)
+        }
     }
 }

@@ -23,7 +23,16 @@ fn opts(samples: u32, target: Option<f32>) -> BakeOptions {
 
 /// The density is held (`adapt_density: false`) so that texels can be compared one to one.
 fn opts_with(samples: u32, target: Option<f32>, denoise: DenoiseMode) -> BakeOptions {
-    BakeOptions { samples: Some(samples), target_error: target, density: Density::TexelsPerUnit(10.0), sky: Some(Vec3::splat(0.4)), bounces: Some(2), adapt_density: false, denoise, ..Default::default() }
+    BakeOptions {
+        samples: Some(samples),
+        target_error: target,
+        density: Density::TexelsPerUnit(10.0),
+        sky: Some(Vec3::splat(0.4)),
+        bounces: Some(2),
+        adapt_density: false,
+        denoise,
+        ..Default::default()
+    }
 }
 
 /// Relative L1 of `a` against `r` over covered, valid texels (luminance), as
@@ -70,7 +79,10 @@ fn target_error_is_met_with_fewer_samples_than_a_uniform_count() {
     // The measurement includes the reference's own noise; both are Gaussian-like and
     // independent, so they add in quadrature.
     let expected = (predicted * predicted + ref_noise * ref_noise).sqrt();
-    assert!(measured < 1.3 * expected && measured > 0.6 * expected, "measured {measured}, predicted {predicted} (+ reference {ref_noise})");
+    assert!(
+        measured < 1.3 * expected && measured > 0.6 * expected,
+        "measured {measured}, predicted {predicted} (+ reference {ref_noise})"
+    );
 
     // The uniform count with the same predicted error, from the pilot-sized uniform bake
     // (error falls as 1/sqrt(n)).
@@ -78,7 +90,9 @@ fn target_error_is_met_with_fewer_samples_than_a_uniform_count() {
     let e16 = pilot.page_noise().into_iter().fold(0.0f64, f64::max);
     let uniform = 16.0 * (e16 / predicted).powi(2);
     let mean = mean_samples(&adaptive);
-    eprintln!("adaptive: {mean:.1} samples per texel; uniform for the same predicted error: {uniform:.1}");
+    eprintln!(
+        "adaptive: {mean:.1} samples per texel; uniform for the same predicted error: {uniform:.1}"
+    );
     assert!(mean < uniform, "adaptive {mean} samples per texel, uniform {uniform}");
 }
 
@@ -100,18 +114,30 @@ fn a_denoised_target_is_met_with_fewer_samples_and_its_prediction_holds() {
     eprintln!("denoised target {target}: predicted {predicted:.4}, measured {measured:.4} (reference's own {ref_noise:.4}); samples per texel {:.1} denoised, {:.1} raw", spent(&den), spent(&raw));
     assert!(predicted <= target as f64 * 1.1, "predicted {predicted} over the target {target}");
     let expected = (predicted * predicted + ref_noise * ref_noise).sqrt();
-    assert!(measured < 2.0 * expected && measured > 0.5 * expected, "measured {measured}, predicted {predicted} (+ reference {ref_noise})");
-    assert!(spent(&den) < 0.5 * spent(&raw), "denoised {} samples per texel, raw {}", spent(&den), spent(&raw));
+    assert!(
+        measured < 2.0 * expected && measured > 0.5 * expected,
+        "measured {measured}, predicted {predicted} (+ reference {ref_noise})"
+    );
+    assert!(
+        spent(&den) < 0.5 * spent(&raw),
+        "denoised {} samples per texel, raw {}",
+        spent(&den),
+        spent(&raw)
+    );
 }
 
 #[test]
 fn adaptive_light_maps_are_identical_for_one_and_two_threads() {
     let s = scene();
     let o = opts(512, Some(0.05));
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run(&s, &o));
-    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| run(&s, &o));
+    let one =
+        rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run(&s, &o));
+    let two =
+        rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| run(&s, &o));
     for (a, c) in one.pages.iter().zip(&two.pages) {
-        let bits = |v: &Vec<Vec3>| v.iter().flat_map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+        let bits = |v: &Vec<Vec3>| {
+            v.iter().flat_map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>()
+        };
         assert_eq!(bits(&a.value), bits(&c.value));
         assert_eq!(a.samples, c.samples);
     }
@@ -124,19 +150,35 @@ fn adaptive_light_maps_are_identical_for_one_and_two_threads() {
 #[test]
 fn a_target_error_raises_the_density_where_a_shadow_edge_is_under_resolved() {
     let (b, _) = shadow_edge_scene();
-    let base = BakeOptions { samples: Some(64), density: Density::TexelsPerUnit(4.0), bounces: Some(0), ..Default::default() };
+    let base = BakeOptions {
+        samples: Some(64),
+        density: Density::TexelsPerUnit(4.0),
+        bounces: Some(0),
+        ..Default::default()
+    };
     let coarse = run(&b.scene, &base);
     let res0 = coarse.resolution_error();
     let r = run(&b.scene, &BakeOptions { target_error: Some(0.01), ..base.clone() });
-    eprintln!("resolution error {res0:.4} at 4 texels/m; {:.4} at {:.2} texels/m; {:?}", r.resolution_error(), r.layout.texels_per_unit, r.warnings);
-    assert!(res0 > 0.0125, "the edge is under-resolved at 4 texels/m: {res0} (over 1.25x the target)");
+    eprintln!(
+        "resolution error {res0:.4} at 4 texels/m; {:.4} at {:.2} texels/m; {:?}",
+        r.resolution_error(),
+        r.layout.texels_per_unit,
+        r.warnings
+    );
+    assert!(
+        res0 > 0.0125,
+        "the edge is under-resolved at 4 texels/m: {res0} (over 1.25x the target)"
+    );
     assert!(r.layout.texels_per_unit > 4.0 * 1.25, "density raised: {}", r.layout.texels_per_unit);
-    assert!(r.resolution_error() < 0.7 * res0, "resolution error {} after, {res0} before", r.resolution_error());
+    assert!(
+        r.resolution_error() < 0.7 * res0,
+        "resolution error {} after, {res0} before",
+        r.resolution_error()
+    );
     assert!(r.warnings.iter().any(|w| w.contains("texel density raised")));
     // Without a target the density is the one asked for.
     assert_eq!(coarse.layout.texels_per_unit, 4.0);
 }
-
 
 /// A slatted grille 0.5 m above a floor, slats 1 cm wide at a 2 cm pitch, under a sun straight
 /// down: the floor's light is a stripe pattern of period 2 cm. Baked at 5 texels per metre
@@ -153,16 +195,30 @@ fn the_predicted_resolution_error_sees_detail_below_the_texel() {
     // each coarse texel (they alias the 2 cm stripes); the 8x8 probe sees the pattern. Within
     // 2x of the measured error, or the test fails.
     let s = grille();
-    let coarse_opts = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(5.0), bounces: Some(0), denoise: DenoiseMode::Off, ..Default::default() };
+    let coarse_opts = BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(5.0),
+        bounces: Some(0),
+        denoise: DenoiseMode::Off,
+        ..Default::default()
+    };
     let coarse = run(&s, &coarse_opts);
-    let fine = run(&s, &BakeOptions { density: Density::TexelsPerUnit(80.0), samples: Some(4), ..coarse_opts.clone() });
+    let fine = run(
+        &s,
+        &BakeOptions {
+            density: Density::TexelsPerUnit(80.0),
+            samples: Some(4),
+            ..coarse_opts.clone()
+        },
+    );
     // The floor (instance 0), over the middle of the grille's shadow.
     let lum = |v: Vec3| lightbake_solver::page::luminance(v) as f64;
     let (mut num, mut den) = (0.0f64, 0.0f64);
     let mut k = 0;
     for ix in 0..100 {
         for iz in 0..10 {
-            let p = Vec3::new(-0.5 + 0.01 * ix as f32 + 0.0031, 0.0, -0.5 + 0.1 * iz as f32 + 0.0013);
+            let p =
+                Vec3::new(-0.5 + 0.01 * ix as f32 + 0.0031, 0.0, -0.5 + 0.1 * iz as f32 + 0.0013);
             let c = value_bilinear(&s, &coarse, 0, p);
             let f = value_at(&s, &fine, 0, p);
             num += (lum(c) - lum(f)).abs();
@@ -174,7 +230,12 @@ fn the_predicted_resolution_error_sees_detail_below_the_texel() {
     // The prediction over the floor's texels (instance 0's footprint on its page).
     let iu = &coarse.layout.instances[0];
     let pg = &coarse.pages[iu.page];
-    let (lo, hi) = iu.uv_texels.iter().fold((glam::Vec2::splat(f32::INFINITY), glam::Vec2::ZERO), |(l, h), v| (l.min(*v), h.max(*v)));
+    let (lo, hi) = iu
+        .uv_texels
+        .iter()
+        .fold((glam::Vec2::splat(f32::INFINITY), glam::Vec2::ZERO), |(l, h), v| {
+            (l.min(*v), h.max(*v))
+        });
     let (mut sd, mut sm) = (0.0f64, 0.0f64);
     for y in lo.y as u32..hi.y.ceil() as u32 {
         for x in lo.x as u32..hi.x.ceil() as u32 {
@@ -190,5 +251,8 @@ fn the_predicted_resolution_error_sees_detail_below_the_texel() {
     let probe = coarse.pages.iter().filter_map(|p| p.probe).next().unwrap();
     eprintln!("grille: measured resolution error {measured:.4} over {k} floor points; predicted on the floor {floor_pred:.4}; whole bake {:.4} (noise {:.4}, total {:.4}); probe {probe:?}", e.resolution, e.noise, e.total);
     assert!(probe.texels > 0, "the probe ran");
-    assert!(floor_pred > measured / 2.0 && floor_pred < measured * 2.0, "predicted resolution error {floor_pred} on the floor against measured {measured}");
+    assert!(
+        floor_pred > measured / 2.0 && floor_pred < measured * 2.0,
+        "predicted resolution error {floor_pred} on the floor against measured {measured}"
+    );
 }

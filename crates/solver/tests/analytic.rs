@@ -28,7 +28,12 @@ fn point_light_over_plane_matches_inverse_square_cosine_law() {
         direction: Vec3::NEG_Y,
         node: 0,
     });
-    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(16.0), bounces: Some(0), ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(4),
+        density: Density::TexelsPerUnit(16.0),
+        bounces: Some(0),
+        ..Default::default()
+    };
     let r = run(&b.scene, &opts);
     assert_eq!(r.rays.hemisphere, 0, "no sky, no emitters, no bounces: no hemisphere rays");
     for x in [0.0f32, 0.7, 1.5, 2.9] {
@@ -50,7 +55,12 @@ fn sky_over_open_plane_gives_pi_l() {
     let m = b.material(mat(0.5, Vec3::ZERO));
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
     let l = Vec3::new(0.8, 1.0, 1.3);
-    let opts = BakeOptions { samples: Some(256), density: Density::TexelsPerUnit(8.0), sky: Some(l), ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(256),
+        density: Density::TexelsPerUnit(8.0),
+        sky: Some(l),
+        ..Default::default()
+    };
     let r = run(&b.scene, &opts);
     assert!(r.plan.sky_visible);
     let page = &r.pages[0];
@@ -80,7 +90,12 @@ fn square_emitter_over_parallel_plane_matches_lambert_polygon_formula() {
     let h = 1.0;
     b.floor(-0.5, 0.5, -0.5, 0.5, h, emit, false);
     // 32 texels per metre keeps the variation of E across one texel under 2%.
-    let opts = BakeOptions { samples: Some(256), density: Density::TexelsPerUnit(32.0), bounces: Some(0), ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(256),
+        density: Density::TexelsPerUnit(32.0),
+        bounces: Some(0),
+        ..Default::default()
+    };
     let r = run(&b.scene, &opts);
     // Lambert's formula: E = Le/2 * sum_i Theta_i (n . (R_i x R_{i+1}) normalised).
     let lambert = |p: Vec3| lambert_square(le, h, 0.5, p);
@@ -98,7 +113,13 @@ fn sun_shadow_boundary_lands_where_the_geometry_puts_it() {
     let tpu = 16.0;
     // The raw estimator: where the geometry puts the edge (the denoiser's own shadow-edge test
     // is in denoise/mod.rs).
-    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(tpu), bounces: Some(0), denoise: DenoiseMode::Off, ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(4),
+        density: Density::TexelsPerUnit(tpu),
+        bounces: Some(0),
+        denoise: DenoiseMode::Off,
+        ..Default::default()
+    };
     let r = run(&b.scene, &opts);
     // The shadow edge on the floor is at x = 0 + 1 (height 1, 45 degrees).
     let lit = 3.0 * dir.dot(Vec3::NEG_Y) / std::f32::consts::PI;
@@ -119,16 +140,35 @@ fn sealed_box_in_sunlight_has_no_light_inside() {
     // faces out, 1 mm away, like a real wall with thickness.
     b.boxed(Vec3::splat(-0.5), Vec3::splat(0.5), m, true);
     b.boxed(Vec3::splat(-0.501), Vec3::splat(0.501), m, false);
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.01 }, color: Vec3::ONE, intensity: 10.0, range: None, position: Vec3::ZERO, direction: Vec3::new(0.3, -1.0, 0.2).normalize(), node: 0 });
-    let opts = BakeOptions { samples: Some(32), density: Density::TexelsPerUnit(24.0), sky: Some(Vec3::ONE), bounces: Some(3), ..Default::default() };
+    b.scene.lights.push(Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.01 },
+        color: Vec3::ONE,
+        intensity: 10.0,
+        range: None,
+        position: Vec3::ZERO,
+        direction: Vec3::new(0.3, -1.0, 0.2).normalize(),
+        node: 0,
+    });
+    let opts = BakeOptions {
+        samples: Some(32),
+        density: Density::TexelsPerUnit(24.0),
+        sky: Some(Vec3::ONE),
+        bounces: Some(3),
+        ..Default::default()
+    };
     let r = run(&b.scene, &opts);
     let mut inside_max = 0.0f32;
     for inst in 0..6 {
         let iu = &r.layout.instances[inst];
         let page = &r.pages[iu.page];
         for t in iu.indices.chunks_exact(3) {
-            let c = (iu.uv_texels[t[0] as usize] + iu.uv_texels[t[1] as usize] + iu.uv_texels[t[2] as usize]) / 3.0;
-            inside_max = inside_max.max(page.value[(c.y as u32 * page.width + c.x as u32) as usize].max_element());
+            let c = (iu.uv_texels[t[0] as usize]
+                + iu.uv_texels[t[1] as usize]
+                + iu.uv_texels[t[2] as usize])
+                / 3.0;
+            inside_max = inside_max
+                .max(page.value[(c.y as u32 * page.width + c.x as u32) as usize].max_element());
         }
     }
     // Check every covered texel of the inner instances.
@@ -137,12 +177,17 @@ fn sealed_box_in_sunlight_has_no_light_inside() {
         let page = &r.pages[iu.page];
         for t in iu.indices.chunks_exact(3) {
             let uv: Vec<Vec2> = t.iter().map(|&k| iu.uv_texels[k as usize]).collect();
-            lightbake_geometry::metrics::touched_texels(&[uv[0], uv[1], uv[2]], page.width, page.height, |x, y| {
-                let i = (y * page.width + x) as usize;
-                if page.covered[i] {
-                    inside_max = inside_max.max(page.value[i].max_element());
-                }
-            });
+            lightbake_geometry::metrics::touched_texels(
+                &[uv[0], uv[1], uv[2]],
+                page.width,
+                page.height,
+                |x, y| {
+                    let i = (y * page.width + x) as usize;
+                    if page.covered[i] {
+                        inside_max = inside_max.max(page.value[i].max_element());
+                    }
+                },
+            );
         }
     }
     assert_eq!(inside_max, 0.0, "light leaked into the sealed box");
@@ -195,12 +240,37 @@ fn white_furnace_both_solvers() {
 #[test]
 fn same_seed_gives_identical_light_maps_for_one_and_two_threads() {
     let (mut b, _) = box_on_floor(0.7);
-    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 4.0, range: None, position: Vec3::new(0.5, 1.5, 0.2), direction: Vec3::NEG_Y, node: 0 });
-    let opts = BakeOptions { samples: Some(8), density: Density::TexelsPerUnit(12.0), sky: Some(Vec3::splat(0.3)), bounces: Some(2), ..Default::default() };
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run(&b.scene, &opts));
-    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| run(&b.scene, &opts));
+    b.scene.lights.push(Light {
+        name: "p".into(),
+        kind: LightKind::Point,
+        color: Vec3::ONE,
+        intensity: 4.0,
+        range: None,
+        position: Vec3::new(0.5, 1.5, 0.2),
+        direction: Vec3::NEG_Y,
+        node: 0,
+    });
+    let opts = BakeOptions {
+        samples: Some(8),
+        density: Density::TexelsPerUnit(12.0),
+        sky: Some(Vec3::splat(0.3)),
+        bounces: Some(2),
+        ..Default::default()
+    };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| run(&b.scene, &opts));
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap()
+        .install(|| run(&b.scene, &opts));
     for (a, c) in one.pages.iter().zip(&two.pages) {
-        let bits = |v: &Vec<Vec3>| v.iter().flat_map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+        let bits = |v: &Vec<Vec3>| {
+            v.iter().flat_map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>()
+        };
         assert_eq!(bits(&a.value), bits(&c.value));
     }
 }
@@ -211,12 +281,19 @@ fn sky_map_upper_hemisphere_gives_pi_l_and_a_bright_side_lights_the_wall_facing_
     use std::sync::Arc;
     // Upper half radiance 1.5, lower half 0: an up-facing open plane sees E = pi * 1.5.
     let (w, h) = (64u32, 32u32);
-    let texels: Vec<Vec3> = (0..w * h).map(|i| if i / w < h / 2 { Vec3::splat(1.5) } else { Vec3::ZERO }).collect();
+    let texels: Vec<Vec3> =
+        (0..w * h).map(|i| if i / w < h / 2 { Vec3::splat(1.5) } else { Vec3::ZERO }).collect();
     let map = Arc::new(EnvMap { width: w, height: h, texels });
     let mut b = Builder::new();
     let m = b.material(mat(0.0, Vec3::ZERO));
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    let opts = BakeOptions { samples: Some(256), density: Density::TexelsPerUnit(8.0), sky_map: Some(map), bounces: Some(0), ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(256),
+        density: Density::TexelsPerUnit(8.0),
+        sky_map: Some(map),
+        bounces: Some(0),
+        ..Default::default()
+    };
     let r = run(&b.scene, &opts);
     assert!(r.plan.sky_map && r.plan.sky_visible);
     let p = &r.pages[0];
@@ -231,18 +308,35 @@ fn sky_map_upper_hemisphere_gives_pi_l_and_a_bright_side_lights_the_wall_facing_
     assert!((mean - 1.5).abs() < 0.02 * 1.5, "mean {mean}");
     // A map that is bright only where d.x > 0 (u in (0.5, 1)): a plane facing +X gets light, one
     // facing -X almost none.
-    let texels: Vec<Vec3> = (0..w * h).map(|i| if i % w >= w / 2 + 2 && i % w < w - 2 { Vec3::ONE } else { Vec3::ZERO }).collect();
+    let texels: Vec<Vec3> = (0..w * h)
+        .map(|i| if i % w >= w / 2 + 2 && i % w < w - 2 { Vec3::ONE } else { Vec3::ZERO })
+        .collect();
     let map = Arc::new(EnvMap { width: w, height: h, texels });
     let mut b = Builder::new();
     let m = b.material(mat(0.0, Vec3::ZERO));
     let q = |x: f32, facing_plus: bool| {
-        let c = [Vec3::new(x, -0.5, -0.5), Vec3::new(x, 0.5, -0.5), Vec3::new(x, 0.5, 0.5), Vec3::new(x, -0.5, 0.5)];
+        let c = [
+            Vec3::new(x, -0.5, -0.5),
+            Vec3::new(x, 0.5, -0.5),
+            Vec3::new(x, 0.5, 0.5),
+            Vec3::new(x, -0.5, 0.5),
+        ];
         let n = (c[1] - c[0]).cross(c[2] - c[0]);
-        if (n.x > 0.0) == facing_plus { c } else { [c[0], c[3], c[2], c[1]] }
+        if (n.x > 0.0) == facing_plus {
+            c
+        } else {
+            [c[0], c[3], c[2], c[1]]
+        }
     };
     b.add(quad_mesh("plus", q(2.0, true), m), Mat4::IDENTITY);
     b.add(quad_mesh("minus", q(-2.0, false), m), Mat4::IDENTITY);
-    let opts = BakeOptions { samples: Some(64), density: Density::TexelsPerUnit(8.0), sky_map: Some(map), bounces: Some(0), ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(64),
+        density: Density::TexelsPerUnit(8.0),
+        sky_map: Some(map),
+        bounces: Some(0),
+        ..Default::default()
+    };
     let r = run(&b.scene, &opts);
     let plus = value_at(&b.scene, &r, 0, Vec3::new(2.0, 0.0, 0.0)).x;
     let minus = value_at(&b.scene, &r, 1, Vec3::new(-2.0, 0.0, 0.0)).x;
@@ -256,7 +350,12 @@ fn sky_map_upper_hemisphere_gives_pi_l_and_a_bright_side_lights_the_wall_facing_
 #[test]
 fn detail_measures_a_shadow_edge_inside_texels_and_nothing_in_uniform_light() {
     let (b, dir) = shadow_edge_scene();
-    let opts = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(8.0), bounces: Some(0), ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(8.0),
+        bounces: Some(0),
+        ..Default::default()
+    };
     let r = run(&b.scene, &opts);
     let lit = 3.0 * dir.dot(Vec3::NEG_Y) / std::f32::consts::PI;
     let lum = lit; // grey light
@@ -287,7 +386,11 @@ fn detail_measures_a_shadow_edge_inside_texels_and_nothing_in_uniform_light() {
         }
     }
     assert!(uniform_max < 1e-6 * lum * lum, "uniform texels: detail {uniform_max}");
-    assert!(edge_max > lum * lum / 20.0 && edge_max <= lum * lum * 1.01, "edge texels: detail {edge_max}, L^2 = {}", lum * lum);
+    assert!(
+        edge_max > lum * lum / 20.0 && edge_max <= lum * lum * 1.01,
+        "edge texels: detail {edge_max}, L^2 = {}",
+        lum * lum
+    );
 }
 
 #[test]
@@ -302,8 +405,22 @@ fn two_samples_per_texel_read_the_texels_centre_not_its_top_row() {
     let mut b = Builder::new();
     let m = b.material(mat(0.0, Vec3::ZERO));
     b.floor(-3.0, 3.0, -3.0, 3.0, 0.0, m, true);
-    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 10.0, range: None, position: Vec3::new(0.0, 1.5, 0.0), direction: Vec3::NEG_Y, node: 0 });
-    let base = BakeOptions { density: Density::TexelsPerUnit(16.0), bounces: Some(0), denoise: DenoiseMode::Off, ..Default::default() };
+    b.scene.lights.push(Light {
+        name: "p".into(),
+        kind: LightKind::Point,
+        color: Vec3::ONE,
+        intensity: 10.0,
+        range: None,
+        position: Vec3::new(0.0, 1.5, 0.0),
+        direction: Vec3::NEG_Y,
+        node: 0,
+    });
+    let base = BakeOptions {
+        density: Density::TexelsPerUnit(16.0),
+        bounces: Some(0),
+        denoise: DenoiseMode::Off,
+        ..Default::default()
+    };
     let four = run(&b.scene, &BakeOptions { samples: Some(4), ..base.clone() });
     let two = run(&b.scene, &BakeOptions { samples: Some(2), ..base.clone() });
     let (p4, p2) = (&four.pages[0], &two.pages[0]);
@@ -323,5 +440,8 @@ fn two_samples_per_texel_read_the_texels_centre_not_its_top_row() {
     // foot), so a quarter texel (1/64 m) off the centre is up to 1.6%: measured in row order
     // a mean of 0.0082 (largest 0.0156); diagonal pairs leave the curvature over a quarter
     // texel and the chart's border texels with three points, measured 0.00023 (largest 0.011).
-    assert!(mean < 0.001, "2 samples per texel read {mean} off the 4 points' mean (largest {worst})");
+    assert!(
+        mean < 0.001,
+        "2 samples per texel read {mean} off the 4 points' mean (largest {worst})"
+    );
 }

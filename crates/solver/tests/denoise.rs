@@ -41,11 +41,14 @@ fn errors_against(r: &BakeResult, want: f32) -> (f32, f32) {
 fn border_ring_error(r: &BakeResult, want: f32) -> f32 {
     let p = &r.pages[0];
     let (w, h) = (p.width as i64, p.height as i64);
-    let valid = |x: i64, y: i64| x >= 0 && y >= 0 && x < w && y < h && p.valid((y * w + x) as usize);
+    let valid =
+        |x: i64, y: i64| x >= 0 && y >= 0 && x < w && y < h && p.valid((y * w + x) as usize);
     let (mut sum, mut n) = (0.0f32, 0);
     for y in 0..h {
         for x in 0..w {
-            if valid(x, y) && !(valid(x - 1, y) && valid(x + 1, y) && valid(x, y - 1) && valid(x, y + 1)) {
+            if valid(x, y)
+                && !(valid(x - 1, y) && valid(x + 1, y) && valid(x, y - 1) && valid(x, y + 1))
+            {
                 sum += (luminance(p.value[(y * w + x) as usize]) - want).abs() / want;
                 n += 1;
             }
@@ -61,7 +64,13 @@ fn noisy_sky_over_an_open_plane_denoises_to_the_closed_form() {
     b.floor(-4.0, 4.0, -4.0, 4.0, 0.0, m, true);
     // Each sample is uniform on [0.5, 1.5]: a relative standard deviation of 0.29, so 4 samples
     // per texel leave 14% per texel.
-    let base = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(16.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(0), ..Default::default() };
+    let base = BakeOptions {
+        samples: Some(4),
+        density: Density::TexelsPerUnit(16.0),
+        sky_map: Some(striped_sky(0.5, 1.5)),
+        bounces: Some(0),
+        ..Default::default()
+    };
     let raw = run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });
     let den = run(&b.scene, &base);
     let (raw_mean, raw_max) = errors_against(&raw, 1.0);
@@ -84,7 +93,10 @@ fn noisy_sky_over_an_open_plane_denoises_to_the_closed_form() {
     eprintln!("border ring: mean error {border:.4}");
     assert!(border < 0.018, "border ring's mean error {border}");
     // The residual the half-buffers predict describes the denoised map (the bar: 2x).
-    assert!(predicted < 2.0 * mean && predicted > 0.5 * mean, "predicted {predicted}, measured {mean}");
+    assert!(
+        predicted < 2.0 * mean && predicted > 0.5 * mean,
+        "predicted {predicted}, measured {mean}"
+    );
     // No texel locked on its own noise: measured 7.1% worst (26.2% when a texel whose halves
     // happened to agree took its half-difference, one degree of freedom, for its noise and
     // refused its neighbours; the spread of its samples now bounds that from below). 10%: the
@@ -105,7 +117,13 @@ fn one_sample_per_texel_is_raised_to_two_so_the_error_is_measured() {
     let mut b = Builder::new();
     let m = b.material(mat(0.5, Vec3::ZERO));
     b.floor(-4.0, 4.0, -4.0, 4.0, 0.0, m, true);
-    let o = BakeOptions { samples: Some(1), density: Density::TexelsPerUnit(16.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(0), ..Default::default() };
+    let o = BakeOptions {
+        samples: Some(1),
+        density: Density::TexelsPerUnit(16.0),
+        sky_map: Some(striped_sky(0.5, 1.5)),
+        bounces: Some(0),
+        ..Default::default()
+    };
     let r = run(&b.scene, &o);
     assert_eq!(r.samples, 2);
     assert!(r.warnings.iter().any(|w| w.contains("raised to 2")), "{:?}", r.warnings);
@@ -116,7 +134,10 @@ fn one_sample_per_texel_is_raised_to_two_so_the_error_is_measured() {
     // takes it under 1.5% (measured 0.67%) and the half-buffers predict it within the 2x
     // (measured 0.85%).
     assert!(mean < 0.015, "mean error {mean}");
-    assert!(predicted > 0.5 * mean && predicted < 2.0 * mean, "predicted {predicted}, measured {mean}");
+    assert!(
+        predicted > 0.5 * mean && predicted < 2.0 * mean,
+        "predicted {predicted}, measured {mean}"
+    );
 }
 
 /// A sky of `n` columns around the horizon, all at `lo` but one at `hi` (bilinear between
@@ -130,7 +151,8 @@ fn one_bright_column_sky(n: u32, lo: f32, hi: f32) -> (Arc<EnvMap>, f32) {
 /// Mean luminance over a page's valid texels.
 fn page_mean(r: &BakeResult) -> f64 {
     let p = &r.pages[0];
-    let v: Vec<f64> = (0..p.value.len()).filter(|&i| p.valid(i)).map(|i| luminance(p.value[i]) as f64).collect();
+    let v: Vec<f64> =
+        (0..p.value.len()).filter(|&i| p.valid(i)).map(|i| luminance(p.value[i]) as f64).collect();
     v.iter().sum::<f64>() / v.len() as f64
 }
 
@@ -154,7 +176,13 @@ fn skewed_noise_is_not_denoised_into_darkness() {
     let m = b.material(mat(0.5, Vec3::ZERO));
     b.floor(-4.0, 4.0, -4.0, 4.0, 0.0, m, true);
     let (sky, want) = one_bright_column_sky(32, 0.25, 10.0);
-    let base = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(32.0), sky_map: Some(sky), bounces: Some(0), ..Default::default() };
+    let base = BakeOptions {
+        samples: Some(4),
+        density: Density::TexelsPerUnit(32.0),
+        sky_map: Some(sky),
+        bounces: Some(0),
+        ..Default::default()
+    };
     let raw = run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });
     let den = run(&b.scene, &base);
     let (raw_mean, den_mean) = (page_mean(&raw), page_mean(&den));
@@ -169,17 +197,22 @@ fn skewed_noise_is_not_denoised_into_darkness() {
     // cancels): the filter moves light about and must not lose it or make it. 3%: a seventh
     // of what the self-filtered buffers lost.
     assert!((den_mean / raw_mean - 1.0).abs() < 0.03, "denoised mean {den_mean}, raw {raw_mean}");
-    assert!(den_err < 0.08, "texel error {den_err} denoised against the closed form ({raw_err} raw)");
+    assert!(
+        den_err < 0.08,
+        "texel error {den_err} denoised against the closed form ({raw_err} raw)"
+    );
 }
 
 /// Luminance profile across x on the floor (instance 0) at z = 0.1, one point per quarter
 /// texel from x0 to x1.
 fn profile(b: &Builder, r: &BakeResult, x0: f32, x1: f32, tpu: f32) -> Vec<(f32, f32)> {
     let n = ((x1 - x0) * tpu * 4.0) as usize;
-    (0..=n).map(|k| {
-        let x = x0 + (x1 - x0) * k as f32 / n as f32;
-        (x, luminance(value_at(&b.scene, r, 0, Vec3::new(x, 0.0, 0.1))))
-    }).collect()
+    (0..=n)
+        .map(|k| {
+            let x = x0 + (x1 - x0) * k as f32 / n as f32;
+            (x, luminance(value_at(&b.scene, r, 0, Vec3::new(x, 0.0, 0.1))))
+        })
+        .collect()
 }
 
 /// The x at which a rising profile first crosses `f` of the way from `lo` to `hi`.
@@ -195,8 +228,17 @@ fn a_sun_shadow_edge_stays_where_it_is_and_as_sharp() {
     let (mut b, _) = shadow_edge_scene();
     b.scene.materials[0].base_color_factor = glam::Vec4::new(0.5, 0.5, 0.5, 1.0);
     let tpu = 16.0;
-    let base = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(tpu), sky_map: Some(striped_sky(0.05, 0.25)), bounces: Some(0), ..Default::default() };
-    let reference = run(&b.scene, &BakeOptions { samples: Some(1024), denoise: DenoiseMode::Off, ..base.clone() });
+    let base = BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(tpu),
+        sky_map: Some(striped_sky(0.05, 0.25)),
+        bounces: Some(0),
+        ..Default::default()
+    };
+    let reference = run(
+        &b.scene,
+        &BakeOptions { samples: Some(1024), denoise: DenoiseMode::Off, ..base.clone() },
+    );
     let raw = run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });
     let den = run(&b.scene, &base);
     let level = |p: &[(f32, f32)], a: f32, c: f32| {
@@ -216,12 +258,26 @@ fn a_sun_shadow_edge_stays_where_it_is_and_as_sharp() {
     // And the noise fell on both sides (least next to the edge, where the stops cut every
     // tap that crosses it and the footprint is one-sided).
     let err = |p: &[(f32, f32)], a: f32, c: f32| {
-        let v: Vec<f32> = p.iter().zip(&pr).filter(|((x, _), _)| *x >= a && *x <= c).map(|((_, v), (_, w))| (v - w).abs() / w).collect();
+        let v: Vec<f32> = p
+            .iter()
+            .zip(&pr)
+            .filter(|((x, _), _)| *x >= a && *x <= c)
+            .map(|((_, v), (_, w))| (v - w).abs() / w)
+            .collect();
         v.iter().sum::<f32>() / v.len() as f32
     };
     for (a, c) in [(0.2, 0.7), (1.3, 1.8)] {
-        eprintln!("x in [{a}, {c}]: error {:.4} denoised, {:.4} raw", err(&pd, a, c), err(&praw, a, c));
-        assert!(err(&pd, a, c) < err(&praw, a, c), "x in [{a}, {c}]: denoised error {} vs raw {}", err(&pd, a, c), err(&praw, a, c));
+        eprintln!(
+            "x in [{a}, {c}]: error {:.4} denoised, {:.4} raw",
+            err(&pd, a, c),
+            err(&praw, a, c)
+        );
+        assert!(
+            err(&pd, a, c) < err(&praw, a, c),
+            "x in [{a}, {c}]: denoised error {} vs raw {}",
+            err(&pd, a, c),
+            err(&praw, a, c)
+        );
     }
 }
 
@@ -238,21 +294,40 @@ fn directional_planes_keep_a_sun_shadow_edge_through_denoising() {
     let (mut b, _) = shadow_edge_scene();
     b.scene.materials[0].base_color_factor = glam::Vec4::new(0.5, 0.5, 0.5, 1.0);
     let tpu = 16.0;
-    let base = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(tpu), sky_map: Some(striped_sky(0.05, 0.25)), bounces: Some(0), directional: Some(Directional::Sh), ..Default::default() };
-    let reference = run(&b.scene, &BakeOptions { samples: Some(1024), denoise: DenoiseMode::Off, ..base.clone() });
+    let base = BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(tpu),
+        sky_map: Some(striped_sky(0.05, 0.25)),
+        bounces: Some(0),
+        directional: Some(Directional::Sh),
+        ..Default::default()
+    };
+    let reference = run(
+        &b.scene,
+        &BakeOptions { samples: Some(1024), denoise: DenoiseMode::Off, ..base.clone() },
+    );
     let raw = run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });
     let den = run(&b.scene, &base);
     let t = 30f32.to_radians();
     let bumped = Vec3::new(-t.sin(), t.cos(), 0.0);
     let lit = |r: &BakeResult, x: f32| {
         let p = Vec3::new(x, 0.0, 0.1);
-        reconstruct(Directional::Sh, value_at(&b.scene, r, 0, p), &planes_at(&b.scene, r, 0, p), Vec3::Y, bumped).x
+        reconstruct(
+            Directional::Sh,
+            value_at(&b.scene, r, 0, p),
+            &planes_at(&b.scene, r, 0, p),
+            Vec3::Y,
+            bumped,
+        )
+        .x
     };
     // Texel centres within 8 texels of the edge on each side (the reference's own noise at
     // 1024 samples, about 1.5% a texel, is in both figures alike).
     let err = |r: &BakeResult, a: f32, c: f32| {
-        let xs: Vec<f32> = (0..((c - a) * tpu) as usize).map(|k| a + (k as f32 + 0.5) / tpu).collect();
-        xs.iter().map(|&x| (lit(r, x) - lit(&reference, x)).abs() / lit(&reference, x)).sum::<f32>() / xs.len() as f32
+        let xs: Vec<f32> =
+            (0..((c - a) * tpu) as usize).map(|k| a + (k as f32 + 0.5) / tpu).collect();
+        xs.iter().map(|&x| (lit(r, x) - lit(&reference, x)).abs() / lit(&reference, x)).sum::<f32>()
+            / xs.len() as f32
     };
     for (a, c, side) in [(0.5, 1.0, "shadow"), (1.0, 1.5, "sun")] {
         let (e_den, e_raw) = (err(&den, a, c), err(&raw, a, c));
@@ -270,15 +345,35 @@ fn a_box_lit_inside_only_stays_black_outside_and_is_not_darkened_at_its_seams() 
     let m = b.material(mat(0.6, Vec3::ZERO));
     b.boxed(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 2.0, 1.0), m, false); // instances 0..6: outside
     b.boxed(Vec3::new(-0.98, 0.02, -0.98), Vec3::new(0.98, 1.98, 0.98), m, true); // 6..12: inside
-    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 2.0, range: None, position: Vec3::new(0.2, 1.2, -0.1), direction: Vec3::NEG_Y, node: 0 });
-    let base = BakeOptions { samples: Some(32), density: Density::TexelsPerUnit(12.0), bounces: Some(2), ..Default::default() };
+    b.scene.lights.push(Light {
+        name: "p".into(),
+        kind: LightKind::Point,
+        color: Vec3::ONE,
+        intensity: 2.0,
+        range: None,
+        position: Vec3::new(0.2, 1.2, -0.1),
+        direction: Vec3::NEG_Y,
+        node: 0,
+    });
+    let base = BakeOptions {
+        samples: Some(32),
+        density: Density::TexelsPerUnit(12.0),
+        bounces: Some(2),
+        ..Default::default()
+    };
     let den = run(&b.scene, &base);
-    let reference = run(&b.scene, &BakeOptions { samples: Some(1024), denoise: DenoiseMode::Off, ..base.clone() });
+    let reference = run(
+        &b.scene,
+        &BakeOptions { samples: Some(1024), denoise: DenoiseMode::Off, ..base.clone() },
+    );
     // Outside: every texel of the outer faces exactly zero.
     for (ii, iu) in den.layout.instances.iter().enumerate().take(6) {
         let p = &den.pages[iu.page];
         for t in iu.indices.chunks_exact(3) {
-            let c = (iu.uv_texels[t[0] as usize] + iu.uv_texels[t[1] as usize] + iu.uv_texels[t[2] as usize]) / 3.0;
+            let c = (iu.uv_texels[t[0] as usize]
+                + iu.uv_texels[t[1] as usize]
+                + iu.uv_texels[t[2] as usize])
+                / 3.0;
             let v = p.value[(c.y as u32 * p.width + c.x as u32) as usize];
             assert_eq!(v, Vec3::ZERO, "outer face {ii} got light");
         }
@@ -292,7 +387,11 @@ fn a_box_lit_inside_only_stays_black_outside_and_is_not_darkened_at_its_seams() 
         let (x, y) = (i % w, i / w);
         let border = [(0i64, 1i64), (1, 0), (0, -1), (-1, 0)].iter().any(|(dx, dy)| {
             let (xx, yy) = (x as i64 + dx, y as i64 + dy);
-            xx < 0 || yy < 0 || xx >= w as i64 || yy >= p.height as i64 || !p.valid((yy as usize) * w + xx as usize)
+            xx < 0
+                || yy < 0
+                || xx >= w as i64
+                || yy >= p.height as i64
+                || !p.valid((yy as usize) * w + xx as usize)
         });
         if p.valid(i) && q.valid(i) && border && luminance(q.value[i]) > 0.0 {
             sd += luminance(p.value[i]) as f64;
@@ -310,14 +409,33 @@ fn a_box_lit_inside_only_stays_black_outside_and_is_not_darkened_at_its_seams() 
 #[test]
 fn denoised_light_maps_are_identical_for_one_and_two_threads() {
     let (b, _) = box_on_floor(0.5);
-    let o = BakeOptions { samples: Some(8), density: Density::TexelsPerUnit(16.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(1), ..Default::default() };
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run(&b.scene, &o));
-    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| run(&b.scene, &o));
+    let o = BakeOptions {
+        samples: Some(8),
+        density: Density::TexelsPerUnit(16.0),
+        sky_map: Some(striped_sky(0.5, 1.5)),
+        bounces: Some(1),
+        ..Default::default()
+    };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| run(&b.scene, &o));
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap()
+        .install(|| run(&b.scene, &o));
     assert!(one.denoise.is_some());
     for (a, c) in one.pages.iter().zip(&two.pages) {
-        let bits = |v: &Vec<Vec3>| v.iter().flat_map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+        let bits = |v: &Vec<Vec3>| {
+            v.iter().flat_map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>()
+        };
         assert_eq!(bits(&a.value), bits(&c.value));
-        assert_eq!(a.variance.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), c.variance.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+        assert_eq!(
+            a.variance.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            c.variance.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
     }
 }
 
@@ -329,9 +447,20 @@ fn seams_between_coplanar_meshes_close_and_hard_edges_are_left() {
     let m = b.material(mat(0.5, Vec3::ZERO));
     b.floor(-1.0, 0.0, -1.0, 1.0, 0.0, m, true);
     b.floor(0.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    let wall = [Vec3::new(-1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, -1.0), Vec3::new(0.0, 1.0, -1.0), Vec3::new(-1.0, 1.0, -1.0)];
+    let wall = [
+        Vec3::new(-1.0, 0.0, -1.0),
+        Vec3::new(0.0, 0.0, -1.0),
+        Vec3::new(0.0, 1.0, -1.0),
+        Vec3::new(-1.0, 1.0, -1.0),
+    ];
     b.add(quad_mesh("wall", wall, m), Mat4::IDENTITY);
-    let o = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(1), ..Default::default() };
+    let o = BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(16.0),
+        sky_map: Some(striped_sky(0.5, 1.5)),
+        bounces: Some(1),
+        ..Default::default()
+    };
     let stitched = run(&b.scene, &o);
     let s = stitched.seams.expect("stitching ran");
     eprintln!("{s:?}");
@@ -339,12 +468,20 @@ fn seams_between_coplanar_meshes_close_and_hard_edges_are_left() {
     // Before: the two charts' independent noise (what is left of it after denoising) and
     // their one-sided dilation at the border disagree by about 1%.
     assert!(s.mismatch_before > 0.005, "the charts disagree before: {}", s.mismatch_before);
-    assert!(s.mismatch_after < 0.01 && s.mismatch_after < 0.25 * s.mismatch_before, "after stitching within 1%: {} (before {})", s.mismatch_after, s.mismatch_before);
+    assert!(
+        s.mismatch_after < 0.01 && s.mismatch_after < 0.25 * s.mismatch_before,
+        "after stitching within 1%: {} (before {})",
+        s.mismatch_after,
+        s.mismatch_before
+    );
     // Stitching moves only what the seam needs: the page's mean is unchanged within 0.5%.
     let plain = run(&b.scene, &BakeOptions { stitch_seams: false, ..o.clone() });
     let mean = |r: &BakeResult| {
         let p = &r.pages[0];
-        (0..p.value.len()).filter(|&i| p.valid(i)).map(|i| luminance(p.value[i]) as f64).sum::<f64>()
+        (0..p.value.len())
+            .filter(|&i| p.valid(i))
+            .map(|i| luminance(p.value[i]) as f64)
+            .sum::<f64>()
     };
     assert!((mean(&stitched) / mean(&plain) - 1.0).abs() < 0.005);
 }
@@ -361,9 +498,21 @@ fn a_seam_across_pages_is_stitched_by_the_second_pass() {
     let m = b.material(mat(0.5, Vec3::ZERO));
     b.floor(-1.0, 0.0, 0.0, 1.0, 0.0, m, true);
     b.floor(0.0, 1.0, 0.0, 1.0, 0.0, m, true);
-    let wall = [Vec3::new(-1.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0), Vec3::new(-1.0, 1.0, 0.0)];
+    let wall = [
+        Vec3::new(-1.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(0.0, 1.0, 0.0),
+        Vec3::new(-1.0, 1.0, 0.0),
+    ];
     b.add(quad_mesh("wall", wall, m), Mat4::IDENTITY);
-    let o = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(1), max_atlas: 32, ..Default::default() };
+    let o = BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(16.0),
+        sky_map: Some(striped_sky(0.5, 1.5)),
+        bounces: Some(1),
+        max_atlas: 32,
+        ..Default::default()
+    };
     let r = run(&b.scene, &o);
     assert_eq!(r.pages.len(), 3, "the set-up: one quad a page");
     let s = r.seams.expect("stitching ran");
@@ -373,16 +522,32 @@ fn a_seam_across_pages_is_stitched_by_the_second_pass() {
     // dilation disagree by about 1% (the one-page test's figure); after, within 1%, and to a
     // quarter of before, the one-page test's bar.
     assert!(s.mismatch_before > 0.005, "the pages disagree before: {}", s.mismatch_before);
-    assert!(s.mismatch_after < 0.01 && s.mismatch_after < 0.25 * s.mismatch_before, "after stitching within 1%: {} (before {})", s.mismatch_after, s.mismatch_before);
+    assert!(
+        s.mismatch_after < 0.01 && s.mismatch_after < 0.25 * s.mismatch_before,
+        "after stitching within 1%: {} (before {})",
+        s.mismatch_after,
+        s.mismatch_before
+    );
     assert!(!r.warnings.iter().any(|w| w.contains("cross light-map pages")), "{:?}", r.warnings);
     // The only seam is the cross-page one: its own figures are the same.
-    assert_eq!((s.cross_page_mismatch_before, s.cross_page_mismatch_after), (s.mismatch_before, s.mismatch_after));
+    assert_eq!(
+        (s.cross_page_mismatch_before, s.cross_page_mismatch_after),
+        (s.mismatch_before, s.mismatch_after)
+    );
     // A page shard leaves the cross-page edge for the merge, and says so.
     let shard = run(&b.scene, &BakeOptions { page_shard: Some((0, 1)), ..o.clone() });
     let ss = shard.seams.expect("stitching ran");
     assert_eq!(shard.shard_seams.as_ref().map(Vec::len), Some(1));
-    assert!((ss.mismatch_after - s.mismatch_before).abs() < 1e-9, "the shard leaves the cross-page seam: {ss:?}");
-    assert!(shard.warnings.iter().any(|w| w.contains("1 of 1 seam edges cross light-map pages: `lightbake merge` stitches them")), "{:?}", shard.warnings);
+    assert!(
+        (ss.mismatch_after - s.mismatch_before).abs() < 1e-9,
+        "the shard leaves the cross-page seam: {ss:?}"
+    );
+    assert!(
+        shard.warnings.iter().any(|w| w
+            .contains("1 of 1 seam edges cross light-map pages: `lightbake merge` stitches them")),
+        "{:?}",
+        shard.warnings
+    );
     // On one page the same edge is a same-page seam.
     let one = run(&b.scene, &BakeOptions { max_atlas: 1024, ..o });
     let s = one.seams.expect("stitching ran");
@@ -400,12 +565,31 @@ fn a_needle_the_unwrap_leaves_out_is_not_a_seam() {
     let mut b = Builder::new();
     let m = b.material(mat(0.5, Vec3::ZERO));
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    let p = vec![Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(1.0 + 1.2e-7, 0.0, 0.0)];
-    let needle = Mesh { name: "needle".into(), normals: vec![Vec3::Y; 3], positions: p, uv0: None, indices: vec![0, 1, 2], ..quad_mesh("needle", [Vec3::ZERO, Vec3::X, Vec3::ONE, Vec3::Z], m) };
+    let p = vec![
+        Vec3::new(1.0, 0.0, 1.0),
+        Vec3::new(1.0, 0.0, -1.0),
+        Vec3::new(1.0 + 1.2e-7, 0.0, 0.0),
+    ];
+    let needle = Mesh {
+        name: "needle".into(),
+        normals: vec![Vec3::Y; 3],
+        positions: p,
+        uv0: None,
+        indices: vec![0, 1, 2],
+        ..quad_mesh("needle", [Vec3::ZERO, Vec3::X, Vec3::ONE, Vec3::Z], m)
+    };
     b.add(needle, Mat4::IDENTITY);
-    let o = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), sky: Some(Vec3::ONE), ..Default::default() };
+    let o = BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(16.0),
+        sky: Some(Vec3::ONE),
+        ..Default::default()
+    };
     let r = run(&b.scene, &o);
-    assert!(r.layout.instances[1].triangle_chart.iter().all(Option::is_none), "the set-up: the needle is left out of every chart");
+    assert!(
+        r.layout.instances[1].triangle_chart.iter().all(Option::is_none),
+        "the set-up: the needle is left out of every chart"
+    );
     let s = r.seams.expect("stitching ran");
     eprintln!("{s:?}");
     assert_eq!(s.edges, 0, "no seam: the floor is one chart and the needle has no texels");
@@ -419,11 +603,21 @@ fn sun_stripes_through_slats_survive_denoising_beside_a_noisy_sky() {
     let (scene, base) = sun_through_slats();
     let s = stripe_stats(&scene, &base, DenoiseMode::On);
     eprintln!("stripes: contrast converged {:.4}, raw {:.4} (error {:.4}), denoised {:.4} (error {:.4}); {} texels", s.contrast_converged, s.contrast_raw, s.error_raw, s.contrast, s.error, s.texels);
-    assert!(s.contrast_converged > 0.1 && s.error_raw > 0.03, "the set-up: stripes {}, raw noise {}", s.contrast_converged, s.error_raw);
+    assert!(
+        s.contrast_converged > 0.1 && s.error_raw > 0.03,
+        "the set-up: stripes {}, raw noise {}",
+        s.contrast_converged,
+        s.error_raw
+    );
     // The stripes keep their contrast, within 3% (measured 1.4%; the raw map's is unbiased but
     // noisy: 8% off, two standard errors of 900 texels at 14%). Filtering the sun's part with
     // the rest, as before, kept 38% of it (0.0436 against 0.1144) and left 6.4% error.
-    assert!((s.contrast - s.contrast_converged).abs() < 0.03 * s.contrast_converged, "denoised stripe contrast {} against {}", s.contrast, s.contrast_converged);
+    assert!(
+        (s.contrast - s.contrast_converged).abs() < 0.03 * s.contrast_converged,
+        "denoised stripe contrast {} against {}",
+        s.contrast,
+        s.contrast_converged
+    );
     // And the noise is removed: at most half the raw map's error, texel by texel (measured
     // 2.4% against 13.8%).
     assert!(s.error < 0.5 * s.error_raw, "denoised error {} against raw {}", s.error, s.error_raw);
@@ -435,21 +629,49 @@ fn twicing_gives_back_a_contact_shadows_light_and_the_planes_keep_their_turn() {
     // noise is left, so what the à-trous passes get wrong is blur at the box's foot, and the
     // half-buffers must see it (a twicing gain above 0: measured 0.24).
     let (b, _) = box_on_floor(0.5);
-    let base = BakeOptions { samples: Some(512), density: Density::TexelsPerUnit(16.0), sky: Some(Vec3::ONE), bounces: Some(1), directional: Some(Directional::Sh), ..Default::default() };
+    let base = BakeOptions {
+        samples: Some(512),
+        density: Density::TexelsPerUnit(16.0),
+        sky: Some(Vec3::ONE),
+        bounces: Some(1),
+        directional: Some(Directional::Sh),
+        ..Default::default()
+    };
     let den = run(&b.scene, &base);
     let raw = run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });
-    let reference = run(&b.scene, &BakeOptions { samples: Some(4096), denoise: DenoiseMode::Off, ..base.clone() });
-    let gain = den.denoise.as_ref().expect("denoised").iter().map(|s| s.twicing_gain).fold(0.0, f64::max);
+    let reference = run(
+        &b.scene,
+        &BakeOptions { samples: Some(4096), denoise: DenoiseMode::Off, ..base.clone() },
+    );
+    let gain =
+        den.denoise.as_ref().expect("denoised").iter().map(|s| s.twicing_gain).fold(0.0, f64::max);
     let t = 30f32.to_radians();
     let bumped = Vec3::new(t.sin(), t.cos(), 0.0);
-    let lit = |r: &BakeResult, p: Vec3| reconstruct(Directional::Sh, value_at(&b.scene, r, 0, p), &planes_at(&b.scene, r, 0, p), Vec3::Y, bumped).x;
+    let lit = |r: &BakeResult, p: Vec3| {
+        reconstruct(
+            Directional::Sh,
+            value_at(&b.scene, r, 0, p),
+            &planes_at(&b.scene, r, 0, p),
+            Vec3::Y,
+            bumped,
+        )
+        .x
+    };
     // The floor 0.02-0.29 m from the box's -x face, beside its whole length; the read-back for
     // a normal tilted 30 degrees towards the box (what a bump does at run time) and the
     // plain value, against the converged bake, mean relative error.
-    let points: Vec<Vec3> = (0..9).flat_map(|i| (0..16).map(move |j| Vec3::new(-0.32 - 0.03 * i as f32, 0.0, -0.27 + 0.035 * j as f32))).collect();
-    let err = |f: &dyn Fn(&BakeResult, Vec3) -> f32, r: &BakeResult| points.iter().map(|&p| (f(r, p) - f(&reference, p)).abs() / f(&reference, p)).sum::<f32>() / points.len() as f32;
+    let points: Vec<Vec3> = (0..9)
+        .flat_map(|i| {
+            (0..16).map(move |j| Vec3::new(-0.32 - 0.03 * i as f32, 0.0, -0.27 + 0.035 * j as f32))
+        })
+        .collect();
+    let err = |f: &dyn Fn(&BakeResult, Vec3) -> f32, r: &BakeResult| {
+        points.iter().map(|&p| (f(r, p) - f(&reference, p)).abs() / f(&reference, p)).sum::<f32>()
+            / points.len() as f32
+    };
     let value = |r: &BakeResult, p: Vec3| value_at(&b.scene, r, 0, p).x;
-    let (v_den, v_raw, l_den, l_raw) = (err(&value, &den), err(&value, &raw), err(&lit, &den), err(&lit, &raw));
+    let (v_den, v_raw, l_den, l_raw) =
+        (err(&value, &den), err(&value, &raw), err(&lit, &den), err(&lit, &raw));
     eprintln!("twicing gain {gain:.3}; at the box's foot: value {v_den:.4} denoised, {v_raw:.4} raw; bumped read-back {l_den:.4} denoised, {l_raw:.4} raw");
     assert!(gain > 0.0, "no twicing at 512 samples per texel");
     // The value: better than raw (measured 0.89% against 1.69%; 0.91% before session 16's noise
@@ -460,37 +682,70 @@ fn twicing_gives_back_a_contact_shadows_light_and_the_planes_keep_their_turn() {
     // before the noise floor); 6.6% when the planes followed the value's weights, which carried
     // the direction across where the box cuts off half the sky (the irradiance there changes
     // little beyond its noise).
-    assert!(l_den < 0.8 * l_raw, "bumped read-back at the box's foot: denoised {l_den}, raw {l_raw}");
+    assert!(
+        l_den < 0.8 * l_raw,
+        "bumped read-back at the box's foot: denoised {l_den}, raw {l_raw}"
+    );
     // The stop must not keep the planes' noise where the direction is even: the open floor
     // 0.3-0.6 m beyond the foot at 16 samples per texel, where raw is all noise (measured 2.46%
     // denoised, 2.43% before the noise floor, 15.4% raw; 2.32% without the planes' stop). A quarter of raw: the stop then
     // gives up at most a third of what the filter does there.
-    let far: Vec<Vec3> = (0..10).flat_map(|i| (0..20).map(move |j| Vec3::new(-0.6 - 0.035 * i as f32, 0.0, -0.9 + 0.09 * j as f32))).collect();
+    let far: Vec<Vec3> = (0..10)
+        .flat_map(|i| {
+            (0..20).map(move |j| Vec3::new(-0.6 - 0.035 * i as f32, 0.0, -0.9 + 0.09 * j as f32))
+        })
+        .collect();
     let few = BakeOptions { samples: Some(16), ..base.clone() };
-    let (den16, raw16) = (run(&b.scene, &few), run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..few.clone() }));
-    let err_far = |r: &BakeResult| far.iter().map(|&p| (lit(r, p) - lit(&reference, p)).abs() / lit(&reference, p)).sum::<f32>() / far.len() as f32;
+    let (den16, raw16) = (
+        run(&b.scene, &few),
+        run(&b.scene, &BakeOptions { denoise: DenoiseMode::Off, ..few.clone() }),
+    );
+    let err_far = |r: &BakeResult| {
+        far.iter()
+            .map(|&p| (lit(r, p) - lit(&reference, p)).abs() / lit(&reference, p))
+            .sum::<f32>()
+            / far.len() as f32
+    };
     let (f_den, f_raw) = (err_far(&den16), err_far(&raw16));
     eprintln!("open floor at 16 samples, bumped read-back: {f_den:.4} denoised, {f_raw:.4} raw");
-    assert!(f_den < 0.25 * f_raw, "bumped read-back on the open floor at 16 samples: denoised {f_den}, raw {f_raw}");
+    assert!(
+        f_den < 0.25 * f_raw,
+        "bumped read-back on the open floor at 16 samples: denoised {f_den}, raw {f_raw}"
+    );
 }
-
 
 /// Over `b x b` blocks of page 0 whose texels are all valid: (the mean square of the blocks'
 /// mean error against `want`, the mean block variance `corr` predicts, the same fully
 /// correlated).
-fn block_errors(r: &BakeResult, want: f32, b: u32, corr: &lightbake_solver::correlation::TexelCorrelation) -> (f64, f64, f64) {
+fn block_errors(
+    r: &BakeResult,
+    want: f32,
+    b: u32,
+    corr: &lightbake_solver::correlation::TexelCorrelation,
+) -> (f64, f64, f64) {
     use lightbake_solver::correlation::{combined_variance, TexelCorrelation};
     let p = &r.pages[0];
     let (mut measured, mut predicted, mut full, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
     for by in 0..p.height / b {
         for bx in 0..p.width / b {
-            let texels: Vec<(u32, u32, usize)> = (0..b * b).map(|k| (bx * b + k % b, by * b + k / b, ((by * b + k / b) * p.width + bx * b + k % b) as usize)).collect();
+            let texels: Vec<(u32, u32, usize)> = (0..b * b)
+                .map(|k| {
+                    (
+                        bx * b + k % b,
+                        by * b + k / b,
+                        ((by * b + k / b) * p.width + bx * b + k % b) as usize,
+                    )
+                })
+                .collect();
             if !texels.iter().all(|t| p.valid(t.2)) {
                 continue;
             }
             let c = 1.0 / (b * b) as f32;
-            let e: f64 = texels.iter().map(|t| (luminance(p.value[t.2]) - want) as f64).sum::<f64>() * c as f64;
-            let mut entries: Vec<(u32, u32, u32, f32)> = texels.iter().map(|t| (0, t.0, t.1, c * p.variance[t.2].sqrt())).collect();
+            let e: f64 =
+                texels.iter().map(|t| (luminance(p.value[t.2]) - want) as f64).sum::<f64>()
+                    * c as f64;
+            let mut entries: Vec<(u32, u32, u32, f32)> =
+                texels.iter().map(|t| (0, t.0, t.1, c * p.variance[t.2].sqrt())).collect();
             measured += e * e;
             predicted += combined_variance(&mut entries, std::slice::from_ref(corr)) as f64;
             full += combined_variance(&mut entries, &[TexelCorrelation::full()]) as f64;
@@ -511,14 +766,28 @@ fn the_residuals_correlation_predicts_the_denoised_errors_over_blocks() {
     let m = b.material(mat(0.5, Vec3::ZERO));
     b.floor(-4.0, 4.0, -4.0, 4.0, 0.0, m, true);
     for spp in [4, 16] {
-        let o = BakeOptions { samples: Some(spp), density: Density::TexelsPerUnit(16.0), sky_map: Some(striped_sky(0.5, 1.5)), bounces: Some(0), ..Default::default() };
+        let o = BakeOptions {
+            samples: Some(spp),
+            density: Density::TexelsPerUnit(16.0),
+            sky_map: Some(striped_sky(0.5, 1.5)),
+            bounces: Some(0),
+            ..Default::default()
+        };
         let r = run(&b.scene, &o);
         let p = &r.pages[0];
         let corr = TexelCorrelation::of_page(p);
-        let err: Vec<f32> = (0..p.value.len()).map(|i| if p.valid(i) { luminance(p.value[i]) - 1.0 } else { 0.0 }).collect();
+        let err: Vec<f32> = (0..p.value.len())
+            .map(|i| if p.valid(i) { luminance(p.value[i]) - 1.0 } else { 0.0 })
+            .collect();
         let truth = TexelCorrelation::measure(p.width, p.height, &p.variance, &err);
-        eprintln!("{spp} spp: residual rho {:?}", corr.rho.iter().map(|x| (x * 1000.0).round() / 1000.0).collect::<Vec<_>>());
-        eprintln!("{spp} spp: error rho    {:?}", truth.rho.iter().map(|x| (x * 1000.0).round() / 1000.0).collect::<Vec<_>>());
+        eprintln!(
+            "{spp} spp: residual rho {:?}",
+            corr.rho.iter().map(|x| (x * 1000.0).round() / 1000.0).collect::<Vec<_>>()
+        );
+        eprintln!(
+            "{spp} spp: error rho    {:?}",
+            truth.rho.iter().map(|x| (x * 1000.0).round() / 1000.0).collect::<Vec<_>>()
+        );
         // Lag by lag: measured 0.82 / 0.76 at one texel (4 samples), 0.84 / 0.85 (16), at most
         // 0.085 apart to 16 texels. One page's error field is one draw, correlated over tens of
         // texels: 0.12. (In units of each texel's own 3x3 deviation, as first built, the
@@ -526,7 +795,12 @@ fn the_residuals_correlation_predicts_the_denoised_errors_over_blocks() {
         for (k, (a, b)) in corr.rho.iter().zip(&truth.rho).enumerate() {
             assert!((a - b).abs() < 0.12, "{spp} spp, lag {k}: residual {a}, error {b}");
         }
-        assert!(corr.rho.len() > 8 && truth.rho.len() > 8, "both reach far: {:?} {:?}", corr.rho, truth.rho);
+        assert!(
+            corr.rho.len() > 8 && truth.rho.len() > 8,
+            "both reach far: {:?} {:?}",
+            corr.rho,
+            truth.rho
+        );
         for bs in [1, 4, 8, 16] {
             let (measured, predicted, full) = block_errors(&r, 1.0, bs, &corr);
             let (ratio, ratio_full) = ((predicted / measured).sqrt(), (full / measured).sqrt());
@@ -537,9 +811,15 @@ fn the_residuals_correlation_predicts_the_denoised_errors_over_blocks() {
             // error, which errs high: module docs of `denoise`), not its correlation. The
             // issue's bar is 2x; the block means of a 128-texel page are few and correlated,
             // so a tighter bound would test the seed.
-            assert!((0.5..2.0).contains(&ratio), "{spp} spp, {bs}x{bs}: predicted {ratio}x the measured");
+            assert!(
+                (0.5..2.0).contains(&ratio),
+                "{spp} spp, {bs}x{bs}: predicted {ratio}x the measured"
+            );
             if bs >= 4 {
-                assert!(ratio.ln().abs() < ratio_full.ln().abs(), "{spp} spp, {bs}x{bs}: measured correlation {ratio}x, full {ratio_full}x");
+                assert!(
+                    ratio.ln().abs() < ratio_full.ln().abs(),
+                    "{spp} spp, {bs}x{bs}: measured correlation {ratio}x, full {ratio_full}x"
+                );
             }
         }
     }

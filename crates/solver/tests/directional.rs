@@ -36,7 +36,16 @@ fn stripes(scene: &mut Scene) -> TextureId {
             [e[0], e[1], e[2], 255]
         })
         .collect();
-    scene.textures.push(Texture { name: "stripes".into(), width: 64, height: 1, rgba8, wrap_s: Wrap::Repeat, wrap_t: Wrap::Repeat, encoded: vec![], mime_type: "image/png".into() });
+    scene.textures.push(Texture {
+        name: "stripes".into(),
+        width: 64,
+        height: 1,
+        rgba8,
+        wrap_s: Wrap::Repeat,
+        wrap_t: Wrap::Repeat,
+        encoded: vec![],
+        mime_type: "image/png".into(),
+    });
     TextureId(scene.textures.len() - 1)
 }
 
@@ -45,14 +54,19 @@ fn stripes(scene: &mut Scene) -> TextureId {
 fn plane(map: Option<fn(&mut Scene) -> TextureId>, mirrored: bool) -> Scene {
     let mut b = Builder::new();
     let tex = map.map(|f| f(&mut b.scene));
-    let m = b.material(Material { normal_texture: tex.map(|t| TextureRef { texture: t, tex_coord: 0 }), normal_scale: 1.0, ..mat(1.0, Vec3::ZERO) });
+    let m = b.material(Material {
+        normal_texture: tex.map(|t| TextureRef { texture: t, tex_coord: 0 }),
+        normal_scale: 1.0,
+        ..mat(1.0, Vec3::ZERO)
+    });
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
     if mirrored {
         let uv = b.scene.meshes[0].uv0.as_mut().unwrap();
         for t in uv.iter_mut() {
             t.x = 1.0 - t.x;
         }
-        let inst = Instance::new(&b.scene.meshes[0], MeshId(0), 0, "i".into(), Mat4::IDENTITY).unwrap();
+        let inst =
+            Instance::new(&b.scene.meshes[0], MeshId(0), 0, "i".into(), Mat4::IDENTITY).unwrap();
         b.scene.instances[0] = inst;
     }
     b.scene.cameras.push(Camera {
@@ -61,7 +75,10 @@ fn plane(map: Option<fn(&mut Scene) -> TextureId>, mirrored: bool) -> Scene {
         aspect_ratio: Some(1.0),
         znear: 0.01,
         zfar: None,
-        world_from_camera: Mat4::from_rotation_translation(Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2), Vec3::new(0.0, 3.0, 0.0)),
+        world_from_camera: Mat4::from_rotation_translation(
+            Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2),
+            Vec3::new(0.0, 3.0, 0.0),
+        ),
         node: 0,
     });
     b.scene
@@ -74,17 +91,42 @@ fn to_sun() -> Vec3 {
 }
 
 fn add_sun(scene: &mut Scene) {
-    scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: std::f32::consts::PI, range: None, position: Vec3::ZERO, direction: -to_sun(), node: 0 });
+    scene.lights.push(Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.0 },
+        color: Vec3::ONE,
+        intensity: std::f32::consts::PI,
+        range: None,
+        position: Vec3::ZERO,
+        direction: -to_sun(),
+        node: 0,
+    });
 }
 
 fn opts(d: Directional) -> BakeOptions {
-    BakeOptions { samples: Some(256), density: Density::TexelsPerUnit(2.0), directional: Some(d), bounces: Some(0), ..Default::default() }
+    BakeOptions {
+        samples: Some(256),
+        density: Density::TexelsPerUnit(2.0),
+        directional: Some(d),
+        bounces: Some(0),
+        ..Default::default()
+    }
 }
 
 /// The bake as `lightbake render` reads it back, with (or without) its directional planes.
 fn lit<'a>(scene: &'a Scene, r: &BakeResult, with_planes: bool) -> LitScene<'a> {
-    let bake = BakeScene::new(scene, &instance_layouts(&r.layout), r.pages.iter().map(|p| (p.width, p.height)).collect(), BvhQuality::Medium).unwrap();
-    let directional = r.pages.iter().map(|p| p.directional.as_ref().filter(|_| with_planes).map(|d| (d.mode, d.stored()))).collect();
+    let bake = BakeScene::new(
+        scene,
+        &instance_layouts(&r.layout),
+        r.pages.iter().map(|p| (p.width, p.height)).collect(),
+        BvhQuality::Medium,
+    )
+    .unwrap();
+    let directional = r
+        .pages
+        .iter()
+        .map(|p| p.directional.as_ref().filter(|_| with_planes).map(|d| (d.mode, d.stored())))
+        .collect();
     let vertex = vec![None; bake.tris.len()];
     LitScene { bake, pages: r.pages.iter().map(|p| p.value.clone()).collect(), vertex, directional }
 }
@@ -141,7 +183,9 @@ fn a_sun_lights_bumps_finer_than_a_texel_in_both_directional_modes() {
             let r = run(&scene, &opts(d));
             let img = view(&lit(&scene, &r, true));
             let (mean, worst) = errors(&img, &px, truth);
-            eprintln!("sun, mirrored {mirrored}, {d:?}: mean relative error {mean:.4}, worst {worst:.4}");
+            eprintln!(
+                "sun, mirrored {mirrored}, {d:?}: mean relative error {mean:.4}, worst {worst:.4}"
+            );
             by_mode.push((d, mean, worst));
         }
         let (plain, sh, dominant) = (by_mode[0], by_mode[1], by_mode[2]);
@@ -154,7 +198,11 @@ fn a_sun_lights_bumps_finer_than_a_texel_in_both_directional_modes() {
         // towards the sun, 0.73 away, 5% and 27% off).
         assert!(sh.2 < 0.01, "sh, mirrored {mirrored}: worst {}", sh.2);
         // The plain map reads about the mean of 1 and 0.5 everywhere: a third off on average.
-        assert!(plain.1 > 0.2, "plain map, mirrored {mirrored}: mean {} (it cannot show the stripes)", plain.1);
+        assert!(
+            plain.1 > 0.2,
+            "plain map, mirrored {mirrored}: mean {} (it cannot show the stripes)",
+            plain.1
+        );
     }
 }
 
@@ -189,7 +237,16 @@ fn a_flat_normal_map_renders_the_plain_light_map() {
     // nothing, bit for bit. With an 8-bit "flat" map (128/255 is not 0.5: a tilt of 0.3
     // degrees) within 0.5%.
     fn flat(scene: &mut Scene) -> TextureId {
-        scene.textures.push(Texture { name: "flat".into(), width: 1, height: 1, rgba8: vec![[128, 128, 255, 255]], wrap_s: Wrap::Repeat, wrap_t: Wrap::Repeat, encoded: vec![], mime_type: "image/png".into() });
+        scene.textures.push(Texture {
+            name: "flat".into(),
+            width: 1,
+            height: 1,
+            rgba8: vec![[128, 128, 255, 255]],
+            wrap_s: Wrap::Repeat,
+            wrap_t: Wrap::Repeat,
+            encoded: vec![],
+            mime_type: "image/png".into(),
+        });
         TextureId(scene.textures.len() - 1)
     }
     for (map, tol) in [(None, 0.0f32), (Some(flat as fn(&mut Scene) -> TextureId), 0.005)] {
@@ -199,8 +256,16 @@ fn a_flat_normal_map_renders_the_plain_light_map() {
         for d in [Directional::Sh, Directional::Dominant] {
             let r = run(&scene, &opts(d));
             let (with, without) = (view(&lit(&scene, &r, true)), view(&lit(&scene, &r, false)));
-            let worst = with.iter().zip(&without).map(|(a, b)| (a.x - b.x).abs() / b.x.max(1e-6)).fold(0.0f32, f32::max);
-            assert!(worst <= tol, "{d:?}, map {}: worst relative difference {worst}", map.is_some());
+            let worst = with
+                .iter()
+                .zip(&without)
+                .map(|(a, b)| (a.x - b.x).abs() / b.x.max(1e-6))
+                .fold(0.0f32, f32::max);
+            assert!(
+                worst <= tol,
+                "{d:?}, map {}: worst relative difference {worst}",
+                map.is_some()
+            );
         }
     }
 }
@@ -213,10 +278,26 @@ fn directional_light_maps_are_bit_identical_for_one_and_two_threads() {
     for d in [Directional::Sh, Directional::Dominant] {
         let o = BakeOptions { samples: Some(32), ..opts(d) };
         let bits = |r: &BakeResult| -> Vec<u32> {
-            r.pages.iter().flat_map(|p| p.value.iter().chain(p.directional.as_ref().unwrap().planes.iter().flatten()).flat_map(|v| v.to_array().map(f32::to_bits))).collect()
+            r.pages
+                .iter()
+                .flat_map(|p| {
+                    p.value
+                        .iter()
+                        .chain(p.directional.as_ref().unwrap().planes.iter().flatten())
+                        .flat_map(|v| v.to_array().map(f32::to_bits))
+                })
+                .collect()
         };
-        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run(&scene, &o));
-        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| run(&scene, &o));
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| run(&scene, &o));
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap()
+            .install(|| run(&scene, &o));
         assert_eq!(bits(&one), bits(&two), "{d:?}");
     }
 }
@@ -227,12 +308,24 @@ fn auto_picks_sh_for_normal_maps_and_radiosity_refuses_an_explicit_mode() {
     let without = plane(None, false);
     assert_eq!(BakeOptions::default().directional_mode(&with).0, Directional::Sh);
     assert_eq!(BakeOptions::default().directional_mode(&without).0, Directional::None);
-    let radiosity = BakeOptions { solver: lightbake_solver::integrator::Solver::Radiosity, ..Default::default() };
+    let radiosity = BakeOptions {
+        solver: lightbake_solver::integrator::Solver::Radiosity,
+        ..Default::default()
+    };
     assert_eq!(radiosity.directional_mode(&with).0, Directional::None);
-    let hooks = lightbake_solver::integrator::Hooks { progress: &lightbake_solver::progress::NoProgress, cancel: lightbake_solver::bake::no_cancel() };
+    let hooks = lightbake_solver::integrator::Hooks {
+        progress: &lightbake_solver::progress::NoProgress,
+        cancel: lightbake_solver::bake::no_cancel(),
+    };
     let mut scene = with;
     add_sun(&mut scene);
-    let err = lightbake_solver::bake::bake(&scene, &BakeOptions { directional: Some(Directional::Sh), bounces: Some(1), ..radiosity }, &hooks).err().expect("radiosity with sh must fail");
+    let err = lightbake_solver::bake::bake(
+        &scene,
+        &BakeOptions { directional: Some(Directional::Sh), bounces: Some(1), ..radiosity },
+        &hooks,
+    )
+    .err()
+    .expect("radiosity with sh must fail");
     assert!(err.to_string().contains("path solver"), "{err}");
 }
 
@@ -245,7 +338,14 @@ fn deduplication_carries_the_planes() {
     // plain irradiance: the stripes 25-50% off).
     let mut scene = plane(Some(stripes), false);
     add_sun(&mut scene);
-    for (name, world) in [("moved", Mat4::from_translation(Vec3::new(3.0, 0.0, 0.0))), ("turned", Mat4::from_translation(Vec3::new(-3.0, 0.0, 0.0)) * Mat4::from_rotation_y(std::f32::consts::FRAC_PI_2))] {
+    for (name, world) in [
+        ("moved", Mat4::from_translation(Vec3::new(3.0, 0.0, 0.0))),
+        (
+            "turned",
+            Mat4::from_translation(Vec3::new(-3.0, 0.0, 0.0))
+                * Mat4::from_rotation_y(std::f32::consts::FRAC_PI_2),
+        ),
+    ] {
         let inst = Instance::new(&scene.meshes[0], MeshId(0), 0, name.into(), world).unwrap();
         scene.instances.push(inst);
     }

@@ -12,20 +12,42 @@ use lightbake_scene::*;
 use lightbake_solver::bake::BakeOptions;
 
 /// The normal map baked in at the texels' sample points, which these tests are about.
-const NO_DIRECTIONAL: lightbake_solver::directional::Directional = lightbake_solver::directional::Directional::None;
+const NO_DIRECTIONAL: lightbake_solver::directional::Directional =
+    lightbake_solver::directional::Directional::None;
 
 fn texture(scene: &mut Scene, w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 4]) -> TextureId {
     let rgba8 = (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).map(|(x, y)| f(x, y)).collect();
-    scene.textures.push(Texture { name: "t".into(), width: w, height: h, rgba8, wrap_s: Wrap::Repeat, wrap_t: Wrap::Repeat, encoded: vec![], mime_type: "image/png".into() });
+    scene.textures.push(Texture {
+        name: "t".into(),
+        width: w,
+        height: h,
+        rgba8,
+        wrap_s: Wrap::Repeat,
+        wrap_t: Wrap::Repeat,
+        encoded: vec![],
+        mime_type: "image/png".into(),
+    });
     TextureId(scene.textures.len() - 1)
 }
 
 fn sun(dir: Vec3, e: f32) -> Light {
-    Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: e, range: None, position: Vec3::ZERO, direction: dir.normalize(), node: 0 }
+    Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.0 },
+        color: Vec3::ONE,
+        intensity: e,
+        range: None,
+        position: Vec3::ZERO,
+        direction: dir.normalize(),
+        node: 0,
+    }
 }
 
 fn bits(r: &lightbake_solver::bake::BakeResult) -> Vec<u32> {
-    r.pages.iter().flat_map(|p| p.value.iter().flat_map(|v| v.to_array().map(f32::to_bits))).collect()
+    r.pages
+        .iter()
+        .flat_map(|p| p.value.iter().flat_map(|v| v.to_array().map(f32::to_bits)))
+        .collect()
 }
 
 #[test]
@@ -34,8 +56,22 @@ fn sky_is_simulated_only_where_it_can_be_seen() {
     let mut b = Builder::new();
     let m = b.material(mat(0.6, Vec3::ZERO));
     b.boxed(Vec3::splat(-1.0), Vec3::splat(1.0), m, true);
-    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 2.0, range: None, position: Vec3::new(0.2, 0.3, -0.1), direction: Vec3::NEG_Y, node: 0 });
-    let base = BakeOptions { samples: Some(8), density: Density::TexelsPerUnit(6.0), bounces: Some(2), ..Default::default() };
+    b.scene.lights.push(Light {
+        name: "p".into(),
+        kind: LightKind::Point,
+        color: Vec3::ONE,
+        intensity: 2.0,
+        range: None,
+        position: Vec3::new(0.2, 0.3, -0.1),
+        direction: Vec3::NEG_Y,
+        node: 0,
+    });
+    let base = BakeOptions {
+        samples: Some(8),
+        density: Density::TexelsPerUnit(6.0),
+        bounces: Some(2),
+        ..Default::default()
+    };
     let with_sky = run(&b.scene, &BakeOptions { sky: Some(Vec3::ONE), ..base.clone() });
     let without = run(&b.scene, &base);
     assert!(!with_sky.plan.sky_visible);
@@ -44,7 +80,12 @@ fn sky_is_simulated_only_where_it_can_be_seen() {
     let mut b = Builder::new();
     let m = b.material(mat(0.6, Vec3::ZERO));
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    let opts = BakeOptions { samples: Some(8), density: Density::TexelsPerUnit(6.0), bounces: Some(0), ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(8),
+        density: Density::TexelsPerUnit(6.0),
+        bounces: Some(0),
+        ..Default::default()
+    };
     let off = run(&b.scene, &opts);
     let on = run(&b.scene, &BakeOptions { sky: Some(Vec3::ONE), ..opts.clone() });
     assert!(on.plan.sky_visible && on.rays.hemisphere > 0);
@@ -62,10 +103,19 @@ fn emitters_and_bounces_turn_their_rays_on_and_off() {
     // (solid-angle sampling of a square seen from 1.7 m varies little), and texels small
     // enough (1/16 m) that the light map read bilinearly at a point is its value there to well
     // under 1% (interpolation between texel centres misses only the curvature).
-    let opts = BakeOptions { samples: Some(1024), density: Density::TexelsPerUnit(16.0), bounces: Some(0), denoise: lightbake_solver::bake::DenoiseMode::Off, ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(1024),
+        density: Density::TexelsPerUnit(16.0),
+        bounces: Some(0),
+        denoise: lightbake_solver::bake::DenoiseMode::Off,
+        ..Default::default()
+    };
     let plain = run(&b.scene, &opts);
     assert_eq!(plain.plan.emissive_triangles, 0);
-    assert_eq!((plain.rays.shadow_emissive, plain.rays.hemisphere, plain.rays.path_bounce), (0, 0, 0));
+    assert_eq!(
+        (plain.rays.shadow_emissive, plain.rays.hemisphere, plain.rays.path_bounce),
+        (0, 0, 0)
+    );
     assert!(plain.rays.shadow_punctual > 0);
     // Add an emissive panel: the plan samples it and the floor gets brighter under it.
     let e = b.material(mat(0.0, Vec3::splat(3.0)));
@@ -76,10 +126,14 @@ fn emitters_and_bounces_turn_their_rays_on_and_off() {
     // Points outside the panel's sun shadow: the panel adds its Lambert irradiance over pi,
     // within 3% (the texel's footprint and noise, ~1% each).
     for q in [Vec3::new(1.1, 0.0, -1.1), Vec3::new(-1.3, 0.0, -0.9), Vec3::new(-0.2, 0.0, 1.5)] {
-        let (p0, p1) = (value_bilinear(&b.scene, &plain, 0, q), value_bilinear(&b.scene, &lit, 0, q));
+        let (p0, p1) =
+            (value_bilinear(&b.scene, &plain, 0, q), value_bilinear(&b.scene, &lit, 0, q));
         let want = lambert_square(3.0, 1.0, 0.5, q) / std::f32::consts::PI;
         eprintln!("{q}: the panel adds {} (Lambert {want})", p1.x - p0.x);
-        assert!(((p1.x - p0.x) / want - 1.0).abs() < 0.03, "{q}: emitter adds light: {p0} -> {p1}, want +{want}");
+        assert!(
+            ((p1.x - p0.x) / want - 1.0).abs() < 0.03,
+            "{q}: emitter adds light: {p0} -> {p1}, want +{want}"
+        );
     }
     // An opaque scene never needs the opacity callback.
     assert!(!lit.plan.alpha_test);
@@ -96,13 +150,25 @@ fn alpha_masked_leaf_casts_the_shadow_of_its_mask() {
         let (u, v) = ((x as f32 + 0.5) / 64.0 - 0.5, (y as f32 + 0.5) / 64.0 - 0.5);
         [40, 120, 40, if u * u + v * v < 0.09 { 255 } else { 0 }]
     });
-    let leaf = Material { base_color_texture: Some(TextureRef { texture: tex, tex_coord: 0 }), alpha_mode: AlphaMode::Mask, alpha_cutoff: 0.5, double_sided: true, ..mat(0.3, Vec3::ZERO) };
+    let leaf = Material {
+        base_color_texture: Some(TextureRef { texture: tex, tex_coord: 0 }),
+        alpha_mode: AlphaMode::Mask,
+        alpha_cutoff: 0.5,
+        double_sided: true,
+        ..mat(0.3, Vec3::ZERO)
+    };
     let lm = b.material(leaf);
     b.floor(-0.5, 0.5, -0.5, 0.5, 1.0, lm, true);
     b.scene.lights.push(sun(Vec3::NEG_Y, 4.0));
     // The raw estimator: exactly zero under the disc (the denoiser's shadow tests are in
     // denoise/mod.rs).
-    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(20.0), bounces: Some(0), denoise: lightbake_solver::bake::DenoiseMode::Off, ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(4),
+        density: Density::TexelsPerUnit(20.0),
+        bounces: Some(0),
+        denoise: lightbake_solver::bake::DenoiseMode::Off,
+        ..Default::default()
+    };
     let r = run(&b.scene, &opts);
     assert!(r.plan.alpha_test);
     let lit = 4.0 / std::f32::consts::PI;
@@ -110,7 +176,10 @@ fn alpha_masked_leaf_casts_the_shadow_of_its_mask() {
     let corner = value_at(&b.scene, &r, 0, Vec3::new(0.42, 0.0, 0.42)).x;
     let outside = value_at(&b.scene, &r, 0, Vec3::new(0.8, 0.0, 0.8)).x;
     assert!(centre < 1e-6, "under the disc: shadow ({centre})");
-    assert!((corner - lit).abs() < 1e-3, "under the cut-out corner of the quad: lit ({corner} vs {lit})");
+    assert!(
+        (corner - lit).abs() < 1e-3,
+        "under the cut-out corner of the quad: lit ({corner} vs {lit})"
+    );
     assert!((outside - lit).abs() < 1e-3);
     // The same quad made opaque shadows the corner too.
     b.scene.materials[lm].alpha_mode = AlphaMode::Opaque;
@@ -126,34 +195,65 @@ fn normal_mapped_wall_under_grazing_sun_shows_its_bumps() {
     // down. Without the map the wall is uniform.
     let mut b = Builder::new();
     let (w, h) = (8usize, 64usize);
-    let heights: Vec<f32> = (0..w * h).map(|i| 0.5 + 0.5 * ((i / w) as f32 / h as f32 * std::f32::consts::TAU * 4.0).sin()).collect();
-    let normals = height_to_normal(&heights, w, h, &NormalMapOptions { strength: 10.0, ..Default::default() });
+    let heights: Vec<f32> = (0..w * h)
+        .map(|i| 0.5 + 0.5 * ((i / w) as f32 / h as f32 * std::f32::consts::TAU * 4.0).sin())
+        .collect();
+    let normals = height_to_normal(
+        &heights,
+        w,
+        h,
+        &NormalMapOptions { strength: 10.0, ..Default::default() },
+    );
     let tex = texture(&mut b.scene, w as u32, h as u32, |x, y| {
         let e = encode_normal(normals[y as usize * w + x as usize]);
         [e[0], e[1], e[2], 255]
     });
-    let wall = Material { normal_texture: Some(TextureRef { texture: tex, tex_coord: 0 }), normal_scale: 1.0, ..mat(0.8, Vec3::ZERO) };
+    let wall = Material {
+        normal_texture: Some(TextureRef { texture: tex, tex_coord: 0 }),
+        normal_scale: 1.0,
+        ..mat(0.8, Vec3::ZERO)
+    };
     let wm = b.material(wall);
     // Quad facing +Z with uv0 (0,0) at top-left: u along +X, v down (-Y).
-    let c = [Vec3::new(-1.0, 1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(-1.0, -1.0, 0.0)];
+    let c = [
+        Vec3::new(-1.0, 1.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(1.0, -1.0, 0.0),
+        Vec3::new(-1.0, -1.0, 0.0),
+    ];
     let mut mesh = quad_mesh("wall", [c[0], c[3], c[2], c[1]], wm);
-    mesh.uv0 = Some(vec![Vec2::new(0.0, 0.0), Vec2::new(0.0, 1.0), Vec2::new(1.0, 1.0), Vec2::new(1.0, 0.0)]);
+    mesh.uv0 = Some(vec![
+        Vec2::new(0.0, 0.0),
+        Vec2::new(0.0, 1.0),
+        Vec2::new(1.0, 1.0),
+        Vec2::new(1.0, 0.0),
+    ]);
     assert!(mesh.normals[0].z > 0.99);
     b.add(mesh, Mat4::IDENTITY);
     b.scene.lights.push(sun(Vec3::new(0.0, -1.0, -0.25), 3.0));
     // The normal map baked in at the texels' sample points (`--directional none`; the
     // directional modes bake with the vertex normal and light the map when it is read:
     // tests/directional.rs).
-    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(32.0), bounces: Some(0), directional: Some(NO_DIRECTIONAL), ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(4),
+        density: Density::TexelsPerUnit(32.0),
+        bounces: Some(0),
+        directional: Some(NO_DIRECTIONAL),
+        ..Default::default()
+    };
     let r = run(&b.scene, &opts);
     assert!(r.plan.normal_maps);
-    let column: Vec<f32> = (0..40).map(|k| value_at(&b.scene, &r, 0, Vec3::new(0.1, 0.95 - k as f32 * 0.0475, 0.0)).x).collect();
+    let column: Vec<f32> = (0..40)
+        .map(|k| value_at(&b.scene, &r, 0, Vec3::new(0.1, 0.95 - k as f32 * 0.0475, 0.0)).x)
+        .collect();
     let (lo, hi) = column.iter().fold((f32::INFINITY, 0.0f32), |(l, h), v| (l.min(*v), h.max(*v)));
     // Flat: E = 3 cos(76 deg) / pi ~ 0.23; ridges swing it by tens of percent.
     assert!(hi > 1.5 * lo, "bump pattern visible: {lo}..{hi}");
     b.scene.materials[wm].normal_texture = None;
     let flat = run(&b.scene, &opts);
-    let column: Vec<f32> = (0..40).map(|k| value_at(&b.scene, &flat, 0, Vec3::new(0.1, 0.95 - k as f32 * 0.0475, 0.0)).x).collect();
+    let column: Vec<f32> = (0..40)
+        .map(|k| value_at(&b.scene, &flat, 0, Vec3::new(0.1, 0.95 - k as f32 * 0.0475, 0.0)).x)
+        .collect();
     let (lo, hi) = column.iter().fold((f32::INFINITY, 0.0f32), |(l, h), v| (l.min(*v), h.max(*v)));
     assert!(hi - lo < 1e-4, "without the map the wall is uniform: {lo}..{hi}");
     let _ = Vec4::ZERO;
@@ -165,11 +265,18 @@ fn ridged_normal_map(scene: &mut Scene) -> TextureId {
     let heights: Vec<f32> = (0..w * h)
         .map(|i| {
             let (x, y) = ((i % w) as f32 / w as f32, (i / w) as f32 / h as f32);
-            0.5 + 0.25 * (x * std::f32::consts::TAU * 2.0).sin() + 0.25 * (y * std::f32::consts::TAU * 3.0).cos()
+            0.5 + 0.25 * (x * std::f32::consts::TAU * 2.0).sin()
+                + 0.25 * (y * std::f32::consts::TAU * 3.0).cos()
         })
         .collect();
-    let normals = height_to_normal(&heights, w, h, &NormalMapOptions { strength: 12.0, ..Default::default() });
-    let mean_tilt: f32 = normals.iter().map(|n| n.z.acos().to_degrees()).sum::<f32>() / normals.len() as f32;
+    let normals = height_to_normal(
+        &heights,
+        w,
+        h,
+        &NormalMapOptions { strength: 12.0, ..Default::default() },
+    );
+    let mean_tilt: f32 =
+        normals.iter().map(|n| n.z.acos().to_degrees()).sum::<f32>() / normals.len() as f32;
     assert!(mean_tilt > 30.0, "the map is strong: mean tilt {mean_tilt} degrees");
     texture(scene, w as u32, h as u32, |x, y| {
         let e = encode_normal(normals[y as usize * w + x as usize]);
@@ -188,12 +295,27 @@ fn normal_mapped_surfaces_keep_their_energy_in_a_furnace_and_under_a_sky() {
     // Russian roulette's and the gatherer's, well under 1% over the box's texels).
     let mut b = Builder::new();
     let tex = ridged_normal_map(&mut b.scene);
-    let wall = Material { normal_texture: Some(TextureRef { texture: tex, tex_coord: 0 }), normal_scale: 1.0, ..mat(0.5, Vec3::splat(0.5)) };
+    let wall = Material {
+        normal_texture: Some(TextureRef { texture: tex, tex_coord: 0 }),
+        normal_scale: 1.0,
+        ..mat(0.5, Vec3::splat(0.5))
+    };
     let m = b.material(wall);
     b.boxed(Vec3::splat(-1.0), Vec3::splat(1.0), m, true);
-    for solver in [lightbake_solver::integrator::Solver::Path, lightbake_solver::integrator::Solver::Radiosity] {
+    for solver in [
+        lightbake_solver::integrator::Solver::Path,
+        lightbake_solver::integrator::Solver::Radiosity,
+    ] {
         // The shading lobe under the normal map is what is tested: baked in (`none`).
-        let opts = BakeOptions { samples: Some(64), density: Density::TexelsPerUnit(8.0), solver, tolerance: 1e-4, denoise: lightbake_solver::bake::DenoiseMode::Off, directional: Some(NO_DIRECTIONAL), ..Default::default() };
+        let opts = BakeOptions {
+            samples: Some(64),
+            density: Density::TexelsPerUnit(8.0),
+            solver,
+            tolerance: 1e-4,
+            denoise: lightbake_solver::bake::DenoiseMode::Off,
+            directional: Some(NO_DIRECTIONAL),
+            ..Default::default()
+        };
         let r = run(&b.scene, &opts);
         assert!(r.plan.normal_maps);
         let (mut s, mut n) = (0.0f64, 0);
@@ -206,16 +328,31 @@ fn normal_mapped_surfaces_keep_their_energy_in_a_furnace_and_under_a_sky() {
             }
         }
         let mean = s / n as f64;
-        eprintln!("{solver:?} furnace: mean E/pi {mean:.4} over {n} texels (bounces {})", r.bounces);
+        eprintln!(
+            "{solver:?} furnace: mean E/pi {mean:.4} over {n} texels (bounces {})",
+            r.bounces
+        );
         assert!((mean - 1.0).abs() < 0.02, "{solver:?}: furnace mean {mean}, want 1");
     }
     // An open plane under a unit sky, direct light only: every folded direction sees the sky,
     // so every texel is exactly 1 (E / pi = L), bumps or not.
     let mut b = Builder::new();
     let tex = ridged_normal_map(&mut b.scene);
-    let m = b.material(Material { normal_texture: Some(TextureRef { texture: tex, tex_coord: 0 }), normal_scale: 1.0, ..mat(0.5, Vec3::ZERO) });
+    let m = b.material(Material {
+        normal_texture: Some(TextureRef { texture: tex, tex_coord: 0 }),
+        normal_scale: 1.0,
+        ..mat(0.5, Vec3::ZERO)
+    });
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    let opts = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(8.0), sky: Some(Vec3::ONE), bounces: Some(0), denoise: lightbake_solver::bake::DenoiseMode::Off, directional: Some(NO_DIRECTIONAL), ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(8.0),
+        sky: Some(Vec3::ONE),
+        bounces: Some(0),
+        denoise: lightbake_solver::bake::DenoiseMode::Off,
+        directional: Some(NO_DIRECTIONAL),
+        ..Default::default()
+    };
     let r = run(&b.scene, &opts);
     for p in &r.pages {
         for i in 0..p.value.len() {
@@ -255,23 +392,56 @@ fn sky_probes_find_a_small_opening_by_area_not_by_triangle_index() {
         let at = |i: usize, j: usize| base + (j * (g + 1) + i) as u32;
         for j in 0..g {
             for i in 0..g {
-                indices.extend([at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+                indices.extend([
+                    at(i, j),
+                    at(i + 1, j),
+                    at(i + 1, j + 1),
+                    at(i, j),
+                    at(i + 1, j + 1),
+                    at(i, j + 1),
+                ]);
             }
         }
     }
     let normals = area_weighted_normals(&positions, &indices);
-    let sealed = Mesh { name: "sealed".into(), gltf_mesh: 0, gltf_primitive: 0, positions, normals, tangents: None, uv0: None, uv1: None, colors: None, indices, material: MaterialId(m), lightmap: None, lightmap_directional: None };
+    let sealed = Mesh {
+        name: "sealed".into(),
+        gltf_mesh: 0,
+        gltf_primitive: 0,
+        positions,
+        normals,
+        tangents: None,
+        uv0: None,
+        uv1: None,
+        colors: None,
+        indices,
+        material: MaterialId(m),
+        lightmap: None,
+        lightmap_directional: None,
+    };
     assert!(sealed.normals[g + 2].y > 0.99, "the floor faces into the box");
     b.add(sealed, Mat4::IDENTITY);
     b.floor(2.85, 3.15, -0.15, 0.15, -1.0, m, true);
     assert_eq!(b.scene.triangle_count(), 58_802);
     let layouts = vec![None; b.scene.instances.len()];
-    let bs = lightbake_solver::surface::BakeScene::new(&b.scene, &layouts, vec![], lightbake_solver::bvh::BvhQuality::Medium).unwrap();
+    let bs = lightbake_solver::surface::BakeScene::new(
+        &b.scene,
+        &layouts,
+        vec![],
+        lightbake_solver::bvh::BvhQuality::Medium,
+    )
+    .unwrap();
     let sky = lightbake_solver::sky::Sky::Constant(Vec3::ONE);
     let plan = lightbake_solver::plan::derive(&bs, Some(&sky), 0.01, 2048);
     assert!(plan.sky_visible, "{:?}", plan.reasons);
     // And the box alone is closed: no probe escapes.
     b.scene.instances.truncate(1);
-    let bs = lightbake_solver::surface::BakeScene::new(&b.scene, &layouts[..1], vec![], lightbake_solver::bvh::BvhQuality::Medium).unwrap();
+    let bs = lightbake_solver::surface::BakeScene::new(
+        &b.scene,
+        &layouts[..1],
+        vec![],
+        lightbake_solver::bvh::BvhQuality::Medium,
+    )
+    .unwrap();
     assert!(!lightbake_solver::plan::derive(&bs, Some(&sky), 0.01, 2048).sky_visible);
 }

@@ -17,20 +17,28 @@ fn v3() -> impl Strategy<Value = Vec3> {
 }
 
 fn light() -> impl Strategy<Value = Light> {
-    (0u8..3, v3(), v3(), prop_oneof![Just(0.0f32), 0.0f32..100.0, Just(1e20f32)], 0.0f32..1.5, 0.0f32..0.2).prop_map(|(k, p, d, i, a, sun)| Light {
-        name: "l".into(),
-        kind: match k {
-            0 => LightKind::Point,
-            1 => LightKind::Spot { inner_cone_angle: a * 0.5, outer_cone_angle: a.max(0.01) },
-            _ => LightKind::Directional { angular_diameter: sun },
-        },
-        color: Vec3::ONE,
-        intensity: i,
-        range: None,
-        position: p,
-        direction: d.normalize_or(Vec3::NEG_Y),
-        node: 0,
-    })
+    (
+        0u8..3,
+        v3(),
+        v3(),
+        prop_oneof![Just(0.0f32), 0.0f32..100.0, Just(1e20f32)],
+        0.0f32..1.5,
+        0.0f32..0.2,
+    )
+        .prop_map(|(k, p, d, i, a, sun)| Light {
+            name: "l".into(),
+            kind: match k {
+                0 => LightKind::Point,
+                1 => LightKind::Spot { inner_cone_angle: a * 0.5, outer_cone_angle: a.max(0.01) },
+                _ => LightKind::Directional { angular_diameter: sun },
+            },
+            color: Vec3::ONE,
+            intensity: i,
+            range: None,
+            position: p,
+            direction: d.normalize_or(Vec3::NEG_Y),
+            node: 0,
+        })
 }
 
 proptest! {

@@ -15,8 +15,10 @@ use lightbake_solver::bake::{BakeOptions, BakeResult};
 /// sample is left out of its texel, so the texels alone would hide it).
 fn all_finite(r: &BakeResult) -> bool {
     assert_eq!(r.rays.non_finite.total(), 0, "non-finite samples: {:?}", r.rays.non_finite);
-    r.pages.iter().all(|p| p.value.iter().all(|v| v.is_finite() && v.min_element() >= 0.0) && p.variance.iter().all(|v| v.is_finite()))
-        && r.vertex.iter().flatten().flatten().all(|v| v.is_finite())
+    r.pages.iter().all(|p| {
+        p.value.iter().all(|v| v.is_finite() && v.min_element() >= 0.0)
+            && p.variance.iter().all(|v| v.is_finite())
+    }) && r.vertex.iter().flatten().flatten().all(|v| v.is_finite())
 }
 
 fn mean_covered(r: &BakeResult) -> Vec3 {
@@ -35,7 +37,21 @@ fn mean_covered(r: &BakeResult) -> Vec3 {
 fn mesh_of(name: &str, p: Vec<Vec3>, idx: Vec<u32>, material: usize) -> Mesh {
     let normals = area_weighted_normals(&p, &idx);
     let uv0 = Some(p.iter().map(|q| Vec2::new(q.x, q.z)).collect());
-    Mesh { name: name.into(), gltf_mesh: 0, gltf_primitive: 0, positions: p, normals, tangents: None, uv0, uv1: None, colors: None, indices: idx, material: MaterialId(material), lightmap: None, lightmap_directional: None }
+    Mesh {
+        name: name.into(),
+        gltf_mesh: 0,
+        gltf_primitive: 0,
+        positions: p,
+        normals,
+        tangents: None,
+        uv0,
+        uv1: None,
+        colors: None,
+        indices: idx,
+        material: MaterialId(material),
+        lightmap: None,
+        lightmap_directional: None,
+    }
 }
 
 /// Corpus meshes that shade themselves (the fan past 2 pi winds over its own lower turn).
@@ -52,7 +68,13 @@ fn defect_meshes_under_a_sky_bake_finite_and_close_to_pi_l() {
         let mut b = Builder::new();
         let mat_id = b.material(mat(0.0, Vec3::ZERO));
         b.add(mesh_of(m.name, m.positions.clone(), m.indices.clone(), mat_id), Mat4::IDENTITY);
-        let opts = BakeOptions { samples: Some(64), density: Density::TexelsPerUnit(16.0), sky: Some(Vec3::ONE), bounces: Some(0), ..Default::default() };
+        let opts = BakeOptions {
+            samples: Some(64),
+            density: Density::TexelsPerUnit(16.0),
+            sky: Some(Vec3::ONE),
+            bounces: Some(0),
+            ..Default::default()
+        };
         let r = run(&b.scene, &opts);
         assert!(all_finite(&r), "{}", m.name);
         let mean = mean_covered(&r);
@@ -67,27 +89,52 @@ fn defect_meshes_under_a_sky_bake_finite_and_close_to_pi_l() {
         let mut b = Builder::new();
         let mat_id = b.material(mat(0.5, Vec3::ZERO));
         b.add(mesh_of(m.name, m.positions, m.indices, mat_id), Mat4::IDENTITY);
-        let opts = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), sky: Some(Vec3::ONE), bounces: Some(2), ..Default::default() };
+        let opts = BakeOptions {
+            samples: Some(16),
+            density: Density::TexelsPerUnit(16.0),
+            sky: Some(Vec3::ONE),
+            bounces: Some(2),
+            ..Default::default()
+        };
         let r = run(&b.scene, &opts);
         assert!(all_finite(&r), "{}", m.name);
         // Irradiance from a unit sky over a reflecting (rho 0.5) surface stays below the
         // furnace bound 1 / (1 - 0.5).
-        assert!(r.pages.iter().all(|p| p.value.iter().all(|v| v.max_element() <= 2.0)), "{}", m.name);
+        assert!(
+            r.pages.iter().all(|p| p.value.iter().all(|v| v.max_element() <= 2.0)),
+            "{}",
+            m.name
+        );
     }
 }
 
 fn floor_scene(world: Mat4) -> Scene {
     let mut b = Builder::new();
     let m = b.material(mat(0.0, Vec3::ZERO));
-    let c = [Vec3::new(-1.0, 0.0, -1.0), Vec3::new(-1.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 0.0, -1.0)];
+    let c = [
+        Vec3::new(-1.0, 0.0, -1.0),
+        Vec3::new(-1.0, 0.0, 1.0),
+        Vec3::new(1.0, 0.0, 1.0),
+        Vec3::new(1.0, 0.0, -1.0),
+    ];
     b.add(quad_mesh("floor", c, m), world);
     b.scene
 }
 
 #[test]
 fn mirrored_and_negative_scale_instances_face_the_same_way() {
-    let opts = BakeOptions { samples: Some(64), density: Density::TexelsPerUnit(8.0), sky: Some(Vec3::ONE), bounces: Some(0), ..Default::default() };
-    for world in [Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)), Mat4::from_scale(Vec3::new(1.0, 1.0, -2.0)), Mat4::from_scale(Vec3::new(-1.0, 1.0, -1.0))] {
+    let opts = BakeOptions {
+        samples: Some(64),
+        density: Density::TexelsPerUnit(8.0),
+        sky: Some(Vec3::ONE),
+        bounces: Some(0),
+        ..Default::default()
+    };
+    for world in [
+        Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)),
+        Mat4::from_scale(Vec3::new(1.0, 1.0, -2.0)),
+        Mat4::from_scale(Vec3::new(-1.0, 1.0, -1.0)),
+    ] {
         let s = floor_scene(world);
         let r = run(&s, &opts);
         assert!(all_finite(&r));
@@ -110,22 +157,42 @@ fn inverted_normals_face_away_from_the_sky() {
     // scene, so its lit (lower) side sees the sky below: E / pi = 1 exactly, no more (it must
     // not see the sky above through itself) and no less.
     let s = floor_scene(Mat4::from_rotation_x(std::f32::consts::PI));
-    let opts = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(8.0), sky: Some(Vec3::ONE), bounces: Some(0), ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(8.0),
+        sky: Some(Vec3::ONE),
+        bounces: Some(0),
+        ..Default::default()
+    };
     let r = run(&s, &opts);
     assert!(r.plan.sky_visible, "the sky is traced");
     assert!(all_finite(&r));
     assert!((mean_covered(&r).x - 1.0).abs() < 1e-4, "{}", mean_covered(&r));
     // The same floor with a sky seen only from above (a map dark below the horizon): nothing.
     let (w, h) = (16u32, 8u32);
-    let texels: Vec<Vec3> = (0..w * h).map(|i| if i / w < h / 2 { Vec3::ONE } else { Vec3::ZERO }).collect();
+    let texels: Vec<Vec3> =
+        (0..w * h).map(|i| if i / w < h / 2 { Vec3::ONE } else { Vec3::ZERO }).collect();
     let map = std::sync::Arc::new(lightbake_solver::sky::EnvMap { width: w, height: h, texels });
     let r = run(&s, &BakeOptions { sky: None, sky_map: Some(map), ..opts.clone() });
     assert!(all_finite(&r));
-    assert!(mean_covered(&r).x < 0.02, "a face turned from the lit half of the sky: {}", mean_covered(&r));
+    assert!(
+        mean_covered(&r).x < 0.02,
+        "a face turned from the lit half of the sky: {}",
+        mean_covered(&r)
+    );
     let mut b = Builder::new();
     let m = b.material(mat(0.0, Vec3::ZERO));
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, false);
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 5.0, range: None, position: Vec3::ZERO, direction: Vec3::NEG_Y, node: 0 });
+    b.scene.lights.push(Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.0 },
+        color: Vec3::ONE,
+        intensity: 5.0,
+        range: None,
+        position: Vec3::ZERO,
+        direction: Vec3::NEG_Y,
+        node: 0,
+    });
     let r = run(&b.scene, &BakeOptions { sky: Some(Vec3::ZERO), ..opts });
     assert!(all_finite(&r));
     assert_eq!(mean_covered(&r), Vec3::ZERO, "a face turned from the sun gets nothing");
@@ -166,7 +233,11 @@ fn instance_means(r: &BakeResult) -> Vec<f32> {
                     seen.insert((y * p.width + x) as usize);
                 });
             }
-            let vals: Vec<f32> = seen.into_iter().filter(|&i| p.covered[i] && !p.invalid[i]).map(|i| p.value[i].x).collect();
+            let vals: Vec<f32> = seen
+                .into_iter()
+                .filter(|&i| p.covered[i] && !p.invalid[i])
+                .map(|i| p.value[i].x)
+                .collect();
             vals.iter().sum::<f32>() / vals.len().max(1) as f32
         })
         .collect()
@@ -178,7 +249,8 @@ fn mean_texel_diff(a: &BakeResult, b: &BakeResult) -> f32 {
         assert_eq!((p.width, p.height), (q.width, q.height));
         for i in 0..p.value.len() {
             if p.covered[i] && !p.invalid[i] && !q.invalid[i] {
-                sum += (p.value[i] - q.value[i]).abs().max_element() / p.value[i].max_element().max(1e-3);
+                sum += (p.value[i] - q.value[i]).abs().max_element()
+                    / p.value[i].max_element().max(1e-3);
                 n += 1;
             }
         }
@@ -192,30 +264,64 @@ fn scale_and_distance_from_the_origin_change_nothing() {
     // agree texel by texel. With bounces, a few paths graze an edge differently after
     // rounding and then draw different random numbers, so texels differ by noise: compare each
     // instance's mean instead.
-    let direct = BakeOptions { samples: Some(16), density: Density::TexelBudget(8192), bounces: Some(0), ..Default::default() };
-    let gi = BakeOptions { samples: Some(64), density: Density::TexelBudget(8192), bounces: Some(3), ..Default::default() };
+    let direct = BakeOptions {
+        samples: Some(16),
+        density: Density::TexelBudget(8192),
+        bounces: Some(0),
+        ..Default::default()
+    };
+    let gi = BakeOptions {
+        samples: Some(64),
+        density: Density::TexelBudget(8192),
+        bounces: Some(3),
+        ..Default::default()
+    };
     let base_d = run(&emissive_room(1.0, Vec3::ZERO), &direct);
     let base_g = run(&emissive_room(1.0, Vec3::ZERO), &gi);
     assert!(all_finite(&base_d) && all_finite(&base_g));
     let means = instance_means(&base_g);
-    for (scale, offset) in [(0.001, Vec3::ZERO), (1000.0, Vec3::ZERO), (1.0, Vec3::new(5000.0, 20.0, -3000.0))] {
+    for (scale, offset) in
+        [(0.001, Vec3::ZERO), (1000.0, Vec3::ZERO), (1.0, Vec3::new(5000.0, 20.0, -3000.0))]
+    {
         let d = run(&emissive_room(scale, offset), &direct);
         let g = run(&emissive_room(scale, offset), &gi);
         assert!(all_finite(&d) && all_finite(&g));
         let td = mean_texel_diff(&base_d, &d);
-        let worst = instance_means(&g).iter().zip(&means).filter(|(_, m)| **m > 0.01).map(|(a, m)| (a - m).abs() / m).fold(0.0f32, f32::max);
+        let worst = instance_means(&g)
+            .iter()
+            .zip(&means)
+            .filter(|(_, m)| **m > 0.01)
+            .map(|(a, m)| (a - m).abs() / m)
+            .fold(0.0f32, f32::max);
         eprintln!("scale {scale}, offset {offset}: direct mean texel difference {td:.5}, GI worst instance-mean difference {worst:.4}");
         // Far from the origin the float spacing of positions (0.5 mm at 5 km) moves sample
         // points by a fraction of a texel: allow 2% there, 0.1% for pure scaling.
-        assert!(td < if offset == Vec3::ZERO { 1e-3 } else { 0.02 }, "scale {scale} offset {offset}: direct texels differ by {td}");
+        assert!(
+            td < if offset == Vec3::ZERO { 1e-3 } else { 0.02 },
+            "scale {scale} offset {offset}: direct texels differ by {td}"
+        );
         assert!(worst < 0.03, "scale {scale} offset {offset}: instance means differ by {worst}");
     }
 }
 
 #[test]
 fn lights_on_surfaces_inside_boxes_zero_and_enormous() {
-    let opts = BakeOptions { samples: Some(8), density: Density::TexelsPerUnit(8.0), bounces: Some(1), ..Default::default() };
-    let point = |p: Vec3, i: f32| Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: i, range: None, position: p, direction: Vec3::NEG_Y, node: 0 };
+    let opts = BakeOptions {
+        samples: Some(8),
+        density: Density::TexelsPerUnit(8.0),
+        bounces: Some(1),
+        ..Default::default()
+    };
+    let point = |p: Vec3, i: f32| Light {
+        name: "p".into(),
+        kind: LightKind::Point,
+        color: Vec3::ONE,
+        intensity: i,
+        range: None,
+        position: p,
+        direction: Vec3::NEG_Y,
+        node: 0,
+    };
     // On the surface: the plane it sits on gets no light from it (cos = 0), nothing is NaN.
     let mut b = Builder::new();
     let m = b.material(mat(0.5, Vec3::ZERO));
@@ -232,7 +338,11 @@ fn lights_on_surfaces_inside_boxes_zero_and_enormous() {
     b.scene.lights[0].position = Vec3::new(0.0, 0.25, 0.0);
     let r = run(&b.scene, &opts);
     assert!(all_finite(&r));
-    assert_eq!(value_at(&b.scene, &r, 0, Vec3::new(0.8, 0.0, 0.8)), Vec3::ZERO, "no light escapes the box");
+    assert_eq!(
+        value_at(&b.scene, &r, 0, Vec3::new(0.8, 0.0, 0.8)),
+        Vec3::ZERO,
+        "no light escapes the box"
+    );
     // Zero intensity: black. Enormous next to dim: finite.
     let mut b = Builder::new();
     let m = b.material(mat(0.5, Vec3::ZERO));
@@ -254,7 +364,11 @@ fn albedo_of_one_and_above_is_clamped_and_stays_finite() {
         let mut b = Builder::new();
         let m = b.material(mat(albedo, Vec3::splat(0.1)));
         b.boxed(Vec3::splat(-1.0), Vec3::splat(1.0), m, true);
-        let opts = BakeOptions { samples: Some(8), density: Density::TexelsPerUnit(2.0), ..Default::default() };
+        let opts = BakeOptions {
+            samples: Some(8),
+            density: Density::TexelsPerUnit(2.0),
+            ..Default::default()
+        };
         let r = run(&b.scene, &opts);
         assert!(all_finite(&r));
         assert!(r.warnings.iter().any(|w| w.contains("clamped")), "{:?}", r.warnings);
@@ -275,7 +389,12 @@ fn albedo_of_one_and_above_is_clamped_and_stays_finite() {
 
 #[test]
 fn layout_is_the_same_at_every_scale() {
-    let opts = BakeOptions { samples: Some(1), density: Density::TexelBudget(8192), bounces: Some(0), ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(1),
+        density: Density::TexelBudget(8192),
+        bounces: Some(0),
+        ..Default::default()
+    };
     let a = lightbake_solver::bake::layout(&emissive_room(1.0, Vec3::ZERO), &opts).unwrap();
     for s in [0.001f32, 1000.0] {
         let b = lightbake_solver::bake::layout(&emissive_room(s, Vec3::ZERO), &opts).unwrap();
@@ -291,19 +410,31 @@ fn layout_is_the_same_at_every_scale() {
     }
 }
 
-
-
-
 #[test]
 fn lights_whose_distance_squared_exceeds_single_precision() {
     // A point light 2e19 m above a black floor, of 1e38 W/sr: d^2 = 4e38 is past f32::MAX
     // (3.4e38), but E = 1e38 / 4e38 = 0.25 W/m^2 exactly (cos = 1 at the floor's texels to
     // within 1e-19). The f32 inverse square gave E = 0 (the direction became 0/inf).
-    let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(8.0), bounces: Some(0), denoise: lightbake_solver::bake::DenoiseMode::Off, ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(4),
+        density: Density::TexelsPerUnit(8.0),
+        bounces: Some(0),
+        denoise: lightbake_solver::bake::DenoiseMode::Off,
+        ..Default::default()
+    };
     let mut b = Builder::new();
     let m = b.material(mat(0.0, Vec3::ZERO));
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    b.scene.lights.push(Light { name: "far".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 1e38, range: None, position: Vec3::new(0.0, 2e19, 0.0), direction: Vec3::NEG_Y, node: 0 });
+    b.scene.lights.push(Light {
+        name: "far".into(),
+        kind: LightKind::Point,
+        color: Vec3::ONE,
+        intensity: 1e38,
+        range: None,
+        position: Vec3::new(0.0, 2e19, 0.0),
+        direction: Vec3::NEG_Y,
+        node: 0,
+    });
     let r = run(&b.scene, &opts);
     assert!(all_finite(&r));
     let got = mean_covered(&r).x;
@@ -311,7 +442,11 @@ fn lights_whose_distance_squared_exceeds_single_precision() {
     assert!((got / want - 1.0).abs() < 1e-5, "far light: {got} vs {want}");
     // And a light 1e-20 m above the floor's centre: irradiance near it is past f32 (1e30 /
     // 1e-40); the texel under it saturates instead of going infinite, and no sample is NaN.
-    b.scene.lights[0] = Light { position: Vec3::new(0.0625, 1e-20, 0.0625), intensity: 1e30, ..b.scene.lights[0].clone() };
+    b.scene.lights[0] = Light {
+        position: Vec3::new(0.0625, 1e-20, 0.0625),
+        intensity: 1e30,
+        ..b.scene.lights[0].clone()
+    };
     let r = run(&b.scene, &opts);
     assert!(all_finite(&r));
 }
@@ -335,8 +470,24 @@ fn thin_walls_and_contact_shadows_hold_near_the_origin_and_at_5_km() {
         b.floor(c.x - 0.8, c.x - 0.4, c.z - 0.2, c.z + 0.2, 0.001, m, true);
         let marker = c + Vec3::new(if c.x > 0.0 { -2000.0 } else { 2000.0 }, 0.0, 0.0);
         b.floor(marker.x - 0.5, marker.x + 0.5, marker.z - 0.5, marker.z + 0.5, 0.0, m, true);
-        b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 10.0, range: None, position: c + Vec3::new(-0.6, 0.5, 0.0), direction: Vec3::NEG_Y, node: 0 });
-        let opts = BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(20.0), bounces: Some(0), denoise: lightbake_solver::bake::DenoiseMode::Off, stitch_seams: false, ..Default::default() };
+        b.scene.lights.push(Light {
+            name: "p".into(),
+            kind: LightKind::Point,
+            color: Vec3::ONE,
+            intensity: 10.0,
+            range: None,
+            position: c + Vec3::new(-0.6, 0.5, 0.0),
+            direction: Vec3::NEG_Y,
+            node: 0,
+        });
+        let opts = BakeOptions {
+            samples: Some(4),
+            density: Density::TexelsPerUnit(20.0),
+            bounces: Some(0),
+            denoise: lightbake_solver::bake::DenoiseMode::Off,
+            stitch_seams: false,
+            ..Default::default()
+        };
         let r = run(&b.scene, &opts);
         assert!(all_finite(&r));
         assert!(plate > first_wall);

@@ -27,13 +27,33 @@ fn l_mesh(at: Vec3, material: usize) -> Mesh {
     // Floor (facing +y) split into a 4 x 4 grid would add nothing here: two triangles each.
     let indices = vec![0, 1, 2, 0, 2, 3, 0, 3, 5, 0, 5, 4];
     let normals = area_weighted_normals(&p, &indices);
-    Mesh { name: "L".into(), gltf_mesh: 0, gltf_primitive: 0, positions: p.to_vec(), normals, tangents: None, uv0: None, uv1: None, colors: None, indices, material: MaterialId(material), lightmap: None, lightmap_directional: None }
+    Mesh {
+        name: "L".into(),
+        gltf_mesh: 0,
+        gltf_primitive: 0,
+        positions: p.to_vec(),
+        normals,
+        tangents: None,
+        uv0: None,
+        uv1: None,
+        colors: None,
+        indices,
+        material: MaterialId(material),
+        lightmap: None,
+        lightmap_directional: None,
+    }
 }
 
 fn opts(tol: Option<f32>) -> BakeOptions {
     // 20 texels per metre: the floor is 40 x 40 texels; 256 samples keep the texels' noise
     // near 1%, well under the tolerance, so matching is decided by the light, not the noise.
-    BakeOptions { samples: Some(256), density: Density::TexelsPerUnit(20.0), sky: Some(Vec3::ONE), dedup_tolerance: tol, ..Default::default() }
+    BakeOptions {
+        samples: Some(256),
+        density: Density::TexelsPerUnit(20.0),
+        sky: Some(Vec3::ONE),
+        dedup_tolerance: tol,
+        ..Default::default()
+    }
 }
 
 /// Points of an L in its own frame: on the floor and on the wall, away from the edges.
@@ -64,7 +84,15 @@ fn separate_meshes_of_the_same_geometry_and_a_mirrored_copy_share_their_charts()
     let m = b.material(mat(0.0, Vec3::ZERO));
     b.add(l_mesh(Vec3::ZERO, m), Mat4::IDENTITY);
     b.add(l_mesh(Vec3::new(6.0, 0.0, 0.0), m), Mat4::IDENTITY);
-    let mirrored = Instance::new(&b.scene.meshes[0], MeshId(0), 0, "mirror".into(), Mat4::from_translation(Vec3::new(-4.0, 0.0, 0.0)) * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0))).unwrap();
+    let mirrored = Instance::new(
+        &b.scene.meshes[0],
+        MeshId(0),
+        0,
+        "mirror".into(),
+        Mat4::from_translation(Vec3::new(-4.0, 0.0, 0.0))
+            * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)),
+    )
+    .unwrap();
     assert!(mirrored.flipped);
     b.scene.instances.push(mirrored);
     let scene = b.scene;
@@ -78,7 +106,12 @@ fn separate_meshes_of_the_same_geometry_and_a_mirrored_copy_share_their_charts()
     assert_eq!(s.blocks_after, 1, "only the first L keeps texels: {s:?}");
     // A third of the texels; the page shrinks with them (its padding and shape cost a bit).
     assert!((s.texels_after as f64) < 0.4 * s.texels_before as f64, "{s:?}");
-    assert!((page_bytes(&dedup) as f64) < 0.5 * page_bytes(&plain) as f64, "{} vs {}", page_bytes(&dedup), page_bytes(&plain));
+    assert!(
+        (page_bytes(&dedup) as f64) < 0.5 * page_bytes(&plain) as f64,
+        "{} vs {}",
+        page_bytes(&dedup),
+        page_bytes(&plain)
+    );
     // What every L reads after dedup against what it baked itself. The palette accepts a
     // stand-in within the tolerance (0.05) plus twice the noise per point, and within the
     // tolerance over each 4 x 4 block and the chart; here its third rule also stores the
@@ -88,12 +121,18 @@ fn separate_meshes_of_the_same_geometry_and_a_mirrored_copy_share_their_charts()
     // 0.2% and 1.3%). The sharing
     // itself is exact: the second L and the mirrored one read the first L's texels, so at
     // corresponding points the three read the same light to rounding.
-    let placements = [Mat4::IDENTITY, Mat4::from_translation(Vec3::new(6.0, 0.0, 0.0)), Mat4::from_translation(Vec3::new(-4.0, 0.0, 0.0)) * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0))];
+    let placements = [
+        Mat4::IDENTITY,
+        Mat4::from_translation(Vec3::new(6.0, 0.0, 0.0)),
+        Mat4::from_translation(Vec3::new(-4.0, 0.0, 0.0))
+            * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)),
+    ];
     for (inst, world) in placements.iter().enumerate() {
         let (mut worst, mut sum, mut shared) = (0.0f32, 0.0f32, 0.0f32);
         for q in l_points() {
             let p = world.transform_point3(q);
-            let (a, b) = (value_bilinear(&scene, &plain, inst, p), value_bilinear(&scene, &dedup, inst, p));
+            let (a, b) =
+                (value_bilinear(&scene, &plain, inst, p), value_bilinear(&scene, &dedup, inst, p));
             let e = (a - b).abs().max_element() / a.max_element();
             worst = worst.max(e);
             sum += e;
@@ -101,14 +140,23 @@ fn separate_meshes_of_the_same_geometry_and_a_mirrored_copy_share_their_charts()
             shared = shared.max((b - first).abs().max_element() / first.max_element());
         }
         let mean = sum / l_points().len() as f32;
-        eprintln!("L {inst}: worst {worst:.4}, mean {mean:.4}; against the first L's reads {shared:.2e}");
+        eprintln!(
+            "L {inst}: worst {worst:.4}, mean {mean:.4}; against the first L's reads {shared:.2e}"
+        );
         assert!(worst < 0.1 && mean < 0.05, "L {inst}: worst {worst}, mean {mean}");
-        assert!(shared < 1e-4, "L {inst} reads {shared} off the first L's light at the same points");
+        assert!(
+            shared < 1e-4,
+            "L {inst} reads {shared} off the first L's light at the same points"
+        );
     }
     // The shared charts read the first L's texels: the second L's light-map UVs are the first's.
     let uv = |i: usize| {
         let iu = &dedup.layout.instances[i];
-        let mut v: Vec<(i64, i64)> = iu.uv_texels.iter().map(|q| ((q.x * 64.0).round() as i64, (q.y * 64.0).round() as i64)).collect();
+        let mut v: Vec<(i64, i64)> = iu
+            .uv_texels
+            .iter()
+            .map(|q| ((q.x * 64.0).round() as i64, (q.y * 64.0).round() as i64))
+            .collect();
         v.sort_unstable();
         v.dedup();
         v
@@ -120,8 +168,30 @@ fn separate_meshes_of_the_same_geometry_and_a_mirrored_copy_share_their_charts()
 /// A black floor of 4 m x 4 m at `at` under its own point light 1 m above its centre (the
 /// other floors are 100 m away: their lights add under 1e-5 of its own).
 fn lit_floor(b: &mut Builder, m: usize, at: Vec3) {
-    b.add(quad_mesh("floor", [Vec3::new(-2.0, 0.0, -2.0), Vec3::new(-2.0, 0.0, 2.0), Vec3::new(2.0, 0.0, 2.0), Vec3::new(2.0, 0.0, -2.0)].map(|q| q + at), m), Mat4::IDENTITY);
-    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 3.0, range: None, position: at + Vec3::new(0.0, 1.0, 0.0), direction: Vec3::NEG_Y, node: 0 });
+    b.add(
+        quad_mesh(
+            "floor",
+            [
+                Vec3::new(-2.0, 0.0, -2.0),
+                Vec3::new(-2.0, 0.0, 2.0),
+                Vec3::new(2.0, 0.0, 2.0),
+                Vec3::new(2.0, 0.0, -2.0),
+            ]
+            .map(|q| q + at),
+            m,
+        ),
+        Mat4::IDENTITY,
+    );
+    b.scene.lights.push(Light {
+        name: "p".into(),
+        kind: LightKind::Point,
+        color: Vec3::ONE,
+        intensity: 3.0,
+        range: None,
+        position: at + Vec3::new(0.0, 1.0, 0.0),
+        direction: Vec3::NEG_Y,
+        node: 0,
+    });
 }
 
 #[test]
@@ -136,9 +206,27 @@ fn a_shadowed_chart_keeps_its_texels_and_an_unshadowed_twin_shares() {
     lit_floor(&mut b, m, Vec3::new(100.0, 0.0, 0.0));
     lit_floor(&mut b, m, Vec3::new(0.0, 0.0, 100.0));
     // The card: 0.4 m square at 0.5 m over the shadowed floor, facing down (its top is unlit).
-    b.add(quad_mesh("card", [Vec3::new(0.1, 0.5, 0.1), Vec3::new(0.5, 0.5, 0.1), Vec3::new(0.5, 0.5, 0.5), Vec3::new(0.1, 0.5, 0.5)].map(|q| q + Vec3::new(0.0, 0.0, 100.0)), m), Mat4::IDENTITY);
+    b.add(
+        quad_mesh(
+            "card",
+            [
+                Vec3::new(0.1, 0.5, 0.1),
+                Vec3::new(0.5, 0.5, 0.1),
+                Vec3::new(0.5, 0.5, 0.5),
+                Vec3::new(0.1, 0.5, 0.5),
+            ]
+            .map(|q| q + Vec3::new(0.0, 0.0, 100.0)),
+            m,
+        ),
+        Mat4::IDENTITY,
+    );
     let scene = b.scene;
-    let o = |tol| BakeOptions { samples: Some(64), density: Density::TexelsPerUnit(8.0), dedup_tolerance: tol, ..Default::default() };
+    let o = |tol| BakeOptions {
+        samples: Some(64),
+        density: Density::TexelsPerUnit(8.0),
+        dedup_tolerance: tol,
+        ..Default::default()
+    };
     let plain = run(&scene, &o(None));
     let dedup = run(&scene, &o(Some(0.05)));
     let s = dedup.dedup.as_ref().unwrap();
@@ -165,16 +253,47 @@ fn a_uniformly_lit_wall_becomes_a_constant_with_the_closed_form_value() {
     // one constant cell and reads the closed form everywhere after the repack.
     let mut b = Builder::new();
     let m = b.material(mat(0.5, Vec3::ZERO));
-    b.add(quad_mesh("wall", [Vec3::new(0.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 0.0), Vec3::new(3.0, 2.0, 0.0), Vec3::new(0.0, 2.0, 0.0)], m), Mat4::IDENTITY);
+    b.add(
+        quad_mesh(
+            "wall",
+            [
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(3.0, 0.0, 0.0),
+                Vec3::new(3.0, 2.0, 0.0),
+                Vec3::new(0.0, 2.0, 0.0),
+            ],
+            m,
+        ),
+        Mat4::IDENTITY,
+    );
     let to_sun = Vec3::new(60f32.to_radians().sin(), 0.0, 60f32.to_radians().cos());
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 2.0, range: None, position: Vec3::ZERO, direction: -to_sun, node: 0 });
+    b.scene.lights.push(Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.0 },
+        color: Vec3::ONE,
+        intensity: 2.0,
+        range: None,
+        position: Vec3::ZERO,
+        direction: -to_sun,
+        node: 0,
+    });
     let scene = b.scene;
-    let o = |tol| BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), dedup_tolerance: tol, ..Default::default() };
+    let o = |tol| BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(16.0),
+        dedup_tolerance: tol,
+        ..Default::default()
+    };
     let plain = run(&scene, &o(None));
     let dedup = run(&scene, &o(Some(0.02)));
     let s = dedup.dedup.as_ref().unwrap();
     assert_eq!((s.charts_constant, s.constants), (1, 1), "{s:?}");
-    assert!(page_bytes(&dedup) * 20 < page_bytes(&plain), "{} vs {}", page_bytes(&dedup), page_bytes(&plain));
+    assert!(
+        page_bytes(&dedup) * 20 < page_bytes(&plain),
+        "{} vs {}",
+        page_bytes(&dedup),
+        page_bytes(&plain)
+    );
     let want = 2.0 * 0.5 / std::f32::consts::PI;
     for (x, y) in [(0.1, 0.1), (1.5, 1.0), (2.9, 1.9)] {
         let v = value_bilinear(&scene, &dedup, 0, Vec3::new(x, y, 0.0));
@@ -193,13 +312,21 @@ fn the_noise_the_report_reads_is_the_same_after_dedup() {
     b.add(l_mesh(Vec3::ZERO, m), Mat4::IDENTITY);
     b.add(l_mesh(Vec3::new(6.0, 0.0, 0.0), m), Mat4::IDENTITY);
     let scene = b.scene;
-    let o = |tol| BakeOptions { samples: Some(16), denoise: lightbake_solver::bake::DenoiseMode::Off, ..opts(tol) };
+    let o = |tol| BakeOptions {
+        samples: Some(16),
+        denoise: lightbake_solver::bake::DenoiseMode::Off,
+        ..opts(tol)
+    };
     let plain = run(&scene, &o(None));
     let dedup = run(&scene, &o(Some(0.1)));
     let s = dedup.dedup.as_ref().unwrap();
     assert!(s.charts_shared >= 1, "{s:?}");
     let noise = |r: &BakeResult| {
-        let (s, m) = r.pages.iter().map(|p| p.sums(|i| p.variance[i])).fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        let (s, m) = r
+            .pages
+            .iter()
+            .map(|p| p.sums(|i| p.variance[i]))
+            .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
         s / m
     };
     let (a, d) = (noise(&plain), noise(&dedup));
@@ -226,18 +353,49 @@ fn a_smooth_chart_is_stored_at_a_lower_density_and_reads_the_closed_form() {
     // shrinks by more than 3x, and every point reads the closed form within the tolerance.
     let mut b = Builder::new();
     let m = b.material(mat(0.0, Vec3::ZERO));
-    b.add(quad_mesh("floor", [Vec3::new(-2.0, 0.0, -2.0), Vec3::new(-2.0, 0.0, 2.0), Vec3::new(2.0, 0.0, 2.0), Vec3::new(2.0, 0.0, -2.0)], m), Mat4::IDENTITY);
+    b.add(
+        quad_mesh(
+            "floor",
+            [
+                Vec3::new(-2.0, 0.0, -2.0),
+                Vec3::new(-2.0, 0.0, 2.0),
+                Vec3::new(2.0, 0.0, 2.0),
+                Vec3::new(2.0, 0.0, -2.0),
+            ],
+            m,
+        ),
+        Mat4::IDENTITY,
+    );
     let (h, intensity) = (3.0f32, 9.0f32);
-    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity, range: None, position: Vec3::new(0.0, h, 0.0), direction: Vec3::NEG_Y, node: 0 });
+    b.scene.lights.push(Light {
+        name: "p".into(),
+        kind: LightKind::Point,
+        color: Vec3::ONE,
+        intensity,
+        range: None,
+        position: Vec3::new(0.0, h, 0.0),
+        direction: Vec3::NEG_Y,
+        node: 0,
+    });
     let scene = b.scene;
-    let o = |tol| BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), dedup_tolerance: tol, ..Default::default() };
+    let o = |tol| BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(16.0),
+        dedup_tolerance: tol,
+        ..Default::default()
+    };
     let plain = run(&scene, &o(None));
     let dedup = run(&scene, &o(Some(0.05)));
     let s = dedup.dedup.as_ref().unwrap();
     eprintln!("{s:?}; bytes {} -> {}", page_bytes(&plain), page_bytes(&dedup));
     assert_eq!((s.charts_before, s.charts_reduced, s.charts_constant), (1, 1, 0), "{s:?}");
     // Measured: 62,208 -> 3,072 bytes (1/8 of the density, plus padding).
-    assert!(page_bytes(&dedup) * 10 < page_bytes(&plain), "{} vs {}", page_bytes(&dedup), page_bytes(&plain));
+    assert!(
+        page_bytes(&dedup) * 10 < page_bytes(&plain),
+        "{} vs {}",
+        page_bytes(&dedup),
+        page_bytes(&plain)
+    );
     let closed = |p: Vec3| {
         let d = (Vec3::new(0.0, h, 0.0) - p).length();
         intensity * h / (d * d * d) / std::f32::consts::PI
@@ -271,7 +429,12 @@ fn a_sharp_shadow_keeps_its_density() {
     // (facing up, all of it in the sun) is uniform and becomes a constant.
     let (b, _) = shadow_edge_scene();
     let scene = b.scene;
-    let o = |tol| BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), dedup_tolerance: tol, ..Default::default() };
+    let o = |tol| BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(16.0),
+        dedup_tolerance: tol,
+        ..Default::default()
+    };
     let plain = run(&scene, &o(None));
     let dedup = run(&scene, &o(Some(0.05)));
     let s = dedup.dedup.as_ref().unwrap();
@@ -280,7 +443,11 @@ fn a_sharp_shadow_keeps_its_density() {
     // Across the edge the floor reads what it baked, texel for texel (copied, not filtered).
     for k in 0..40 {
         let p = Vec3::new(0.8 + 0.01 * k as f32, 0.0, 0.3);
-        assert_eq!(value_bilinear(&scene, &plain, 0, p), value_bilinear(&scene, &dedup, 0, p), "at {p}");
+        assert_eq!(
+            value_bilinear(&scene, &plain, 0, p),
+            value_bilinear(&scene, &dedup, 0, p),
+            "at {p}"
+        );
     }
 }
 
@@ -296,12 +463,37 @@ fn a_uniform_chart_of_invalid_texels_keeps_its_light_as_a_constant() {
     // here; 2-6x their own light for such cells in the breakfast room).
     let mut b = Builder::new();
     let m = b.material(mat(0.0, Vec3::ZERO));
-    b.add(quad_mesh("wall", [Vec3::new(0.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 0.0), Vec3::new(3.0, 2.0, 0.0), Vec3::new(0.0, 2.0, 0.0)], m), Mat4::IDENTITY);
+    b.add(
+        quad_mesh(
+            "wall",
+            [
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(3.0, 0.0, 0.0),
+                Vec3::new(3.0, 2.0, 0.0),
+                Vec3::new(0.0, 2.0, 0.0),
+            ],
+            m,
+        ),
+        Mat4::IDENTITY,
+    );
     b.floor(0.0, 3.0, 0.5, 3.5, 0.0, m, true);
     let to_sun = Vec3::new(0.0, 60f32.to_radians().sin(), 60f32.to_radians().cos());
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 2.0, range: None, position: Vec3::ZERO, direction: -to_sun, node: 0 });
+    b.scene.lights.push(Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.0 },
+        color: Vec3::ONE,
+        intensity: 2.0,
+        range: None,
+        position: Vec3::ZERO,
+        direction: -to_sun,
+        node: 0,
+    });
     let scene = b.scene;
-    let o = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), ..Default::default() };
+    let o = BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(16.0),
+        ..Default::default()
+    };
     let mut r = run(&scene, &o);
     let wall = 0;
     let before = value_bilinear(&scene, &r, wall, Vec3::new(1.5, 1.0, 0.0));
@@ -313,13 +505,25 @@ fn a_uniform_chart_of_invalid_texels_keeps_its_light_as_a_constant() {
     let (w, h) = (page.width, page.height);
     for t in 0..iu.indices.len() / 3 {
         let q = [0, 1, 2].map(|k| iu.uv_texels[iu.indices[3 * t + k] as usize]);
-        lightbake_geometry::metrics::touched_texels(&q, w, h, |x, y| page.invalid[(y * w + x) as usize] = true);
+        lightbake_geometry::metrics::touched_texels(&q, w, h, |x, y| {
+            page.invalid[(y * w + x) as usize] = true
+        });
     }
-    let s = lightbake_solver::palette::dedup(&scene, &mut r.layout, &mut r.pages, &lightbake_solver::bake::unwrap_options(&o), 0.05).unwrap();
+    let s = lightbake_solver::palette::dedup(
+        &scene,
+        &mut r.layout,
+        &mut r.pages,
+        &lightbake_solver::bake::unwrap_options(&o),
+        0.05,
+    )
+    .unwrap();
     eprintln!("{s:?}");
     assert_eq!(s.charts_constant, 2, "wall and floor are uniform: {s:?}");
     let after = value_bilinear(&scene, &r, wall, Vec3::new(1.5, 1.0, 0.0));
-    assert!((after - before).abs().max_element() < 1e-4, "the invalid wall's cell reads {after}, it baked {before}");
+    assert!(
+        (after - before).abs().max_element() < 1e-4,
+        "the invalid wall's cell reads {after}, it baked {before}"
+    );
     assert!(s.max_error < 1e-3, "{s:?}");
 }
 
@@ -335,9 +539,23 @@ fn seams_the_palette_changes_are_stitched_again() {
     let m = b.material(mat(0.0, Vec3::ZERO));
     b.floor(-2.0, 0.0, -2.0, 2.0, 0.0, m, true);
     b.floor(0.0, 2.0, -2.0, 2.0, 0.0, m, true);
-    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 9.0, range: None, position: Vec3::new(0.0, 3.0, 0.0), direction: Vec3::NEG_Y, node: 0 });
+    b.scene.lights.push(Light {
+        name: "p".into(),
+        kind: LightKind::Point,
+        color: Vec3::ONE,
+        intensity: 9.0,
+        range: None,
+        position: Vec3::new(0.0, 3.0, 0.0),
+        direction: Vec3::NEG_Y,
+        node: 0,
+    });
     let scene = b.scene;
-    let o = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(16.0), dedup_tolerance: Some(0.05), ..Default::default() };
+    let o = BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(16.0),
+        dedup_tolerance: Some(0.05),
+        ..Default::default()
+    };
     let r = run(&scene, &o);
     let s = r.dedup.as_ref().unwrap();
     let seams = s.seams.expect("the palette's seams were stitched");

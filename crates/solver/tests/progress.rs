@@ -25,7 +25,14 @@ fn stages(opts: &BakeOptions) -> Vec<(String, u64, &'static str, u64)> {
 }
 
 fn base() -> BakeOptions {
-    BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(10.0), sky: Some(Vec3::splat(0.4)), bounces: Some(2), adapt_density: false, ..Default::default() }
+    BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(10.0),
+        sky: Some(Vec3::splat(0.4)),
+        bounces: Some(2),
+        adapt_density: false,
+        ..Default::default()
+    }
 }
 
 /// Every stage ends at its total; the names are what the README's captured run shows.
@@ -34,7 +41,11 @@ fn check(s: &[(String, u64, &'static str, u64)], must: &[&str]) {
         assert_eq!(done, total, "stage {name}: {done} of {total} {unit}");
     }
     for m in must {
-        assert!(s.iter().any(|(n, ..)| n == m), "no stage {m:?} in {:?}", s.iter().map(|x| &x.0).collect::<Vec<_>>());
+        assert!(
+            s.iter().any(|(n, ..)| n == m),
+            "no stage {m:?} in {:?}",
+            s.iter().map(|x| &x.0).collect::<Vec<_>>()
+        );
     }
 }
 
@@ -50,7 +61,12 @@ fn path_stages_reach_their_totals() {
 
 #[test]
 fn adaptive_rounds_state_their_samples_before_they_start() {
-    let s = stages(&BakeOptions { samples: Some(512), target_error: Some(0.02), denoise: DenoiseMode::Off, ..base() });
+    let s = stages(&BakeOptions {
+        samples: Some(512),
+        target_error: Some(0.02),
+        denoise: DenoiseMode::Off,
+        ..base()
+    });
     check(&s, &["pilot", "round 1"]);
 }
 

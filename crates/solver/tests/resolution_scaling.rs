@@ -24,15 +24,36 @@ fn stripes() -> Scene {
     for k in 0..5 {
         let (x0, x1) = (-0.8 + 0.37 * k as f32, -0.8 + 0.37 * k as f32 + 0.19);
         // Facing down (counter-clockwise seen from below).
-        let c = [Vec3::new(x0, 0.5, -0.8), Vec3::new(x1, 0.5, -0.8), Vec3::new(x1, 0.5, 0.8), Vec3::new(x0, 0.5, 0.8)];
+        let c = [
+            Vec3::new(x0, 0.5, -0.8),
+            Vec3::new(x1, 0.5, -0.8),
+            Vec3::new(x1, 0.5, 0.8),
+            Vec3::new(x0, 0.5, 0.8),
+        ];
         b.add(quad_mesh("slat", c, black), turn);
     }
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: Vec3::new(0.0001, -1.0, 0.0).normalize(), node: 0 });
+    b.scene.lights.push(Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.0 },
+        color: Vec3::ONE,
+        intensity: 3.0,
+        range: None,
+        position: Vec3::ZERO,
+        direction: Vec3::new(0.0001, -1.0, 0.0).normalize(),
+        node: 0,
+    });
     b.scene
 }
 
 fn opts(texels_per_unit: f32) -> BakeOptions {
-    BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(texels_per_unit), bounces: Some(0), denoise: DenoiseMode::Off, adapt_density: false, ..Default::default() }
+    BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(texels_per_unit),
+        bounces: Some(0),
+        denoise: DenoiseMode::Off,
+        adapt_density: false,
+        ..Default::default()
+    }
 }
 
 fn pooled(r: &lightbake_solver::bake::BakeResult) -> ProbeStats {
@@ -67,7 +88,16 @@ fn a_smooth_gradient_measures_an_exponent_of_one() {
     let mut b = Builder::new();
     let m = b.material(mat(0.0, Vec3::ZERO));
     b.floor(-2.0, 2.0, -2.0, 2.0, 0.0, m, true);
-    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 5.0, range: None, position: Vec3::new(0.3, 1.0, 0.2), direction: Vec3::NEG_Y, node: 0 });
+    b.scene.lights.push(Light {
+        name: "p".into(),
+        kind: LightKind::Point,
+        color: Vec3::ONE,
+        intensity: 5.0,
+        range: None,
+        position: Vec3::new(0.3, 1.0, 0.2),
+        direction: Vec3::NEG_Y,
+        node: 0,
+    });
     let r = run(&b.scene, &opts(4.0));
     let x = r.resolution_exponent();
     let e = x.exponent;
@@ -85,7 +115,11 @@ fn noise_alone_measures_no_exponent() {
     let mut b = Builder::new();
     let m = b.material(mat(0.0, Vec3::ZERO));
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    let sky = std::sync::Arc::new(lightbake_solver::sky::EnvMap { width: 2, height: 1, texels: vec![Vec3::splat(0.5), Vec3::splat(1.5)] });
+    let sky = std::sync::Arc::new(lightbake_solver::sky::EnvMap {
+        width: 2,
+        height: 1,
+        texels: vec![Vec3::splat(0.5), Vec3::splat(1.5)],
+    });
     let r = run(&b.scene, &BakeOptions { sky_map: Some(sky), ..opts(8.0) });
     let p = pooled(&r);
     eprintln!("noise only: {:?}; probe {p:?}", r.resolution_exponent());
@@ -104,7 +138,11 @@ fn the_advised_density_brings_the_resolution_part_to_the_noise_part() {
     // probe's estimate of it at the new density by about as much again, and the noise part
     // moves too (it falls where denser texels hold less of the sky's variation). The linear
     // advice lands at about 1.8 here.
-    let sky = std::sync::Arc::new(lightbake_solver::sky::EnvMap { width: 2, height: 1, texels: vec![Vec3::splat(0.1), Vec3::splat(0.3)] });
+    let sky = std::sync::Arc::new(lightbake_solver::sky::EnvMap {
+        width: 2,
+        height: 1,
+        texels: vec![Vec3::splat(0.1), Vec3::splat(0.3)],
+    });
     let base = BakeOptions { sky_map: Some(sky), ..opts(10.0) };
     let s = stripes();
     let r = run(&s, &base);
@@ -120,14 +158,27 @@ fn the_advised_density_brings_the_resolution_part_to_the_noise_part() {
     eprintln!("at 10/m: {e:?}, exponent {exponent:.3} ({measured}); advised {want:.1}/m: {e2:?}; linear advice {linear:.1}/m: {e3:?}");
     assert!(measured && e.resolution > 2.0 * e.noise, "the case the advice is for: {e:?}");
     let ratio = e2.resolution / e2.noise;
-    assert!((0.67..=1.5).contains(&ratio), "at the advised {want} texels/m the resolution part is {ratio} x the noise part");
+    assert!(
+        (0.67..=1.5).contains(&ratio),
+        "at the advised {want} texels/m the resolution part is {ratio} x the noise part"
+    );
     // The README's figures: 72.6 texels/m, resolution 3.7% against noise 3.9% there, and the
     // linear advice's 27.2 texels/m leaving 8.8% against 4.5% (73.0/m, 3.7%, 3.8%, 27.3/m,
     // 7.8%, 4.4% when the detail took 4/9 of the texel's own variance for a point's read-back
     // noise, not that of the texels it blends; 75.7/m, 3.6%, 3.8%, 27.8/m, 7.9%, 4.3% before
     // the strata's diagonal order changed which random draws each point gets).
-    assert!((want - 72.6).abs() < 1.0 && (e2.resolution - 0.037).abs() < 0.002 && (e2.noise - 0.0385).abs() < 0.002, "README: 72.6/m, 3.7% vs 3.9%; now {want} {e2:?}");
-    assert!((linear - 27.2).abs() < 0.5 && (e3.resolution - 0.088).abs() < 0.003 && (e3.noise - 0.045).abs() < 0.002, "README: 27.2/m, 8.8% vs 4.5%; now {linear} {e3:?}");
+    assert!(
+        (want - 72.6).abs() < 1.0
+            && (e2.resolution - 0.037).abs() < 0.002
+            && (e2.noise - 0.0385).abs() < 0.002,
+        "README: 72.6/m, 3.7% vs 3.9%; now {want} {e2:?}"
+    );
+    assert!(
+        (linear - 27.2).abs() < 0.5
+            && (e3.resolution - 0.088).abs() < 0.003
+            && (e3.noise - 0.045).abs() < 0.002,
+        "README: 27.2/m, 8.8% vs 4.5%; now {linear} {e3:?}"
+    );
 }
 
 #[test]
@@ -144,14 +195,32 @@ fn points_inside_a_box_through_the_floor_are_not_a_miss() {
     let m = b.material(mat(0.5, Vec3::ZERO));
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
     b.boxed(Vec3::new(-0.37, -0.5, -0.41), Vec3::new(0.29, 0.001, 0.33), m, false);
-    let o = BakeOptions { samples: Some(16), density: Density::TexelsPerUnit(32.0), bounces: Some(0), sky: Some(Vec3::ONE), denoise: DenoiseMode::Off, adapt_density: false, ..Default::default() };
+    let o = BakeOptions {
+        samples: Some(16),
+        density: Density::TexelsPerUnit(32.0),
+        bounces: Some(0),
+        sky: Some(Vec3::ONE),
+        denoise: DenoiseMode::Off,
+        adapt_density: false,
+        ..Default::default()
+    };
     let r = run(&b.scene, &o);
     let p = r.pages[0].probe.expect("the probe ran");
-    eprintln!("box through the floor: probe {:.4}, strata {:.4} ({} texels); resolution part {:.5}", p.probe_rel, p.strata_rel, p.texels, r.predicted_error().1.resolution);
+    eprintln!(
+        "box through the floor: probe {:.4}, strata {:.4} ({} texels); resolution part {:.5}",
+        p.probe_rel,
+        p.strata_rel,
+        p.texels,
+        r.predicted_error().1.resolution
+    );
     assert!(p.texels >= 64, "{p:?}");
     // Bounded by the 1 mm step's sub-texel shadow: a few rays in a thousand.
     assert!(p.probe_rel < 0.01, "the probe saw a miss of {} of the brightness: {p:?}", p.probe_rel);
-    assert!(r.predicted_error().1.resolution < 0.005, "resolution part {}", r.predicted_error().1.resolution);
+    assert!(
+        r.predicted_error().1.resolution < 0.005,
+        "resolution part {}",
+        r.predicted_error().1.resolution
+    );
 }
 
 #[test]

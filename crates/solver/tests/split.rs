@@ -14,7 +14,15 @@ use common::*;
 /// Every sample of an outward face of a convex body under a constant sky (radiance 1 over the
 /// whole sphere) escapes: irradiance / pi is exactly 1 at every texel, with no noise.
 fn sky_opts(texels_per_unit: f32) -> BakeOptions {
-    BakeOptions { samples: Some(4), density: Density::TexelsPerUnit(texels_per_unit), sky: Some(Vec3::ONE), bounces: Some(1), max_atlas: 256, denoise: DenoiseMode::Off, ..Default::default() }
+    BakeOptions {
+        samples: Some(4),
+        density: Density::TexelsPerUnit(texels_per_unit),
+        sky: Some(Vec3::ONE),
+        bounces: Some(1),
+        max_atlas: 256,
+        denoise: DenoiseMode::Off,
+        ..Default::default()
+    }
 }
 
 /// One mesh: an axis-aligned box of side `s` centred at `c`, faces outward (24 vertices).
@@ -43,7 +51,21 @@ fn box_mesh(s: f32, c: Vec3, material: usize) -> Mesh {
             }
         }
     }
-    Mesh { name: "box".into(), gltf_mesh: 0, gltf_primitive: 0, uv0: None, uv1: None, tangents: None, colors: None, positions, normals, indices, material: MaterialId(material), lightmap: None, lightmap_directional: None }
+    Mesh {
+        name: "box".into(),
+        gltf_mesh: 0,
+        gltf_primitive: 0,
+        uv0: None,
+        uv1: None,
+        tangents: None,
+        colors: None,
+        positions,
+        normals,
+        indices,
+        material: MaterialId(material),
+        lightmap: None,
+        lightmap_directional: None,
+    }
 }
 
 /// A floor of `n` x `n` quads over [-s/2, s/2]^2 facing up: one chart.
@@ -51,19 +73,44 @@ fn grid_floor(n: u32, s: f32, material: usize) -> Mesh {
     let mut positions = Vec::new();
     for j in 0..=n {
         for i in 0..=n {
-            positions.push(Vec3::new(-s / 2.0 + s * i as f32 / n as f32, 0.0, -s / 2.0 + s * j as f32 / n as f32));
+            positions.push(Vec3::new(
+                -s / 2.0 + s * i as f32 / n as f32,
+                0.0,
+                -s / 2.0 + s * j as f32 / n as f32,
+            ));
         }
     }
     let mut indices = Vec::new();
     let at = |i: u32, j: u32| j * (n + 1) + i;
     for j in 0..n {
         for i in 0..n {
-            indices.extend([at(i, j), at(i, j + 1), at(i + 1, j + 1), at(i, j), at(i + 1, j + 1), at(i + 1, j)]);
+            indices.extend([
+                at(i, j),
+                at(i, j + 1),
+                at(i + 1, j + 1),
+                at(i, j),
+                at(i + 1, j + 1),
+                at(i + 1, j),
+            ]);
         }
     }
     let normals = vec![Vec3::Y; positions.len()];
     let uv0 = Some(positions.iter().map(|p| Vec2::new(p.x, p.z)).collect());
-    Mesh { name: "floor".into(), gltf_mesh: 0, gltf_primitive: 0, uv0, uv1: None, tangents: None, colors: None, positions, normals, indices, material: MaterialId(material), lightmap: None, lightmap_directional: None }
+    Mesh {
+        name: "floor".into(),
+        gltf_mesh: 0,
+        gltf_primitive: 0,
+        uv0,
+        uv1: None,
+        tangents: None,
+        colors: None,
+        positions,
+        normals,
+        indices,
+        material: MaterialId(material),
+        lightmap: None,
+        lightmap_directional: None,
+    }
 }
 
 /// Every valid texel of every page, against the closed form 1.
@@ -90,16 +137,46 @@ fn check(scene: &Scene, opts: &BakeOptions, what: &str) -> BakeResult {
     let (worst, n) = worst_texel_error(&r);
     eprintln!("{what}: {} pages, {} texels/m, splits {:?}, {n} texels, worst |E/pi - 1| {worst:e}; warnings {:?}", r.pages.len(), r.layout.texels_per_unit, r.splits, r.warnings);
     assert_eq!(r.layout.texels_per_unit, asked, "{what}: the density asked for is kept");
-    assert!(!r.layout.density_reduced && !r.warnings.iter().any(|w| w.contains("lowered")), "{what}: {:?}", r.warnings);
+    assert!(
+        !r.layout.density_reduced && !r.warnings.iter().any(|w| w.contains("lowered")),
+        "{what}: {:?}",
+        r.warnings
+    );
     assert!(!r.splits.is_empty() && r.pages.len() >= 2, "{what}: split across pages");
     let split = r.scene.as_ref().expect("the bake keeps the split scene");
-    assert_eq!(split.triangle_count(), scene.triangle_count(), "{what}: every triangle is in one part");
-    assert_eq!(split.instances.len(), scene.instances.len() - r.splits.len() + r.splits.iter().map(|s| s.parts).sum::<usize>());
+    assert_eq!(
+        split.triangle_count(),
+        scene.triangle_count(),
+        "{what}: every triangle is in one part"
+    );
+    assert_eq!(
+        split.instances.len(),
+        scene.instances.len() - r.splits.len() + r.splits.iter().map(|s| s.parts).sum::<usize>()
+    );
     // The texels cover the surface at the density asked for: area x density^2, within the
     // texels that chart borders half-cover.
-    let area: f64 = scene.instances.iter().map(|i| (0..i.indices.len() / 3).map(|t| 0.5 * (i.positions[i.indices[3 * t + 1] as usize] - i.positions[i.indices[3 * t] as usize]).cross(i.positions[i.indices[3 * t + 2] as usize] - i.positions[i.indices[3 * t] as usize]).length() as f64).sum::<f64>()).sum();
+    let area: f64 = scene
+        .instances
+        .iter()
+        .map(|i| {
+            (0..i.indices.len() / 3)
+                .map(|t| {
+                    0.5 * (i.positions[i.indices[3 * t + 1] as usize]
+                        - i.positions[i.indices[3 * t] as usize])
+                        .cross(
+                            i.positions[i.indices[3 * t + 2] as usize]
+                                - i.positions[i.indices[3 * t] as usize],
+                        )
+                        .length() as f64
+                })
+                .sum::<f64>()
+        })
+        .sum();
     let want = area * (asked as f64).powi(2);
-    assert!((n as f64) > want && (n as f64) < 1.2 * want, "{what}: {n} valid texels for {want} at the density asked for");
+    assert!(
+        (n as f64) > want && (n as f64) < 1.2 * want,
+        "{what}: {n} valid texels for {want} at the density asked for"
+    );
     // Exactly 1 up to the f32 sums of four samples.
     assert!(worst < 1e-5, "{what}: worst texel off the closed form by {worst}");
     r
@@ -124,7 +201,8 @@ fn one_chart_larger_than_a_page_is_cut_into_parts_far_from_the_origin_and_mirror
     // Placed 2 km from the origin by a mirroring transform (the parts keep the winding).
     let mut b = Builder::new();
     let m = b.material(mat(0.5, Vec3::ZERO));
-    let world = Mat4::from_translation(Vec3::new(2000.0, 0.0, -1500.0)) * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0));
+    let world = Mat4::from_translation(Vec3::new(2000.0, 0.0, -1500.0))
+        * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0));
     b.add(grid_floor(32, 4.0, m), world);
     let r = check(&b.scene, &sky_opts(64.0), "floor");
     let split = r.scene.as_ref().unwrap();

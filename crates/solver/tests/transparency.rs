@@ -18,17 +18,37 @@ fn floor_under(layers: usize, m: Material) -> Vec3 {
     for k in 0..layers {
         b.floor(-1.5, 1.5, -1.5, 1.5, 1.0 + k as f32, sheet, true);
     }
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 2.0, range: None, position: Vec3::ZERO, direction: Vec3::NEG_Y, node: 0 });
+    b.scene.lights.push(Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.0 },
+        color: Vec3::ONE,
+        intensity: 2.0,
+        range: None,
+        position: Vec3::ZERO,
+        direction: Vec3::NEG_Y,
+        node: 0,
+    });
     // Direct light only (the sheets' own reflection would add to the floor), the raw
     // estimator (no denoiser).
-    let opts = BakeOptions { samples: Some(256), density: Density::TexelsPerUnit(32.0), bounces: Some(0), denoise: DenoiseMode::Off, ..Default::default() };
+    let opts = BakeOptions {
+        samples: Some(256),
+        density: Density::TexelsPerUnit(32.0),
+        bounces: Some(0),
+        denoise: DenoiseMode::Off,
+        ..Default::default()
+    };
     let r = run(&b.scene, &opts);
     let p = &r.pages[r.layout.instances[0].page];
     let (mut s, mut n) = (Vec3::ZERO, 0);
     // The floor is instance 0: its texels are the ones its triangles cover (the sheets have
     // their own charts; pick the floor's by its light-map UV footprint).
     let iu = &r.layout.instances[0];
-    let (lo, hi) = iu.uv_texels.iter().fold((glam::Vec2::splat(f32::INFINITY), glam::Vec2::ZERO), |(l, h), v| (l.min(*v), h.max(*v)));
+    let (lo, hi) = iu
+        .uv_texels
+        .iter()
+        .fold((glam::Vec2::splat(f32::INFINITY), glam::Vec2::ZERO), |(l, h), v| {
+            (l.min(*v), h.max(*v))
+        });
     for y in lo.y as u32..hi.y as u32 {
         for x in lo.x as u32..hi.x as u32 {
             let i = (y * p.width + x) as usize;
@@ -48,7 +68,12 @@ fn stacked_half_transparent_layers_pass_half_a_quarter_an_eighth() {
     // E / pi = 2 / pi (1/2)^k. The estimator is a Bernoulli mean over ~1000 texels x 256
     // samples: at (1/2)^3 its relative standard error is sqrt(7 / 2.6e5) = 0.5%, so 2% is four
     // standard errors. (One draw per ray, as before, passed 1/2 whatever k.)
-    let sheet = Material { base_color_factor: Vec4::new(1.0, 1.0, 1.0, 0.5), alpha_mode: AlphaMode::Blend, double_sided: true, ..Default::default() };
+    let sheet = Material {
+        base_color_factor: Vec4::new(1.0, 1.0, 1.0, 0.5),
+        alpha_mode: AlphaMode::Blend,
+        double_sided: true,
+        ..Default::default()
+    };
     let open = 2.0 / std::f32::consts::PI;
     for k in 1..=3 {
         let got = floor_under(k, sheet.clone()).x;
@@ -63,9 +88,19 @@ fn transmitted_light_takes_the_colour_of_the_sheets() {
     let open = 2.0 / std::f32::consts::PI;
     // BLEND: (1 - alpha) x baseColor per sheet; two sheets square it.
     let c = Vec3::new(1.0, 0.5, 0.25);
-    let blend = Material { base_color_factor: c.extend(0.5), alpha_mode: AlphaMode::Blend, double_sided: true, ..Default::default() };
+    let blend = Material {
+        base_color_factor: c.extend(0.5),
+        alpha_mode: AlphaMode::Blend,
+        double_sided: true,
+        ..Default::default()
+    };
     // KHR_materials_transmission on an opaque sheet: transmission x baseColor.
-    let glass = Material { base_color_factor: Vec4::new(0.5, 1.0, 1.0, 1.0), transmission: 0.8, double_sided: true, ..Default::default() };
+    let glass = Material {
+        base_color_factor: Vec4::new(0.5, 1.0, 1.0, 1.0),
+        transmission: 0.8,
+        double_sided: true,
+        ..Default::default()
+    };
     for (name, m, layers, want) in [
         ("blend x1", blend.clone(), 1, c * 0.5 * open),
         ("blend x2", blend, 2, c * c * 0.25 * open),

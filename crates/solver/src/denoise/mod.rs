@@ -119,13 +119,13 @@
 //! Every texel's output depends only on its page's inputs, in a fixed order: the result is the
 //! same bit for bit whatever the thread count.
 
+mod neighbours;
 mod oidn;
 mod regression;
-mod neighbours;
 mod twicing;
-pub use oidn::oidn_pages;
-pub use neighbours::{texel_features, TexelFeatures};
 use neighbours::{mirrored, neighbourhoods, prefilter, tap_from, Grid, Origin};
+pub use neighbours::{texel_features, TexelFeatures};
+pub use oidn::oidn_pages;
 pub use regression::FitOrder;
 use regression::{Kernel, Tap, MAX_TAPS};
 
@@ -179,7 +179,16 @@ pub struct DenoiseOptions {
 
 impl Default for DenoiseOptions {
     fn default() -> Self {
-        DenoiseOptions { levels: 5, sigma_luminance: 3.0, normal_power: 64.0, plane_scale: 0.5, order: FitOrder::Quadratic, cross: true, sigma_planes: 5.0, twicing: true }
+        DenoiseOptions {
+            levels: 5,
+            sigma_luminance: 3.0,
+            normal_power: 64.0,
+            plane_scale: 0.5,
+            order: FitOrder::Quadratic,
+            cross: true,
+            sigma_planes: 5.0,
+            twicing: true,
+        }
     }
 }
 
@@ -228,7 +237,9 @@ const B3: [f32; 5] = [1.0 / 16.0, 1.0 / 4.0, 3.0 / 8.0, 1.0 / 4.0, 1.0 / 16.0];
 pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> DenoiseStats {
     let n = r.value.len();
     let noise_before = r.noise();
-    let Some(grid) = Grid::new(f) else { return DenoiseStats { noise_before, noise_after: noise_before, ..Default::default() } };
+    let Some(grid) = Grid::new(f) else {
+        return DenoiseStats { noise_before, noise_after: noise_before, ..Default::default() };
+    };
     let nb = neighbourhoods(f, &grid);
     let (mut lsum, mut lcnt) = (0.0f64, 0usize);
     for i in 0..n {
@@ -252,7 +263,14 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // The two half-buffers, each filtered on its own, with its own weights: two denoised
     // estimates, whose difference measures the error of their mean (low where both chains'
     // stops, whose width they share, keep the same deviation: see the module docs).
-    let filtered_half = |sign: f32| -> Vec<Vec3> { (0..n).map(|i| ((r.value[i] - kept[i]) + sign * (r.half_difference[i] - kept_half[i])).max(Vec3::ZERO)).collect() };
+    let filtered_half = |sign: f32| -> Vec<Vec3> {
+        (0..n)
+            .map(|i| {
+                ((r.value[i] - kept[i]) + sign * (r.half_difference[i] - kept_half[i]))
+                    .max(Vec3::ZERO)
+            })
+            .collect()
+    };
     let mut half: [Vec<Vec3>; 2] = [filtered_half(1.0), filtered_half(-1.0)];
     // The output's chains: each half's values filtered with the weights the *other* half's
     // chain chose (see the module docs), so no weight depends on the noise it averages.
@@ -262,7 +280,12 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // samples' variance: a texel split by a shadow edge has a large spread between its
     // stratified sample points that is not noise (each half sees every point equally), and
     // taking it for noise would blur the edge.
-    let var0: Vec<f32> = (0..n).map(|i| (2.0 * crate::page::square_saturating(luminance(r.half_difference[i] - kept_half[i]))).min(f32::MAX)).collect();
+    let var0: Vec<f32> = (0..n)
+        .map(|i| {
+            (2.0 * crate::page::square_saturating(luminance(r.half_difference[i] - kept_half[i])))
+                .min(f32::MAX)
+        })
+        .collect();
     // But one texel's squared half-difference is a chi-square of one degree of freedom: where
     // its halves happen to agree it reads near zero, and even prefiltered (about 13 degrees)
     // a neighbourhood can read a quarter of the truth. Such a texel refuses its neighbours
@@ -277,15 +300,21 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // 4096-sample bake, per texel, 2.71% -> 2.59% (4), 1.34% -> 1.28% (64), 1.06% -> 1.04%
     // (256).
     let floor = prefilter(&nb, &prefilter(&nb, &var0));
-    let var0: Vec<f32> = (0..n).map(|i| var0[i].max((2.0 * r.variance[i]).min(SPREAD_CAP * floor[i]))).collect();
+    let var0: Vec<f32> =
+        (0..n).map(|i| var0[i].max((2.0 * r.variance[i]).min(SPREAD_CAP * floor[i]))).collect();
     let mut var: [Vec<f32>; 2] = [var0.clone(), var0];
     // Directional planes, filtered with their own weights (below), less
     // their punctual part, kept apart like the value's: the weights see only the rest of the
     // light, so they would carry a grazing spot light's direction across its own cone and
     // shadow edges (on `scenes/textured.gltf` at 1024 samples per texel the denoised render
     // measured 1.26x the raw one's error against the truth, 0.86x without).
-    let mut planes: Vec<Vec<Vec3>> = r.directional.as_ref().map(|d| d.planes.clone()).unwrap_or_default();
-    let kept_planes: Option<&Vec<Vec<Vec3>>> = r.punctual.as_ref().map(|p| &p.planes).filter(|k| k.len() == planes.len() && k.iter().all(|pl| pl.len() == n));
+    let mut planes: Vec<Vec<Vec3>> =
+        r.directional.as_ref().map(|d| d.planes.clone()).unwrap_or_default();
+    let kept_planes: Option<&Vec<Vec<Vec3>>> = r
+        .punctual
+        .as_ref()
+        .map(|p| &p.planes)
+        .filter(|k| k.len() == planes.len() && k.iter().all(|pl| pl.len() == n));
     if let Some(k) = kept_planes {
         for (pl, kp) in planes.iter_mut().zip(k) {
             for (v, kv) in pl.iter_mut().zip(kp) {
@@ -298,15 +327,35 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // the value's are. The planes vary where the value may not (at a box's foot the sky's
     // direction turns within a few texels while the irradiance changes little beyond the
     // noise), so the value's weights alone carry a direction across.
-    let planes_half: Option<&Vec<Vec<Vec3>>> = r.directional.as_ref().map(|d| &d.half_difference).filter(|h| h.len() == planes.len() && h.iter().all(|x| x.len() == n));
+    let planes_half: Option<&Vec<Vec<Vec3>>> = r
+        .directional
+        .as_ref()
+        .map(|d| &d.half_difference)
+        .filter(|h| h.len() == planes.len() && h.iter().all(|x| x.len() == n));
     // Per texel, the (at most four) planes side by side: `Vec4` lanes and `[Vec3; 4]`.
     let planes_half = planes_half.filter(|h| h.len() <= 4);
     let nplanes = if planes_half.is_some() { planes.len() } else { 0 };
-    let half_plane = |sign: f32, i: usize| -> [Vec3; 4] { std::array::from_fn(|k| if k < nplanes { planes[k][i] + sign * planes_half.unwrap()[k][i] } else { Vec3::ZERO }) };
-    let lanes = |x: [Vec3; 4]| Vec4::new(luminance(x[0]), luminance(x[1]), luminance(x[2]), luminance(x[3]));
-    let mut pguide: [Vec<Vec4>; 2] = [1.0f32, -1.0].map(|sign| (0..n * (nplanes > 0) as usize).map(|i| lanes(half_plane(sign, i))).collect());
+    let half_plane = |sign: f32, i: usize| -> [Vec3; 4] {
+        std::array::from_fn(|k| {
+            if k < nplanes {
+                planes[k][i] + sign * planes_half.unwrap()[k][i]
+            } else {
+                Vec3::ZERO
+            }
+        })
+    };
+    let lanes = |x: [Vec3; 4]| {
+        Vec4::new(luminance(x[0]), luminance(x[1]), luminance(x[2]), luminance(x[3]))
+    };
+    let mut pguide: [Vec<Vec4>; 2] = [1.0f32, -1.0]
+        .map(|sign| (0..n * (nplanes > 0) as usize).map(|i| lanes(half_plane(sign, i))).collect());
     let mut pvar: [Vec<Vec4>; 2] = {
-        let v: Vec<Vec4> = (0..n * (nplanes > 0) as usize).map(|i| (lanes(half_plane(1.0, i)) - lanes(half_plane(0.0, i))).map(|d| (2.0 * d * d).min(f32::MAX))).collect();
+        let v: Vec<Vec4> = (0..n * (nplanes > 0) as usize)
+            .map(|i| {
+                (lanes(half_plane(1.0, i)) - lanes(half_plane(0.0, i)))
+                    .map(|d| (2.0 * d * d).min(f32::MAX))
+            })
+            .collect();
         [v.clone(), v]
     };
     for level in 0..o.levels {
@@ -316,7 +365,11 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
         // of freedom), or texels whose noise happens to read low keep it.
         let var_g = [0, 1].map(|h| {
             let g = prefilter(&nb, &var[h]);
-            if level == 0 { prefilter(&nb, &g) } else { g }
+            if level == 0 {
+                prefilter(&nb, &g)
+            } else {
+                g
+            }
         });
         // The luminance each half's stop compares. (A 3x3-prefiltered guide keeps less of the
         // centre's noise but, measured on the Cornell box, swaps it for as much bias, which
@@ -327,14 +380,24 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                 return Vec::new();
             }
             let g = prefilter(&nb, &pvar[h]);
-            if level == 0 { prefilter(&nb, &g) } else { g }
+            if level == 0 {
+                prefilter(&nb, &g)
+            } else {
+                g
+            }
         });
         #[allow(clippy::type_complexity)]
         let next: Vec<([(Vec3, f32); 2], [Vec3; 2], Vec<Vec3>, Option<[(Vec4, Vec4); 2]>)> = (0..n)
             .into_par_iter()
             .map(|p| {
                 if !f.valid[p] {
-                    return ([(half[0][p], var[0][p]), (half[1][p], var[1][p])], [cross[0][p], cross[1][p]], planes.iter().map(|pl| pl[p]).collect(), (nplanes > 0).then(|| [(pguide[0][p], pvar[0][p]), (pguide[1][p], pvar[1][p])]));
+                    return (
+                        [(half[0][p], var[0][p]), (half[1][p], var[1][p])],
+                        [cross[0][p], cross[1][p]],
+                        planes.iter().map(|pl| pl[p]).collect(),
+                        (nplanes > 0)
+                            .then(|| [(pguide[0][p], pvar[0][p]), (pguide[1][p], pvar[1][p])]),
+                    );
                 }
                 let (np, xp, hp) = (f.normal[p], f.position[p], f.size[p]);
                 let origin = Origin::new(f, p);
@@ -371,7 +434,8 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                         let k = B3[(a + 2) as usize] * B3[(b + 2) as usize];
                         let mut found = geometric(a, b, k).map(|t| (t, a, b));
                         if found.is_none() {
-                            found = mirrored(a, b).find_map(|(x, y)| geometric(x, y, k).map(|t| (t, x, y)));
+                            found = mirrored(a, b)
+                                .find_map(|(x, y)| geometric(x, y, k).map(|t| (t, x, y)));
                         }
                         let Some(((q, g), x, y)) = found else { continue };
                         taps[nt] = (q, g, x as f32, y as f32);
@@ -395,12 +459,20 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                     let denom = o.sigma_luminance * var_g[h][p].max(0.0).sqrt() + eps;
                     let mut w = [0.0f32; MAX_TAPS];
                     for (wk, &(q, g, _, _)) in w.iter_mut().zip(taps) {
-                        *wk = if q == p { g } else { g * luminance_stop((lp[h] - guide[h][q]) / denom) };
+                        *wk = if q == p {
+                            g
+                        } else {
+                            g * luminance_stop((lp[h] - guide[h][q]) / denom)
+                        };
                     }
                     let l = o.order.weights(taps, &w[..nt]);
                     // The other half's output chain, with these weights.
                     if o.cross {
-                        let (mut v, mut lo, mut hi) = (Vec3::ZERO, Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+                        let (mut v, mut lo, mut hi) = (
+                            Vec3::ZERO,
+                            Vec3::splat(f32::INFINITY),
+                            Vec3::splat(f32::NEG_INFINITY),
+                        );
                         for (&(q, ..), &lq) in taps.iter().zip(&l) {
                             let x = cross[1 - h][q];
                             v += lq * x;
@@ -414,13 +486,26 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                         // differs most from the centre's, in units of the centre's filtered
                         // noise of that plane (as the luminance stop, from this half's chain).
                         // Unused lanes (fewer than four planes) are zero on both sides.
-                        let inv_width = Vec4::ONE / (o.sigma_planes * pvar_g[h][p].max(Vec4::ZERO).map(f32::sqrt) + Vec4::splat(eps));
+                        let inv_width = Vec4::ONE
+                            / (o.sigma_planes * pvar_g[h][p].max(Vec4::ZERO).map(f32::sqrt)
+                                + Vec4::splat(eps));
                         let mut wp = [0.0f32; MAX_TAPS];
                         for ((wk, &(q, ..)), &wv) in wp.iter_mut().zip(taps).zip(&w) {
-                            *wk = if q == p { wv } else { wv * luminance_stop(((pguide[h][p] - pguide[h][q]).abs() * inv_width).max_element()) };
+                            *wk = if q == p {
+                                wv
+                            } else {
+                                wv * luminance_stop(
+                                    ((pguide[h][p] - pguide[h][q]).abs() * inv_width).max_element(),
+                                )
+                            };
                         }
                         let lp = o.order.weights(taps, &wp[..nt]);
-                        let (mut v, mut s2, mut lo, mut hi) = (Vec4::ZERO, Vec4::ZERO, Vec4::splat(f32::INFINITY), Vec4::splat(f32::NEG_INFINITY));
+                        let (mut v, mut s2, mut lo, mut hi) = (
+                            Vec4::ZERO,
+                            Vec4::ZERO,
+                            Vec4::splat(f32::INFINITY),
+                            Vec4::splat(f32::NEG_INFINITY),
+                        );
                         for (&(q, ..), &lq) in taps.iter().zip(&lp) {
                             let x = pguide[h][q];
                             v += lq * x;
@@ -434,7 +519,8 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                         lw[h] = l;
                     }
                     let (mut v, mut s2) = (Vec3::ZERO, 0.0f32);
-                    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+                    let (mut lo, mut hi) =
+                        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
                     for (&(q, ..), &lq) in taps.iter().zip(&l) {
                         v += lq * half[h][q];
                         s2 += lq * lq * var[h][q];
@@ -455,7 +541,11 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
                 let pl = planes
                     .iter()
                     .map(|pl| {
-                        let (mut v, mut lo, mut hi) = (Vec3::ZERO, Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+                        let (mut v, mut lo, mut hi) = (
+                            Vec3::ZERO,
+                            Vec3::splat(f32::INFINITY),
+                            Vec3::splat(f32::NEG_INFINITY),
+                        );
                         for (k, &(q, ..)) in taps.iter().enumerate() {
                             v += 0.5 * (lw[0][k] + lw[1][k]) * pl[q];
                             lo = lo.min(pl[q]);
@@ -494,12 +584,14 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // predicted the open plane's error at 4 samples exactly (0.35%) where this one said 0.60%,
     // but on the box of `tests/adaptive.rs` it fell to 0.35% against 0.73% measured (the rest
     // there is blur the halves share), past the 2x bar, where this one said 0.42%.
-    let mut diff: Vec<Vec3> = (0..n).map(|i| 0.5 * (half[0][i] - half[1][i]) + kept_half[i]).collect();
+    let mut diff: Vec<Vec3> =
+        (0..n).map(|i| 0.5 * (half[0][i] - half[1][i]) + kept_half[i]).collect();
     // The residual variance: the filtered half-difference squared, averaged over the 3x3
     // neighbourhood (one texel's square alone is a chi-square of one degree: its square root
     // would underestimate the noise by sqrt(2/pi) on average).
     let residual_variance = |diff: &[Vec3]| -> Vec<f32> {
-        let d2: Vec<f32> = diff.iter().map(|d| crate::page::square_saturating(luminance(*d))).collect();
+        let d2: Vec<f32> =
+            diff.iter().map(|d| crate::page::square_saturating(luminance(*d))).collect();
         prefilter(&nb, &d2)
     };
     let mut residual = residual_variance(&diff);
@@ -507,7 +599,8 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     if o.twicing {
         // The noise the passes removed: the input's half-difference less the output's.
         let removed: Vec<Vec3> = (0..n).map(|i| r.half_difference[i] - diff[i]).collect();
-        let t = twicing::twice(&nb, &f.valid, &input, &removed, &residual, eps, &mut value, &mut diff);
+        let t =
+            twicing::twice(&nb, &f.valid, &input, &removed, &residual, eps, &mut value, &mut diff);
         if t.gain > 0.0 {
             twicing_gain = t.gain as f64;
             residual = residual_variance(&diff);
@@ -516,7 +609,12 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
             if let Some(d) = r.directional.as_ref() {
                 for (k, pl) in planes.iter_mut().enumerate() {
                     let kp = kept_planes.map(|kp| &kp[k]);
-                    let back = t.give_back(&f.valid, (0..n).map(|i| d.planes[k][i] - kp.map_or(Vec3::ZERO, |kp| kp[i]) - pl[i]).collect());
+                    let back = t.give_back(
+                        &f.valid,
+                        (0..n)
+                            .map(|i| d.planes[k][i] - kp.map_or(Vec3::ZERO, |kp| kp[i]) - pl[i])
+                            .collect(),
+                    );
                     for (v, b) in pl.iter_mut().zip(back) {
                         *v += b;
                     }
@@ -545,12 +643,22 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
             r.half_difference[p] = diff[p];
         }
     }
-    DenoiseStats { mean_abs_change: if base > 0.0 { change / base } else { 0.0 }, noise_before, noise_after: r.noise(), twicing_gain }
+    DenoiseStats {
+        mean_abs_change: if base > 0.0 { change / base } else { 0.0 },
+        noise_before,
+        noise_after: r.noise(),
+        twicing_gain,
+    }
 }
 
 /// Features, then [`denoise`], for every page of a bake (pages without valid texels, such as
 /// the other shards' pages, pass through unchanged).
-pub fn denoise_pages(s: &BakeScene, texels: &[PageTexels], pages: &mut [PageResult], o: &DenoiseOptions) -> Vec<DenoiseStats> {
+pub fn denoise_pages(
+    s: &BakeScene,
+    texels: &[PageTexels],
+    pages: &mut [PageResult],
+    o: &DenoiseOptions,
+) -> Vec<DenoiseStats> {
     pages
         .iter_mut()
         .zip(texels)

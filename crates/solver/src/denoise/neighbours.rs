@@ -87,7 +87,11 @@ fn world_per_texel(p: &[Vec3; 3], uv: &[Vec2; 3]) -> (Vec3, Vec3) {
     let r = 1.0 / det;
     let du = (e1 * d2.y - e2 * d1.y) * r;
     let dv = (e2 * d1.x - e1 * d2.x) * r;
-    if du.is_finite() && dv.is_finite() { (du, dv) } else { (Vec3::ZERO, Vec3::ZERO) }
+    if du.is_finite() && dv.is_finite() {
+        (du, dv)
+    } else {
+        (Vec3::ZERO, Vec3::ZERO)
+    }
 }
 
 /// A hash grid over the valid texels' world positions, cells of twice the median texel size,
@@ -126,13 +130,16 @@ pub(super) struct Grid {
 /// The bit of cell `k` in a bitmap of `mask + 1` bits (a multiplicative hash of the three
 /// coordinates; collisions only make an empty cell read as occupied).
 fn occupancy_bit(k: (i32, i32, i32), mask: u64) -> u64 {
-    let h = (k.0 as u32 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (k.1 as u32 as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F) ^ (k.2 as u32 as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
+    let h = (k.0 as u32 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (k.1 as u32 as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+        ^ (k.2 as u32 as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
     (h ^ (h >> 29)) & mask
 }
 
 impl Grid {
     pub(super) fn new(f: &TexelFeatures) -> Option<Grid> {
-        let mut sizes: Vec<f32> = f.size.iter().zip(&f.valid).filter(|(_, v)| **v).map(|(s, _)| *s).collect();
+        let mut sizes: Vec<f32> =
+            f.size.iter().zip(&f.valid).filter(|(_, v)| **v).map(|(s, _)| *s).collect();
         if sizes.is_empty() {
             return None;
         }
@@ -165,7 +172,10 @@ impl Grid {
         let reach_bits = (64 * cells.len() as u64).next_power_of_two().max(64);
         let mut reach = vec![0u64; (reach_bits / 64) as usize];
         for &(p, _) in &entries {
-            let (lo, hi) = (key(p - Vec3::splat(0.5 * cell), cell, 0.0), key(p + Vec3::splat(0.5 * cell), cell, 0.0));
+            let (lo, hi) = (
+                key(p - Vec3::splat(0.5 * cell), cell, 0.0),
+                key(p + Vec3::splat(0.5 * cell), cell, 0.0),
+            );
             for z in [lo.2, hi.2] {
                 for y in [lo.1, hi.1] {
                     for x in [lo.0, hi.0] {
@@ -175,7 +185,15 @@ impl Grid {
                 }
             }
         }
-        Some(Grid { cell, cells, entries, occupied, occupied_mask: bits - 1, reach, reach_mask: reach_bits - 1 })
+        Some(Grid {
+            cell,
+            cells,
+            entries,
+            occupied,
+            occupied_mask: bits - 1,
+            reach,
+            reach_mask: reach_bits - 1,
+        })
     }
 
     /// The valid texel nearest `target` within `radius` whose normal faces `normal`'s side.
@@ -187,7 +205,10 @@ impl Grid {
         }
         // The cells the query's box touches: one or two along each axis (its width is at most
         // a cell), among the 2 x 2 x 2 around it; the others hold no texel within `radius`.
-        let (lo, hi) = (key(target - Vec3::splat(radius), self.cell, 0.0), key(target + Vec3::splat(radius), self.cell, 0.0));
+        let (lo, hi) = (
+            key(target - Vec3::splat(radius), self.cell, 0.0),
+            key(target + Vec3::splat(radius), self.cell, 0.0),
+        );
         let mut best: Option<(f32, u32)> = None;
         for z in lo.2..=hi.2 {
             for y in lo.1..=hi.1 {
@@ -199,7 +220,10 @@ impl Grid {
                     let Some(&(start, len)) = self.cells.get(&(x, y, z)) else { continue };
                     for &(pos, q) in &self.entries[start as usize..(start + len) as usize] {
                         let d = pos.distance_squared(target);
-                        if d < radius * radius && best.is_none_or(|b| d < b.0) && f.normal[q as usize].dot(normal) > 0.0 {
+                        if d < radius * radius
+                            && best.is_none_or(|b| d < b.0)
+                            && f.normal[q as usize].dot(normal) > 0.0
+                        {
                             best = Some((d, q));
                         }
                     }
@@ -220,11 +244,14 @@ fn key(p: Vec3, cell: f32, shift: f32) -> (i32, i32, i32) {
     let k = |x: f32| {
         let x = x.clamp(i32::MIN as f32, i32::MAX as f32);
         let t = x as i32;
-        if (t as f32) > x { t - 1 } else { t }
+        if (t as f32) > x {
+            t - 1
+        } else {
+            t
+        }
     };
     (k(c.x), k(c.y), k(c.z))
 }
-
 
 /// What every tap of one texel reads of it, loaded once per texel and pass rather than once
 /// per tap (its 25 taps and their mirrored retries).
@@ -243,12 +270,28 @@ pub(super) struct Origin {
 impl Origin {
     pub(super) fn new(f: &TexelFeatures, p: usize) -> Origin {
         let w = f.width as i32;
-        Origin { p, x: (p as i32) % w, y: (p as i32) / w, position: f.position[p], du: f.du[p], dv: f.dv[p], size: f.size[p], normal: f.normal[p] }
+        Origin {
+            p,
+            x: (p as i32) % w,
+            y: (p as i32) / w,
+            position: f.position[p],
+            du: f.du[p],
+            dv: f.dv[p],
+            size: f.size[p],
+            normal: f.normal[p],
+        }
     }
 }
 
 /// The texel that tap `(a, b)` at step `step` of the texel at `o` reads (see the module docs).
-pub(super) fn tap_from(f: &TexelFeatures, grid: &Grid, o: &Origin, a: i32, b: i32, step: i32) -> Option<u32> {
+pub(super) fn tap_from(
+    f: &TexelFeatures,
+    grid: &Grid,
+    o: &Origin,
+    a: i32,
+    b: i32,
+    step: i32,
+) -> Option<u32> {
     if a == 0 && b == 0 {
         return Some(o.p as u32);
     }
@@ -314,7 +357,13 @@ pub(super) fn neighbourhoods(f: &TexelFeatures, grid: &Grid) -> Vec<Vec<(u32, f3
 /// colour.
 pub(super) fn prefilter<T>(nb: &[Vec<(u32, f32)>], x: &[T]) -> Vec<T>
 where
-    T: Copy + Default + Send + Sync + std::ops::Add<Output = T> + std::ops::Mul<f32, Output = T> + std::ops::Div<f32, Output = T>,
+    T: Copy
+        + Default
+        + Send
+        + Sync
+        + std::ops::Add<Output = T>
+        + std::ops::Mul<f32, Output = T>
+        + std::ops::Div<f32, Output = T>,
 {
     nb.par_iter()
         .enumerate()
@@ -324,7 +373,11 @@ where
                 s = s + x[q as usize] * k;
                 w += k;
             }
-            if w > 0.0 { s / w } else { x[p] }
+            if w > 0.0 {
+                s / w
+            } else {
+                x[p]
+            }
         })
         .collect()
 }
@@ -342,7 +395,8 @@ mod tests {
         for b in -2..=2i32 {
             for a in -2..=2i32 {
                 let k = B3[(a + 2) as usize] * B3[(b + 2) as usize];
-                let tries = std::iter::once((a, b)).chain(super::mirrored(a, b).filter(|_| mirrored));
+                let tries =
+                    std::iter::once((a, b)).chain(super::mirrored(a, b).filter(|_| mirrored));
                 if let Some((x, y)) = tries.into_iter().find(|&(x, y)| keep(x, y)) {
                     taps.push((taps.len(), 0.0, x as f32, y as f32));
                     w.push(k);
@@ -366,7 +420,8 @@ mod tests {
         let mut position = Vec::new();
         let mut normal = Vec::new();
         for i in 0..4000 {
-            let (a, b, c, pick) = (0.5 * rng.f32() - 0.25, 0.5 * rng.f32() - 0.25, 0.5 * rng.f32() - 0.25, rng.f32());
+            let (a, b, c, pick) =
+                (0.5 * rng.f32() - 0.25, 0.5 * rng.f32() - 0.25, 0.5 * rng.f32() - 0.25, rng.f32());
             let (p, n) = match i % 4 {
                 0 => (Vec3::new(a, 0.0, b), Vec3::Y),
                 1 => (Vec3::new(0.0, a, b), Vec3::X),
@@ -378,7 +433,16 @@ mod tests {
         }
         let n = position.len();
         let valid: Vec<bool> = (0..n).map(|i| i % 17 != 0).collect();
-        let feats = super::TexelFeatures { width: n as u32, height: 1, position, normal, du: vec![Vec3::ZERO; n], dv: vec![Vec3::ZERO; n], size: vec![0.02; n], valid };
+        let feats = super::TexelFeatures {
+            width: n as u32,
+            height: 1,
+            position,
+            normal,
+            du: vec![Vec3::ZERO; n],
+            dv: vec![Vec3::ZERO; n],
+            size: vec![0.02; n],
+            valid,
+        };
         let grid = super::Grid::new(&feats).unwrap();
         let brute = |t: Vec3, radius: f32, facing: Vec3| -> Option<u32> {
             let radius = radius.min(0.5 * grid.cell);
@@ -397,7 +461,11 @@ mod tests {
             let radius = 0.02 * (0.25 + 1.5 * rng.f32());
             let facing = [Vec3::Y, Vec3::X, -Vec3::Y, Vec3::Z, -Vec3::Z][k % 5];
             let want = brute(t, radius, facing);
-            assert_eq!(grid.nearest(&feats, t, radius, facing), want, "query {k} at {t}, radius {radius}");
+            assert_eq!(
+                grid.nearest(&feats, t, radius, facing),
+                want,
+                "query {k} at {t}, radius {radius}"
+            );
             if want.is_some() {
                 found += 1;
             } else {
@@ -414,13 +482,39 @@ mod tests {
         // and around integers, halves, the f32 integer limit (2^23, 2^24), i32's range and
         // beyond, infinities and NaN.
         let reference = |x: f32| x.floor().clamp(i32::MIN as f32, i32::MAX as f32) as i32;
-        let mut xs = vec![0.0f32, -0.0, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, 8388608.0, 16777216.0, 2147483520.0, 2147483648.0, 3e9, -2147483648.0, -2147483904.0, -3e9, 1e-30, -1e-30];
+        let mut xs = vec![
+            0.0f32,
+            -0.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            8388608.0,
+            16777216.0,
+            2147483520.0,
+            2147483648.0,
+            3e9,
+            -2147483648.0,
+            -2147483904.0,
+            -3e9,
+            1e-30,
+            -1e-30,
+        ];
         for i in -40..=40 {
             let b = i as f32 * 0.5;
-            xs.extend([b, b + 1e-4, b - 1e-4, f32::from_bits(b.to_bits() + 1), f32::from_bits(b.to_bits().saturating_sub(1))]);
+            xs.extend([
+                b,
+                b + 1e-4,
+                b - 1e-4,
+                f32::from_bits(b.to_bits() + 1),
+                f32::from_bits(b.to_bits().saturating_sub(1)),
+            ]);
         }
         for x in xs {
-            assert_eq!(super::key(glam::Vec3::splat(x), 1.0, 0.0), (reference(x), reference(x), reference(x)), "x = {x:e}");
+            assert_eq!(
+                super::key(glam::Vec3::splat(x), 1.0, 0.0),
+                (reference(x), reference(x), reference(x)),
+                "x = {x:e}"
+            );
         }
     }
 
@@ -430,15 +524,26 @@ mod tests {
         // of the quadratic fit at a border and a corner, with the taps that left the surface
         // dropped (0.400, 0.900) and mirrored (0.332, 0.613), from numpy's solve of the same
         // normal equations.
-        let quad = |x: f32, y: f32| 1.0 + 0.3 * x - 0.2 * y + 0.05 * x * x + 0.04 * x * y - 0.03 * y * y;
-        for (name, keep, dropped, mirrored) in [("border", &(|a: i32, _: i32| a >= 0) as &dyn Fn(i32, i32) -> bool, 0.400, 0.332), ("corner", &|a: i32, b: i32| a >= 0 && b >= 0, 0.900, 0.613)] {
+        let quad =
+            |x: f32, y: f32| 1.0 + 0.3 * x - 0.2 * y + 0.05 * x * x + 0.04 * x * y - 0.03 * y * y;
+        for (name, keep, dropped, mirrored) in [
+            ("border", &(|a: i32, _: i32| a >= 0) as &dyn Fn(i32, i32) -> bool, 0.400, 0.332),
+            ("corner", &|a: i32, b: i32| a >= 0 && b >= 0, 0.900, 0.613),
+        ] {
             for (m, want) in [(false, dropped), (true, mirrored)] {
                 let (taps, w) = border_taps(keep, m);
                 let l = second_order_weights(&taps, &w);
-                let at_centre: f32 = taps.iter().zip(&l).map(|(&(_, _, x, y), &k)| k * quad(x, y)).sum();
-                assert!((at_centre - 1.0).abs() < 1e-4, "{name} (mirrored {m}): the quadratic is reproduced: {at_centre}");
+                let at_centre: f32 =
+                    taps.iter().zip(&l).map(|(&(_, _, x, y), &k)| k * quad(x, y)).sum();
+                assert!(
+                    (at_centre - 1.0).abs() < 1e-4,
+                    "{name} (mirrored {m}): the quadratic is reproduced: {at_centre}"
+                );
                 let gain: f32 = l.iter().map(|k| k * k).sum();
-                assert!((gain - want).abs() < 2e-3, "{name} (mirrored {m}): noise gain {gain}, want {want}");
+                assert!(
+                    (gain - want).abs() < 2e-3,
+                    "{name} (mirrored {m}): noise gain {gain}, want {want}"
+                );
             }
         }
     }

@@ -34,7 +34,11 @@ fn filter(r: &PageResult, v: &[Vec3], directional: bool) -> Result<Vec<Vec3>, cr
 /// back by the filtered `2a`. Dominant: the weight plane (every contribution's luminance)
 /// as a light map; the direction plane is the punctual lights' alone, which has no noise to
 /// filter.
-pub(crate) fn denoise_planes(r: &PageResult, kept: Option<&PunctualPart>, rings: u32) -> Result<Option<Vec<Vec<Vec3>>>, crate::SolverError> {
+pub(crate) fn denoise_planes(
+    r: &PageResult,
+    kept: Option<&PunctualPart>,
+    rings: u32,
+) -> Result<Option<Vec<Vec<Vec3>>>, crate::SolverError> {
     let Some(d) = r.directional.as_ref() else { return Ok(None) };
     let n = r.value.len();
     let kept_plane = |k: usize| kept.and_then(|p| p.planes.get(k)).filter(|pl| pl.len() == n);
@@ -43,34 +47,62 @@ pub(crate) fn denoise_planes(r: &PageResult, kept: Option<&PunctualPart>, rings:
     let mut back: Vec<Vec<Vec3>> = Vec::with_capacity(d.planes.len());
     for (k, pl) in d.planes.iter().enumerate() {
         let kp = kept_plane(k);
-        let p: Vec<Vec3> = (0..n).map(|i| if r.valid(i) { pl[i] - kp.map_or(Vec3::ZERO, |kp| kp[i]) } else { Vec3::ZERO }).collect();
+        let p: Vec<Vec3> = (0..n)
+            .map(
+                |i| if r.valid(i) { pl[i] - kp.map_or(Vec3::ZERO, |kp| kp[i]) } else { Vec3::ZERO },
+            )
+            .collect();
         part.push(crate::dilate::dilated_values(r, &p, rings));
-        back.push(kp.map_or_else(|| vec![Vec3::ZERO; n], |kp| crate::dilate::dilated_values(r, kp, rings)));
+        back.push(
+            kp.map_or_else(
+                || vec![Vec3::ZERO; n],
+                |kp| crate::dilate::dilated_values(r, kp, rings),
+            ),
+        );
     }
     match d.mode {
         Directional::Sh if part.len() == 4 => {
             let a: Vec<Vec3> = part[0].iter().map(|v| v.max(Vec3::ZERO)).collect();
-            let a_f: Vec<Vec3> = filter(r, &a, false)?.into_iter().map(|v| v.max(Vec3::ZERO)).collect();
+            let a_f: Vec<Vec3> =
+                filter(r, &a, false)?.into_iter().map(|v| v.max(Vec3::ZERO)).collect();
             for bk in part.iter_mut().skip(1) {
                 let norm: Vec<Vec3> = bk
                     .iter()
                     .zip(&a)
-                    .map(|(b, a)| Vec3::select(a.cmpgt(Vec3::ZERO), (*b / (2.0 * *a)).clamp(Vec3::NEG_ONE, Vec3::ONE), Vec3::ZERO))
+                    .map(|(b, a)| {
+                        Vec3::select(
+                            a.cmpgt(Vec3::ZERO),
+                            (*b / (2.0 * *a)).clamp(Vec3::NEG_ONE, Vec3::ONE),
+                            Vec3::ZERO,
+                        )
+                    })
                     .map(|v| if v.is_finite() { v } else { Vec3::ZERO })
                     .collect();
                 let f = filter(r, &norm, true)?;
-                *bk = f.iter().zip(&a_f).map(|(c, a)| c.clamp(Vec3::NEG_ONE, Vec3::ONE) * 2.0 * *a).collect();
+                *bk = f
+                    .iter()
+                    .zip(&a_f)
+                    .map(|(c, a)| c.clamp(Vec3::NEG_ONE, Vec3::ONE) * 2.0 * *a)
+                    .collect();
             }
             part[0] = a_f;
         }
         Directional::Dominant if part.len() == 2 => {
             // (sum of weights, 0, 0): the scalar filtered in all three channels.
             let w: Vec<Vec3> = part[1].iter().map(|v| Vec3::splat(v.x.max(0.0))).collect();
-            part[1] = filter(r, &w, false)?.into_iter().map(|v| Vec3::new(v.x.max(0.0), 0.0, 0.0)).collect();
+            part[1] = filter(r, &w, false)?
+                .into_iter()
+                .map(|v| Vec3::new(v.x.max(0.0), 0.0, 0.0))
+                .collect();
         }
         _ => return Ok(None),
     }
-    Ok(Some(part.into_iter().zip(back).map(|(p, b)| p.into_iter().zip(b).map(|(p, b)| p + b).collect()).collect()))
+    Ok(Some(
+        part.into_iter()
+            .zip(back)
+            .map(|(p, b)| p.into_iter().zip(b).map(|(p, b)| p + b).collect())
+            .collect(),
+    ))
 }
 
 /// `--denoise oidn`: Open Image Denoise's `RTLightmap` filter on each page, after dilation
@@ -80,28 +112,39 @@ pub(crate) fn denoise_planes(r: &PageResult, kept: Option<&PunctualPart>, rings:
 /// that is left (its square averaged over the valid texels of the 3x3 atlas neighbourhood
 /// becomes the texel's variance). Errors from OIDN, or a build without the `oidn` feature, are
 /// reported as [`SolverError::Unsupported`].
-pub fn oidn_pages(pages: &mut [PageResult], rings: u32) -> Result<Vec<DenoiseStats>, crate::SolverError> {
+pub fn oidn_pages(
+    pages: &mut [PageResult],
+    rings: u32,
+) -> Result<Vec<DenoiseStats>, crate::SolverError> {
     let mut out = Vec::with_capacity(pages.len());
     for r in pages.iter_mut() {
         let noise_before = r.noise();
         let n = r.value.len();
         if !(0..n).any(|i| r.valid(i)) {
             r.punctual = None;
-            out.push(DenoiseStats { noise_before, noise_after: noise_before, ..Default::default() });
+            out.push(DenoiseStats {
+                noise_before,
+                noise_after: noise_before,
+                ..Default::default()
+            });
             continue;
         }
         // The punctual part, where the solver kept it apart, is not filtered (as in
         // [`denoise`]): OIDN sees the rest, dilated on its own, and each half gets its own
         // punctual half back (the padding the dilated punctual value).
         let punctual = r.punctual.take().filter(|p| p.value.len() == n);
-        let kept_padding = punctual.as_ref().map(|p| crate::dilate::dilated_values(r, &p.value, rings));
+        let kept_padding =
+            punctual.as_ref().map(|p| crate::dilate::dilated_values(r, &p.value, rings));
         let mut halves: Vec<Vec<Vec3>> = Vec::with_capacity(2);
         for sign in [1.0f32, -1.0] {
-            let kept = |i: usize| punctual.as_ref().map_or(Vec3::ZERO, |p| p.value[i] + sign * p.half_difference[i]);
+            let kept = |i: usize| {
+                punctual.as_ref().map_or(Vec3::ZERO, |p| p.value[i] + sign * p.half_difference[i])
+            };
             let mut h = r.clone();
             for i in 0..n {
                 if r.valid(i) {
-                    h.value[i] = (r.value[i] + sign * r.half_difference[i] - kept(i)).max(Vec3::ZERO);
+                    h.value[i] =
+                        (r.value[i] + sign * r.half_difference[i] - kept(i)).max(Vec3::ZERO);
                 }
             }
             let f = filter(r, &crate::dilate::dilated(&h, rings), false)?;
@@ -109,7 +152,11 @@ pub fn oidn_pages(pages: &mut [PageResult], rings: u32) -> Result<Vec<DenoiseSta
                 f.into_iter()
                     .enumerate()
                     .map(|(i, c)| {
-                        let back = if r.valid(i) { kept(i) } else { kept_padding.as_ref().map_or(Vec3::ZERO, |k| k[i]) };
+                        let back = if r.valid(i) {
+                            kept(i)
+                        } else {
+                            kept_padding.as_ref().map_or(Vec3::ZERO, |k| k[i])
+                        };
                         c.max(Vec3::ZERO) + back
                     })
                     .collect(),
@@ -121,7 +168,8 @@ pub fn oidn_pages(pages: &mut [PageResult], rings: u32) -> Result<Vec<DenoiseSta
             }
         }
         let input = r.value.clone();
-        let diff: Vec<Vec3> = halves[0].iter().zip(&halves[1]).map(|(a, b)| 0.5 * (*a - *b)).collect();
+        let diff: Vec<Vec3> =
+            halves[0].iter().zip(&halves[1]).map(|(a, b)| 0.5 * (*a - *b)).collect();
         let (w, h) = (r.width as i64, r.height as i64);
         let (mut change, mut base) = (0.0f64, 0.0f64);
         for i in 0..n {
@@ -145,7 +193,12 @@ pub fn oidn_pages(pages: &mut [PageResult], rings: u32) -> Result<Vec<DenoiseSta
             change += (luminance(r.value[i]) - luminance(input[i])).abs() as f64;
             base += luminance(input[i]) as f64;
         }
-        out.push(DenoiseStats { mean_abs_change: if base > 0.0 { change / base } else { 0.0 }, noise_before, noise_after: r.noise(), ..Default::default() });
+        out.push(DenoiseStats {
+            mean_abs_change: if base > 0.0 { change / base } else { 0.0 },
+            noise_before,
+            noise_after: r.noise(),
+            ..Default::default()
+        });
     }
     Ok(out)
 }

@@ -110,7 +110,23 @@ pub(super) fn second_order_weights(taps: &[Tap], w: &[f32]) -> Kernel {
         let (wa, wb) = (w1 * a, w1 * b);
         let (waa, wab, wbb) = (wa * a, wa * b, wb * b);
         let (waaa, waab, wabb, wbbb) = (waa * a, waa * b, wab * b, wbb * b);
-        let terms = [w1, wa, wb, waa, wab, wbb, waaa, waab, wabb, wbbb, waaa * a, waaa * b, waab * b, wabb * b, wbbb * b];
+        let terms = [
+            w1,
+            wa,
+            wb,
+            waa,
+            wab,
+            wbb,
+            waaa,
+            waab,
+            wabb,
+            wbbb,
+            waaa * a,
+            waaa * b,
+            waab * b,
+            wabb * b,
+            wbbb * b,
+        ];
         for (m, t) in mom.iter_mut().zip(terms) {
             *m += t;
         }
@@ -128,7 +144,9 @@ pub(super) fn second_order_weights(taps: &[Tap], w: &[f32]) -> Kernel {
     let mut z = [0.0f64; K];
     z[0] = 1.0;
     for c in 0..K {
-        let Some(piv) = (c..K).max_by(|&i, &j| m[i][c].abs().total_cmp(&m[j][c].abs())) else { return first_order_weights(taps, w) };
+        let Some(piv) = (c..K).max_by(|&i, &j| m[i][c].abs().total_cmp(&m[j][c].abs())) else {
+            return first_order_weights(taps, w);
+        };
         if !(m[piv][c].abs() > 1e-9 * scale) {
             return first_order_weights(taps, w);
         }
@@ -182,17 +200,37 @@ mod tests {
     #[test]
     fn the_kernels_reproduce_the_polynomials_of_their_order_even_one_sided() {
         // A chart border: only the taps with a >= 0 (15 of 25), and a corner (9 of 25).
-        let quad = |x: f32, y: f32| 1.0 + 0.3 * x - 0.2 * y + 0.05 * x * x + 0.04 * x * y - 0.03 * y * y;
+        let quad =
+            |x: f32, y: f32| 1.0 + 0.3 * x - 0.2 * y + 0.05 * x * x + 0.04 * x * y - 0.03 * y * y;
         let plane = |x: f32, y: f32| 1.0 + 0.3 * x - 0.2 * y;
-        for (name, keep) in [("full", &(|_: i32, _: i32| true) as &dyn Fn(i32, i32) -> bool), ("half", &|a: i32, _: i32| a >= 0), ("corner", &|a: i32, b: i32| a >= 0 && b >= 0)] {
+        for (name, keep) in [
+            ("full", &(|_: i32, _: i32| true) as &dyn Fn(i32, i32) -> bool),
+            ("half", &|a: i32, _: i32| a >= 0),
+            ("corner", &|a: i32, b: i32| a >= 0 && b >= 0),
+        ] {
             let (taps, w) = grid(keep);
             let (l1, l2) = (first_order_weights(&taps, &w), second_order_weights(&taps, &w));
-            assert!((l1.iter().sum::<f32>() - 1.0).abs() < 1e-5 && (l2.iter().sum::<f32>() - 1.0).abs() < 1e-5, "{name}: kernels must sum to 1");
-            assert!((apply(&taps, &l1, plane) - 1.0).abs() < 1e-5, "{name}: the first-order fit reproduces a plane");
-            assert!((apply(&taps, &l2, quad) - 1.0).abs() < 1e-4, "{name}: the second-order fit reproduces a quadratic: {}", apply(&taps, &l2, quad));
+            assert!(
+                (l1.iter().sum::<f32>() - 1.0).abs() < 1e-5
+                    && (l2.iter().sum::<f32>() - 1.0).abs() < 1e-5,
+                "{name}: kernels must sum to 1"
+            );
+            assert!(
+                (apply(&taps, &l1, plane) - 1.0).abs() < 1e-5,
+                "{name}: the first-order fit reproduces a plane"
+            );
+            assert!(
+                (apply(&taps, &l2, quad) - 1.0).abs() < 1e-4,
+                "{name}: the second-order fit reproduces a quadratic: {}",
+                apply(&taps, &l2, quad)
+            );
             // The plane misses a quadratic's curvature where the taps are lopsided.
             if name != "full" {
-                assert!((apply(&taps, &l1, quad) - 1.0).abs() > 1e-2, "{name}: {}", apply(&taps, &l1, quad));
+                assert!(
+                    (apply(&taps, &l1, quad) - 1.0).abs() > 1e-2,
+                    "{name}: {}",
+                    apply(&taps, &l1, quad)
+                );
             }
         }
     }

@@ -73,7 +73,15 @@ impl Twicing {
     /// output's (the noise the passes removed, same units); `residual_variance`: the output's
     /// residual variance (luminance squared), for the stop; `eps`: the stop's floor. Invalid
     /// texels are never read.
-    pub(super) fn new(nb: &[Vec<(u32, f32)>], valid: &[bool], input: &[Vec3], value: &[Vec3], noise_removed: &[Vec3], residual_variance: &[f32], eps: f32) -> Twicing {
+    pub(super) fn new(
+        nb: &[Vec<(u32, f32)>],
+        valid: &[bool],
+        input: &[Vec3],
+        value: &[Vec3],
+        noise_removed: &[Vec3],
+        residual_variance: &[f32],
+        eps: f32,
+    ) -> Twicing {
         let n = value.len();
         // The neighbourhoods' weights with the luminance stop against the output.
         let weights: Vec<Vec<(u32, f32)>> = nb
@@ -86,14 +94,23 @@ impl Twicing {
                     .filter(|&&(q, _)| valid[q as usize])
                     .map(|&(q, k)| {
                         let q_ = q as usize;
-                        (q, if q_ == p { k } else { k * luminance_stop((lp - luminance(value[q_])) / width) })
+                        (
+                            q,
+                            if q_ == p {
+                                k
+                            } else {
+                                k * luminance_stop((lp - luminance(value[q_])) / width)
+                            },
+                        )
                     })
                     .collect()
             })
             .collect();
         // The gain needs only luminances (luminance is linear, so it commutes with the
         // smoothing): the colours are smoothed only where something is given back.
-        let lum = |x: &dyn Fn(usize) -> Vec3| -> Vec<f32> { (0..n).map(|i| if valid[i] { luminance(x(i)) } else { 0.0 }).collect() };
+        let lum = |x: &dyn Fn(usize) -> Vec3| -> Vec<f32> {
+            (0..n).map(|i| if valid[i] { luminance(x(i)) } else { 0.0 }).collect()
+        };
         let (mut residual, mut noise) = (lum(&|i| input[i] - value[i]), lum(&|i| noise_removed[i]));
         for _ in 0..PASSES {
             residual = smooth(&weights, &residual);
@@ -107,7 +124,11 @@ impl Twicing {
                 n2 += square_saturating(noise[i]) as f64;
             }
         }
-        let gain = if s2 > 0.0 && s2.is_finite() && n2.is_finite() { (1.0 - NOISE_MARGIN * n2 / s2).max(0.0) as f32 } else { 0.0 };
+        let gain = if s2 > 0.0 && s2.is_finite() && n2.is_finite() {
+            (1.0 - NOISE_MARGIN * n2 / s2).max(0.0) as f32
+        } else {
+            0.0
+        };
         Twicing { weights, gain }
     }
 
@@ -122,7 +143,11 @@ impl Twicing {
         for _ in 0..PASSES {
             residual = smooth(&self.weights, &residual);
         }
-        residual.iter().zip(valid).map(|(r, &v)| if v { self.gain * *r } else { Vec3::ZERO }).collect()
+        residual
+            .iter()
+            .zip(valid)
+            .map(|(r, &v)| if v { self.gain * *r } else { Vec3::ZERO })
+            .collect()
     }
 }
 
@@ -172,7 +197,10 @@ mod tests {
                     for a in -1..=1i32 {
                         let (u, v) = (x + a, y + b);
                         if (a, b) != (0, 0) && u >= 0 && v >= 0 && u < w as i32 && v < h as i32 {
-                            out.push(((v as usize * w + u as usize) as u32, [0.25, 0.125, 0.0625][(a.abs() + b.abs()) as usize]));
+                            out.push((
+                                (v as usize * w + u as usize) as u32,
+                                [0.25, 0.125, 0.0625][(a.abs() + b.abs()) as usize],
+                            ));
                         }
                     }
                 }
@@ -188,7 +216,9 @@ mod tests {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
         };
-        (0..n).map(|_| ((-2.0 * u().ln()).sqrt() * (std::f64::consts::TAU * u()).cos()) as f32).collect()
+        (0..n)
+            .map(|_| ((-2.0 * u().ln()).sqrt() * (std::f64::consts::TAU * u()).cos()) as f32)
+            .collect()
     }
 
     const W: usize = 64;
@@ -215,7 +245,8 @@ mod tests {
         let value = vec![Vec3::ONE; n];
         let input: Vec<Vec3> = noise.iter().map(|z| Vec3::ONE + *z).collect();
         let (mut out, mut diff) = (value.clone(), vec![Vec3::ZERO; n]);
-        let g = twice(&nb, &vec![true; n], &input, &noise, &vec![1e-4; n], 1e-6, &mut out, &mut diff);
+        let g =
+            twice(&nb, &vec![true; n], &input, &noise, &vec![1e-4; n], 1e-6, &mut out, &mut diff);
         assert_eq!(g.gain, 0.0);
         assert_eq!(out, value);
         assert_eq!(diff, vec![Vec3::ZERO; n]);
@@ -232,7 +263,16 @@ mod tests {
         let value: Vec<Vec3> = (0..n).map(|p| Vec3::splat(1.0 - blur_bias(p))).collect();
         let (mut out, mut diff) = (value.clone(), vec![Vec3::ZERO; n]);
         // (The stop's width, 3 x 0.01, passes the bias's largest step between neighbours, 0.005.)
-        let g = twice(&nb, &vec![true; n], &truth, &vec![Vec3::ZERO; n], &vec![1e-4; n], 1e-6, &mut out, &mut diff);
+        let g = twice(
+            &nb,
+            &vec![true; n],
+            &truth,
+            &vec![Vec3::ZERO; n],
+            &vec![1e-4; n],
+            1e-6,
+            &mut out,
+            &mut diff,
+        );
         assert_eq!(g.gain, 1.0);
         let (before, after) = (rms(&value, &truth), rms(&out, &truth));
         assert!(after < 0.05 * before, "RMS error against the truth {before} -> {after}");
@@ -247,10 +287,12 @@ mod tests {
         let nb = grid(W, H);
         let truth = vec![Vec3::ONE; n];
         let value: Vec<Vec3> = (0..n).map(|p| Vec3::splat(1.0 - blur_bias(p))).collect();
-        let input: Vec<Vec3> = normals(2, n).into_iter().map(|z| Vec3::splat(1.0 + 0.02 * z)).collect();
+        let input: Vec<Vec3> =
+            normals(2, n).into_iter().map(|z| Vec3::splat(1.0 + 0.02 * z)).collect();
         let removed: Vec<Vec3> = normals(3, n).into_iter().map(|z| Vec3::splat(0.02 * z)).collect();
         let (mut out, mut diff) = (value.clone(), vec![Vec3::ZERO; n]);
-        let g = twice(&nb, &vec![true; n], &input, &removed, &vec![4e-4; n], 1e-6, &mut out, &mut diff);
+        let g =
+            twice(&nb, &vec![true; n], &input, &removed, &vec![4e-4; n], 1e-6, &mut out, &mut diff);
         let g = g.gain;
         assert!(g > 0.3 && g < 1.0, "gain {g}");
         let (before, after) = (rms(&value, &truth), rms(&out, &truth));
@@ -266,13 +308,28 @@ mod tests {
         let nb = grid(W, H);
         let valid: Vec<bool> = (0..n).map(|p| p % W >= W / 2).collect();
         let run = |garbage: f32| {
-            let input: Vec<Vec3> = (0..n).map(|p| if valid[p] { Vec3::ONE } else { Vec3::splat(garbage) }).collect();
-            let removed: Vec<Vec3> = (0..n).map(|p| if valid[p] { Vec3::ZERO } else { Vec3::splat(-garbage) }).collect();
-            let value: Vec<Vec3> = (0..n).map(|p| if valid[p] { Vec3::splat(1.0 - blur_bias(p)) } else { Vec3::splat(garbage) }).collect();
+            let input: Vec<Vec3> =
+                (0..n).map(|p| if valid[p] { Vec3::ONE } else { Vec3::splat(garbage) }).collect();
+            let removed: Vec<Vec3> =
+                (0..n).map(|p| if valid[p] { Vec3::ZERO } else { Vec3::splat(-garbage) }).collect();
+            let value: Vec<Vec3> =
+                (0..n)
+                    .map(|p| {
+                        if valid[p] {
+                            Vec3::splat(1.0 - blur_bias(p))
+                        } else {
+                            Vec3::splat(garbage)
+                        }
+                    })
+                    .collect();
             let (mut out, mut diff) = (value.clone(), vec![Vec3::ZERO; n]);
             let g = twice(&nb, &valid, &input, &removed, &vec![1e-4; n], 1e-6, &mut out, &mut diff);
             for p in (0..n).filter(|&p| !valid[p]) {
-                assert_eq!((out[p], diff[p]), (value[p], Vec3::ZERO), "invalid texel {p} was written");
+                assert_eq!(
+                    (out[p], diff[p]),
+                    (value[p], Vec3::ZERO),
+                    "invalid texel {p} was written"
+                );
             }
             (g.gain, (0..n).filter(|&p| valid[p]).map(|p| (out[p], diff[p])).collect::<Vec<_>>())
         };

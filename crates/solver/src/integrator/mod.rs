@@ -17,7 +17,6 @@
 //!   the light-map resolution (a texel's value is smeared over its footprint, and light leaks
 //!   through bilinear reads at chart borders are held off only by dilation).
 
-
 mod probe;
 mod radiosity;
 mod texel;
@@ -83,7 +82,6 @@ pub struct SolveSettings {
     pub directional: Directional,
 }
 
-
 /// Samples that came out infinite or NaN, per effect, before they were left out of the
 /// estimate. Every count is zero unless a light's numbers exceed `f32` (a light of 1e38 W/sr at
 /// a millimetre): the bake warns when one is not, and the tests fail.
@@ -102,7 +100,12 @@ pub struct NonFinite {
 impl NonFinite {
     /// The sum of two counts.
     pub fn add(self, o: NonFinite) -> NonFinite {
-        NonFinite { punctual: self.punctual + o.punctual, emissive: self.emissive + o.emissive, sky: self.sky + o.sky, gather: self.gather + o.gather }
+        NonFinite {
+            punctual: self.punctual + o.punctual,
+            emissive: self.emissive + o.emissive,
+            sky: self.sky + o.sky,
+            gather: self.gather + o.gather,
+        }
     }
     /// All non-finite samples.
     pub fn total(&self) -> u64 {
@@ -152,10 +155,13 @@ impl RayCounts {
     }
     /// All rays.
     pub fn total(&self) -> u64 {
-        self.shadow_punctual + self.shadow_emissive + self.hemisphere + self.path_bounce + self.gather
+        self.shadow_punctual
+            + self.shadow_emissive
+            + self.hemisphere
+            + self.path_bounce
+            + self.gather
     }
 }
-
 
 /// Progress and cancellation hooks.
 pub struct Hooks<'a> {
@@ -165,7 +171,6 @@ pub struct Hooks<'a> {
     /// Set to stop early with [`SolverError::Interrupted`].
     pub cancel: &'a AtomicBool,
 }
-
 
 /// Estimated variance of a mean of `n` samples, from the sum of their squared luminances and
 /// the mean luminance (the unbiased sample variance divided by `n`), saturated at `f32::MAX`
@@ -197,14 +202,28 @@ pub(crate) struct Ctx<'a, 'b> {
 
 impl Ctx<'_, '_> {
     /// Direct irradiance at a point (all lights, one emitter sample).
-    pub(crate) fn direct(&self, sp: &SurfacePoint, rng: &mut Rng, mis: bool, c: &mut RayCounts) -> Vec3 {
+    pub(crate) fn direct(
+        &self,
+        sp: &SurfacePoint,
+        rng: &mut Rng,
+        mis: bool,
+        c: &mut RayCounts,
+    ) -> Vec3 {
         self.direct_each(sp, rng, mis, 0.0, c, &mut |_, _, _| {})
     }
 
     /// [`Ctx::direct`], telling `each` every light's irradiance contribution, its direction and
     /// whether it came from a punctual light (for directional light maps); `uniform_mix` as in
     /// [`emissive`].
-    pub(crate) fn direct_each(&self, sp: &SurfacePoint, rng: &mut Rng, mis: bool, uniform_mix: f32, c: &mut RayCounts, each: &mut dyn FnMut(Vec3, Vec3, bool)) -> Vec3 {
+    pub(crate) fn direct_each(
+        &self,
+        sp: &SurfacePoint,
+        rng: &mut Rng,
+        mis: bool,
+        uniform_mix: f32,
+        c: &mut RayCounts,
+        each: &mut dyn FnMut(Vec3, Vec3, bool),
+    ) -> Vec3 {
         let mut e = Vec3::ZERO;
         for l in &self.s.scene.lights {
             let (x, dir) = punctual(self.s, l, sp, rng, &mut c.shadow_punctual);
@@ -216,7 +235,8 @@ impl Ctx<'_, '_> {
         }
         if self.plan.emissive_triangles > 0 {
             // Without hemisphere rays the light sample carries all the weight (no MIS).
-            let (x, dir) = emissive(self.s, self.emitters, sp, rng, &mut c.shadow_emissive, mis, uniform_mix);
+            let (x, dir) =
+                emissive(self.s, self.emitters, sp, rng, &mut c.shadow_emissive, mis, uniform_mix);
             let x = finite_or_counted(x, &mut c.non_finite.emissive);
             if x != Vec3::ZERO {
                 each(x, dir, false);
@@ -225,7 +245,6 @@ impl Ctx<'_, '_> {
         }
         e
     }
-
 
     /// The surface point of a texel sample at barycentrics `(b1, b2)` of triangle `t`, seen
     /// from its front: with directional light maps, its shading normal is the vertex normal
@@ -248,7 +267,13 @@ impl Ctx<'_, '_> {
 
     /// One sample of `E / pi` at `sp` with up to `bounces` bounces; returns the estimate and
     /// whether the first hemisphere ray hit a back face that does not reflect.
-    pub(crate) fn path(&self, sp: &SurfacePoint, bounces: u32, rng: &mut Rng, c: &mut RayCounts) -> (Vec3, bool) {
+    pub(crate) fn path(
+        &self,
+        sp: &SurfacePoint,
+        bounces: u32,
+        rng: &mut Rng,
+        c: &mut RayCounts,
+    ) -> (Vec3, bool) {
         self.path_directional(sp, bounces, rng, c, None, None)
     }
 
@@ -257,7 +282,15 @@ impl Ctx<'_, '_> {
     /// first hemisphere ray's, drawn from the cosine/uniform mixture in the SH mode. `delta`,
     /// when given, receives the part of the estimate that punctual lights (point, spot,
     /// directional) give at `sp` itself (the part the denoiser leaves unfiltered).
-    pub(crate) fn path_directional(&self, sp: &SurfacePoint, bounces: u32, rng: &mut Rng, c: &mut RayCounts, mut dir_sums: Option<&mut DirSums>, delta: Option<&mut PunctualSums>) -> (Vec3, bool) {
+    pub(crate) fn path_directional(
+        &self,
+        sp: &SurfacePoint,
+        bounces: u32,
+        rng: &mut Rng,
+        c: &mut RayCounts,
+        mut dir_sums: Option<&mut DirSums>,
+        delta: Option<&mut PunctualSums>,
+    ) -> (Vec3, bool) {
         let pi = std::f32::consts::PI;
         let mode = if dir_sums.is_some() { self.directional } else { Directional::None };
         let hemi = self.plan.hemisphere_rays(bounces);
@@ -275,7 +308,14 @@ impl Ctx<'_, '_> {
                 if cos > 0.0 {
                     directional::accumulate(mode, sums, dir, e / cos, e / pi, punctual);
                     if punctual {
-                        directional::accumulate(mode, &mut punctual_dir, dir, e / cos, e / pi, punctual);
+                        directional::accumulate(
+                            mode,
+                            &mut punctual_dir,
+                            dir,
+                            e / cos,
+                            e / pi,
+                            punctual,
+                        );
                     }
                 }
             }
@@ -301,7 +341,11 @@ impl Ctx<'_, '_> {
             // estimate stays `L_in`.
             let (dir, cos, pdf) = if depth == 0 && mix > 0.0 {
                 // The mixture: the lobe, or the uniform hemisphere above the geometric surface.
-                let d = if rng.f32() < 0.5 { cur.sample_lobe(rng.vec2(), lobe) } else { crate::sampling::uniform_hemisphere(cur.ng, rng.vec2()) };
+                let d = if rng.f32() < 0.5 {
+                    cur.sample_lobe(rng.vec2(), lobe)
+                } else {
+                    crate::sampling::uniform_hemisphere(cur.ng, rng.vec2())
+                };
                 if cur.ng.dot(d) <= 0.0 {
                     break;
                 }
@@ -339,8 +383,17 @@ impl Ctx<'_, '_> {
             if hp.front && self.plan.emissive_triangles > 0 {
                 let le = self.s.emission(h.triangle, hp.uv0);
                 if le != Vec3::ZERO {
-                    let pdf_light = self.emitters.pdf_solid_angle(self.s, h.triangle, cur.p, hp.p, self.s.tris[h.triangle as usize].ng);
-                    incoming += finite_or_counted(beta * le * power_heuristic(pdf, pdf_light), &mut c.non_finite.emissive);
+                    let pdf_light = self.emitters.pdf_solid_angle(
+                        self.s,
+                        h.triangle,
+                        cur.p,
+                        hp.p,
+                        self.s.tris[h.triangle as usize].ng,
+                    );
+                    incoming += finite_or_counted(
+                        beta * le * power_heuristic(pdf, pdf_light),
+                        &mut c.non_finite.emissive,
+                    );
                 }
             }
             if depth == bounces || !reflects {
@@ -349,7 +402,10 @@ impl Ctx<'_, '_> {
             beta *= self.s.albedo(h.triangle, hp.uv0);
             // Each light's contribution is checked where it is made; the product with a large
             // throughput can still overflow.
-            incoming += finite_or_counted(beta * self.direct(&hp, rng, true, c) / pi, &mut c.non_finite.punctual);
+            incoming += finite_or_counted(
+                beta * self.direct(&hp, rng, true, c) / pi,
+                &mut c.non_finite.punctual,
+            );
             cur = hp;
             // Russian roulette as in pbrt-v4: once the throughput is below 1, survive with
             // probability equal to it and renormalise, so survivors never gain weight (with
@@ -366,7 +422,14 @@ impl Ctx<'_, '_> {
         if let Some(sums) = dir_sums {
             if first_pdf > 0.0 && incoming != Vec3::ZERO {
                 // `incoming` is radiance (the path's estimate of it along `first_dir`).
-                directional::accumulate(mode, sums, first_dir, incoming / first_pdf, e_first, false);
+                directional::accumulate(
+                    mode,
+                    sums,
+                    first_dir,
+                    incoming / first_pdf,
+                    e_first,
+                    false,
+                );
             }
         }
         value += e_first;
@@ -387,13 +450,21 @@ pub fn solve(
     if settings.directional != Directional::None && settings.solver == Solver::Radiosity {
         return Err(SolverError::Unsupported("directional light maps need the path solver (--solver path): radiosity gathers irradiance, not its direction".into()));
     }
-    let ctx = Ctx { s, plan, emitters: &emitters, sky: settings.sky.as_ref(), directional: settings.directional };
+    let ctx = Ctx {
+        s,
+        plan,
+        emitters: &emitters,
+        sky: settings.sky.as_ref(),
+        directional: settings.directional,
+    };
     let path_bounces = match settings.solver {
         Solver::Path => bounces,
         Solver::Radiosity => 0,
     };
     if settings.page_shard.is_some() && settings.solver == Solver::Radiosity && bounces > 0 {
-        return Err(SolverError::Unsupported("page shards need the path solver: radiosity bounces gather from every page".into()));
+        return Err(SolverError::Unsupported(
+            "page shards need the path solver: radiosity bounces gather from every page".into(),
+        ));
     }
     let mut counts = RayCounts::default();
     let mut pages = Vec::new();
@@ -405,8 +476,13 @@ pub fn solve(
             }
         }
         // Stages are named per page where there are several ("solve page 2/3").
-        let label = if texels.len() > 1 { format!(" page {}/{}", pi + 1, texels.len()) } else { String::new() };
-        let (r, c) = texel::solve_page(&ctx, page, pi as u64, settings, path_bounces, hooks, &label)?;
+        let label = if texels.len() > 1 {
+            format!(" page {}/{}", pi + 1, texels.len())
+        } else {
+            String::new()
+        };
+        let (r, c) =
+            texel::solve_page(&ctx, page, pi as u64, settings, path_bounces, hooks, &label)?;
         counts = counts.add(c);
         pages.push(r);
     }

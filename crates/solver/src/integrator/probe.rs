@@ -134,9 +134,15 @@ impl ProbeStats {
         // R = sum x / sum y, var(R) ~ var(x - R y) / (k mean(y)^2); the exponent is
         // log2(R) / 2, so its standard error is se(R) / (2 R ln 2).
         let r = a0 / a1;
-        let var_d = ((self.cell_miss_sq[0] - 2.0 * r * self.cell_miss_cross + r * r * self.cell_miss_sq[1]) / k).max(0.0);
+        let var_d = ((self.cell_miss_sq[0] - 2.0 * r * self.cell_miss_cross
+            + r * r * self.cell_miss_sq[1])
+            / k)
+            .max(0.0);
         let se_r = (var_d / k).sqrt() / a1;
-        Some(((0.5 * r.log2()).clamp(MIN_EXPONENT, MAX_EXPONENT), se_r / (2.0 * r * std::f64::consts::LN_2)))
+        Some((
+            (0.5 * r.log2()).clamp(MIN_EXPONENT, MAX_EXPONENT),
+            se_r / (2.0 * r * std::f64::consts::LN_2),
+        ))
     }
 }
 
@@ -167,7 +173,11 @@ fn cell_levels(points: &[(u32, u32, f64, f64)]) -> [f64; 3] {
             e.2 += m * m;
             e.3 += v;
         }
-        let miss: f64 = c.iter().filter(|e| e.0 > 0).map(|&(n, s, sq, v)| (sq - s * s / n as f64) - (1.0 - 1.0 / n as f64) * v).sum();
+        let miss: f64 = c
+            .iter()
+            .filter(|e| e.0 > 0)
+            .map(|&(n, s, sq, v)| (sq - s * s / n as f64) - (1.0 - 1.0 / n as f64) * v)
+            .sum();
         *o = miss / points.len() as f64;
     }
     out
@@ -177,14 +187,31 @@ fn cell_levels(points: &[(u32, u32, f64, f64)]) -> [f64; 3] {
 ///
 /// Reports itself as the stage `probe{label}`, in texels.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageResult, lum_page: &[Vec3], var_page: &[f32], shape: &[Option<f32>], seed: u64, bounces: u32, counts: &mut RayCounts, progress: &dyn crate::progress::Progress, label: &str) -> ProbeStats {
+pub(super) fn probe(
+    ctx: &Ctx,
+    page: &PageTexels,
+    page_index: u64,
+    r: &mut PageResult,
+    lum_page: &[Vec3],
+    var_page: &[f32],
+    shape: &[Option<f32>],
+    seed: u64,
+    bounces: u32,
+    counts: &mut RayCounts,
+    progress: &dyn crate::progress::Progress,
+    label: &str,
+) -> ProbeStats {
     let w = page.width as usize;
     let n = w * page.height as usize;
     // One in PROBE_EVERY, but at least about MIN_PROBED texels on a small page, or the
     // estimate rests on a handful of texels.
     let valid = (0..n).filter(|&i| r.valid(i)).count() as u64;
     let every = (valid / MIN_PROBED).clamp(1, PROBE_EVERY);
-    let chosen: Vec<usize> = (0..n).filter(|&i| r.valid(i) && mix64(seed ^ mix64(page_index ^ mix64(i as u64 ^ 0x9A0B))) % every == 0).collect();
+    let chosen: Vec<usize> = (0..n)
+        .filter(|&i| {
+            r.valid(i) && mix64(seed ^ mix64(page_index ^ mix64(i as u64 ^ 0x9A0B))) % every == 0
+        })
+        .collect();
     if chosen.is_empty() {
         return ProbeStats::default();
     }
@@ -206,7 +233,10 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
             let mut points = Vec::with_capacity((GRID * GRID) as usize);
             for gy in 0..GRID {
                 for gx in 0..GRID {
-                    let uv = Vec2::new(x + (gx as f32 + 0.5) / GRID as f32, y + (gy as f32 + 0.5) / GRID as f32);
+                    let uv = Vec2::new(
+                        x + (gx as f32 + 0.5) / GRID as f32,
+                        y + (gy as f32 + 0.5) / GRID as f32,
+                    );
                     // The texel's triangle that holds this point, if any.
                     let Some((t, b1, b2)) = samples.iter().find_map(|s| {
                         let (_, tri) = ctx.s.tris[s.triangle as usize].lm?;
@@ -266,7 +296,10 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
             // 1/64 on each corner one).
             let t = if pts > 0 {
                 let k = pts as f64;
-                let map_noise: f64 = mean_taps.iter().map(|&(q, wsum)| (wsum / k).powi(2) * var_page[q as usize] as f64).sum();
+                let map_noise: f64 = mean_taps
+                    .iter()
+                    .map(|&(q, wsum)| (wsum / k).powi(2) * var_page[q as usize] as f64)
+                    .sum();
                 (miss_sum / k).powi(2) - var_sum / (k * k) - map_noise
             } else {
                 0.0
@@ -281,7 +314,9 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
     // brightness. An instance with fewer than MIN_GROUP probed texels takes the page's sums.
     // Means of squares, not of their roots: the probe's points are noisy (8 samples each) and
     // the noise it subtracts cancels only in a sum.
-    let group = |i: usize| page.texel(i).first().map_or(u32::MAX, |s| ctx.s.tris[s.triangle as usize].instance);
+    let group = |i: usize| {
+        page.texel(i).first().map_or(u32::MAX, |s| ctx.s.tris[s.triangle as usize].instance)
+    };
     // (probe miss, strata detail, brightness, texels, probe miss squared, shape, texels with
     // a shape) summed over a group's probed texels.
     type Sums = (f64, f64, f64, usize, f64, f64, usize);
@@ -323,7 +358,17 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
         (mean.max(0.0).sqrt(), (mean + 2.0 * se).max(0.0).sqrt(), (v.1 / k).sqrt(), v.2 / k)
     };
     let (pa, _, pb, pm) = rms(&all);
-    let stats = ProbeStats { texels: chosen.len(), samples, strata_rel: pb / pm.max(1e-30), probe_rel: pa / pm.max(1e-30), cell_miss, cell_miss_sq, cell_miss_cross, point_miss, texel_miss };
+    let stats = ProbeStats {
+        texels: chosen.len(),
+        samples,
+        strata_rel: pb / pm.max(1e-30),
+        probe_rel: pa / pm.max(1e-30),
+        cell_miss,
+        cell_miss_sq,
+        cell_miss_cross,
+        point_miss,
+        texel_miss,
+    };
 
     // How an instance's texels are raised: where the strata saw a fair part of what the probe
     // sees (a quarter), in proportion to what they saw (the detail stays where they found it:
@@ -371,7 +416,8 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
         }
     };
     let page_raise = raise(&all);
-    let raise_of: std::collections::BTreeMap<u32, Option<Raise>> = sums.iter().filter(|(_, v)| v.3 >= MIN_GROUP).map(|(k, v)| (*k, raise(v))).collect();
+    let raise_of: std::collections::BTreeMap<u32, Option<Raise>> =
+        sums.iter().filter(|(_, v)| v.3 >= MIN_GROUP).map(|(k, v)| (*k, raise(v))).collect();
     for i in 0..n {
         if r.valid(i) {
             let rz = raise_of.get(&group(i)).copied().unwrap_or(page_raise);
@@ -380,7 +426,9 @@ pub(super) fn probe(ctx: &Ctx, page: &PageTexels, page_index: u64, r: &mut PageR
                 None => continue,
                 Some(Raise::Scale(f)) => d * f,
                 Some(Raise::Add(g)) => d + g * luminance(r.value[i]) as f64,
-                Some(Raise::Shape(l)) => (d * d + l * shape.get(i).copied().flatten().unwrap_or(0.0) as f64).sqrt(),
+                Some(Raise::Shape(l)) => {
+                    (d * d + l * shape.get(i).copied().flatten().unwrap_or(0.0) as f64).sqrt()
+                }
             };
             r.detail[i] = (s * s) as f32;
         }
@@ -404,7 +452,8 @@ mod tests {
         // A noise-free step between columns 2 and 3 of the 8 x 8 grid: level 0 misses by
         // f(1 - f) = (3/8)(5/8); level 1's left cell (3 lit of 4) by (3/4)(1/4) on half the
         // points; level 2's cells of columns 2-3 by (1/2)(1/2) on a quarter of them.
-        let pts: Vec<(u32, u32, f64, f64)> = (0..64).map(|i| (i % 8, i / 8, if i % 8 < 3 { 1.0 } else { 0.0 }, 0.0)).collect();
+        let pts: Vec<(u32, u32, f64, f64)> =
+            (0..64).map(|i| (i % 8, i / 8, if i % 8 < 3 { 1.0 } else { 0.0 }, 0.0)).collect();
         let l = cell_levels(&pts);
         for (got, want) in l.iter().zip([15.0 / 64.0, 3.0 / 32.0, 1.0 / 16.0]) {
             assert!((got - want).abs() < 1e-12, "{l:?}");
@@ -418,7 +467,9 @@ mod tests {
         // expectation, which the level subtracts. Alternating signs in every cell make the
         // deviations exact: level 0 and 1 come out at 0 (their cells hold as many + as -).
         let s = 0.3;
-        let pts: Vec<(u32, u32, f64, f64)> = (0..64u32).map(|i| (i % 8, i / 8, 1.0 + if (i % 8 + i / 8) % 2 == 0 { s } else { -s }, s * s)).collect();
+        let pts: Vec<(u32, u32, f64, f64)> = (0..64u32)
+            .map(|i| (i % 8, i / 8, 1.0 + if (i % 8 + i / 8) % 2 == 0 { s } else { -s }, s * s))
+            .collect();
         let l = cell_levels(&pts);
         // Per cell of n points: sum (m - c)^2 = n s^2, less (1 - 1/n) n s^2 = s^2: per point s^2 / n.
         for (k, n) in [64.0, 16.0, 4.0].into_iter().enumerate() {
@@ -444,10 +495,16 @@ mod tests {
         let (e, se) = stats(&[[0.2, 0.1, 0.05]; 10]).resolution_exponent().unwrap();
         assert!((e - 0.5).abs() < 1e-12 && se < 1e-9, "{e} {se}");
         // Texels of different detail but the same ratio (4: exponent 1): still exact.
-        let (e, se) = stats(&[[0.4, 0.1, 0.0], [0.08, 0.02, 0.0], [1.2, 0.3, 0.0]]).resolution_exponent().unwrap();
+        let (e, se) = stats(&[[0.4, 0.1, 0.0], [0.08, 0.02, 0.0], [1.2, 0.3, 0.0]])
+            .resolution_exponent()
+            .unwrap();
         assert!((e - 1.0).abs() < 1e-12 && se < 1e-9, "{e} {se}");
         // Misses that are noise around zero: nothing to say.
-        assert_eq!(stats(&[[0.01, 0.01, 0.0], [-0.01, -0.01, 0.0], [0.005, 0.0, 0.0], [-0.006, 0.0, 0.0]]).resolution_exponent(), None);
+        assert_eq!(
+            stats(&[[0.01, 0.01, 0.0], [-0.01, -0.01, 0.0], [0.005, 0.0, 0.0], [-0.006, 0.0, 0.0]])
+                .resolution_exponent(),
+            None
+        );
         // Falling faster than the clamp allows: clamped.
         let (e, _) = stats(&[[1.0, 1e-6, 0.0], [1.0, 2e-6, 0.0]]).resolution_exponent().unwrap();
         assert_eq!(e, MAX_EXPONENT);

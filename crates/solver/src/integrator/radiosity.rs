@@ -9,9 +9,17 @@ use glam::Vec3;
 use rayon::prelude::*;
 use std::sync::atomic::Ordering;
 
-
-pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResult], st: &SolveSettings, max_bounces: u32, hooks: &Hooks) -> Result<(u32, RayCounts), SolverError> {
-    let energy = |ps: &[PageResult]| -> f64 { ps.iter().flat_map(|p| p.value.iter()).map(|v| luminance(*v) as f64).sum() };
+pub(super) fn radiosity(
+    ctx: &Ctx,
+    texels: &[PageTexels],
+    pages: &mut [PageResult],
+    st: &SolveSettings,
+    max_bounces: u32,
+    hooks: &Hooks,
+) -> Result<(u32, RayCounts), SolverError> {
+    let energy = |ps: &[PageResult]| -> f64 {
+        ps.iter().flat_map(|p| p.value.iter()).map(|v| luminance(*v) as f64).sum()
+    };
     let e0 = energy(pages).max(1e-30);
     let mut prev: Vec<Vec<Vec3>> = pages.iter().map(|p| crate::dilate::dilated(p, 4)).collect();
     let mut counts = RayCounts::default();
@@ -53,7 +61,11 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
                                     continue;
                                 }
                                 rays += 1;
-                                let (hit, tint) = ctx.s.trace(ctx.s.offset(sp.p, sp.ng, sp.triangle), dir, &mut rng);
+                                let (hit, tint) = ctx.s.trace(
+                                    ctx.s.offset(sp.p, sp.ng, sp.triangle),
+                                    dir,
+                                    &mut rng,
+                                );
                                 let Some(h) = hit else { continue };
                                 let hp = ctx.s.point(h.triangle, h.uv[0], h.uv[1], dir);
                                 if !ctx.s.lit_side(&hp) {
@@ -65,7 +77,10 @@ pub(super) fn radiosity(ctx: &Ctx, texels: &[PageTexels], pages: &mut [PageResul
                                 let luv = uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2];
                                 let pr = &pages[hpage as usize];
                                 let lm = bilinear(&prev[hpage as usize], pr.width, pr.height, luv);
-                                let v = super::finite_or_counted(tint * ctx.s.albedo(h.triangle, hp.uv0) * lm, &mut bad);
+                                let v = super::finite_or_counted(
+                                    tint * ctx.s.albedo(h.triangle, hp.uv0) * lm,
+                                    &mut bad,
+                                );
                                 sum += v;
                                 half[super::texel::half_of(j, samples.len())] += v;
                                 sq += (luminance(v) as f64).powi(2);

@@ -13,12 +13,10 @@ use glam::Vec3;
 use rayon::prelude::*;
 use std::sync::atomic::Ordering;
 
-
 /// Pilot samples per texel under a target error, from which the allocation is made.
 pub const ADAPTIVE_PILOT: u32 = 16;
 /// Allocation rounds after the pilot, each from all samples so far.
 const ADAPTIVE_ROUNDS: u32 = 3;
-
 
 /// One sample point's running sums.
 #[derive(Clone, Copy, Default)]
@@ -131,15 +129,33 @@ impl TexelState {
         let mean = t.sum / t.n.max(1) as f32;
         let m = luminance(mean) as f64;
         // With a single sample there is no second half: no independent error estimate.
-        let halves = |x: &[Vec3; 2]| if t.half_n[0] > 0 && t.half_n[1] > 0 { 0.5 * (x[0] / t.half_n[0] as f32 - x[1] / t.half_n[1] as f32) } else { Vec3::ZERO };
+        let halves = |x: &[Vec3; 2]| {
+            if t.half_n[0] > 0 && t.half_n[1] > 0 {
+                0.5 * (x[0] / t.half_n[0] as f32 - x[1] / t.half_n[1] as f32)
+            } else {
+                Vec3::ZERO
+            }
+        };
         let half_difference = halves(&t.half);
         let punctual = (t.punctual_half[0] + t.punctual_half[1]) / t.n.max(1) as f32;
         let punctual_half_difference = halves(&t.punctual_half);
         // Half 1's sums are the filtered part's total less half 0's.
-        let dir_half_difference: DirSums = std::array::from_fn(|k| halves(&[dir_half0[k], dir[k] - punctual_dir[k] - dir_half0[k]]));
+        let dir_half_difference: DirSums = std::array::from_fn(|k| {
+            halves(&[dir_half0[k], dir[k] - punctual_dir[k] - dir_half0[k]])
+        });
         let dir = dir.map(|d| d / t.n.max(1) as f32);
         let punctual_dir = punctual_dir.map(|d| d / t.n.max(1) as f32);
-        TexelSummary { mean, dir, punctual_dir, dir_half_difference, variance: variance_of_mean(t.sq, m, t.n), half_difference, punctual, punctual_half_difference, invalid: !any_valid }
+        TexelSummary {
+            mean,
+            dir,
+            punctual_dir,
+            dir_half_difference,
+            variance: variance_of_mean(t.sq, m, t.n),
+            half_difference,
+            punctual,
+            punctual_half_difference,
+            invalid: !any_valid,
+        }
     }
 
     /// Per valid sample point (point index, luminance of its mean, variance of that mean).
@@ -159,7 +175,15 @@ impl TexelState {
     /// `cancel` is set (checked every 256 samples, so that an interrupt lands within a fraction
     /// of a second even at tens of thousands of samples per texel; the result is then
     /// discarded).
-    fn take(&mut self, ctx: &Ctx, samples: &[crate::texels::TexelSample], bounces: u32, n: u32, counts: &mut RayCounts, cancel: &std::sync::atomic::AtomicBool) {
+    fn take(
+        &mut self,
+        ctx: &Ctx,
+        samples: &[crate::texels::TexelSample],
+        bounces: u32,
+        n: u32,
+        counts: &mut RayCounts,
+        cancel: &std::sync::atomic::AtomicBool,
+    ) {
         while self.taken < n {
             if self.taken % 256 == 0 && cancel.load(Ordering::Relaxed) {
                 return;
@@ -171,7 +195,8 @@ impl TexelState {
             let mut dir: DirSums = [Vec3::ZERO; 4];
             let mut ps = super::PunctualSums::default();
             let sums = if ctx.directional == Directional::None { None } else { Some(&mut dir) };
-            let (v, back) = ctx.path_directional(&sp, bounces, &mut self.rng, counts, sums, Some(&mut ps));
+            let (v, back) =
+                ctx.path_directional(&sp, bounces, &mut self.rng, counts, sums, Some(&mut ps));
             let (punctual, dir_punctual) = (ps.value, ps.dir);
             // Every contribution was checked as it was made (`finite_or_counted`); the sum can
             // still overflow (then the sample is zero, and so is its punctual part).
@@ -193,7 +218,12 @@ impl TexelState {
                             // The part the denoiser filters: all of it unless the punctual
                             // part is kept apart (as `dir_punctual` is, only then).
                             for c in 0..4 {
-                                h[c] += dir[c] - if self.dir_punctual.is_empty() { Vec3::ZERO } else { dir_punctual[c] };
+                                h[c] += dir[c]
+                                    - if self.dir_punctual.is_empty() {
+                                        Vec3::ZERO
+                                    } else {
+                                        dir_punctual[c]
+                                    };
                             }
                         }
                     }
@@ -221,7 +251,13 @@ impl TexelState {
 /// never needs more samples than a uniform count does), and the constant follows from the
 /// target. `s_i` is the pilot's estimate, raised to its 3x3 neighbourhood mean so that a texel
 /// whose few pilot samples happened to agree is not starved. Returns `None` for a black page.
-fn adaptive_counts(width: usize, s: &[f64], mu: &[f64], valid: &[bool], target: f64) -> Option<Vec<f64>> {
+fn adaptive_counts(
+    width: usize,
+    s: &[f64],
+    mu: &[f64],
+    valid: &[bool],
+    target: f64,
+) -> Option<Vec<f64>> {
     let n = s.len();
     let height = n / width.max(1);
     let mut s_eff = vec![0.0; n];
@@ -265,7 +301,12 @@ fn adaptive_counts(width: usize, s: &[f64], mu: &[f64], valid: &[bool], target: 
 }
 
 /// The page as the texels' samples so far describe it (`detail` left empty).
-fn snapshot(states: &[Option<TexelState>], page: &PageTexels, mode: Directional, punctual: bool) -> PageResult {
+fn snapshot(
+    states: &[Option<TexelState>],
+    page: &PageTexels,
+    mode: Directional,
+    punctual: bool,
+) -> PageResult {
     let mut r = PageResult::empty(page.width, page.height);
     if punctual {
         r.punctual = Some(crate::page::PunctualPart::zeros(r.value.len(), mode.planes()));
@@ -307,7 +348,15 @@ fn snapshot(states: &[Option<TexelState>], page: &PageTexels, mode: Directional,
 
 /// Solves one page: its stages are `solve{label}` (samples) without a target error, else
 /// `pilot{label}` and `round k{label}`, then `probe{label}`.
-pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &SolveSettings, bounces: u32, hooks: &Hooks, label: &str) -> Result<(PageResult, RayCounts), SolverError> {
+pub(super) fn solve_page(
+    ctx: &Ctx,
+    page: &PageTexels,
+    page_index: u64,
+    st: &SolveSettings,
+    bounces: u32,
+    hooks: &Hooks,
+    label: &str,
+) -> Result<(PageResult, RayCounts), SolverError> {
     let w = page.width as usize;
     let n = w * page.height as usize;
     let cap = st.samples.max(1);
@@ -318,8 +367,15 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
     };
     // Progress is in samples, each row reporting those it took; a pass is one stage whose
     // total (the samples still wanted) is known before it starts.
-    let run_rows = |states: &mut [Option<TexelState>], want: &(dyn Fn(usize) -> u32 + Sync), stage: &str| -> RayCounts {
-        let total: u64 = states.iter().enumerate().filter_map(|(i, t)| t.as_ref().map(|t| want(i).saturating_sub(t.taken) as u64)).sum();
+    let run_rows = |states: &mut [Option<TexelState>],
+                    want: &(dyn Fn(usize) -> u32 + Sync),
+                    stage: &str|
+     -> RayCounts {
+        let total: u64 = states
+            .iter()
+            .enumerate()
+            .filter_map(|(i, t)| t.as_ref().map(|t| want(i).saturating_sub(t.taken) as u64))
+            .sum();
         hooks.progress.begin(stage, total, "samples");
         let counts = states
             .par_chunks_mut(w)
@@ -352,10 +408,18 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
         .map(|i| {
             let k = page.texel(i).len();
             let sums = |keep: bool| if keep { vec![[Vec3::ZERO; 4]; k] } else { Vec::new() };
-            (k > 0).then(|| TexelState { acc: vec![PointAcc::default(); k], dir: sums(directional), dir_punctual: sums(directional && punctual), dir_half: sums(directional), rng: Rng::new(st.seed, page_index, i as u64, 0), taken: 0 })
+            (k > 0).then(|| TexelState {
+                acc: vec![PointAcc::default(); k],
+                dir: sums(directional),
+                dir_punctual: sums(directional && punctual),
+                dir_half: sums(directional),
+                rng: Rng::new(st.seed, page_index, i as u64, 0),
+                taken: 0,
+            })
         })
         .collect();
-    let first_stage = if st.target_error.is_some() { format!("pilot{label}") } else { format!("solve{label}") };
+    let first_stage =
+        if st.target_error.is_some() { format!("pilot{label}") } else { format!("solve{label}") };
     let mut counts = run_rows(&mut states, &|_| first, &first_stage);
     if let Some(target) = st.target_error {
         // Then each texel continues its own stream to the count the allocation gives it. The
@@ -369,7 +433,8 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
             let r = snapshot(&states, page, ctx.directional, punctual);
             let mut raw_target = target as f64;
             if let Some(o) = &st.denoise {
-                let f = features.get_or_insert_with(|| crate::denoise::texel_features(ctx.s, page, &r));
+                let f =
+                    features.get_or_insert_with(|| crate::denoise::texel_features(ctx.s, page, &r));
                 let mut d = r.clone();
                 let stats = crate::denoise::denoise(&mut d, f, o);
                 if stats.noise_after <= target as f64 {
@@ -380,16 +445,27 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
                 }
             }
             let valid: Vec<bool> = (0..n).map(|i| r.valid(i)).collect();
-            let s: Vec<f64> = (0..n).map(|i| (r.variance[i] as f64 * r.samples[i] as f64).max(0.0).sqrt()).collect();
+            let s: Vec<f64> = (0..n)
+                .map(|i| (r.variance[i] as f64 * r.samples[i] as f64).max(0.0).sqrt())
+                .collect();
             let mu: Vec<f64> = r.value.iter().map(|v| luminance(*v) as f64).collect();
             let Some(want) = adaptive_counts(w, &s, &mu, &valid, raw_target) else { break };
-            let want: Vec<u32> = want.iter().map(|n| (n.ceil().min(cap as f64) as u32).max(first)).collect();
-            let short = states.iter().zip(&want).filter(|(t, n)| t.as_ref().is_some_and(|t| t.taken < **n)).count();
+            let want: Vec<u32> =
+                want.iter().map(|n| (n.ceil().min(cap as f64) as u32).max(first)).collect();
+            let short = states
+                .iter()
+                .zip(&want)
+                .filter(|(t, n)| t.as_ref().is_some_and(|t| t.taken < **n))
+                .count();
             // Stop when at most 1% of the texels still ask for more.
             if round > 0 && short * 100 <= n {
                 break;
             }
-            counts = counts.add(run_rows(&mut states, &|i| want[i], &format!("round {}{label}", round + 1)));
+            counts = counts.add(run_rows(
+                &mut states,
+                &|i| want[i],
+                &format!("round {}{label}", round + 1),
+            ));
         }
     }
     if hooks.cancel.load(Ordering::Relaxed) {
@@ -419,7 +495,10 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
     let punctual_page: Vec<Vec3> = {
         let own: Vec<Vec3> = match r.punctual.as_ref() {
             Some(p) => p.value.clone(),
-            None => states.iter().map(|t| t.as_ref().map_or(Vec3::ZERO, |t| t.summary().punctual)).collect(),
+            None => states
+                .iter()
+                .map(|t| t.as_ref().map_or(Vec3::ZERO, |t| t.summary().punctual))
+                .collect(),
         };
         crate::dilate::dilated_values(&r, &own, 4)
     };
@@ -427,7 +506,9 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
         let (_, uv) = ctx.s.tris[smp.triangle as usize].lm?;
         Some(uv[0] * (1.0 - smp.b[0] - smp.b[1]) + uv[1] * smp.b[0] + uv[2] * smp.b[1])
     };
-    let read_back = |smp: &crate::texels::TexelSample, map: &[Vec3]| -> Option<f64> { Some(luminance(bilinear(map, page.width, page.height, sample_uv(smp)?)) as f64) };
+    let read_back = |smp: &crate::texels::TexelSample, map: &[Vec3]| -> Option<f64> {
+        Some(luminance(bilinear(map, page.width, page.height, sample_uv(smp)?)) as f64)
+    };
     // Per texel, (detail, its shape where the strata could not measure it).
     let detail: Vec<(f32, Option<f32>)> = states
         .par_iter()
@@ -447,11 +528,20 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
                 // alone, which has no noise (a shadow ray from a fixed point gives the same
                 // answer every sample), so a spot light's rim or the sun's stripes stand out;
                 // elsewhere the whole miss, noise and all.
-                let (mut miss, mut miss_punctual, mut k, mut sum, mut sum_punctual) = (0.0f64, 0.0f64, 0u32, 0.0f64, 0.0f64);
+                let (mut miss, mut miss_punctual, mut k, mut sum, mut sum_punctual) =
+                    (0.0f64, 0.0f64, 0u32, 0.0f64, 0.0f64);
                 for (j, a) in t.acc.iter().enumerate() {
                     if a.n == 1 && a.valid() {
-                        let (Some(rec), Some(rec_p)) = (read_back(&samples[j], &lum_page), read_back(&samples[j], &punctual_page)) else { return (0.0, None) };
-                        let (v, p) = (luminance(a.sum) as f64, luminance(a.punctual_half[0] + a.punctual_half[1]) as f64);
+                        let (Some(rec), Some(rec_p)) = (
+                            read_back(&samples[j], &lum_page),
+                            read_back(&samples[j], &punctual_page),
+                        ) else {
+                            return (0.0, None);
+                        };
+                        let (v, p) = (
+                            luminance(a.sum) as f64,
+                            luminance(a.punctual_half[0] + a.punctual_half[1]) as f64,
+                        );
                         miss += (rec - v).powi(2);
                         miss_punctual += (rec_p - p).powi(2);
                         sum += v;
@@ -464,7 +554,11 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
             }
             let (mut miss, mut noise) = (0.0f64, 0.0f64);
             for &(j, m, v) in &pts {
-                let (Some(rec), Some(luv)) = (read_back(&samples[j], &lum_page), sample_uv(&samples[j])) else { return (0.0, None) };
+                let (Some(rec), Some(luv)) =
+                    (read_back(&samples[j], &lum_page), sample_uv(&samples[j]))
+                else {
+                    return (0.0, None);
+                };
                 miss += (rec - m).powi(2);
                 // The point's own noise, and that of the texels its read-back blends.
                 noise += v + read_noise(&var_page, &bilinear_taps(page.width, page.height, luv));
@@ -476,7 +570,20 @@ pub(super) fn solve_page(ctx: &Ctx, page: &PageTexels, page_index: u64, st: &Sol
     let shape: Vec<Option<f32>> = detail.into_iter().map(|d| d.1).collect();
     // The sub-texel probe calibrates `detail` with a denser look at a few texels.
     let mut pc = RayCounts::default();
-    r.probe = Some(super::probe::probe(ctx, page, page_index, &mut r, &lum_page, &var_page, &shape, st.seed, bounces, &mut pc, hooks.progress, label));
+    r.probe = Some(super::probe::probe(
+        ctx,
+        page,
+        page_index,
+        &mut r,
+        &lum_page,
+        &var_page,
+        &shape,
+        st.seed,
+        bounces,
+        &mut pc,
+        hooks.progress,
+        label,
+    ));
     if hooks.cancel.load(Ordering::Relaxed) {
         return Err(SolverError::Interrupted);
     }
@@ -501,7 +608,9 @@ mod adaptive_tests {
         // The page's predicted relative L1 at these counts, from the texels' own noise, is the
         // target (the left texels beside the right half got more samples than their own noise
         // asks for, having been raised to their neighbourhood mean).
-        let e: f64 = (2.0 / std::f64::consts::PI).sqrt() * s.iter().zip(&n).map(|(s, n)| s / n.sqrt()).sum::<f64>() / 8.0;
+        let e: f64 = (2.0 / std::f64::consts::PI).sqrt()
+            * s.iter().zip(&n).map(|(s, n)| s / n.sqrt()).sum::<f64>()
+            / 8.0;
         assert!((e - target).abs() < 1e-9, "predicted {e}, target {target}");
         // A black page asks for nothing.
         assert!(adaptive_counts(w, &s, &[0.0; 8], &valid, target).is_none());
@@ -525,10 +634,21 @@ mod summary_tests {
         let dir = [2.0 + 6.0, 4.0 + 8.0, 6.0 + 10.0, 8.0 + 12.0].map(Vec3::splat);
         let punctual = [4.0; 4].map(Vec3::splat);
         let half0 = [1.0, 3.0, 5.0, 7.0].map(Vec3::splat);
-        let t = TexelState { acc: vec![acc], dir: vec![dir], dir_punctual: vec![punctual], dir_half: vec![half0], rng: Rng::new(0, 0, 0, 0), taken: 4 };
+        let t = TexelState {
+            acc: vec![acc],
+            dir: vec![dir],
+            dir_punctual: vec![punctual],
+            dir_half: vec![half0],
+            rng: Rng::new(0, 0, 0, 0),
+            taken: 4,
+        };
         let sm = t.summary();
         for (k, d) in dir.iter().enumerate() {
-            assert!((sm.dir_half_difference[k] - Vec3::splat(-0.5)).abs().max_element() < 1e-6, "plane {k}: {}", sm.dir_half_difference[k]);
+            assert!(
+                (sm.dir_half_difference[k] - Vec3::splat(-0.5)).abs().max_element() < 1e-6,
+                "plane {k}: {}",
+                sm.dir_half_difference[k]
+            );
             assert!((sm.dir[k] - *d / 4.0).abs().max_element() < 1e-6);
         }
         // The value's half-difference from the same halves: (2 / 2 - 4 / 2) / 2.

@@ -10,15 +10,26 @@ use glam::Vec3;
 use rayon::prelude::*;
 use std::sync::atomic::Ordering;
 
-
 /// Vertex-level light maps (the lecture's cheapest kind): irradiance / pi at every vertex of
 /// every instance, at its normal, with `settings.samples` path samples each (the path solver
 /// whatever `settings.solver` says: radiosity gathers from light maps, which this mode has
 /// not). Each vertex's point is pulled a hair into its first triangle so corner vertices do
 /// not shoot rays along the neighbouring wall's plane.
-pub fn solve_vertices(s: &BakeScene, plan: &EffectPlan, settings: &SolveSettings, bounces: u32, hooks: &Hooks) -> Result<(Vec<Vec<Vec3>>, RayCounts), SolverError> {
+pub fn solve_vertices(
+    s: &BakeScene,
+    plan: &EffectPlan,
+    settings: &SolveSettings,
+    bounces: u32,
+    hooks: &Hooks,
+) -> Result<(Vec<Vec<Vec3>>, RayCounts), SolverError> {
     let emitters = EmitterTable::new(s);
-    let ctx = Ctx { s, plan, emitters: &emitters, sky: settings.sky.as_ref(), directional: crate::directional::Directional::None };
+    let ctx = Ctx {
+        s,
+        plan,
+        emitters: &emitters,
+        sky: settings.sky.as_ref(),
+        directional: crate::directional::Directional::None,
+    };
     // Global triangle index of each instance's first triangle.
     let mut first = Vec::with_capacity(s.scene.instances.len());
     let mut acc = 0u32;
@@ -45,7 +56,10 @@ pub fn solve_vertices(s: &BakeScene, plan: &EffectPlan, settings: &SolveSettings
                 if corner[v as usize].is_none() {
                     let b = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]][k];
                     let inset = 1e-3;
-                    corner[v as usize] = Some((tri, [b[0] * (1.0 - inset) + inset / 3.0, b[1] * (1.0 - inset) + inset / 3.0]));
+                    corner[v as usize] = Some((
+                        tri,
+                        [b[0] * (1.0 - inset) + inset / 3.0, b[1] * (1.0 - inset) + inset / 3.0],
+                    ));
                 }
             }
         }

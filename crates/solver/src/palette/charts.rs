@@ -52,10 +52,16 @@ pub(super) struct ChartBlock {
 }
 
 /// The six corner permutations; `SIGMAS[0]` is the identity.
-pub(super) const SIGMAS: [[usize; 3]; 6] = [[0, 1, 2], [1, 2, 0], [2, 0, 1], [0, 2, 1], [2, 1, 0], [1, 0, 2]];
+pub(super) const SIGMAS: [[usize; 3]; 6] =
+    [[0, 1, 2], [1, 2, 0], [2, 0, 1], [0, 2, 1], [2, 1, 0], [1, 0, 2]];
 
 /// Every chart of every instance, in (instance, chart) order.
-pub(super) fn chart_blocks(instances: &[Instance], layout: &[InstanceUv], pages: &[PageResult], texels_per_unit: f32) -> Vec<ChartBlock> {
+pub(super) fn chart_blocks(
+    instances: &[Instance],
+    layout: &[InstanceUv],
+    pages: &[PageResult],
+    texels_per_unit: f32,
+) -> Vec<ChartBlock> {
     let mut out = Vec::new();
     for (i, iu) in layout.iter().enumerate() {
         let inst = &instances[i];
@@ -73,7 +79,14 @@ pub(super) fn chart_blocks(instances: &[Instance], layout: &[InstanceUv], pages:
     out
 }
 
-fn block(inst_index: usize, inst: &Instance, iu: &InstanceUv, page: &PageResult, tris: Vec<u32>, tpu: f32) -> ChartBlock {
+fn block(
+    inst_index: usize,
+    inst: &Instance,
+    iu: &InstanceUv,
+    page: &PageResult,
+    tris: Vec<u32>,
+    tpu: f32,
+) -> ChartBlock {
     let mut local: std::collections::HashMap<u32, u32> = std::collections::HashMap::new();
     let mut pattern = Vec::with_capacity(tris.len() * 3);
     let mut edges = Vec::with_capacity(tris.len());
@@ -98,7 +111,8 @@ fn block(inst_index: usize, inst: &Instance, iu: &InstanceUv, page: &PageResult,
         // A barycentric lattice with about one point per texel, inset from the edges; the
         // set of points is symmetric under corner permutations, so a congruent chart read
         // through `sigma` samples the same surface points.
-        let len = (uv[1] - uv[0]).length().max((uv[2] - uv[1]).length()).max((uv[0] - uv[2]).length());
+        let len =
+            (uv[1] - uv[0]).length().max((uv[2] - uv[1]).length()).max((uv[0] - uv[2]).length());
         let n = (len.ceil() as usize).clamp(1, 64);
         for a in 0..=n {
             for b in 0..=(n - a) {
@@ -107,7 +121,22 @@ fn block(inst_index: usize, inst: &Instance, iu: &InstanceUv, page: &PageResult,
             }
         }
     }
-    let mut c = ChartBlock { inst: inst_index, page: iu.page, tris, pattern, vertices: local.len() as u32, edges, normals, points, values: Vec::new(), stds: Vec::new(), groups: Vec::new(), perimeter, lo, hi };
+    let mut c = ChartBlock {
+        inst: inst_index,
+        page: iu.page,
+        tris,
+        pattern,
+        vertices: local.len() as u32,
+        edges,
+        normals,
+        points,
+        values: Vec::new(),
+        stds: Vec::new(),
+        groups: Vec::new(),
+        perimeter,
+        lo,
+        hi,
+    };
     c.values = sample(&c, &c.points, iu, page, 0);
     let mut ids: std::collections::HashMap<(i32, i32), u32> = std::collections::HashMap::new();
     c.groups = uvs(&c, &c.points, iu, 0)
@@ -132,12 +161,26 @@ fn point_uv(c: &ChartBlock, iu: &InstanceUv, q: (u32, [f32; 3]), sigma: usize) -
 
 /// The light map of chart `c` at `points` (of `c` or of a chart congruent to it) read through
 /// `sigma`.
-pub(super) fn sample(c: &ChartBlock, points: &[(u32, [f32; 3])], iu: &InstanceUv, page: &PageResult, sigma: usize) -> Vec<Vec3> {
-    points.iter().map(|&q| bilinear(&page.value, page.width, page.height, point_uv(c, iu, q, sigma))).collect()
+pub(super) fn sample(
+    c: &ChartBlock,
+    points: &[(u32, [f32; 3])],
+    iu: &InstanceUv,
+    page: &PageResult,
+    sigma: usize,
+) -> Vec<Vec3> {
+    points
+        .iter()
+        .map(|&q| bilinear(&page.value, page.width, page.height, point_uv(c, iu, q, sigma)))
+        .collect()
 }
 
 /// The old page's UV of chart `c` at `points` through `sigma`.
-pub(super) fn uvs(c: &ChartBlock, points: &[(u32, [f32; 3])], iu: &InstanceUv, sigma: usize) -> Vec<Vec2> {
+pub(super) fn uvs(
+    c: &ChartBlock,
+    points: &[(u32, [f32; 3])],
+    iu: &InstanceUv,
+    sigma: usize,
+) -> Vec<Vec2> {
     points.iter().map(|&q| point_uv(c, iu, q, sigma)).collect()
 }
 
@@ -155,7 +198,12 @@ fn sample_std(c: &ChartBlock, iu: &InstanceUv, page: &PageResult) -> Vec<f32> {
 /// docs), first found first: edge lengths within 0.1% plus a twentieth of a texel, the same
 /// vertex sharing and, when `same_normals` (world-space directional planes), the same world
 /// normals.
-pub(super) fn congruent(a: &ChartBlock, b: &ChartBlock, texels_per_unit: f32, same_normals: bool) -> Option<usize> {
+pub(super) fn congruent(
+    a: &ChartBlock,
+    b: &ChartBlock,
+    texels_per_unit: f32,
+    same_normals: bool,
+) -> Option<usize> {
     if a.tris.len() != b.tris.len() || a.vertices != b.vertices || a.page != b.page {
         return None;
     }

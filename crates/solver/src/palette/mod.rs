@@ -117,7 +117,10 @@ pub fn matches(a: &[Vec3], b: &[Vec3], tol: f32, floor: f32) -> bool {
 /// Monte Carlo noise are the same block, so twice that is allowed on top of the tolerance.
 pub fn matches_noisy(a: &[Vec3], b: &[Vec3], noise: &[f32], tol: f32, floor: f32) -> bool {
     a.len() == b.len()
-        && a.iter().zip(b).enumerate().all(|(k, (x, y))| (*x - *y).abs().max_element() <= tol * y.max_element().max(floor) + 2.0 * noise.get(k).copied().unwrap_or(0.0))
+        && a.iter().zip(b).enumerate().all(|(k, (x, y))| {
+            (*x - *y).abs().max_element()
+                <= tol * y.max_element().max(floor) + 2.0 * noise.get(k).copied().unwrap_or(0.0)
+        })
 }
 
 /// [`matches_noisy`], and the same test on the means of groups of samples (`group[k]` numbers
@@ -129,7 +132,14 @@ pub fn matches_noisy(a: &[Vec3], b: &[Vec3], noise: &[f32], tol: f32, floor: f32
 /// falls as `1 / sqrt(m)`, so the group test sees it. The texels' errors are treated as
 /// independent; after the denoiser they are correlated, so the group allowance is then too
 /// small and the test errs towards keeping charts apart.
-pub fn matches_grouped(a: &[Vec3], b: &[Vec3], noise: &[f32], group: &[u32], tol: f32, floor: f32) -> bool {
+pub fn matches_grouped(
+    a: &[Vec3],
+    b: &[Vec3],
+    noise: &[f32],
+    group: &[u32],
+    tol: f32,
+    floor: f32,
+) -> bool {
     if !matches_noisy(a, b, noise, tol, floor) || group.len() != a.len() {
         return false;
     }
@@ -144,13 +154,20 @@ pub fn matches_grouped(a: &[Vec3], b: &[Vec3], noise: &[f32], group: &[u32], tol
         g.2 += s * s;
         g.3 += 1;
     }
-    let all = acc.iter().fold((Vec3::ZERO, 0.0f32, 0.0f32, 0u32), |s, g| (s.0 + g.0, s.1 + g.1, s.2 + g.2, s.3 + g.3));
-    acc.iter().chain(std::iter::once(&all)).all(|&(d, r, v, m)| m == 0 || d.abs().max_element() <= tol * r + 2.0 * v.sqrt())
+    let all = acc.iter().fold((Vec3::ZERO, 0.0f32, 0.0f32, 0u32), |s, g| {
+        (s.0 + g.0, s.1 + g.1, s.2 + g.2, s.3 + g.3)
+    });
+    acc.iter()
+        .chain(std::iter::once(&all))
+        .all(|&(d, r, v, m)| m == 0 || d.abs().max_element() <= tol * r + 2.0 * v.sqrt())
 }
 
 /// Relative error of `a` standing for `b` (the largest over samples).
 pub fn error(a: &[Vec3], b: &[Vec3], floor: f32) -> f32 {
-    a.iter().zip(b).map(|(x, y)| (*x - *y).abs().max_element() / y.max_element().max(floor)).fold(0.0, f32::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (*x - *y).abs().max_element() / y.max_element().max(floor))
+        .fold(0.0, f32::max)
 }
 
 /// Whether a block is uniform within the tolerance (ignoring noise); returns its mean if so.
@@ -160,7 +177,10 @@ pub fn uniform(a: &[Vec3], tol: f32, floor: f32) -> Option<Vec3> {
     }
     let mean = a.iter().copied().sum::<Vec3>() / a.len() as f32;
     let m = vec![mean; a.len()];
-    (a.iter().zip(&m).all(|(x, y)| (*x - *y).abs().max_element() <= tol * x.max_element().max(floor))).then_some(mean)
+    (a.iter()
+        .zip(&m)
+        .all(|(x, y)| (*x - *y).abs().max_element() <= tol * x.max_element().max(floor)))
+    .then_some(mean)
 }
 
 /// What the palette decided for one chart.
@@ -177,12 +197,20 @@ enum Role {
 /// Deduplicates a bake's light maps in place at the chart level (module docs); returns the
 /// statistics. Every page stays one page (the instance -> page map is unchanged); a page whose
 /// kept charts do not repack onto one page is left as it was.
-pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResult>, unwrap_opts: &UnwrapOptions, tol: f32) -> Result<DedupStats, SolverError> {
+pub fn dedup(
+    scene: &Scene,
+    layout: &mut Unwrapped,
+    old_pages: &mut Vec<PageResult>,
+    unwrap_opts: &UnwrapOptions,
+    tol: f32,
+) -> Result<DedupStats, SolverError> {
     let tpu = layout.texels_per_unit;
-    let texels_before: usize = old_pages.iter().map(|p| p.covered.iter().filter(|c| **c).count()).sum();
+    let texels_before: usize =
+        old_pages.iter().map(|p| p.covered.iter().filter(|c| **c).count()).sum();
     let bytes_before: u64 = old_pages.iter().map(|p| p.width as u64 * p.height as u64 * 12).sum();
     let charts = chart_blocks(&scene.instances, &layout.instances, old_pages, tpu);
-    let all: Vec<f32> = charts.iter().flat_map(|c| c.values.iter().map(|v| v.max_element())).collect();
+    let all: Vec<f32> =
+        charts.iter().flat_map(|c| c.values.iter().map(|v| v.max_element())).collect();
     let floor = 0.01 * all.iter().sum::<f32>() / all.len().max(1) as f32;
     let directional = old_pages.iter().any(|p| p.directional.is_some());
     let light_bin = |m: f32| ((m.max(floor)).ln() / (1.0 + tol).ln()).floor() as i64;
@@ -200,7 +228,8 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         let m = mean(&cb.values);
         let lb = light_bin(m.max_element());
         let iu_b = &layout.instances[cb.inst];
-        if matches_grouped(&vec![m; cb.values.len()], &cb.values, &cb.stds, &cb.groups, tol, floor) {
+        if matches_grouped(&vec![m; cb.values.len()], &cb.values, &cb.stds, &cb.groups, tol, floor)
+        {
             // Uniform: join a cell of about the same light, else open one. Cells carry one set
             // of directional planes, so with planes every uniform chart has its own.
             let uvs = charts::uvs(cb, &cb.points, iu_b, 0);
@@ -208,7 +237,16 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
             let found = (!directional)
                 .then(|| {
                     [0i64, -1, 1].iter().find_map(|dk| {
-                        cell_buckets.get(&(cb.page, lb + dk))?.iter().copied().find(|&c| matches_grouped(&vec![cells[c].value; cb.values.len()], &cb.values, &cb.stds, &cb.groups, tol, floor))
+                        cell_buckets.get(&(cb.page, lb + dk))?.iter().copied().find(|&c| {
+                            matches_grouped(
+                                &vec![cells[c].value; cb.values.len()],
+                                &cb.values,
+                                &cb.stds,
+                                &cb.groups,
+                                tol,
+                                floor,
+                            )
+                        })
                     })
                 })
                 .flatten();
@@ -230,14 +268,27 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         let mut found = None;
         'search: for dp in [0i64, -1, 1] {
             for dl in [0i64, -1, 1, -2, 2] {
-                let Some(list) = buckets.get(&(cb.page, cb.tris.len(), cb.vertices, pbin + dp, lb + dl)) else { continue };
+                let Some(list) =
+                    buckets.get(&(cb.page, cb.tris.len(), cb.vertices, pbin + dp, lb + dl))
+                else {
+                    continue;
+                };
                 for &a in list {
                     let ca = &charts[a];
                     let Some(sigma) = congruent(ca, cb, tpu, directional) else { continue };
                     // b read at a's points through sigma: the same surface points.
-                    let vb = if sigma == 0 && ca.points.len() == cb.points.len() { cb.values.clone() } else { charts::sample(cb, &ca.points, iu_b, &old_pages[cb.page], sigma) };
-                    let sb: Vec<f32> = if sigma == 0 && ca.points.len() == cb.points.len() { cb.stds.clone() } else { vec![cb.stds.iter().sum::<f32>() / cb.stds.len().max(1) as f32; vb.len()] };
-                    let noise: Vec<f32> = ca.stds.iter().zip(&sb).map(|(x, y)| (x * x + y * y).sqrt()).collect();
+                    let vb = if sigma == 0 && ca.points.len() == cb.points.len() {
+                        cb.values.clone()
+                    } else {
+                        charts::sample(cb, &ca.points, iu_b, &old_pages[cb.page], sigma)
+                    };
+                    let sb: Vec<f32> = if sigma == 0 && ca.points.len() == cb.points.len() {
+                        cb.stds.clone()
+                    } else {
+                        vec![cb.stds.iter().sum::<f32>() / cb.stds.len().max(1) as f32; vb.len()]
+                    };
+                    let noise: Vec<f32> =
+                        ca.stds.iter().zip(&sb).map(|(x, y)| (x * x + y * y).sqrt()).collect();
                     if matches_grouped(&ca.values, &vb, &noise, &ca.groups, tol, floor) {
                         found = Some((a, sigma));
                         break 'search;
@@ -247,7 +298,9 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
         }
         match found {
             Some((a, sigma)) => role[b] = Role::Copy { of: a, sigma },
-            None => buckets.entry((cb.page, cb.tris.len(), cb.vertices, pbin, lb)).or_default().push(b),
+            None => {
+                buckets.entry((cb.page, cb.tris.len(), cb.vertices, pbin, lb)).or_default().push(b)
+            }
         }
     }
     // Reduced density for the kept charts whose light allows it, checked against the chart's
@@ -271,10 +324,17 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
             let uv_a = charts::uvs(ca, &ca.points, iu_a, 0);
             // What the chart and each reader baked at the chart's points, with the noise of a
             // difference from it.
-            let mut targets: Vec<(Vec<Vec3>, Vec<f32>)> = vec![(ca.values.clone(), ca.stds.clone())];
+            let mut targets: Vec<(Vec<Vec3>, Vec<f32>)> =
+                vec![(ca.values.clone(), ca.stds.clone())];
             for &(b, sigma) in &readers[a] {
                 let cb = &charts[b];
-                let vb = charts::sample(cb, &ca.points, &layout.instances[cb.inst], &old_pages[cb.page], sigma);
+                let vb = charts::sample(
+                    cb,
+                    &ca.points,
+                    &layout.instances[cb.inst],
+                    &old_pages[cb.page],
+                    sigma,
+                );
                 let sb = cb.stds.iter().sum::<f32>() / cb.stds.len().max(1) as f32;
                 targets.push((vb, ca.stds.iter().map(|x| (x * x + sb * sb).sqrt()).collect()));
             }
@@ -295,24 +355,45 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
     let charts_before = charts.len();
     let charts_shared = role.iter().filter(|r| matches!(r, Role::Copy { .. })).count();
     let charts_constant = role.iter().filter(|r| matches!(r, Role::Constant(_))).count();
-    let blocks_before = layout.instances.iter().filter(|iu| iu.triangle_chart.iter().any(Option::is_some)).count();
+    let blocks_before =
+        layout.instances.iter().filter(|iu| iu.triangle_chart.iter().any(Option::is_some)).count();
     if charts_shared + charts_constant == 0 && reduced.iter().all(Option::is_none) {
         // Nothing to share: keep the layout as it is.
         let k = charts_before;
-        return Ok(DedupStats { blocks_before, blocks_after: blocks_before, charts_before: k, charts_after: k, texels_before, texels_after: texels_before, bytes_before, bytes_after: bytes_before, ..Default::default() });
+        return Ok(DedupStats {
+            blocks_before,
+            blocks_after: blocks_before,
+            charts_before: k,
+            charts_after: k,
+            texels_before,
+            texels_after: texels_before,
+            bytes_before,
+            bytes_after: bytes_before,
+            ..Default::default()
+        });
     }
     // Repack each page.
     // Per instance, its new light-map UVs (page texels), written chart by chart below.
-    let mut new_uv: Vec<Vec<Vec2>> = layout.instances.iter().map(|iu| iu.uv_texels.clone()).collect();
+    let mut new_uv: Vec<Vec<Vec2>> =
+        layout.instances.iter().map(|iu| iu.uv_texels.clone()).collect();
     let mut pages = Vec::with_capacity(old_pages.len());
     let mut placed_of: Vec<Option<repack::Placed>> = vec![None; charts.len()];
     let mut cell_at: Vec<Option<lightbake_geometry::pack::Placement>> = vec![None; cells.len()];
     let mut pages_unchanged = 0;
     for (pi, old) in old_pages.iter().enumerate() {
-        let kept: Vec<usize> = (0..charts.len()).filter(|&c| charts[c].page == pi && role[c] == Role::Keep).collect();
+        let kept: Vec<usize> =
+            (0..charts.len()).filter(|&c| charts[c].page == pi && role[c] == Role::Keep).collect();
         let page_cells: Vec<usize> = (0..cells.len()).filter(|&c| cells[c].page == pi).collect();
         let refs: Vec<&Cell> = page_cells.iter().map(|&c| &cells[c]).collect();
-        match repack_page(old, &charts, &kept, &reduced, &refs, &layout.instances, &unwrap_opts.pack) {
+        match repack_page(
+            old,
+            &charts,
+            &kept,
+            &reduced,
+            &refs,
+            &layout.instances,
+            &unwrap_opts.pack,
+        ) {
             Some((page, placed, at)) => {
                 for (k, &c) in kept.iter().enumerate() {
                     placed_of[c] = Some(placed[k]);
@@ -370,7 +451,8 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
             .iter()
             .map(|&(k, bary)| {
                 let t = cb.tris[k as usize] as usize;
-                let uv: Vec2 = (0..3).map(|m| new_uv[cb.inst][iu.indices[3 * t + m] as usize] * bary[m]).sum();
+                let uv: Vec2 =
+                    (0..3).map(|m| new_uv[cb.inst][iu.indices[3 * t + m] as usize] * bary[m]).sum();
                 crate::page::bilinear(&p.value, p.width, p.height, uv)
             })
             .collect();
@@ -384,8 +466,12 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
     // How much surface reads each new texel: each chart spreads its old texel count over the
     // new texels its triangles touch.
     let mut texel_weights: Vec<Vec<f32>> = pages.iter().map(|p| vec![0.0; p.value.len()]).collect();
-    let mut texel_changed: Vec<Vec<bool>> = pages.iter().map(|p| vec![false; p.value.len()]).collect();
-    let read_by_others: std::collections::HashSet<usize> = role.iter().filter_map(|r| if let Role::Copy { of, .. } = r { Some(*of) } else { None }).collect();
+    let mut texel_changed: Vec<Vec<bool>> =
+        pages.iter().map(|p| vec![false; p.value.len()]).collect();
+    let read_by_others: std::collections::HashSet<usize> = role
+        .iter()
+        .filter_map(|r| if let Role::Copy { of, .. } = r { Some(*of) } else { None })
+        .collect();
     for (b, cb) in charts.iter().enumerate() {
         let changed = role[b] != Role::Keep || reduced[b].is_some() || read_by_others.contains(&b);
         let iu = &layout.instances[cb.inst];
@@ -412,8 +498,12 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
     for w in texel_weights.iter_mut().flatten() {
         *w = w.max(1.0);
     }
-    let kept_owner: std::collections::HashSet<usize> = (0..charts.len()).filter(|&c| role[c] == Role::Keep).map(|c| charts[c].inst).collect();
-    let used_cells: std::collections::HashSet<usize> = role.iter().filter_map(|r| if let Role::Constant(c) = r { Some(*c) } else { None }).collect();
+    let kept_owner: std::collections::HashSet<usize> =
+        (0..charts.len()).filter(|&c| role[c] == Role::Keep).map(|c| charts[c].inst).collect();
+    let used_cells: std::collections::HashSet<usize> = role
+        .iter()
+        .filter_map(|r| if let Role::Constant(c) = r { Some(*c) } else { None })
+        .collect();
     let kept_count = role.iter().filter(|r| **r == Role::Keep).count();
     for (iu, e) in layout.instances.iter_mut().zip(new_uv) {
         let size = pages[iu.page].width.max(1) as f32;
@@ -448,7 +538,6 @@ pub fn dedup(scene: &Scene, layout: &mut Unwrapped, old_pages: &mut Vec<PageResu
     *old_pages = pages;
     Ok(stats)
 }
-
 
 #[cfg(test)]
 mod tests {

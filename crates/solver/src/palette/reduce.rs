@@ -175,7 +175,8 @@ pub(super) fn reduce(c: &ChartBlock, iu: &InstanceUv, old: &PageResult, factor: 
             }
         }
     }
-    let unknown: Vec<usize> = texels.iter().map(|&(x, y, _)| (y as u32 * lw + x as u32) as usize).collect();
+    let unknown: Vec<usize> =
+        texels.iter().map(|&(x, y, _)| (y as u32 * lw + x as u32) as usize).collect();
     fit(&mut local.value, &unknown, &observations);
     Reduced { factor, origin, size, local, texels }
 }

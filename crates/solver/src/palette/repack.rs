@@ -22,7 +22,10 @@ pub(super) struct Cell {
 
 /// A cell's texels: a 1 x 1 texel square placed by the packer half a texel off the grid,
 /// touching 2 x 2 texels, all filled with the value; its centre reads exactly the value.
-const CELL_UVS: [[Vec2; 3]; 2] = [[Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0)], [Vec2::new(0.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)]];
+const CELL_UVS: [[Vec2; 3]; 2] = [
+    [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0)],
+    [Vec2::new(0.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)],
+];
 const CELL_SIZE: Vec2 = Vec2::new(1.0, 1.0);
 
 /// Where the repack put a kept chart.
@@ -60,7 +63,15 @@ pub(super) fn cell_centre(p: &Placement) -> Vec2 {
 /// their reduced density) and `cells` onto one page and resamples the old page onto it.
 /// `None` when they do not fit one page of the packer's maximum size (the caller keeps the
 /// old page).
-pub(super) fn repack_page(old: &PageResult, charts: &[ChartBlock], kept: &[usize], reduced: &[Option<Reduced>], cells: &[&Cell], layout: &[InstanceUv], pack: &PackOptions) -> Option<(PageResult, Vec<Placed>, Vec<Placement>)> {
+pub(super) fn repack_page(
+    old: &PageResult,
+    charts: &[ChartBlock],
+    kept: &[usize],
+    reduced: &[Option<Reduced>],
+    cells: &[&Cell],
+    layout: &[InstanceUv],
+    pack: &PackOptions,
+) -> Option<(PageResult, Vec<Placed>, Vec<Placement>)> {
     // Per kept chart: its corner and scale (old page -> shape) and its shape's size.
     let frames: Vec<(Vec2, f32, Vec2)> = kept
         .iter()
@@ -83,10 +94,18 @@ pub(super) fn repack_page(old: &PageResult, charts: &[ChartBlock], kept: &[usize
         .map(|(&c, &(lo, scale, _))| {
             let ch = &charts[c];
             let iu = &layout[ch.inst];
-            ch.tris.iter().map(|&t| [0, 1, 2].map(|m| (iu.uv_texels[iu.indices[3 * t as usize + m] as usize] - lo) * scale)).collect()
+            ch.tris
+                .iter()
+                .map(|&t| {
+                    [0, 1, 2].map(|m| {
+                        (iu.uv_texels[iu.indices[3 * t as usize + m] as usize] - lo) * scale
+                    })
+                })
+                .collect()
         })
         .collect();
-    let mut shapes: Vec<ChartShape> = frames.iter().zip(&tri_uvs).map(|(&(_, _, size), uvs)| ChartShape { size, uvs }).collect();
+    let mut shapes: Vec<ChartShape> =
+        frames.iter().zip(&tri_uvs).map(|(&(_, _, size), uvs)| ChartShape { size, uvs }).collect();
     shapes.extend(cells.iter().map(|_| ChartShape { size: CELL_SIZE, uvs: &CELL_UVS }));
     if shapes.is_empty() {
         return None;
@@ -98,7 +117,11 @@ pub(super) fn repack_page(old: &PageResult, charts: &[ChartBlock], kept: &[usize
     let (w, h) = (atlas.pages[0].x, atlas.pages[0].y);
     let mut page = with_planes(PageResult::empty(w, h), old.directional.as_ref().map(|d| d.mode));
     page.probe = old.probe.clone();
-    let placed: Vec<Placed> = frames.iter().enumerate().map(|(k, &(lo, scale, size))| Placed { placement: atlas.placements[k], lo, size, scale }).collect();
+    let placed: Vec<Placed> = frames
+        .iter()
+        .enumerate()
+        .map(|(k, &(lo, scale, size))| Placed { placement: atlas.placements[k], lo, size, scale })
+        .collect();
     // (new texel, old texel) of every texel a kept chart touches, and of the ring around them
     // that bilinear reads inside the chart reach (padding on the old page, which dilation and
     // seam stitching set).
@@ -133,12 +156,16 @@ pub(super) fn repack_page(old: &PageResult, charts: &[ChartBlock], kept: &[usize
                 return None;
             }
             let o = placed[k].unmap(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
-            (o.x >= 0.0 && o.y >= 0.0 && (o.x as u32) < old.width && (o.y as u32) < old.height).then(|| (o.y as u32 * old.width + o.x as u32) as usize)
+            (o.x >= 0.0 && o.y >= 0.0 && (o.x as u32) < old.width && (o.y as u32) < old.height)
+                .then(|| (o.y as u32 * old.width + o.x as u32) as usize)
         };
         let mut own = Vec::new();
         for &t in &ch.tris {
-            let q = [0, 1, 2].map(|m| placed[k].map(iu.uv_texels[iu.indices[3 * t as usize + m] as usize]));
-            lightbake_geometry::metrics::touched_texels(&q, w, h, |x, y| own.push((x as i64, y as i64)));
+            let q = [0, 1, 2]
+                .map(|m| placed[k].map(iu.uv_texels[iu.indices[3 * t as usize + m] as usize]));
+            lightbake_geometry::metrics::touched_texels(&q, w, h, |x, y| {
+                own.push((x as i64, y as i64))
+            });
         }
         for &(x, y) in &own {
             if let Some(o) = old_of(x, y) {
@@ -149,7 +176,9 @@ pub(super) fn repack_page(old: &PageResult, charts: &[ChartBlock], kept: &[usize
             }
         }
         for &(x, y) in &own {
-            for (dx, dy) in [(-1i64, -1i64), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
+            for (dx, dy) in
+                [(-1i64, -1i64), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)]
+            {
                 if let Some(o) = old_of(x + dx, y + dy) {
                     let i = ((y + dy) * w as i64 + x + dx) as usize;
                     if !std::mem::replace(&mut mark[i], true) {
@@ -176,7 +205,9 @@ pub(super) fn repack_page(old: &PageResult, charts: &[ChartBlock], kept: &[usize
         for tri in &CELL_UVS {
             let q = tri.map(|u| pl.apply(u, CELL_SIZE));
             let mut fill = Vec::new();
-            lightbake_geometry::metrics::touched_texels(&q, w, h, |x, y| fill.push((y * w + x) as usize));
+            lightbake_geometry::metrics::touched_texels(&q, w, h, |x, y| {
+                fill.push((y * w + x) as usize)
+            });
             for i in fill {
                 cell.noise.write(&mut page, i);
                 page.value[i] = cell.value;
@@ -250,7 +281,16 @@ impl TexelSum {
                 dir[m] = pl[j];
             }
         }
-        TexelSum { value: p.value[j], half_difference: p.half_difference[j], variance: p.variance[j], detail: p.detail[j], samples: p.samples[j] as u64, invalid: p.invalid[j] as u32, n: 1, dir }
+        TexelSum {
+            value: p.value[j],
+            half_difference: p.half_difference[j],
+            variance: p.variance[j],
+            detail: p.detail[j],
+            samples: p.samples[j] as u64,
+            invalid: p.invalid[j] as u32,
+            n: 1,
+            dir,
+        }
     }
 
     /// Points gathered.
@@ -298,7 +338,9 @@ impl TexelSum {
 /// moved, so it keeps that texel's noise: the variance is carried, not divided.
 fn resample(old: &PageResult, uv: Vec2) -> TexelSum {
     let (w, h) = (old.width, old.height);
-    let splat = |a: &[f32]| -> f32 { crate::page::bilinear_taps(w, h, uv).iter().map(|&(i, wt)| a[i as usize] * wt).sum() };
+    let splat = |a: &[f32]| -> f32 {
+        crate::page::bilinear_taps(w, h, uv).iter().map(|&(i, wt)| a[i as usize] * wt).sum()
+    };
     let x = (uv.x.floor().max(0.0) as u32).min(w.saturating_sub(1));
     let y = (uv.y.floor().max(0.0) as u32).min(h.saturating_sub(1));
     let near = (y * w + x) as usize;

@@ -16,12 +16,18 @@ pub fn quad_mesh(name: &str, corners: [Vec3; 4], material: usize) -> Mesh {
         positions: corners.to_vec(),
         normals: vec![n; 4],
         tangents: None,
-        uv0: Some(vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)]),
+        uv0: Some(vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(0.0, 1.0),
+        ]),
         uv1: None,
         colors: None,
         indices: vec![0, 1, 2, 0, 2, 3],
         material: MaterialId(material),
-        lightmap: None, lightmap_directional: None,
+        lightmap: None,
+        lightmap_directional: None,
     }
 }
 
@@ -38,7 +44,11 @@ pub fn box_on_floor(albedo: f32) -> (Builder, usize) {
 }
 
 pub fn mat(albedo: f32, emission: Vec3) -> Material {
-    Material { base_color_factor: Vec4::new(albedo, albedo, albedo, 1.0), emissive_factor: emission, ..Default::default() }
+    Material {
+        base_color_factor: Vec4::new(albedo, albedo, albedo, 1.0),
+        emissive_factor: emission,
+        ..Default::default()
+    }
 }
 
 pub struct Builder {
@@ -55,7 +65,12 @@ impl Builder {
     }
     /// A quad facing +Y (counter-clockwise from above) spanning [x0,x1] x [z0,z1] at height y.
     pub fn floor(&mut self, x0: f32, x1: f32, z0: f32, z1: f32, y: f32, m: usize, up: bool) {
-        let c = [Vec3::new(x0, y, z0), Vec3::new(x0, y, z1), Vec3::new(x1, y, z1), Vec3::new(x1, y, z0)];
+        let c = [
+            Vec3::new(x0, y, z0),
+            Vec3::new(x0, y, z1),
+            Vec3::new(x1, y, z1),
+            Vec3::new(x1, y, z0),
+        ];
         let c = if up { c } else { [c[0], c[3], c[2], c[1]] };
         self.add(quad_mesh("quad", c, m), Mat4::IDENTITY);
     }
@@ -67,14 +82,50 @@ impl Builder {
     }
     /// An axis-aligned box with faces pointing inwards (`inward`) or outwards.
     pub fn boxed(&mut self, lo: Vec3, hi: Vec3, m: usize, inward: bool) {
-        let p = |x: bool, y: bool, z: bool| Vec3::new(if x { hi.x } else { lo.x }, if y { hi.y } else { lo.y }, if z { hi.z } else { lo.z });
+        let p = |x: bool, y: bool, z: bool| {
+            Vec3::new(
+                if x { hi.x } else { lo.x },
+                if y { hi.y } else { lo.y },
+                if z { hi.z } else { lo.z },
+            )
+        };
         let faces = [
-            [p(false, false, false), p(true, false, false), p(true, false, true), p(false, false, true)], // -Y outward
-            [p(false, true, false), p(false, true, true), p(true, true, true), p(true, true, false)],     // +Y outward
-            [p(false, false, false), p(false, false, true), p(false, true, true), p(false, true, false)], // -X
-            [p(true, false, false), p(true, true, false), p(true, true, true), p(true, false, true)],     // +X
-            [p(false, false, false), p(false, true, false), p(true, true, false), p(true, false, false)], // -Z
-            [p(false, false, true), p(true, false, true), p(true, true, true), p(false, true, true)],     // +Z
+            [
+                p(false, false, false),
+                p(true, false, false),
+                p(true, false, true),
+                p(false, false, true),
+            ], // -Y outward
+            [
+                p(false, true, false),
+                p(false, true, true),
+                p(true, true, true),
+                p(true, true, false),
+            ], // +Y outward
+            [
+                p(false, false, false),
+                p(false, false, true),
+                p(false, true, true),
+                p(false, true, false),
+            ], // -X
+            [
+                p(true, false, false),
+                p(true, true, false),
+                p(true, true, true),
+                p(true, false, true),
+            ], // +X
+            [
+                p(false, false, false),
+                p(false, true, false),
+                p(true, true, false),
+                p(true, false, false),
+            ], // -Z
+            [
+                p(false, false, true),
+                p(true, false, true),
+                p(true, true, true),
+                p(false, true, true),
+            ], // +Z
         ];
         let c = (lo + hi) * 0.5;
         for f in faces {
@@ -96,7 +147,16 @@ pub fn shadow_edge_scene() -> (Builder, Vec3) {
     b.floor(-2.0, 2.0, -2.0, 2.0, 0.0, m, true);
     b.floor(-3.0, 0.0, -3.0, 3.0, 1.0, m, true);
     let dir = Vec3::new(1.0, -1.0, 0.0).normalize();
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::ZERO, direction: dir, node: 0 });
+    b.scene.lights.push(Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.0 },
+        color: Vec3::ONE,
+        intensity: 3.0,
+        range: None,
+        position: Vec3::ZERO,
+        direction: dir,
+        node: 0,
+    });
     (b, dir)
 }
 
@@ -104,7 +164,12 @@ pub fn shadow_edge_scene() -> (Builder, Vec3) {
 /// radiance `le` centred above the origin at height `h` with half-size `half`, facing down:
 /// Lambert's polygon formula, `E = le / 2 sum_i theta_i (n . normalize(R_i x R_i+1))`.
 pub fn lambert_square(le: f32, h: f32, half: f32, p: Vec3) -> f32 {
-    let c = [Vec3::new(-half, h, -half), Vec3::new(half, h, -half), Vec3::new(half, h, half), Vec3::new(-half, h, half)];
+    let c = [
+        Vec3::new(-half, h, -half),
+        Vec3::new(half, h, -half),
+        Vec3::new(half, h, half),
+        Vec3::new(-half, h, half),
+    ];
     let mut e = 0.0;
     for i in 0..4 {
         let a = (c[i] - p).normalize();
@@ -131,7 +196,14 @@ pub fn value_at(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3) -> Vec3 {
 #[allow(dead_code)]
 pub fn planes_at(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3) -> Vec<Vec3> {
     let (page, i) = texel_at(scene, r, inst, p);
-    r.pages[page].directional.as_ref().expect("directional planes").stored().iter().map(|pl| pl[i]).collect()
+    r.pages[page]
+        .directional
+        .as_ref()
+        .expect("directional planes")
+        .stored()
+        .iter()
+        .map(|pl| pl[i])
+        .collect()
 }
 
 /// The page and texel index that hold world point `p` of instance `inst`.
@@ -171,13 +243,14 @@ fn lightmap_uv(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3) -> (usize, g
         let b1 = (p - q[0]).cross(q[2] - q[0]).dot(n) / a;
         let b2 = (q[1] - q[0]).cross(p - q[0]).dot(n) / a;
         if b1 >= -1e-4 && b2 >= -1e-4 && b1 + b2 <= 1.0 + 1e-4 {
-            let uv = iu.uv_texels[v[0]] * (1.0 - b1 - b2) + iu.uv_texels[v[1]] * b1 + iu.uv_texels[v[2]] * b2;
+            let uv = iu.uv_texels[v[0]] * (1.0 - b1 - b2)
+                + iu.uv_texels[v[1]] * b1
+                + iu.uv_texels[v[2]] * b2;
             return (iu.page, uv);
         }
     }
     panic!("point {p} not on instance {inst}");
 }
-
 
 /// A floor with a box on it under a point light (3 W/sr at (0.6, 1.4, 0.2)), albedo 0.6: sunlit,
 /// penumbra-free shadowed and (under a sky) sky-only texels, whose noise differs by an order
@@ -187,7 +260,16 @@ pub fn floor_box_point_light() -> Scene {
     let m = b.material(mat(0.6, Vec3::ZERO));
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
     b.boxed(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.6, 0.3), m, false);
-    b.scene.lights.push(Light { name: "p".into(), kind: LightKind::Point, color: Vec3::ONE, intensity: 3.0, range: None, position: Vec3::new(0.6, 1.4, 0.2), direction: Vec3::NEG_Y, node: 0 });
+    b.scene.lights.push(Light {
+        name: "p".into(),
+        kind: LightKind::Point,
+        color: Vec3::ONE,
+        intensity: 3.0,
+        range: None,
+        position: Vec3::new(0.6, 1.4, 0.2),
+        direction: Vec3::NEG_Y,
+        node: 0,
+    });
     b.scene
 }
 
@@ -199,15 +281,32 @@ pub fn floor_box_point_light() -> Scene {
 pub fn sun_through_slats() -> (Scene, BakeOptions) {
     // Slats facing down, so the sky does not light their tops into the floor (black anyway).
     let scene = slatted_grille(0.5, 10, 0.16, 0.08, false, 0.5);
-    let sky = std::sync::Arc::new(lightbake_solver::sky::EnvMap { width: 2, height: 1, texels: vec![Vec3::splat(0.5), Vec3::splat(1.5)] });
-    let opts = BakeOptions { samples: Some(16), density: lightbake_geometry::unwrap::Density::TexelsPerUnit(25.0), sky_map: Some(sky), bounces: Some(0), ..Default::default() };
+    let sky = std::sync::Arc::new(lightbake_solver::sky::EnvMap {
+        width: 2,
+        height: 1,
+        texels: vec![Vec3::splat(0.5), Vec3::splat(1.5)],
+    });
+    let opts = BakeOptions {
+        samples: Some(16),
+        density: lightbake_geometry::unwrap::Density::TexelsPerUnit(25.0),
+        sky_map: Some(sky),
+        bounces: Some(0),
+        ..Default::default()
+    };
     (scene, opts)
 }
 
 /// A floor of albedo `floor_albedo` over [-1, 1]^2 and, 0.5 m above it, `count` black slats
 /// `width` wide at `pitch` from x = -0.8 (1.6 m long, facing up or down), under a sun of
 /// `sun` W/m^2 straight down (a hair off the vertical, so no ray runs along a slat's edge).
-pub fn slatted_grille(floor_albedo: f32, count: usize, pitch: f32, width: f32, slats_up: bool, sun: f32) -> Scene {
+pub fn slatted_grille(
+    floor_albedo: f32,
+    count: usize,
+    pitch: f32,
+    width: f32,
+    slats_up: bool,
+    sun: f32,
+) -> Scene {
     let mut b = Builder::new();
     let floor = b.material(mat(floor_albedo, Vec3::ZERO));
     let black = b.material(mat(0.0, Vec3::ZERO));
@@ -216,7 +315,16 @@ pub fn slatted_grille(floor_albedo: f32, count: usize, pitch: f32, width: f32, s
         let x = -0.8 + pitch * k as f32;
         b.floor(x, x + width, -0.8, 0.8, 0.5, black, slats_up);
     }
-    b.scene.lights.push(Light { name: "sun".into(), kind: LightKind::Directional { angular_diameter: 0.0 }, color: Vec3::ONE, intensity: sun, range: None, position: Vec3::ZERO, direction: Vec3::new(0.0001, -1.0, 0.0).normalize(), node: 0 });
+    b.scene.lights.push(Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.0 },
+        color: Vec3::ONE,
+        intensity: sun,
+        range: None,
+        position: Vec3::ZERO,
+        direction: Vec3::new(0.0001, -1.0, 0.0).normalize(),
+        node: 0,
+    });
     b.scene
 }
 
@@ -235,14 +343,22 @@ pub struct StripeStats {
 
 /// Bakes `scene` converged, raw and with `denoise`, and compares them texel by texel (the
 /// same layout in every bake).
-pub fn stripe_stats(scene: &Scene, base: &BakeOptions, denoise: lightbake_solver::bake::DenoiseMode) -> StripeStats {
+pub fn stripe_stats(
+    scene: &Scene,
+    base: &BakeOptions,
+    denoise: lightbake_solver::bake::DenoiseMode,
+) -> StripeStats {
     use lightbake_solver::bake::DenoiseMode;
     use lightbake_solver::page::luminance;
-    let reference = run(scene, &BakeOptions { samples: Some(2048), denoise: DenoiseMode::Off, ..base.clone() });
+    let reference =
+        run(scene, &BakeOptions { samples: Some(2048), denoise: DenoiseMode::Off, ..base.clone() });
     let raw = run(scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });
     let den = run(scene, &BakeOptions { denoise, ..base.clone() });
     let iu = &reference.layout.instances[0];
-    let (lo, hi) = iu.uv_texels.iter().fold((Vec2::splat(f32::INFINITY), Vec2::ZERO), |(l, h), v| (l.min(*v), h.max(*v)));
+    let (lo, hi) = iu
+        .uv_texels
+        .iter()
+        .fold((Vec2::splat(f32::INFINITY), Vec2::ZERO), |(l, h), v| (l.min(*v), h.max(*v)));
     let p = &reference.pages[iu.page];
     let (x0, x1) = (lo.x + 0.2 * (hi.x - lo.x), lo.x + 0.8 * (hi.x - lo.x));
     let (y0, y1) = (lo.y + 0.2 * (hi.y - lo.y), lo.y + 0.8 * (hi.y - lo.y));
@@ -255,11 +371,13 @@ pub fn stripe_stats(scene: &Scene, base: &BakeOptions, denoise: lightbake_solver
             }
         }
     }
-    let (wmin, wmax) = want.iter().fold((f32::INFINITY, 0.0f32), |(a, c), (_, v)| (a.min(*v), c.max(*v)));
+    let (wmin, wmax) =
+        want.iter().fold((f32::INFINITY, 0.0f32), |(a, c), (_, v)| (a.min(*v), c.max(*v)));
     let mid = 0.5 * (wmin + wmax);
     let stats = |r: &BakeResult| {
         let p = &r.pages[iu.page];
-        let (mut num, mut den, mut lit, mut nl, mut dark, mut nd) = (0.0f64, 0.0f64, 0.0f64, 0, 0.0f64, 0);
+        let (mut num, mut den, mut lit, mut nl, mut dark, mut nd) =
+            (0.0f64, 0.0f64, 0.0f64, 0, 0.0f64, 0);
         for (i, w) in &want {
             let g = luminance(p.value[*i]);
             num += (g - w).abs() as f64;
@@ -277,5 +395,12 @@ pub fn stripe_stats(scene: &Scene, base: &BakeOptions, denoise: lightbake_solver
     let (_, c_ref) = stats(&reference);
     let (e_raw, c_raw) = stats(&raw);
     let (e_den, c_den) = stats(&den);
-    StripeStats { texels: want.len(), contrast_converged: c_ref, contrast_raw: c_raw, contrast: c_den, error_raw: e_raw, error: e_den }
+    StripeStats {
+        texels: want.len(),
+        contrast_converged: c_ref,
+        contrast_raw: c_raw,
+        contrast: c_den,
+        error_raw: e_raw,
+        error: e_den,
+    }
 }
