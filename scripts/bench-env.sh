@@ -7,11 +7,11 @@ if [ ! -x "$PY" ]; then
 fi
 
 # scene_inputs NAME: sets `path` (the scene: scenes/NAME.gltf, or the breakfast room in
-# ../shared/scenes) and `ref` (docs/sweep/NAME, its Mitsuba halves); fails, saying so, when
+# $LIGHTBAKE_SCENES, docs/scenes.md) and `ref` (tests/data/mitsuba/NAME, its Mitsuba halves); fails, saying so, when
 # either is missing (run the sweep first for the halves).
 scene_inputs() {
-  if [ "$1" = breakfast_room ]; then path=../shared/scenes/breakfast_room/scene.glb; else path=scenes/$1.gltf; fi
-  ref=docs/sweep/$1
+  if [ "$1" = breakfast_room ]; then path=${LIGHTBAKE_SCENES:-data-folder-unset}/breakfast_room/scene.glb; else path=scenes/$1.gltf; fi
+  ref=tests/data/mitsuba/$1
   if [ ! -f "$path" ] || [ ! -f "$ref/mitsuba_seed0.exr" ] || [ ! -f "$ref/mitsuba_seed1.exr" ]; then
     echo "skipping $1: $path or its Mitsuba halves in $ref are missing" >&2
     return 1

@@ -3,8 +3,8 @@
 # `predicted_error.resolution_exponent`, what the density advice and `--target-error`'s
 # density steps use) against the exponent the bake's own resolution part shows between the
 # default density and twice it: for every bundled scene and the breakfast room in
-# ../shared/scenes/, bakes at 1x and 2x the default texels per metre and writes
-# docs/exponent.md (the README's "How the resolution part falls" table). A benchmark, not a
+# $LIGHTBAKE_SCENES (docs/scenes.md), bakes at 1x and 2x the default texels per metre and writes
+# docs/results/exponent.md and tests/expected/exponent.toml. A benchmark, not a
 # test: about 20 minutes on two cores, most of it the breakfast room at 2x. SCENES chooses a
 # subset.
 set -euo pipefail
@@ -18,7 +18,7 @@ rows=$OUT/rows.jsonl
 : > "$rows"
 SCENES=${SCENES:-"breakfast_room cornell_box sunroom instances textured palette"}
 for name in $SCENES; do
-  if [ "$name" = breakfast_room ]; then path=../shared/scenes/breakfast_room/scene.glb; else path=scenes/$name.gltf; fi
+  if [ "$name" = breakfast_room ]; then path=${LIGHTBAKE_SCENES:-data-folder-unset}/breakfast_room/scene.glb; else path=scenes/$name.gltf; fi
   if [ ! -f "$path" ]; then echo "skipping $name: $path is missing" >&2; continue; fi
   "$LB" bake "$path" --out "$OUT/$name/x1" --quiet --force
   tpu=$(python3 -c "import json; print(json.load(open('$OUT/$name/x1/report.json'))['settings']['texels_per_unit'])")
@@ -36,7 +36,7 @@ PYEOF
   tail -1 "$rows" >&2
   rm -rf "$OUT/$name/x1/lightmaps" "$OUT/$name/x2/lightmaps"
 done
-python3 - "$rows" > docs/exponent.md <<'PYEOF'
+python3 - "$rows" > "$OUT/table.md" <<'PYEOF'
 import sys, json, math
 print("# How the resolution part falls with the density\n")
 print("Written by `scripts/exponent-check.sh`. `probe` is the exponent the sub-texel probe measured within the")
@@ -58,4 +58,5 @@ for line in open(sys.argv[1]):
     adv = f'{a["advice"]:.1f}' if a["advice"] is not None else "-"
     print(f'| {r["scene"]} | {a["texels_per_unit"]:.1f} | {ex(a["exponent"])} | {ex(b["exponent"])} | {100*ra:.2f}% | {100*rb:.2f}% | {obs} | {100*a["bake"]["noise"]:.2f}% | {adv} |')
 PYEOF
-cat docs/exponent.md
+cat "$OUT/table.md"
+python3 scripts/expected.py publish exponent "$OUT/table.md" "scripts/exponent-check.sh"

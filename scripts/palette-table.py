@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-# The markdown of docs/palette.md from the rows scripts/palette-table.sh measured (one JSON
-# object per line); the README's table between the <!-- palette-table --> markers is cut from it.
+# The markdown table of docs/results/palette.md from the rows scripts/palette-table.sh measured (one JSON
+# object per line); scripts/expected.py publishes it.
 import sys, json
 rows = [json.loads(l) for l in open(sys.argv[1])]
 first = {}

@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
-# Regenerates docs/palette.md, the README's "Light-map memory against error" palette table: for
-# every bundled scene and the breakfast room in ../shared/scenes/, bakes at the default settings
+# Regenerates docs/results/palette.md and tests/expected/palette.toml: for
+# every bundled scene and the breakfast room in $LIGHTBAKE_SCENES (docs/scenes.md), bakes at the default settings
 # without the palette and with `--dedup-tolerance` 0.02, 0.05 and 0.1 (same seed, so the solves
 # are identical and only the palette differs), renders the scene camera (128 x 128, 64 spp,
 # same seed) and compares each render with the undeduplicated one and with the 1024-spp Mitsuba
-# reference of docs/sweep/<scene>/ (the mean of its halves; run the sweep first where missing).
+# reference of tests/data/mitsuba/<scene>/ (the mean of its halves; run the sweep first where missing).
 # A benchmark, not a test: about 15 minutes on two cores, most of it the breakfast room's four
 # bakes. SCENES and TOLS choose a subset.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/bench-env.sh
+SCENES_SET=${SCENES:-}${TOLS:-}
 SCENES=${SCENES:-"breakfast_room cornell_box sunroom instances textured palette"}
 TOLS=${TOLS:-"0.02 0.05 0.1"}
 bench_out target/palette
@@ -43,7 +44,10 @@ PYEOF
     tail -1 "$rows" >&2
   done
 done
-# DOC: where the table goes (a subset's run can write elsewhere).
-DOC=${DOC:-docs/palette.md}
-python3 scripts/palette-table.py "$rows" > "$DOC"
-cat "$DOC"
+python3 scripts/palette-table.py "$rows" > "$OUT/table.md"
+cat "$OUT/table.md"
+# A run over every scene publishes docs/results/palette.md and tests/expected/palette.toml; a
+# subset's run (SCENES or TOLS set) only prints its table.
+if [ -z "${SCENES_SET:-}" ]; then
+  python3 scripts/expected.py publish palette "$OUT/table.md" "scripts/palette-table.sh"
+fi

@@ -1,7 +1,6 @@
 #!/usr/bin/env python3
-# The markdown of docs/predicted.md from the rows scripts/predicted-vs-measured.sh measured
-# (one JSON object per line); also what the README's table between the <!-- predicted-table -->
-# markers is cut from.
+# The markdown table of docs/results/predicted.md from the rows scripts/predicted-vs-measured.sh measured (one JSON
+# object per line); scripts/expected.py publishes it.
 import sys, json, math
 rows = [json.loads(l) for l in open(sys.argv[1])]
 # Grouped by scene (in the order first met), densities ascending; a rerun's row replaces an earlier one.

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# Regenerates docs/predicted.md, the README's "Predicted against measured" table: for every
-# bundled scene and the breakfast room in ../shared/scenes/, bakes at the default settings and
+# Regenerates docs/results/predicted.md and tests/expected/predicted.toml: for every
+# bundled scene and the breakfast room in $LIGHTBAKE_SCENES (docs/scenes.md), bakes at the default settings and
 # at 2x and 4x the texels per metre, renders the scene camera (128 x 128, 64 spp) with
 # `--predict-error`, and measures the render against the 1024-spp Mitsuba reference of
-# docs/sweep/<scene>/ (the mean of its two halves; run the sweep first where they are missing).
+# tests/data/mitsuba/<scene>/ (the mean of its two halves; run the sweep first where they are missing).
 # A benchmark, not a test: over an hour on two cores, most of it the 4x bakes (16x the texels;
 # the breakfast room's alone is about half an hour). SCENES and FACTORS choose a subset.
 set -euo pipefail
@@ -56,5 +56,6 @@ PYEOF
     rm -rf "$run/lightmaps"
   done
 done
-python3 scripts/predicted-table.py "$rows" > docs/predicted.md
-cat docs/predicted.md
+python3 scripts/predicted-table.py "$rows" > "$OUT/table.md"
+cat "$OUT/table.md"
+python3 scripts/expected.py publish predicted "$OUT/table.md" "scripts/predicted-vs-measured.sh"

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 # The Mitsuba reference the benchmark scripts compare with: the mean of a scene's two
-# 1024-spp halves (docs/sweep/<scene>/mitsuba_seed{0,1}.exr), written to OUT.exr, and its own
+# 1024-spp halves (tests/data/mitsuba/<scene>/mitsuba_seed{0,1}.exr), written to OUT.exr, and its own
 # error floor printed as JSON: E|mean - truth| = E|a - b| / 2, at full resolution and after
 # 4x4 downsampling. Usage: reference-mean.py HALF0.exr HALF1.exr OUT.exr
 import sys, json, numpy as np, mitsuba as mi

@@ -4,6 +4,16 @@
 # the preview's GPU driver (Mesa's lavapipe) and Xvfb by scripts/setup-preview.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Style first: it is the cheapest check.
+cargo fmt --all --check
+# The figures in docs/results/ are the data in tests/expected/ (scripts/expected.py).
+python3 scripts/expected.py check
+# The third-party scenes some tests read (docs/scenes.md): $LIGHTBAKE_SCENES, or the data
+# folder CI lays beside the checkout.
+if [ -z "${LIGHTBAKE_SCENES:-}" ] && [ -d ../shared/scenes ]; then
+  LIGHTBAKE_SCENES=$(cd ../shared/scenes && pwd)
+  export LIGHTBAKE_SCENES
+fi
 # Tests that skip (a missing GPU adapter under LIGHTBAKE_SKIP_GPU=1, OIDN that cannot be
 # unpacked, chromium that cannot be installed) append a line here; the count is printed at
 # the end.
@@ -29,6 +39,9 @@ else
   echo "oidn suites (lightbake-oidn, solver oidn): pyoidn could not be unpacked" >> target/skipped-tests.log
   cargo test --workspace
 fi
+cargo clippy --workspace --all-targets -- -D warnings
+echo "The longest functions (scripts/longest-functions.py):"
+python3 scripts/longest-functions.py 10
 if [ -f target/mitsuba-report.md ]; then
   cat target/mitsuba-report.md
 fi
@@ -39,6 +52,16 @@ fi
 if [ -s target/skipped-tests.log ]; then
   echo "SKIPPED: $(wc -l < target/skipped-tests.log) test(s) did not run (target/skipped-tests.log):" >&2
   cat target/skipped-tests.log >&2
+  # Under CI every skip fails the suite unless tests/skip-allowed.toml lists it.
+  if [ "${CI:-}" = true ]; then
+    python3 - <<'PYEOF'
+import sys, tomllib
+allowed = {s["test"] for s in tomllib.load(open("tests/skip-allowed.toml", "rb")).get("skip", [])}
+bad = [l for l in open("target/skipped-tests.log") if l.split(":", 1)[0].strip() not in allowed]
+if bad:
+    sys.exit("CI=true: skipped tests that tests/skip-allowed.toml does not allow:\n" + "".join(bad))
+PYEOF
+  fi
 else
   echo "No test was skipped."
 fi

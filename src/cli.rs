@@ -152,7 +152,7 @@ pub(crate) enum Command {
         #[arg(long)]
         page_shard: Option<String>,
         /// Stop before baking a scene whose estimated memory exceeds this (e.g. 8G; default:
-        /// half of this machine's memory).
+        /// half of the physical memory).
         #[arg(long)]
         memory_limit: Option<String>,
         /// No progress bars.
@@ -193,9 +193,10 @@ pub(crate) enum Command {
         /// 8-bit sRGB `MOZ_lightmap` pages times their intensity, what engines load).
         #[arg(long, default_value = "exr")]
         lightmaps: String,
-        /// Print the predicted relative L1 of this image against the converged truth (from the
+        /// Print the predicted error of this image against the converged truth (from the
         /// texels' variance, detail and residual in `lightmaps/pageN.error.exr`, channels R, G,
-        /// B), at full resolution and after 4x4 downsampling, as one JSON line.
+        /// B) as one JSON line: relative L1 and relative RMS (`compare`'s truth measure), at
+        /// full resolution and after 4x4 downsampling.
         #[arg(long)]
         predict_error: bool,
         /// The error map to use instead of `pageN.error.exr` (a bake with one page).
@@ -296,54 +297,6 @@ pub(crate) enum Command {
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
-    },
-    /// Bake each scene over a grid of settings and report error (against Mitsuba 3) against
-    /// time: a markdown table and a log-log plot per scene.
-    Sweep {
-        /// .gltf or .glb files.
-        scenes: Vec<PathBuf>,
-        /// Output folder (README.md, <scene>/plot.svg|png, cached references).
-        #[arg(long, default_value = "docs/sweep")]
-        out: PathBuf,
-        /// Python interpreter with Mitsuba 3 (default: .venv/bin/python if present, else python3).
-        #[arg(long)]
-        python: Option<PathBuf>,
-        /// Image size, pixels.
-        #[arg(long, default_value_t = 128)]
-        size: u32,
-        /// Reference samples per pixel.
-        #[arg(long, default_value_t = 1024)]
-        ref_spp: u32,
-        /// A smaller grid.
-        #[arg(long)]
-        quick: bool,
-        /// Samples per texel of the fixed rows, comma-separated (default 4,16,64,256 and, without
-        /// --quick, 1024; the denoised path rows also 2).
-        #[arg(long, value_delimiter = ',')]
-        samples: Option<Vec<u32>>,
-        /// Texel budgets of the fixed rows, comma-separated (default 16384,65536 and, without
-        /// --quick, 262144).
-        #[arg(long, value_delimiter = ',')]
-        texels: Option<Vec<u64>>,
-        /// Only the path solver, raw and denoised (no radiosity rows).
-        #[arg(long)]
-        path_only: bool,
-        /// No adaptive (--target-error) rows.
-        #[arg(long)]
-        no_targets: bool,
-        /// Path rows denoised by Open Image Denoise as well (a build with --features oidn).
-        #[arg(long)]
-        oidn: bool,
-        /// Bake each row N times and keep the fastest time (the light maps are the same bit for
-        /// bit every time; the wall time of one bake varies 10-25% from run to run here).
-        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
-        repeat: u32,
-        /// The bakes' `--normal-lobe`: clip (default) is Mitsuba's convention, which the
-        /// references are rendered with, so the rows measure the baker and not the convention;
-        /// fold (the bake's own default, energy-conserving) is brighter on normal-mapped and
-        /// smooth-shaded surfaces by design.
-        #[arg(long, default_value = "clip", value_parser = ["fold", "clip"])]
-        normal_lobe: String,
     },
     /// Assemble the page shards of one scene (`bake --page-shard I/N`) into one bake.
     Merge {

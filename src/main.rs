@@ -5,7 +5,6 @@ mod cli;
 mod merge;
 mod progress;
 mod render_cmd;
-mod sweep;
 
 use anyhow::{bail, Context, Result};
 use clap::Parser;
@@ -15,7 +14,7 @@ use lightbake_scene::{load, Scene};
 use lightbake_solver::bake::BakeOptions;
 use lightbake_solver::bvh::BvhQuality;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -361,57 +360,6 @@ fn run() -> Result<()> {
                 m.shared_texels,
                 m.overlapping_pairs
             );
-            Ok(())
-        }
-        Command::Sweep {
-            scenes,
-            out,
-            python,
-            size,
-            ref_spp,
-            quick,
-            samples,
-            texels,
-            path_only,
-            no_targets,
-            oidn,
-            repeat,
-            normal_lobe,
-        } => {
-            if scenes.is_empty() {
-                bail!("name at least one scene");
-            }
-            let python = python.unwrap_or_else(|| {
-                let v = PathBuf::from(".venv/bin/python");
-                if v.exists() {
-                    v
-                } else {
-                    PathBuf::from("python3")
-                }
-            });
-            let report = sweep::sweep(
-                &scenes,
-                &sweep::SweepOptions {
-                    out: out.clone(),
-                    python,
-                    size,
-                    ref_spp,
-                    quick,
-                    samples,
-                    texels,
-                    path_only,
-                    no_targets,
-                    oidn,
-                    repeat,
-                    normal_lobe: if normal_lobe == "fold" {
-                        lightbake_solver::surface::NormalLobe::Fold
-                    } else {
-                        lightbake_solver::surface::NormalLobe::Clip
-                    },
-                },
-            )?;
-            println!("{report}");
-            println!("wrote {}", out.join("README.md").display());
             Ok(())
         }
         Command::Merge { shards, out } => {

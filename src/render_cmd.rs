@@ -183,7 +183,31 @@ pub fn predict_render_error(
         }
         num / den.max(1e-30)
     };
-    Ok(
-        serde_json::json!({"predicted_rel_l1": rel(img, &n1), "predicted_rel_l1_down4": rel(&img4, &n4), "denoised": correlated, "pages": uris.len()}),
-    )
+    // The relative RMS error in `compare::truth_rel_rmse`'s measure: each channel's variance
+    // over the square of the pixel's channel mean plus a tenth of the image's mean, squared.
+    let rel_rmse = |im: &[Vec3], sd: &[f32]| {
+        let n = (im.len() * 3).max(1) as f64;
+        let mean = im.iter().map(|c| c.element_sum() as f64).sum::<f64>() / n;
+        let floor = (0.1 * mean).powi(2).max(1e-30);
+        let mut sum = 0.0f64;
+        for (c, s) in im.iter().zip(sd) {
+            let l = lightbake_solver::page::luminance(*c) as f64;
+            if l > 0.0 {
+                let xbar = c.element_sum() as f64 / 3.0;
+                let div = xbar * xbar + floor;
+                for k in 0..3 {
+                    sum += (*s as f64 * c[k] as f64 / l).powi(2) / div;
+                }
+            }
+        }
+        (sum / n).sqrt()
+    };
+    Ok(serde_json::json!({
+        "predicted_rel_l1": rel(img, &n1),
+        "predicted_rel_l1_down4": rel(&img4, &n4),
+        "predicted_rel_rmse": rel_rmse(img, &n1),
+        "predicted_rel_rmse_down4": rel_rmse(&img4, &n4),
+        "denoised": correlated,
+        "pages": uris.len()
+    }))
 }

@@ -5,7 +5,7 @@
 //! `target/mitsuba-refs/` by a hash of the scene files, the render settings, the exporter's
 //! source and the render script. The table is written to `target/mitsuba-report.md` (the test
 //! script prints it). The test fails if any row's relative L1 after 4x4 downsampling exceeds
-//! 1.5x the figure the README's table states for it (or the 5% bar), or its energy ratio
+//! 1.5x the figure `tests/expected/mitsuba.toml` states for it (or the 5% bar), or its energy ratio
 //! leaves 1 by more than 1% (2.5% on the normal-mapped scene, whose directional rows at a
 //! sixteenth of the budget read up to 1.5% dark). The normal-mapped scene also runs each directional
 //! mode at 1/16 of the budget, and the test holds them to issue 15's bars.
@@ -17,6 +17,58 @@ const MITSUBA: &str = "mitsuba==3.9.1";
 const SIZE: u32 = 128;
 const REF_SPP: u32 = 512;
 const BAR: f64 = 0.05;
+/// The columns that name a row of tests/expected/mitsuba.toml (with `texels`).
+const KEY: [&str; 6] = ["scene", "light", "solver", "denoise", "normal_lobe", "directional"];
+/// The table's headers, in order (their slugs are the rows' keys).
+const COLUMNS: [&str; 12] = [
+    "scene",
+    "light",
+    "solver",
+    "denoise",
+    "normal lobe",
+    "directional",
+    "texels",
+    "rel L1",
+    "rel L1 4x4",
+    "energy ratio",
+    "bake s",
+    "",
+];
+const EXPECTED_COMMENT: &str =
+    "The Mitsuba 3 comparison (tests/mitsuba.rs): every bundled scene baked at --quality medium,
+rendered at 128x128 with 64 spp and compared with a 512-spp Mitsuba `path` reference. The
+test fails where a row's rel_l1_4x4 exceeds 1.5x the figure here or the 5% bar, or its
+energy ratio leaves 1 by more than 1% (2.5% on textured). Written by
+LIGHTBAKE_WRITE_EXPECTED=1 cargo test --release --test mitsuba; scripts/results-tables.py
+renders docs/results/mitsuba.md from it.";
+
+mod common;
+
+fn round4(x: f64) -> f64 {
+    (x * 1e4).round() / 1e4
+}
+
+/// A row's key as text, for messages.
+fn key_text(row: &toml::Table) -> String {
+    let mut k: Vec<String> = KEY.iter().map(|c| row[*c].as_str().unwrap().to_string()).collect();
+    k.push(row["texels"].to_string());
+    k.join(" ")
+}
+
+/// One row of the markdown table.
+fn row_markdown(row: &toml::Table) -> String {
+    let f = |k: &str| common::num(row, k);
+    format!(
+        "| {} | {} | {:.4} | {:.4} | {:.4} | {:.2} | {} |",
+        KEY.iter().map(|c| row[*c].as_str().unwrap()).collect::<Vec<_>>().join(" | "),
+        row["texels"],
+        f("rel_l1"),
+        f("rel_l1_4x4"),
+        f("energy_ratio"),
+        f("bake_s"),
+        row["status"].as_str().unwrap()
+    )
+}
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -212,10 +264,24 @@ fn bundled_scenes_match_mitsuba_references() {
                 // not held to the bar.
                 let held = !(name == "textured" && lobe == "fold");
                 let pass = !held || m.rel_l1_down4 <= BAR;
-                rows.push(format!(
-                    "| {name} | {mode} | {solver} | {denoise} | {lobe} | {used} | {budget} | {:.4} | {:.4} | {:.4} | {:.2} | {} |",
-                    m.rel_l1, m.rel_l1_down4, m.energy_ratio, secs, if !held { "shown" } else if pass { "ok" } else { "FAIL" }
-                ));
+                let mut row = toml::Table::new();
+                for (k, v) in KEY.iter().zip([name, mode, solver, denoise, lobe, &used]) {
+                    row.insert(k.to_string(), v.into());
+                }
+                row.insert("texels".into(), budget.parse::<i64>().unwrap().into());
+                row.insert("rel_l1".into(), round4(m.rel_l1).into());
+                row.insert("rel_l1_4x4".into(), round4(m.rel_l1_down4).into());
+                row.insert("energy_ratio".into(), round4(m.energy_ratio).into());
+                row.insert("bake_s".into(), ((secs * 100.0).round() / 100.0).into());
+                let status = if !held {
+                    "shown"
+                } else if pass {
+                    "ok"
+                } else {
+                    "FAIL"
+                };
+                row.insert("status".into(), status.into());
+                rows.push(row);
                 if name == "textured" && lobe == "clip" && solver == "path" && denoise == "on" {
                     directional_rows.push((
                         mode,
@@ -256,60 +322,59 @@ fn bundled_scenes_match_mitsuba_references() {
     }
     let table = format!(
         "Mitsuba 3 comparison ({SIZE}x{SIZE}, reference {REF_SPP} spp, bake --quality medium --texel-budget as stated, render 64 spp; bar {BAR} on relative L1 after 4x4 downsampling)\n\n| scene | light | solver | denoise | normal lobe | directional | texels | rel L1 | rel L1 4x4 | energy ratio | bake s | |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n{}\n",
-        rows.join("\n")
+        rows.iter().map(|r| row_markdown(r)).collect::<Vec<_>>().join("\n")
     );
     std::fs::write(root().join("target/mitsuba-report.md"), &table).unwrap();
     eprintln!("{table}");
+    common::write_expected(
+        "mitsuba",
+        EXPECTED_COMMENT,
+        "cargo test --release --test mitsuba",
+        &COLUMNS,
+        &rows,
+    );
     let _ = std::fs::remove_dir_all(&work);
     assert!(failures.is_empty(), "over the bar: {failures:?}");
-    // The README's table states every row: each measured figure stays within 1.5x of it (the
-    // bake and the render are seeded, so only a change in the code moves them), and the table
+    // tests/expected/mitsuba.toml states every row: each measured figure stays within 1.5x of
+    // it (the bake and the render are seeded, so only a change in the code moves them), and it
     // lists no row the test does not measure.
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let stated: Vec<Vec<String>> = readme
-        .lines()
-        .skip_while(|l| !l.contains("<!-- mitsuba-table -->"))
-        .take_while(|l| !l.contains("<!-- /mitsuba-table -->"))
-        .filter(|l| l.starts_with("| ") && !l.starts_with("| scene") && !l.starts_with("| ---"))
-        .map(|l| l.split('|').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect())
-        .collect();
-    assert!(!stated.is_empty(), "README.md has no <!-- mitsuba-table --> block");
+    let stated = common::expected_rows("mitsuba");
     let mut missing = Vec::new();
     for row in &rows {
-        let c: Vec<String> =
-            row.split('|').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect();
-        let key = &c[..7];
-        let Some(s) = stated.iter().find(|s| s.len() >= 10 && &s[..7] == key) else {
-            missing.push(key.join(" "));
+        let same = |s: &&toml::Table| {
+            KEY.iter().chain(["texels"].iter()).all(|k| s.get(*k) == row.get(*k))
+        };
+        let Some(s) = stated.iter().find(same) else {
+            missing.push(key_text(row));
             continue;
         };
-        let (got, want): (f64, f64) = (c[8].parse().unwrap(), s[8].parse().unwrap());
-        let energy: f64 = c[9].parse().unwrap();
+        let (got, want) = (common::num(row, "rel_l1_4x4"), common::num(s, "rel_l1_4x4"));
+        let energy = common::num(row, "energy_ratio");
+        let scene = row["scene"].as_str().unwrap();
         // The normal-mapped scene's directional rows at 4096 texels read up to 1.5% dark (a
-        // texel holds many bumps there); the rest of it within 0.5% since the exporter gives the
-        // spot glTF's falloff (before, the whole scene read 1-2% dark).
-        let energy_tol = if key[0] == "textured" { 0.025 } else { 0.01 };
-        if key[4] == "fold" && key[0] == "textured" {
+        // texel holds many bumps there); every other row within 1%.
+        let energy_tol = if scene == "textured" { 0.025 } else { 0.01 };
+        if row["status"].as_str() == Some("shown") {
             continue; // shown beside the bar, not held to Mitsuba's convention
         }
         if got > 1.5 * want {
             failures.push(format!(
-                "{}: rel L1 4x4 {got:.4} over 1.5x the README's {want:.4}",
-                key.join(" ")
+                "{}: rel L1 4x4 {got:.4} over 1.5x the expected {want:.4}",
+                key_text(row)
             ));
         }
         if (energy - 1.0).abs() > energy_tol {
             failures.push(format!(
                 "{}: energy ratio {energy:.4} beyond 1 +- {energy_tol}",
-                key.join(" ")
+                key_text(row)
             ));
         }
     }
-    assert!(missing.is_empty(), "rows the README's Mitsuba table does not state: {missing:?}");
+    assert!(missing.is_empty(), "rows tests/expected/mitsuba.toml does not state: {missing:?}");
     assert_eq!(
         stated.len(),
         rows.len(),
-        "the README's Mitsuba table states rows the test no longer measures"
+        "tests/expected/mitsuba.toml states rows the test no longer measures"
     );
     assert!(failures.is_empty(), "{failures:?}");
 }

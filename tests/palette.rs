@@ -4,6 +4,8 @@
 use std::path::PathBuf;
 use std::process::Command;
 
+mod common;
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -200,22 +202,20 @@ fn deduplication_keeps_the_noise_data_the_report_and_masks_read() {
 }
 
 #[test]
-fn the_readme_palette_row_for_the_yard_holds() {
-    // The README's palette table (between `<!-- palette-table -->` markers, made by
-    // scripts/palette-table.sh) states what the default bake of the yard saves at tolerance
-    // 0.05. The layout is deterministic, so the bytes saved are reproduced to within a couple
-    // of points (a changed packer or a palette that stopped matching moves them further), and
-    // the distinct charts to within 20% (the matching reads noisy light).
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let block =
-        readme.split("<!-- palette-table -->").nth(1).expect("the README has a palette table");
-    let row = block
-        .lines()
-        .find(|l| l.starts_with("| palette | 0.05 |"))
-        .expect("a row for the yard at 0.05");
-    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
-    let saved: f64 = cells[4].trim_end_matches('%').parse().unwrap();
-    let charts_after: f64 = cells[5].split("->").nth(1).unwrap().trim().parse().unwrap();
+fn the_palette_row_for_the_yard_holds() {
+    // tests/expected/palette.toml (written by scripts/palette-table.sh) states what the default
+    // bake of the yard saves at tolerance 0.05. The layout is deterministic, so the bytes saved
+    // are reproduced to within a couple of points (a changed packer or a palette that stopped
+    // matching moves them further), and the distinct charts to within 20% (the matching reads
+    // noisy light).
+    let rows = common::expected_rows("palette");
+    let row = rows
+        .iter()
+        .find(|r| r["scene"].as_str() == Some("palette") && r["tolerance"].as_float() == Some(0.05))
+        .expect("tests/expected/palette.toml: a row for the yard at 0.05");
+    let saved = 100.0 * common::num(row, "saved");
+    let charts = row["charts"].as_str().expect("charts as 'before -> after'");
+    let charts_after: f64 = charts.split("->").nth(1).unwrap().trim().parse().unwrap();
     let dir = std::env::temp_dir().join(format!("lb-palette-readme-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let scene = root().join("scenes/palette.gltf");
@@ -240,11 +240,14 @@ fn the_readme_palette_row_for_the_yard_holds() {
     };
     let measured = 100.0 * (1.0 - bytes(&dedup) / bytes(&plain));
     let after = report(&dedup)["dedup"]["charts_after"].as_f64().unwrap();
-    eprintln!("yard at 0.05: {measured:.1}% saved (README {saved}%), {after} charts after (README {charts_after})");
-    assert!((measured - saved).abs() <= 2.0, "{measured:.1}% saved, the README says {saved}%");
+    eprintln!("yard at 0.05: {measured:.1}% saved (expected {saved}%), {after} charts after (expected {charts_after})");
+    assert!(
+        (measured - saved).abs() <= 2.0,
+        "{measured:.1}% saved, tests/expected/palette.toml says {saved}%"
+    );
     assert!(
         (after / charts_after - 1.0).abs() <= 0.2,
-        "{after} charts after, the README says {charts_after}"
+        "{after} charts after, tests/expected/palette.toml says {charts_after}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

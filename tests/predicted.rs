@@ -1,6 +1,6 @@
-//! The README's "Predicted against measured" table holds: the Cornell box at the defaults,
+//! The Cornell box's row of `tests/expected/predicted.toml` holds: the Cornell box at the defaults,
 //! baked, rendered from its camera with `--predict-error`, and measured against the committed
-//! 1024-spp Mitsuba reference (`docs/sweep/cornell_box/`, two independent halves), gives the
+//! 1024-spp Mitsuba reference (`tests/data/mitsuba/cornell_box/`, two independent halves), gives the
 //! figures of its `cornell_box | 1x` row, and the prediction stays within 2x of the
 //! measurement. The other rows come from `scripts/predicted-vs-measured.sh` (over an hour);
 //! this one costs one default bake.
@@ -10,28 +10,19 @@ use std::path::PathBuf;
 mod common;
 use common::{lightbake, root, skipped, tmp};
 
-/// The README row `| scene | 1x | ...` between the `<!-- predicted-table -->` markers, as
-/// (predicted, floor, measured) percentages at full resolution and after 4x4.
-fn readme_row(scene: &str) -> ([f64; 3], [f64; 3]) {
-    let text = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let table = text
-        .split("<!-- predicted-table -->")
-        .nth(1)
-        .expect("README has a <!-- predicted-table --> block");
-    let row = table
-        .lines()
-        .find(|l| l.starts_with(&format!("| {scene} | 1x |")))
-        .unwrap_or_else(|| panic!("no {scene} 1x row"));
-    let cells: Vec<&str> = row.split('|').map(|c| c.trim()).collect();
-    let pct = |i: usize| {
-        cells[i]
-            .trim_end_matches('%')
-            .parse::<f64>()
-            .unwrap_or_else(|_| panic!("cell {i} of {row}"))
-            / 100.0
-    };
-    // | scene | density | texels/m | texels | predicted | floor | measured | ratio | predicted 4x4 | floor 4x4 | measured 4x4 | ratio 4x4 |
-    ([pct(5), pct(6), pct(7)], [pct(9), pct(10), pct(11)])
+/// The `SCENE` 1x row of tests/expected/predicted.toml, as (predicted, floor, measured)
+/// fractions at full resolution and after 4x4.
+fn expected_row(scene: &str) -> ([f64; 3], [f64; 3]) {
+    let rows = common::expected_rows("predicted");
+    let row = rows
+        .iter()
+        .find(|r| r["scene"].as_str() == Some(scene) && r["density"].as_str() == Some("1x"))
+        .unwrap_or_else(|| panic!("tests/expected/predicted.toml: no {scene} 1x row"));
+    let n = |k: &str| common::num(row, k);
+    (
+        [n("predicted"), n("floor"), n("measured")],
+        [n("predicted_4x4"), n("floor_4x4"), n("measured_4x4")],
+    )
 }
 
 fn mean_abs(a: &[glam::Vec3], b: &[glam::Vec3]) -> f64 {
@@ -39,7 +30,7 @@ fn mean_abs(a: &[glam::Vec3], b: &[glam::Vec3]) -> f64 {
 }
 
 #[test]
-fn the_cornell_box_prediction_holds_against_mitsuba_as_the_readme_states() {
+fn the_cornell_box_prediction_holds_against_the_truth_and_the_expected_data() {
     let out: PathBuf = common::tmp("predicted", "cornell");
     let scene = root().join("scenes/cornell_box.gltf");
     let o = lightbake(&[
@@ -94,7 +85,7 @@ fn the_cornell_box_prediction_holds_against_mitsuba_as_the_readme_states() {
     assert_eq!(first, second, "the predicted error differs between two runs of the same render");
 
     let read = |f: &str| {
-        lightbake_solver::output::read_exr(&root().join("docs/sweep/cornell_box").join(f))
+        lightbake_solver::output::read_exr(&root().join("tests/data/mitsuba/cornell_box").join(f))
             .unwrap()
             .2
     };
@@ -111,11 +102,11 @@ fn the_cornell_box_prediction_holds_against_mitsuba_as_the_readme_states() {
         mean_abs(&down(&a), &down(&b)) / 2.0 / sum(&down(&reference)),
     ];
 
-    let (full, four) = readme_row("cornell_box");
+    let (full, four) = expected_row("cornell_box");
     for (k, stated) in [full, four].into_iter().enumerate() {
         let got = [predicted[k], floor[k], measured[k]];
         eprintln!(
-            "{}: predicted {:.4} floor {:.4} measured {:.4}; README {stated:?}",
+            "{}: predicted {:.4} floor {:.4} measured {:.4}; expected {stated:?}",
             ["full", "4x4"][k],
             got[0],
             got[1],
@@ -123,43 +114,60 @@ fn the_cornell_box_prediction_holds_against_mitsuba_as_the_readme_states() {
         );
         // The bake is deterministic (bit for bit, whatever the thread count) and so is the
         // render, so the figures reproduce unless the code changes; 10% (relative, at least
-        // 0.0005 absolute for the README's two decimals) lets a legitimate change through
-        // only with the README updated.
+        // 0.0005 absolute for the data's two decimals in percent) lets a legitimate change
+        // through only with tests/expected/predicted.toml updated.
         for (g, s) in got.iter().zip(stated) {
             assert!(
                 (g - s).abs() <= (0.1 * s).max(0.0005),
-                "{} {got:?} against the README's {stated:?}",
+                "{} {got:?} against tests/expected/predicted.toml's {stated:?}",
                 ["full", "4x4"][k]
             );
         }
-        // The claim itself: measured within 2x of the prediction combined with the
-        // reference's independent error.
-        let combined = got[0].hypot(got[1]);
-        let ratio = got[2] / combined;
+    }
+    // The claim itself, against the truth with the reference's own noise taken out:
+    // `truth_rel_rmse` estimates the render's relative RMS error against the converged truth
+    // without bias from the two independent halves, with its standard error `se`; the render
+    // predicts the same measure (`predicted_rel_rmse`). The prediction holds when the truth
+    // lies within 2x of it (the project's bar), widened by 3 standard errors of the estimate
+    // (a false failure under 0.2% of runs): a prediction of zero, or one 2x too high, fails.
+    let truth = lightbake_solver::compare::truth_rel_rmse(128, 128, &img, &a, &b).unwrap();
+    let predicted_rmse = [
+        p["predicted_rel_rmse"].as_f64().unwrap(),
+        p["predicted_rel_rmse_down4"].as_f64().unwrap(),
+    ];
+    let measured_rmse = [
+        (truth.rel_rmse, truth.standard_error),
+        (truth.rel_rmse_down4, truth.standard_error_down4),
+    ];
+    for k in 0..2 {
+        let (t, se) = measured_rmse[k];
+        let pr = predicted_rmse[k];
+        eprintln!(
+            "{}: predicted relative RMS {pr:.5}, against the truth {t:.5} +- {se:.5}",
+            ["full", "4x4"][k]
+        );
         assert!(
-            (0.5..=2.0).contains(&ratio),
-            "{}: measured / predicted {ratio}",
+            t >= pr / 2.0 - 3.0 * se && t <= 2.0 * pr + 3.0 * se,
+            "{}: the truth's relative RMS {t:.5} +- {se:.5} is not within 2x of the prediction \
+             {pr:.5}",
             ["full", "4x4"][k]
         );
     }
-    // The README's "How the resolution part falls" row for the Cornell box at 1x: the same
-    // default bake's resolution part and the probe's exponent (not measured there: the 0.5
-    // default). Deterministic, so 5% (at least 0.0005) lets only a change that updates the
-    // README through.
-    let text = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let table = text
-        .split("<!-- exponent-table -->")
-        .nth(1)
-        .expect("README has a <!-- exponent-table --> block");
-    let row = table.lines().find(|l| l.starts_with("| cornell_box |")).expect("a cornell_box row");
-    let cells: Vec<&str> = row.split('|').map(|c| c.trim()).collect();
+    // tests/expected/exponent.toml's row for the Cornell box at 1x: the same default bake's
+    // resolution part and the probe's exponent (not measured there: the 0.5 default).
+    // Deterministic, so 5% (at least 0.0005) lets only a change that updates the data through.
+    let rows = common::expected_rows("exponent");
+    let row = rows
+        .iter()
+        .find(|r| r["scene"].as_str() == Some("cornell_box"))
+        .expect("tests/expected/exponent.toml: a cornell_box row");
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
     let res = report["predicted_error"]["bake"]["resolution"].as_f64().unwrap();
-    let stated = cells[5].trim_end_matches('%').parse::<f64>().unwrap() / 100.0;
+    let stated = common::num(row, "resolution_1x");
     assert!(
         (res - stated).abs() <= (0.05 * stated).max(0.0005),
-        "resolution part {res} against the README's {stated}"
+        "resolution part {res} against the expected {stated}"
     );
     let x = &report["predicted_error"]["resolution_exponent"];
     let shown = if x["measured"].as_bool().unwrap() {
@@ -167,7 +175,8 @@ fn the_cornell_box_prediction_holds_against_mitsuba_as_the_readme_states() {
     } else {
         format!("assumed {}", x["exponent"].as_f64().unwrap())
     };
-    assert!(cells[3].starts_with(&shown), "exponent {shown} against the README's {}", cells[3]);
+    let probe = row["probe_1x"].as_str().expect("probe_1x as text");
+    assert!(probe.starts_with(&shown), "exponent {shown} against the expected {probe}");
     let _ = std::fs::remove_dir_all(out);
 }
 
@@ -176,7 +185,7 @@ fn the_prediction_holds_where_normal_mapped_bumps_lie_inside_large_texels() {
     // `textured` with the radiosity solver (no directional map: the render reads one value
     // per texel) at 16Ki texels, so each texel holds several of the normal map's bumps, baked
     // under Mitsuba's convention (`--normal-lobe clip`) and measured against the committed
-    // Mitsuba reference (`docs/sweep/textured/`). The bumps inside a texel are most of its
+    // Mitsuba reference (`tests/data/mitsuba/textured/`). The bumps inside a texel are most of its
     // miss, and they average to zero over it: a 4x4 block covering the texel sees little of
     // them. Measured (the sweep's rows at 4-256 samples): with all of the miss taken as shared
     // over the texel, 0.35-0.37 of the prediction after 4x4 (outside the 2x bar); with the part
@@ -221,7 +230,9 @@ fn the_prediction_holds_where_normal_mapped_bumps_lie_inside_large_texels() {
     let predicted =
         [p["predicted_rel_l1"].as_f64().unwrap(), p["predicted_rel_l1_down4"].as_f64().unwrap()];
     let read = |f: &str| {
-        lightbake_solver::output::read_exr(&root().join("docs/sweep/textured").join(f)).unwrap().2
+        lightbake_solver::output::read_exr(&root().join("tests/data/mitsuba/textured").join(f))
+            .unwrap()
+            .2
     };
     let (a, b) = (read("mitsuba_seed0.exr"), read("mitsuba_seed1.exr"));
     let reference: Vec<glam::Vec3> = a.iter().zip(&b).map(|(x, y)| (*x + *y) * 0.5).collect();
@@ -253,7 +264,7 @@ fn the_prediction_holds_where_normal_mapped_bumps_lie_inside_large_texels() {
 #[test]
 fn a_point_light_under_a_lamp_shade_is_not_read_as_detail_at_few_samples() {
     // The original Cornell box with a point light 5 cm under its light panel, the emitter's quad
-    // unlit (the third-party scene in ../shared/scenes, see its README): the panel's underside is lit hundreds of times
+    // unlit (a third-party scene from the data folder, docs/scenes.md): the panel's underside is lit hundreds of times
     // brighter than the walls, and the walls' light maps hold a few rare bright samples of it.
     // At 4 samples per texel the strata cannot measure (one sample per point) and the probe
     // sets the resolution part alone, from its points' misses less the light map's noise at
@@ -262,14 +273,13 @@ fn a_point_light_under_a_lamp_shade_is_not_read_as_detail_at_few_samples() {
     // three seeds, against 0.11 at 64 samples per texel where the strata see it too; now
     // 0.054 and 0.074 for seeds 1 and 2. The 4-sample figure rests on the probe's misses,
     // whose sum has a standard error about its own size here, so within 0.4-2x.
-    let scene = root().join("../shared/scenes/cornell_box_original/scene_pointlight.glb");
-    if !scene.exists() {
-        skipped(
-            "a_point_light_under_a_lamp_shade_is_not_read_as_detail_at_few_samples",
-            &format!("{} is missing", scene.display()),
-        );
-        return;
-    }
+    let scene = match common::data_scene("cornell_box_original/scene_pointlight.glb") {
+        Ok(p) => p,
+        Err(why) => {
+            skipped("a_point_light_under_a_lamp_shade_is_not_read_as_detail_at_few_samples", &why);
+            return;
+        }
+    };
     let resolution = |samples: u32, seed: u32| -> f64 {
         let out = tmp("predicted", &format!("pointlight-{samples}-{seed}"));
         let o = lightbake(&[

@@ -2,49 +2,25 @@
 //! interpolated) normal, enough of the incident light's direction that a normal map applied at
 //! run time changes the lighting. Two modes, as engines offer them:
 //!
-//! - [`Directional::Sh`]: L1 spherical harmonics of the incident radiance `L` over the upper
-//!   geometric hemisphere (light from below the surface is occluded, as in Mitsuba's
-//!   normal-mapped diffuse), RGB. With Ramamoorthi and Hanrahan's (2001) clamped-cosine
-//!   convolution (`A0 = pi`, `A1 = 2 pi / 3`), the L1 irradiance over pi for a unit normal `n`
-//!   is `a + b . n` with `a = (1/4pi) int L dw` and `b = (1/2pi) int L w dw` (three RGB
-//!   vectors, one per world axis): that is what the four planes store. The estimator of
-//!   `int L Y dw` from a sample is `L / pdf`, which a cosine-distributed hemisphere ray makes
-//!   `pi L / cos`: its variance is infinite (the `1/cos` at the horizon). So in this mode the
-//!   texel's first hemisphere ray is drawn from an even mixture of the cosine lobe and the
-//!   uniform hemisphere (`pdf = cos / 2pi + 1 / 4pi`, at least `1 / 4pi`), the same ray serving
-//!   the irradiance (weight `cos / (pi pdf)`) and the projection: no new rays, a little more
-//!   irradiance noise (measured in the README).
-//! - [`Directional::Dominant`]: a dominant direction in the manner of Unity's and Bakery's, one
-//!   RGB plane `v = sum_punctual w_i w_i / sum_all w_i` (weights: the luminance of each
-//!   contribution to the texel's irradiance; directions `w_i`): the irradiance-weighted mean
-//!   direction of the punctual lights (point, spot, sun), over all the irradiance. Its length
-//!   `s` in [0, 1] is the part of the irradiance that arrives from `d = v / s`; the rest (sky,
-//!   bounces, emissive surfaces) is taken as ambient, spread like a sky over the vertex
-//!   normal's hemisphere. Counting every contribution in `v`, as the irradiance-weighted mean
-//!   direction of all the light does, tilts `d` from a grazing sun towards the normal whenever
-//!   there is ambient light too, and then the clamp `max(0, n' . d)` loses light on bumps
-//!   (measured 2% of the bumpy wall's energy on `scenes/textured.gltf`).
+//! - [`Directional::Sh`]: L1 spherical harmonics of the incident radiance over the upper
+//!   hemisphere, RGB: `a = (1/4pi) int L`, `b = (1/2pi) int L w` (Ramamoorthi and Hanrahan
+//!   2001), four planes. The texel's first hemisphere ray is drawn from an even mixture of the
+//!   cosine lobe and the uniform hemisphere, since `L / pdf` under the cosine alone has
+//!   infinite variance at the horizon.
+//! - [`Directional::Dominant`]: one plane, the irradiance-weighted mean direction of the
+//!   punctual lights over all the irradiance; its length `s` is the part that arrives from
+//!   that direction, the rest is ambient.
 //!
-//! Reconstruction is relative to the stored irradiance for the vertex normal `n_v`, so a flat
-//! normal map renders exactly the plain light map ([`reconstruct`]):
-//!
-//! - SH: `E(n') = E(n_v) R(n') / R(n_v)` per channel, with `R` a non-negative reading of the
-//!   L1 data. The linear one, `R(m) = max(0, a + b . m)` (what an engine's L1 probe shader
-//!   does), is exact under a constant sky but flattens a delta light's contrast: for a sun at
-//!   angle `t` from `n_v` and `t'` from `n'` it gives `(1/4 + cos t'/2) / (1/4 + cos t/2)`
-//!   where `cos t' / cos t` is true (for a grazing sun at 80 degrees and bumps of 20 degrees
-//!   towards it, 1.48 for 2.88), which on `scenes/textured.gltf`'s grazing spot light made
-//!   the bumpy wall 2x worse than the plain map. So `R` reads the four numbers as what they
-//!   can describe exactly, one delta light plus a constant sky over the vertex normal's
-//!   hemisphere (`sh_radiance_response`): exact for a sun, a sky and both, non-negative and
-//!   ringing-free (in the spirit of Geomerics' non-linear L1 reconstruction, Hazel 2015,
-//!   rather than Sloan's windowing, which trades contrast for non-negativity).
-//! - Dominant: `E(n') = E(n_v) ((1 - s) (1 + n' . n_v) / 2 + s max(0, n' . d) / max(n_v . d,
-//!   1e-3))`: exact for one sun (`s = 1`), and for a constant sky (`s = 0`; `(1 + cos t) / 2`
-//!   is a constant upper hemisphere's irradiance at tilt `t`, relative to the untilted one).
+//! Reconstruction ([`reconstruct`]) is relative to the stored irradiance for the vertex normal
+//! `n_v`, `E(n') = E(n_v) R(n') / R(n_v)`, so **a flat normal map renders exactly the plain
+//! light map**. For SH, `R` reads the four numbers as one delta light plus a constant sky
+//! (`sh_radiance_response`): exact for both, non-negative and ringing-free, where the linear
+//! `a + b . n` flattens a grazing light's contrast. For the dominant direction,
+//! `R(n') = (1 - s) (1 + n' . n_v) / 2 + s max(0, n' . d) / (n_v . d)`.
 //!
 //! The texel's own sample is taken with its vertex normal, not the normal map: the map is
-//! applied when the light map is read (`lightbake render`), not baked in.
+//! applied when the light map is read (`lightbake render`, the preview, the three.js viewer).
+//! The derivations and measurements: `docs/design/directional.md`.
 
 use glam::Vec3;
 use std::f32::consts::PI;

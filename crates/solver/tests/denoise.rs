@@ -674,9 +674,7 @@ fn twicing_gives_back_a_contact_shadows_light_and_the_planes_keep_their_turn() {
         (err(&value, &den), err(&value, &raw), err(&lit, &den), err(&lit, &raw));
     eprintln!("twicing gain {gain:.3}; at the box's foot: value {v_den:.4} denoised, {v_raw:.4} raw; bumped read-back {l_den:.4} denoised, {l_raw:.4} raw");
     assert!(gain > 0.0, "no twicing at 512 samples per texel");
-    // The value: better than raw (measured 0.89% against 1.69%; 0.91% before session 16's noise
-    // floor, when it read the same to four places with twicing off: at these points the
-    // gain's quarter of the smoothed residual was under 1e-4).
+    // The value: better than raw (measured 0.89% against 1.69%).
     assert!(v_den < 0.8 * v_raw, "value at the box's foot: denoised {v_den}, raw {v_raw}");
     // The bumped read-back: measured 1.80% against raw 3.19% with the planes' own stop (1.85%
     // before the noise floor); 6.6% when the planes followed the value's weights, which carried

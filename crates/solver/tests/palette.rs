@@ -115,10 +115,9 @@ fn separate_meshes_of_the_same_geometry_and_a_mirrored_copy_share_their_charts()
     // What every L reads after dedup against what it baked itself. The palette accepts a
     // stand-in within the tolerance (0.05) plus twice the noise per point, and within the
     // tolerance over each 4 x 4 block and the chart; here its third rule also stores the
-    // shared charts at 1/16 of the density (their light is smooth), which the reads show: since
-    // the denoiser's quadratic fit (session 12) left the map smooth enough for that, mean 3.8%
-    // and worst 7.9% (24 texels in all; before, one chart was reduced and 897 texels kept:
-    // 0.2% and 1.3%). The sharing
+    // shared charts at 1/16 of the density (their light is smooth, as the denoiser's quadratic
+    // fit leaves it), which the reads show: mean 3.8% and worst 7.9% (24 texels in all). The
+    // sharing
     // itself is exact: the second L and the mirrored one read the first L's texels, so at
     // corresponding points the three read the same light to rounding.
     let placements = [

@@ -1,123 +1,34 @@
-//! Light-map denoising in texel space, per page, before dilation: an edge-avoiding à-trous
-//! wavelet filter (Dammertz, Sewtz, Hanika and Lensch 2010, "Edge-avoiding À-Trous wavelet
-//! transform for fast global illumination filtering") with the variance-guided luminance edge
-//! stop of SVGF (Schied et al. 2017), run over the surface rather than over the atlas.
+//! Light-map denoising in texel space, per page, before dilation.
 //!
-//! Why this method: a light map is a set of small charts, and its noise is known per texel
-//! (the half-buffer difference). À-trous reaches a footprint of 125 texels in five passes of
-//! 25 taps, so a flat, evenly lit wall averages thousands of texels' samples for about a
-//! second per 250k texels on two cores, while its edge stops keep shadow edges where
-//! neighbours disagree beyond their noise. Non-local means (Rousselle, Knaus and Zwicker 2012) needs
-//! patches, which do not exist across a chart border; NFOR's regressions cost far more per
-//! texel and gain most on camera-space features a light map does not have.
+//! What: an edge-avoiding à-trous filter (Dammertz et al. 2010) with SVGF's variance-guided
+//! luminance stop (Schied et al. 2017, made Gaussian), run over the surface rather than the
+//! atlas: five passes of 25 taps, a footprint of 125 texels; each pass fits a weighted
+//! quadratic through its taps (`regression.rs`); then twicing gives back the part of the
+//! residual that is signal (`twicing.rs`). `--denoise oidn` runs Open Image Denoise instead
+//! (`oidn.rs`).
 //!
-//! The rules a light map adds:
-//! - **Neighbours are found on the surface.** A tap at atlas offset `(a, b) 2^k` of texel `p`
-//!   aims at the world point `x_p + 2^k (a du_p + b dv_p)` (`du`, `dv`: the world step of one
-//!   texel along the page's axes). The atlas texel there is used if it lies at that point;
-//!   otherwise (the tap left the chart) the texel nearest that point in a hash grid of all
-//!   valid texels of the page, if one lies within 0.75 texel of it. So taps cross seams into
-//!   the chart that continues the surface, and never into a chart that is merely beside it in
-//!   the atlas.
-//! - **Where the surface ends, a tap moves to the side it continues on.** A tap that finds no
-//!   texel (an open border, the end of a strip) or one facing away (a room's corner: a normal
-//!   stop weight under 1e-6) is mirrored past the taps on the other side along the axes it
-//!   left (offset -1 -> 3, -2 -> 4, and likewise), keeping its kernel weight. So a texel at a
-//!   border is fitted through five positions along each axis, as inside, and not three: with
-//!   three, a quadratic through them interpolates, and the border row keeps most of its noise.
-//!   Simulated (unit noise per texel, five passes, no luminance stop), the border row's mean
-//!   error fell from 0.130 to 0.071 and its largest from 1.39 to 0.34; on the Cornell box at
-//!   64Ki texels against a 4096-sample bake, the per-texel L1 from 3.43% to 3.01% (4 samples
-//!   per texel), 2.12% to 1.95% (16), 1.51% to 1.42% (64), 1.15% to 1.12% (256), and the
-//!   8 x 8-block L1 alike (2.14% -> 1.98%, 1.12% -> 1.10%, 0.73% -> 0.68%, 0.44% -> 0.43%).
-//! - **Edge stops**: normals (`max(0, n_p.n_q)^k`), distance from `p`'s tangent plane (so
-//!   the two faces of a thin wall, or a rug and the floor, stay apart), and luminance in units
-//!   of the centre's own filtered noise, as in SVGF but Gaussian
-//!   (`exp(-(l_p - l_q)^2 / (2 (k sigma_p)^2))`), so lighting edges stronger than the noise
-//!   survive. The noise is the half-buffers' (below), not the spread of a texel's samples
-//!   (the stratified points of a texel split by a shadow edge disagree without any noise),
-//!   except as a floor: one texel's half-difference has one degree of freedom, and where it
-//!   reads near zero the texel refuses every neighbour, so the spread, capped at 4x the
-//!   prefiltered half-difference's variance, bounds it from below (see [`denoise`]).
-//! - **A quadratic, not a mean**: each pass fits a weighted quadratic through its taps and
-//!   keeps its value at the centre (a second-order local regression; `regression.rs`). Where
-//!   the taps are lopsided (a chart border, a contact shadow that one side's stop cut off) a
-//!   weighted mean is biased by the gradient, and everywhere by the curvature; the plane of a
-//!   first-order fit (as NFOR's, Bitterli et al. 2016) removes the first, the quadratic both:
-//!   with planes the Cornell box's denoised map lost 0.5% of its light to contrast at 64
-//!   samples per texel, from its bright walls into its dark corners.
-//! - **Punctual light at the texel's own points is not filtered.** A point, spot or
-//!   directional light's shadow ray from a fixed sample point gives the same answer every
-//!   sample, so that part of a texel ([`crate::page::PunctualPart`], kept apart by the path
-//!   solver) has no noise to remove, only edges to lose; the filter runs on the rest (sky,
-//!   emissive surfaces, bounces) and the punctual part is added back. The same holds for the
-//!   directional planes, whose weights start from the value's: those do not stop at a
-//!   punctual light's shadow or cone edge, so the planes' punctual part is kept out too. Before, the breakfast
-//!   room's sun stripes through the blinds, a few texels wide, were softened wherever their
-//!   contrast was under about three sigma of the texel noise, and the denoised bake measured
-//!   worse against Mitsuba than the raw one.
-//! - **Only valid texels are inputs**; invalid and uncovered texels keep their values (dilation
-//!   fills them afterwards).
-//! - **Dual buffers, cross-filtered** (Rousselle, Manzi and Zwicker 2013, "Robust denoising
-//!   using feature and color information"): each texel's samples are split into two
-//!   independent halves. Each half is filtered on its own, weights and all (its *guide
-//!   chain*), and at every pass the weights one half's chain chose are applied to the other
-//!   half's values too (its *output chain*); the output is the mean of the two output chains.
-//!   So no weight depends on the noise it averages. Weights chosen from a texel's own noise
-//!   are biased wherever the noise is skewed (a few bright paths to a small light among many
-//!   dark ones): a texel that drew low refuses its bright neighbours, one that drew high reads
-//!   wide and falls. On the Cornell box at 4 samples per texel (64Ki texels) the self-filtered
-//!   map read 3.5% dark over its covered texels, the cross-filtered one 1.3% (L1 against a
-//!   2048-sample bake: 4.7% -> 3.4% per texel, 3.9% -> 2.5% over 8 x 8 blocks); at 16 samples
-//!   1.3% -> 0.75%; at 64, where blur is most of it, 0.56% -> 0.48%. What is left is blur
-//!   the stops let through, which both halves share.
-//! - **The residual error is measured, not assumed, and reads low.** Half the difference of
-//!   the two guide chains, squared and averaged over the 3x3 neighbourhood, replaces the
-//!   texel's variance, so the bake's predicted error describes the denoised light map (the
-//!   output chains are not independent of each other, so their difference is not used). Were
-//!   the guide chains independent, that would be exactly the variance of their mean's error
-//!   whatever the filter did. They are not quite: each chain's luminance stop takes its width
-//!   from the half-buffers' difference (and the spread of all the samples as a floor), which
-//!   both chains share, so where the halves happen to agree, both off the same way, both
-//!   chains' stops narrow and both keep that deviation, which their difference cannot see.
-//!   Measured on the Cornell box at 64Ki texels and 4 samples per texel (session 23): the two
-//!   guide chains of one bake differ by a mean square of 0.0037-0.0039 of the squared mean,
-//!   the same chain of two seeds by 0.0083-0.0097: their errors correlate by about 0.6. Against
-//!   a 4096-sample bake and a second seed, the denoised map's noise (seed to seed) is 5.36% RMS
-//!   where the half-buffers predict 3.10%, and 2.53% more is bias both seeds share; at 64
-//!   samples the noise is as predicted (1.33% against 1.26%) and the shared bias, 1.30% (blur
-//!   the stops let through), is what the estimate misses. In all, the denoised map's RMS error
-//!   against the converged bake is 1.75x, 1.44x and 1.40x its prediction at 4, 16 and 64
-//!   samples per texel (92-94% of what is missing lies six or more texels inside a chart, 71%
-//!   of the texels, in blotches of 10-20 texels: not at the borders). Tried and not kept: each chain's stop from the
-//!   spread of its own half's samples (two more sums per sample point; the chains are then
-//!   independent) predicted 0.97x, 1.17x and 1.17x, but the map was worse (per-texel L1 2.94%
-//!   -> 3.23% at 4 samples, 1.87% -> 1.94% at 16; `scene_pointlight.glb` at 16Ki texels 14.6% ->
-//!   17.1%): a half's own spread holds the light's change across the texel's sample points,
-//!   which the half-difference from 8 samples on does not; leaving the texel's own term out of
-//!   its stop's noise (leave-one-out) predicted 0.92x at 4 samples but let a texel with one
-//!   bright sample refuse its neighbours (the point-light box 14.6% -> 19.8%); the larger of the
-//!   two (with and without the texel's own term) changed little (2.94% -> 2.91%, prediction
-//!   1.75x -> 1.69x low).
+//! How to use: [`denoise`] takes a page with its two half-buffers and returns the filtered
+//! page, its residual variance (what `report.json`'s predicted error describes afterwards)
+//! and the page's statistics; the bake calls it when `--denoise` is on.
 //!
-//! - **The directional planes have half-buffers and a stop of their own.** The direction light
-//!   comes from turns where the irradiance may not change beyond its noise (on the floor at a
-//!   box's foot under a sky, the box hides half the sky within a few texels), so the value's
-//!   weights alone carried the direction across: the L1 SH read-back for a normal tilted 30
-//!   degrees towards the box measured 6.6% off a 4096-sample bake at 512 samples per texel,
-//!   raw 3.2%. The planes' weights are the value's times a stop on the plane that differs most
-//!   from the centre's, in units of the centre's noise of that plane (the planes' half-buffer
-//!   difference, tracked through the passes as the value's); with it 1.85% (raw 3.2%), and the
-//!   open floor beyond it at 16 samples 2.4% (raw 15.4%, 2.3% without the stop). The planes are
-//!   not cross-filtered (see the pass): half of their weights see the noise they average.
-//! - **What the passes blurred away is given back where it is signal** (`twicing.rs`): the
-//!   residual `input - output`, smoothed over the surface, times one gain per page that the
-//!   half-buffers set (0 where the residual is noise: few samples per texel). At 1024 samples
-//!   per texel on the Cornell box the denoised map was worse than the raw one over 8 x 8 blocks
-//!   (0.23% against 0.17% L1 against a 4096-sample bake); with it, 0.18%.
+//! How it works:
+//! - a tap aims at a world point along the texel's own surface and reads the texel that lies
+//!   there, in whichever chart continues the surface (`neighbours.rs`), so the filter crosses
+//!   seams and never reaches a chart merely beside it in the atlas; where the surface ends, a
+//!   tap is mirrored past the taps on the other side;
+//! - normals, distance from the tangent plane and luminance (in units of the texel's measured
+//!   noise) stop it; invalid and uncovered texels are never inputs;
+//! - the two half-buffers are cross-filtered (Rousselle, Manzi and Zwicker 2013): the weights
+//!   one half chooses are applied to the other's values, so no weight depends on the noise it
+//!   averages, and half the difference of the halves measures the error that is left;
+//! - the punctual lights' part of a texel (noise-free at its fixed sample points) is not
+//!   filtered; directional planes get weights of their own.
 //!
-//! Every texel's output depends only on its page's inputs, in a fixed order: the result is the
-//! same bit for bit whatever the thread count.
+//! **Every texel's output depends only on its page's inputs, in a fixed order: the same bits
+//! whatever the thread count.**
+//!
+//! Caveat: the residual estimate reads low (the halves' stops share their width), by up to
+//! 1.75x at 4 samples per texel. The measurements behind each choice: `docs/design/denoiser.md`.
 
 mod neighbours;
 mod oidn;

@@ -1,46 +1,11 @@
-//! Residual twicing: the light the à-trous passes took from where it was (a room's corner,
-//! a contact shadow) is found in the residual `input - output`, smoothed, and given back in
-//! the proportion the half-buffers say is signal rather than noise.
-//!
-//! Twicing is Tukey's ("Exploratory Data Analysis", 1977, ch. 16): smooth the data, smooth
-//! the residual, add the two. A smoother's bias is a smooth function wherever the smoother
-//! blurred structure (a quadratic fitted across a corner's falloff); its residual there is that
-//! bias plus noise, and a second smoothing keeps the first and averages away most of the second.
-//! What is given back is `g s`, with `s` the residual smoothed over the surface and one gain
-//! `g` per page, the empirical Wiener gain `max(0, 1 - k E[n^2] / E[s^2])`: `E[s^2]` is
-//! measured, `E[n^2]`, the part of it that is noise, is the same smoothing applied to the
-//! half-buffers' residual (the input's half-difference less the filtered one: the noise the
-//! filter removed, which is what the residual holds). So at few samples per texel, where the
-//! residual is almost all noise, `g` is 0 and the output is the à-trous output bit for bit;
-//! at many, where the noise is small and the blur is what is left, `g` rises towards 1.
-//!
-//! Measured on the Cornell box at 64Ki texels against a 4096-sample bake (L1 per texel / over
-//! 8 x 8 blocks; raw bake at 1024 samples 1.42% / 0.17%): without twicing 1024 samples per
-//! texel gave 0.88% / 0.23% (denoised worse than raw over blocks: the bias the sweep saw after
-//! 4x4 downsampling), with it `g` = 0.49 and 0.86% / 0.18%; 256 samples 1.06% / 0.36% ->
-//! `g` = 0.27, 1.06% / 0.34%; 64 samples `g` = 0.11, 1.32% / 0.58% -> 1.34% / 0.58%; 4 and 16
-//! samples `g` = 0, unchanged.
-//!
-//! **The margin `k` = 1.5**: the half-buffers' residual underestimates the output's, because
-//! the guide chains it comes from keep more of their own noise than the output chains (see
-//! the module docs of `denoise`). With `k` = 1 (and four passes, no stop) the gain read 0.17
-//! at 4 samples per texel and made the map worse (per-texel L1 2.71% -> 3.00%), and 0.25 at 64
-//! (1.32% -> 1.38%).
-//!
-//! The smoothing: eight passes of each texel's 3x3 surface neighbourhood (a footprint of about
-//! 17 texels), with the denoiser's luminance stop against the output at three widths of the
-//! output's residual noise, so a residual is not carried across a lighting edge (a lit floor's
-//! residual must not reach the unlit floor behind a wall: that stays exactly 0). Four passes
-//! gave back less (`g` = 0.43, 0.86% / 0.18% at 1024 samples, both without the stop), two much
-//! less (`g` = 0.12, 0.87% / 0.21%); eight without the stop `g` = 0.71, 0.85% / 0.17%, which the
-//! stop gives up so as never to carry a residual across a lighting edge.
-//!
-//! The directional planes get the same treatment (their own residual, the same weights and
-//! gain), so they move with the value as through every other stage. On a box's foot at 512
-//! samples per texel (`tests/denoise.rs`) that took the bumped read-back from 7.1% to 6.6% off a
-//! converged bake; the raw planes are at 3.2% there: the planes' filter, which uses the value's
-//! weights, blurs the direction where the box cuts off half the sky, and twicing gives back only
-//! a quarter of it. A known gap.
+//! Residual twicing (Tukey 1977): the light the à-trous passes moved (out of a room's corner,
+//! into a contact shadow) is found in the residual `input - output`, smoothed over the
+//! surface (eight 3x3 passes with the denoiser's luminance stop), and given back times one
+//! gain per page, `g = max(0, 1 - 1.5 E[n^2] / E[s^2])`: `E[s^2]` the smoothed residual's mean
+//! square, `E[n^2]` the part of it the half-buffers say is noise. At few samples per texel
+//! `g` is 0 and the output is unchanged bit for bit; at many, blur is what is left and `g`
+//! rises. The 1.5 is a margin for the half-buffers' residual reading low. Measurements:
+//! `docs/design/denoiser.md`.
 
 use super::luminance_stop;
 use super::neighbours::prefilter as smooth;
