@@ -71,7 +71,11 @@ fn stages(c: &mut Criterion) {
         };
         let (pages_r, _, _) = solve(&bs, &plan, &texels, &st, 0, &hooks).unwrap();
         g.bench_function("dilation", |b| {
-            b.iter(|| pages_r.iter().map(|p| lightbake_solver::dilate::dilated(p, 2)).count())
+            b.iter(|| {
+                for p in &pages_r {
+                    criterion::black_box(lightbake_solver::dilate::dilated(p, 2));
+                }
+            })
         });
         // The built-in denoiser on 4-sample pages with the half-buffers and the punctual part
         // it reads (texel features, surface grid and five passes per page).
@@ -87,5 +91,11 @@ fn stages(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, stages);
+// The macro's `benches` function has no doc comment of its own.
+#[allow(missing_docs)]
+mod group {
+    use super::*;
+    criterion_group!(benches, stages);
+}
+use group::benches;
 criterion_main!(benches);

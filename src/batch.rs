@@ -166,7 +166,7 @@ impl Settings {
             };
         }
         if let Some(t) = self.dedup_tolerance {
-            if !(t.is_finite() && t >= 0.0 && t < 1.0) {
+            if !(t.is_finite() && (0.0..1.0).contains(&t)) {
                 bail!("dedup tolerance must be in [0, 1), got {t}");
             }
             o.dedup_tolerance = Some(t);

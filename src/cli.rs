@@ -30,6 +30,8 @@ pub(crate) enum SolverArg {
     Radiosity,
 }
 
+// One command is parsed per run: the size of the largest variant does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 pub(crate) enum Command {
     /// Summarise a scene: meshes, instances, triangles, materials, lights, cameras, bounds, warnings.

@@ -322,7 +322,7 @@ fn bundled_scenes_match_mitsuba_references() {
     }
     let table = format!(
         "Mitsuba 3 comparison ({SIZE}x{SIZE}, reference {REF_SPP} spp, bake --quality medium --texel-budget as stated, render 64 spp; bar {BAR} on relative L1 after 4x4 downsampling)\n\n| scene | light | solver | denoise | normal lobe | directional | texels | rel L1 | rel L1 4x4 | energy ratio | bake s | |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n{}\n",
-        rows.iter().map(|r| row_markdown(r)).collect::<Vec<_>>().join("\n")
+        rows.iter().map(row_markdown).collect::<Vec<_>>().join("\n")
     );
     std::fs::write(root().join("target/mitsuba-report.md"), &table).unwrap();
     eprintln!("{table}");

@@ -213,7 +213,7 @@ mod tests {
 
     #[test]
     fn disconnected_or_tiny_input_is_refused() {
-        let p = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
+        let p = [Vec3::ZERO, Vec3::X, Vec3::Y];
         assert!(lscm(&p[..2], &[]).is_none());
         let (mut p, mut t) = grid(2, 2, |u, v| Vec3::new(u, v, 0.0));
         let off = p.len() as u32;

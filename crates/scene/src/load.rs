@@ -296,7 +296,7 @@ impl Loader {
                 }
                 _ => {}
             }
-            if !decoded.contains_key(&img.index()) {
+            if let std::collections::hash_map::Entry::Vacant(e) = decoded.entry(img.index()) {
                 let (bytes, mime, name) = match img.source() {
                     gltf::image::Source::View { view, mime_type } => {
                         let bytes = crate::accessor::view_bytes(&view, buffers)
@@ -334,7 +334,7 @@ impl Loader {
                     return Err(self.invalid(&jp, "image has zero size".into()));
                 }
                 let px = im.pixels().map(|p| p.0).collect();
-                decoded.insert(img.index(), (w, h, px, bytes, mime, name));
+                e.insert((w, h, px, bytes, mime, name));
             }
             let (w, h, px, bytes, mime, name) = decoded[&img.index()].clone();
             let wrap = |m: gltf::texture::WrappingMode| match m {
@@ -490,7 +490,7 @@ impl Loader {
                 .flat_map(|i| [raw_indices[0], raw_indices[i - 1], raw_indices[i]])
                 .collect(),
             _ => {
-                if raw_indices.len() % 3 != 0 {
+                if !raw_indices.len().is_multiple_of(3) {
                     self.warn(
                         &jp,
                         format!(

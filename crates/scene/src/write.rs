@@ -93,7 +93,7 @@ struct Bin {
 
 impl Bin {
     fn align(&mut self) {
-        while self.data.len() % 4 != 0 {
+        while !self.data.len().is_multiple_of(4) {
             self.data.push(0);
         }
     }
@@ -446,10 +446,10 @@ pub fn write_gltf(scene: &Scene, baked: Option<&BakedOutput>, path: &Path) -> Re
 
 /// Packs JSON and binary chunks into a GLB container (glTF 2.0 section 4.4).
 fn glb_bytes(mut json: Vec<u8>, mut bin: Vec<u8>) -> Vec<u8> {
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };

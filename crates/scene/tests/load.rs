@@ -163,7 +163,7 @@ fn broken_files_give_errors_that_name_the_problem() {
         0.0,
         1.0,
     ] {
-        bin.extend((c as f32).to_le_bytes());
+        bin.extend(c.to_le_bytes());
     }
     let b64 = base64::engine::general_purpose::STANDARD.encode(&bin);
     let start = good.find("base64,").unwrap() + 7;

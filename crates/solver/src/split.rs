@@ -103,7 +103,7 @@ pub fn split_for_pages(scene: &Scene, opts: &BakeOptions) -> Option<(Scene, Vec<
         for t in 0..nt {
             match charts.triangle_chart[t] {
                 Some(c) => {
-                    let e = &mut cs[c.0 as usize];
+                    let e = &mut cs[c.0];
                     let a = area(&inst.positions, &inst.indices, t);
                     let centre = (0..3)
                         .map(|k| inst.positions[inst.indices[3 * t + k] as usize])

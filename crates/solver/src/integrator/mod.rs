@@ -99,6 +99,7 @@ pub struct NonFinite {
 
 impl NonFinite {
     /// The sum of two counts.
+    #[allow(clippy::should_implement_trait)]
     pub fn add(self, o: NonFinite) -> NonFinite {
         NonFinite {
             punctual: self.punctual + o.punctual,
@@ -144,6 +145,7 @@ pub struct RayCounts {
 
 impl RayCounts {
     /// The sum of two counts.
+    #[allow(clippy::should_implement_trait)]
     pub fn add(mut self, o: RayCounts) -> RayCounts {
         self.shadow_punctual += o.shadow_punctual;
         self.shadow_emissive += o.shadow_emissive;

@@ -209,7 +209,8 @@ pub(super) fn probe(
     let every = (valid / MIN_PROBED).clamp(1, PROBE_EVERY);
     let chosen: Vec<usize> = (0..n)
         .filter(|&i| {
-            r.valid(i) && mix64(seed ^ mix64(page_index ^ mix64(i as u64 ^ 0x9A0B))) % every == 0
+            r.valid(i)
+                && mix64(seed ^ mix64(page_index ^ mix64(i as u64 ^ 0x9A0B))).is_multiple_of(every)
         })
         .collect();
     if chosen.is_empty() {

@@ -185,7 +185,7 @@ impl TexelState {
         cancel: &std::sync::atomic::AtomicBool,
     ) {
         while self.taken < n {
-            if self.taken % 256 == 0 && cancel.load(Ordering::Relaxed) {
+            if self.taken.is_multiple_of(256) && cancel.load(Ordering::Relaxed) {
                 return;
             }
             let k = self.taken as usize;

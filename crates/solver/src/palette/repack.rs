@@ -116,7 +116,7 @@ pub(super) fn repack_page(
     }
     let (w, h) = (atlas.pages[0].x, atlas.pages[0].y);
     let mut page = with_planes(PageResult::empty(w, h), old.directional.as_ref().map(|d| d.mode));
-    page.probe = old.probe.clone();
+    page.probe = old.probe;
     let placed: Vec<Placed> = frames
         .iter()
         .enumerate()

@@ -64,6 +64,7 @@ impl Builder {
         self.scene.materials.len() - 1
     }
     /// A quad facing +Y (counter-clockwise from above) spanning [x0,x1] x [z0,z1] at height y.
+    #[allow(clippy::too_many_arguments)]
     pub fn floor(&mut self, x0: f32, x1: f32, z0: f32, z1: f32, y: f32, m: usize, up: bool) {
         let c = [
             Vec3::new(x0, y, z0),
