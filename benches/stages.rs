@@ -5,11 +5,11 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use lightbake_geometry::unwrap::Density;
 use lightbake_solver::bake::{instance_layouts, layout, no_cancel, BakeOptions};
-use lightbake_solver::bvh::{BvhQuality, SceneBvh};
+use lightbake_solver::integrator::plan::derive;
 use lightbake_solver::integrator::{solve, Hooks, SolveSettings, Solver};
-use lightbake_solver::plan::derive;
-use lightbake_solver::surface::BakeScene;
-use lightbake_solver::texels::rasterize;
+use lightbake_solver::lightmap::raster::rasterize;
+use lightbake_solver::trace::bvh::{BvhQuality, SceneBvh};
+use lightbake_solver::trace::surface::BakeScene;
 use std::path::Path;
 
 fn stages(c: &mut Criterion) {
@@ -73,7 +73,7 @@ fn stages(c: &mut Criterion) {
         g.bench_function("dilation", |b| {
             b.iter(|| {
                 for p in &pages_r {
-                    criterion::black_box(lightbake_solver::dilate::dilated(p, 2));
+                    criterion::black_box(lightbake_solver::lightmap::dilate::dilated(p, 2));
                 }
             })
         });

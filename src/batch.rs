@@ -172,7 +172,7 @@ impl Settings {
             o.dedup_tolerance = Some(t);
         }
         if let Some(p) = &self.sky_map {
-            o.sky_map = Some(std::sync::Arc::new(lightbake_solver::sky::EnvMap::load(p)?));
+            o.sky_map = Some(std::sync::Arc::new(lightbake_solver::trace::sky::EnvMap::load(p)?));
         }
         if let Some(f) = self.fixed_density {
             o.adapt_density = !f;
@@ -195,8 +195,8 @@ impl Settings {
         }
         if let Some(d) = &self.normal_lobe {
             o.normal_lobe = match d.as_str() {
-                "fold" => lightbake_solver::surface::NormalLobe::Fold,
-                "clip" => lightbake_solver::surface::NormalLobe::Clip,
+                "fold" => lightbake_solver::trace::surface::NormalLobe::Fold,
+                "clip" => lightbake_solver::trace::surface::NormalLobe::Clip,
                 other => bail!("normal-lobe must be fold or clip, got {other:?}"),
             };
         }
@@ -208,7 +208,7 @@ impl Settings {
             };
         }
         if let Some(d) = &self.directional {
-            use lightbake_solver::directional::Directional;
+            use lightbake_solver::lightmap::directional::Directional;
             o.directional = match d.as_str() {
                 "auto" => None,
                 "none" => Some(Directional::None),
@@ -430,7 +430,7 @@ pub fn run(
             if let (None, None, Some(uri)) = (&opts.sky_map, opts.sky, &loaded.scene.sky_map) {
                 let p = job.scene.parent().unwrap_or(Path::new(".")).join(uri);
                 opts.sky_map = Some(std::sync::Arc::new(
-                    lightbake_solver::sky::EnvMap::load(&p).with_context(|| {
+                    lightbake_solver::trace::sky::EnvMap::load(&p).with_context(|| {
                         format!("the sky map {uri:?} named by {}", job.scene.display())
                     })?,
                 ));

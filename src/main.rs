@@ -12,7 +12,7 @@ use cli::{Cli, Command, QualityArg, SolverArg};
 use lightbake_geometry::unwrap::Density;
 use lightbake_scene::{load, Scene};
 use lightbake_solver::bake::BakeOptions;
-use lightbake_solver::bvh::BvhQuality;
+use lightbake_solver::trace::bvh::BvhQuality;
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -39,13 +39,13 @@ fn run() -> Result<()> {
             let opts = BakeOptions { sky, ..Default::default() };
             let layout = lightbake_solver::bake::layout(&s, &opts)?;
             let pages = layout.pages.iter().map(|p| (p.x, p.y)).collect();
-            let bs = lightbake_solver::surface::BakeScene::new(
+            let bs = lightbake_solver::trace::surface::BakeScene::new(
                 &s,
                 &lightbake_solver::bake::instance_layouts(&layout),
                 pages,
                 BvhQuality::default(),
             )?;
-            let plan = lightbake_solver::plan::derive(
+            let plan = lightbake_solver::integrator::plan::derive(
                 &bs,
                 opts.effective_sky(&s).as_ref(),
                 opts.tolerance,
@@ -216,11 +216,11 @@ fn run() -> Result<()> {
             let recorded_map =
                 if sky.is_none() { s.sky_map.as_ref().map(|u| base.join(u)) } else { None };
             let sky = match sky_map.or(recorded_map) {
-                Some(p) => Some(lightbake_solver::sky::Sky::Map(std::sync::Arc::new(
-                    lightbake_solver::sky::EnvMap::load(&p)
+                Some(p) => Some(lightbake_solver::trace::sky::Sky::Map(std::sync::Arc::new(
+                    lightbake_solver::trace::sky::EnvMap::load(&p)
                         .with_context(|| format!("sky map of {}", baked.display()))?,
                 ))),
-                None => sky.map(lightbake_solver::sky::Sky::Constant),
+                None => sky.map(lightbake_solver::trace::sky::Sky::Constant),
             };
             let opts = lightbake_solver::render::RenderOptions {
                 width,
@@ -232,7 +232,13 @@ fn run() -> Result<()> {
                 clamp_samples,
             };
             let img = lightbake_solver::render::render(&lit, &opts)?;
-            lightbake_solver::output::write_image(&out, width, height, &img, &Default::default())?;
+            lightbake_solver::lightmap::files::write_image(
+                &out,
+                width,
+                height,
+                &img,
+                &Default::default(),
+            )?;
             println!("wrote {}", out.display());
             if predict_error {
                 println!(
@@ -376,14 +382,14 @@ fn run() -> Result<()> {
             Ok(())
         }
         Command::Compare { test, reference, diff, json } => {
-            let (w, h, t) = lightbake_solver::output::read_exr(&test)?;
-            let (rw, rh, r) = lightbake_solver::output::read_exr(&reference)?;
+            let (w, h, t) = lightbake_solver::lightmap::files::read_exr(&test)?;
+            let (rw, rh, r) = lightbake_solver::lightmap::files::read_exr(&reference)?;
             if (w, h) != (rw, rh) {
                 bail!("{} is {w}x{h} but {} is {rw}x{rh}", test.display(), reference.display());
             }
-            let m = lightbake_solver::compare::compare(w, h, &t, &r)?;
+            let m = lightbake_solver::estimate::compare::compare(w, h, &t, &r)?;
             if let Some(d) = diff {
-                lightbake_solver::compare::write_diff(&d, w, h, &t, &r)?;
+                lightbake_solver::estimate::compare::write_diff(&d, w, h, &t, &r)?;
             }
             if json {
                 println!("{}", serde_json::to_string(&m)?);

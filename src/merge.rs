@@ -2,7 +2,7 @@
 //! processes of a job array) into one bake: every page from the shard that owns it, and the
 //! glTF with each page's `MOZ_lightmap` intensity from its owner. Where seams cross pages
 //! (the shards wrote `seams.json`), the seam stitcher's second pass runs here on every page, as
-//! it runs in a single bake (`lightbake_solver::seams::stitch_across_pages`), and the pages it
+//! it runs in a single bake (`lightbake_solver::lightmap::seams::stitch_across_pages`), and the pages it
 //! changes are written again: the merge matches the single bake byte for byte.
 
 use anyhow::{bail, Context, Result};
@@ -81,7 +81,7 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<usize> {
     }
     // Seams across pages: the shards stitched each page's own seams; the second pass needs
     // every page, so it runs here.
-    let seams_of = |d: &Path| -> Result<Option<Vec<lightbake_solver::seams::SeamEdge>>> {
+    let seams_of = |d: &Path| -> Result<Option<Vec<lightbake_solver::lightmap::seams::SeamEdge>>> {
         let p = d.join("seams.json");
         match std::fs::read(&p) {
             Ok(b) => Ok(Some(
@@ -105,9 +105,9 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<usize> {
         let mut pages = Vec::with_capacity(total);
         for page in 0..total {
             let path = out.join(format!("lightmaps/page{page}.exr"));
-            let (w, h, v) = lightbake_solver::output::read_exr(&path)
+            let (w, h, v) = lightbake_solver::lightmap::files::read_exr(&path)
                 .with_context(|| format!("{}: cannot read the page back", path.display()))?;
-            let mut p = lightbake_solver::page::PageResult::empty(w, h);
+            let mut p = lightbake_solver::lightmap::page::PageResult::empty(w, h);
             p.value = v;
             pages.push(p);
         }
@@ -115,11 +115,11 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<usize> {
             bail!("seams.json names page {} of {total}", e.pages[0].max(e.pages[1]));
         }
         let before: Vec<_> = pages.iter().map(|p| p.value.clone()).collect();
-        let o = lightbake_solver::seams::SeamOptions::default();
-        let st = lightbake_solver::seams::stitch_across_pages(&mut pages, edges, &o)?;
+        let o = lightbake_solver::lightmap::seams::SeamOptions::default();
+        let st = lightbake_solver::lightmap::seams::stitch_across_pages(&mut pages, edges, &o)?;
         for (i, (p, b)) in pages.iter().zip(&before).enumerate() {
             if p.value != *b {
-                let scale = lightbake_solver::report::write_page_value(
+                let scale = lightbake_solver::bake::write::write_page_value(
                     out, i, p.width, p.height, &p.value, rgbm,
                 )?;
                 if let Some(o) = owner.get_mut(&i) {

@@ -4,7 +4,7 @@
 
 use anyhow::{bail, Context, Result};
 use glam::Vec3;
-use lightbake_solver::correlation::TexelCorrelation;
+use lightbake_solver::estimate::correlation::TexelCorrelation;
 use std::path::Path;
 
 /// A page reader for `render::load_lit_with` that decodes the 8-bit `MOZ_lightmap` PNG beside
@@ -106,7 +106,7 @@ pub fn predict_render_error(
                 page.file_stem().map(|f| f.to_string_lossy().to_string()).unwrap_or_default()
             )),
         };
-        let (w, h, v) = lightbake_solver::output::read_exr(&path).with_context(|| {
+        let (w, h, v) = lightbake_solver::lightmap::files::read_exr(&path).with_context(|| {
             format!("the error map of {} (bake again to write it)", page.display())
         })?;
         variance.push(v.iter().map(|x| x.x).collect::<Vec<f32>>());
@@ -170,12 +170,12 @@ pub fn predict_render_error(
         &correlation,
     )?;
     let (w, h) = (opts.width, opts.height);
-    let (_, _, img4) = lightbake_solver::compare::downsample(w, h, img, 4);
+    let (_, _, img4) = lightbake_solver::estimate::compare::downsample(w, h, img, 4);
     // E|X| = sigma sqrt(2/pi) per channel, the channel's sigma in proportion to its value.
     let rel = |im: &[Vec3], sd: &[f32]| {
         let (mut num, mut den) = (0.0f64, 0.0f64);
         for (c, s) in im.iter().zip(sd) {
-            let l = lightbake_solver::page::luminance(*c);
+            let l = lightbake_solver::lightmap::page::luminance(*c);
             if l > 0.0 {
                 num += (c.element_sum() * (*s / l)) as f64 * (2.0 / std::f64::consts::PI).sqrt();
             }
@@ -191,7 +191,7 @@ pub fn predict_render_error(
         let floor = (0.1 * mean).powi(2).max(1e-30);
         let mut sum = 0.0f64;
         for (c, s) in im.iter().zip(sd) {
-            let l = lightbake_solver::page::luminance(*c) as f64;
+            let l = lightbake_solver::lightmap::page::luminance(*c) as f64;
             if l > 0.0 {
                 let xbar = c.element_sum() as f64 / 3.0;
                 let div = xbar * xbar + floor;

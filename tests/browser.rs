@@ -216,10 +216,10 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
                 lm,
             ]);
             assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-            lightbake_solver::output::read_exr(&img).unwrap()
+            lightbake_solver::lightmap::files::read_exr(&img).unwrap()
         };
         let ((pw, ph, png), (_, _, exr)) = (hdr("png"), hdr("exr"));
-        let page = lightbake_solver::compare::compare(pw, ph, &png, &exr).unwrap();
+        let page = lightbake_solver::estimate::compare::compare(pw, ph, &png, &exr).unwrap();
         // The darkest quarter of the pixels, where an 8-bit page over one intensity bands.
         let mut lum: Vec<f32> = exr.iter().map(|v| v.element_sum()).filter(|l| *l > 0.0).collect();
         lum.sort_by(f32::total_cmp);

@@ -72,7 +72,7 @@ fn bake_and_render_cornell_box() {
         "64",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (w, h, v) = lightbake_solver::output::read_exr(&img).unwrap();
+    let (w, h, v) = lightbake_solver::lightmap::files::read_exr(&img).unwrap();
     assert_eq!((w, h), (32, 32));
     // The lamp (radiance 17, 12, 4) is visible near the top centre; the walls are lit.
     let max_r = v.iter().map(|c| c.x).fold(0.0f32, f32::max);
@@ -253,7 +253,7 @@ fn the_sky_a_bake_used_is_recorded_and_rendered_without_being_given_again() {
             a.extend_from_slice(extra);
             let o = lightbake(&a);
             assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-            lightbake_solver::output::read_exr(img).unwrap().2
+            lightbake_solver::lightmap::files::read_exr(img).unwrap().2
         };
     // A 16 x 8 map: blue above the horizon, rising to the zenith; dark ground.
     let map = out.join("sky-in.exr");
@@ -269,7 +269,7 @@ fn the_sky_a_bake_used_is_recorded_and_rendered_without_being_given_again() {
             })
         })
         .collect();
-    lightbake_solver::output::write_exr(&map, 16, 8, &texels).unwrap();
+    lightbake_solver::lightmap::files::write_exr(&map, 16, 8, &texels).unwrap();
     for (name, flags) in [
         ("constant", vec!["--sky", "0.9,0.3,0.1"]),
         ("map", vec!["--sky-map", map.to_str().unwrap()]),
@@ -344,11 +344,12 @@ fn directional_light_maps_are_written_recorded_and_read_back() {
             "{flag}: {reasons}"
         );
         let (pw, ph, _) =
-            lightbake_solver::output::read_exr(&out.join("lightmaps/page0.exr")).unwrap();
+            lightbake_solver::lightmap::files::read_exr(&out.join("lightmaps/page0.exr")).unwrap();
         for f in &files {
-            let (w, h, v) =
-                lightbake_solver::output::read_exr(&out.join(format!("lightmaps/page0.{f}.exr")))
-                    .unwrap();
+            let (w, h, v) = lightbake_solver::lightmap::files::read_exr(
+                &out.join(format!("lightmaps/page0.{f}.exr")),
+            )
+            .unwrap();
             assert_eq!((w, h), (pw, ph), "{f}");
             assert!(
                 v.iter().all(|c| c.is_finite()) && v.iter().any(|c| *c != glam::Vec3::ZERO),
@@ -383,7 +384,7 @@ fn directional_light_maps_are_written_recorded_and_read_back() {
         assert!(o.status.success(), "{flag}: {}", String::from_utf8_lossy(&o.stderr));
         if mode == Some("dominant") {
             // A plane of the wrong size is an error that names the file, not a panic.
-            lightbake_solver::output::write_exr(
+            lightbake_solver::lightmap::files::write_exr(
                 &out.join("lightmaps/page0.dominant.exr"),
                 2,
                 2,
@@ -457,10 +458,10 @@ fn a_bake_split_across_pages_renders_as_the_unsplit_one() {
             "16",
         ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        views.push(lightbake_solver::output::read_exr(&img).unwrap().2);
+        views.push(lightbake_solver::lightmap::files::read_exr(&img).unwrap().2);
         let _ = std::fs::remove_dir_all(out);
     }
-    let m = lightbake_solver::compare::compare(64, 64, &views[0], &views[1]).unwrap();
+    let m = lightbake_solver::estimate::compare::compare(64, 64, &views[0], &views[1]).unwrap();
     eprintln!("split against whole: rel L1 {:.4}, after 4x4 {:.4}", m.rel_l1, m.rel_l1_down4);
     assert!(m.rel_l1_down4 < 0.03, "split and unsplit bakes render alike: {m:?}");
 }

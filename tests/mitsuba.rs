@@ -257,9 +257,10 @@ fn bundled_scenes_match_mitsuba_references() {
                     "--spp",
                     "64",
                 ]);
-                let (w, h, t_img) = lightbake_solver::output::read_exr(&img).unwrap();
-                let (_, _, r_img) = lightbake_solver::output::read_exr(&reference).unwrap();
-                let m = lightbake_solver::compare::compare(w, h, &t_img, &r_img).unwrap();
+                let (w, h, t_img) = lightbake_solver::lightmap::files::read_exr(&img).unwrap();
+                let (_, _, r_img) =
+                    lightbake_solver::lightmap::files::read_exr(&reference).unwrap();
+                let m = lightbake_solver::estimate::compare::compare(w, h, &t_img, &r_img).unwrap();
                 // The folded lobe on the normal-mapped scene is not Mitsuba's convention: shown,
                 // not held to the bar.
                 let held = !(name == "textured" && lobe == "fold");
@@ -458,7 +459,7 @@ fn the_exported_spot_light_follows_gltf_falloff() {
         .status()
         .unwrap();
     assert!(st.success(), "mitsuba render failed");
-    let (w, h, m) = lightbake_solver::output::read_exr(&img).unwrap();
+    let (w, h, m) = lightbake_solver::lightmap::files::read_exr(&img).unwrap();
     assert_eq!((w, h), (n, n));
     let (mut num, mut den, mut pnum, mut pden) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for j in 0..n {

@@ -66,9 +66,9 @@ fn deduplicated_yard_renders_within_tolerance_and_saves_memory() {
             "16",
         ]);
     }
-    let (w, h, t) = lightbake_solver::output::read_exr(&dedup.join("view.exr")).unwrap();
-    let (_, _, r) = lightbake_solver::output::read_exr(&plain.join("view.exr")).unwrap();
-    let m = lightbake_solver::compare::compare(w, h, &t, &r).unwrap();
+    let (w, h, t) = lightbake_solver::lightmap::files::read_exr(&dedup.join("view.exr")).unwrap();
+    let (_, _, r) = lightbake_solver::lightmap::files::read_exr(&plain.join("view.exr")).unwrap();
+    let m = lightbake_solver::estimate::compare::compare(w, h, &t, &r).unwrap();
     eprintln!("dedup vs plain render: {m:?}");
     // Measured: 0.35% relative L1 (0.16% after 4x4), energy 1.0005. The tolerance (0.1) bounds
     // each merged texel; the crates that merge are lit alike, so the render moves far less:

@@ -85,17 +85,19 @@ fn the_cornell_box_prediction_holds_against_the_truth_and_the_expected_data() {
     assert_eq!(first, second, "the predicted error differs between two runs of the same render");
 
     let read = |f: &str| {
-        lightbake_solver::output::read_exr(&root().join("tests/data/mitsuba/cornell_box").join(f))
-            .unwrap()
-            .2
+        lightbake_solver::lightmap::files::read_exr(
+            &root().join("tests/data/mitsuba/cornell_box").join(f),
+        )
+        .unwrap()
+        .2
     };
     let (a, b) = (read("mitsuba_seed0.exr"), read("mitsuba_seed1.exr"));
     let reference: Vec<glam::Vec3> = a.iter().zip(&b).map(|(x, y)| (*x + *y) * 0.5).collect();
-    let (_, _, img) = lightbake_solver::output::read_exr(&view).unwrap();
-    let m = lightbake_solver::compare::compare(128, 128, &img, &reference).unwrap();
+    let (_, _, img) = lightbake_solver::lightmap::files::read_exr(&view).unwrap();
+    let m = lightbake_solver::estimate::compare::compare(128, 128, &img, &reference).unwrap();
     let measured = [m.rel_l1, m.rel_l1_down4];
     // The reference's own error: E|mean - truth| = E|a - b| / 2 for independent halves.
-    let down = |x: &[glam::Vec3]| lightbake_solver::compare::downsample(128, 128, x, 4).2;
+    let down = |x: &[glam::Vec3]| lightbake_solver::estimate::compare::downsample(128, 128, x, 4).2;
     let sum = |x: &[glam::Vec3]| x.iter().map(|v| v.element_sum() as f64).sum::<f64>();
     let floor = [
         mean_abs(&a, &b) / 2.0 / sum(&reference),
@@ -130,7 +132,8 @@ fn the_cornell_box_prediction_holds_against_the_truth_and_the_expected_data() {
     // predicts the same measure (`predicted_rel_rmse`). The prediction holds when the truth
     // lies within 2x of it (the project's bar), widened by 3 standard errors of the estimate
     // (a false failure under 0.2% of runs): a prediction of zero, or one 2x too high, fails.
-    let truth = lightbake_solver::compare::truth_rel_rmse(128, 128, &img, &a, &b).unwrap();
+    let truth =
+        lightbake_solver::estimate::compare::truth_rel_rmse(128, 128, &img, &a, &b).unwrap();
     let predicted_rmse = [
         p["predicted_rel_rmse"].as_f64().unwrap(),
         p["predicted_rel_rmse_down4"].as_f64().unwrap(),
@@ -230,15 +233,17 @@ fn the_prediction_holds_where_normal_mapped_bumps_lie_inside_large_texels() {
     let predicted =
         [p["predicted_rel_l1"].as_f64().unwrap(), p["predicted_rel_l1_down4"].as_f64().unwrap()];
     let read = |f: &str| {
-        lightbake_solver::output::read_exr(&root().join("tests/data/mitsuba/textured").join(f))
-            .unwrap()
-            .2
+        lightbake_solver::lightmap::files::read_exr(
+            &root().join("tests/data/mitsuba/textured").join(f),
+        )
+        .unwrap()
+        .2
     };
     let (a, b) = (read("mitsuba_seed0.exr"), read("mitsuba_seed1.exr"));
     let reference: Vec<glam::Vec3> = a.iter().zip(&b).map(|(x, y)| (*x + *y) * 0.5).collect();
-    let (_, _, img) = lightbake_solver::output::read_exr(&view).unwrap();
-    let m = lightbake_solver::compare::compare(128, 128, &img, &reference).unwrap();
-    let down = |x: &[glam::Vec3]| lightbake_solver::compare::downsample(128, 128, x, 4).2;
+    let (_, _, img) = lightbake_solver::lightmap::files::read_exr(&view).unwrap();
+    let m = lightbake_solver::estimate::compare::compare(128, 128, &img, &reference).unwrap();
+    let down = |x: &[glam::Vec3]| lightbake_solver::estimate::compare::downsample(128, 128, x, 4).2;
     let sum = |x: &[glam::Vec3]| x.iter().map(|v| v.element_sum() as f64).sum::<f64>();
     let floor = [
         mean_abs(&a, &b) / 2.0 / sum(&reference),

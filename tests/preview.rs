@@ -84,8 +84,8 @@ fn preview_screenshot_agrees_with_cpu_render() {
         {
             return;
         }
-        let (_, _, c) = lightbake_solver::output::read_exr(&cpu).unwrap();
-        let (w, h, g) = lightbake_solver::output::read_exr(&gpu).unwrap();
+        let (_, _, c) = lightbake_solver::lightmap::files::read_exr(&cpu).unwrap();
+        let (w, h, g) = lightbake_solver::lightmap::files::read_exr(&gpu).unwrap();
         assert_eq!((w, h), (96, 96));
         let mean: f64 = c.iter().map(|v| (v.x + v.y + v.z) as f64).sum::<f64>() / c.len() as f64;
         let diff: f64 =

@@ -20,7 +20,7 @@ struct DrawUniform {
     has_mask: u32,
     alpha_cutoff: f32,
     transmission: f32,
-    /// 0 none, 1 SH, 2 dominant direction ([`lightbake_solver::directional`]).
+    /// 0 none, 1 SH, 2 dominant direction ([`lightbake_solver::lightmap::directional`]).
     directional: u32,
     has_normal_map: u32,
     normal_scale: f32,
@@ -282,8 +282,8 @@ impl GpuScene {
                 alpha_cutoff: m.alpha_cutoff,
                 transmission: m.transmission,
                 directional: match mode {
-                    Some(lightbake_solver::directional::Directional::Sh) => 1,
-                    Some(lightbake_solver::directional::Directional::Dominant) => 2,
+                    Some(lightbake_solver::lightmap::directional::Directional::Sh) => 1,
+                    Some(lightbake_solver::lightmap::directional::Directional::Dominant) => 2,
                     _ => 0,
                 },
                 has_normal_map: normal_map.is_some() as u32,

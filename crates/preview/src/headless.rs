@@ -210,7 +210,10 @@ pub fn screenshot(
     view.mode = opts.mode;
     view.linear_output = true;
     let img = render_linear(gpu, scene, &view, opts.width, opts.height, opts.supersample)?;
-    let tm = lightbake_solver::output::ToneMap { exposure: opts.exposure, reinhard: opts.reinhard };
-    lightbake_solver::output::write_image(out, opts.width, opts.height, &img, &tm)?;
+    let tm = lightbake_solver::lightmap::files::ToneMap {
+        exposure: opts.exposure,
+        reinhard: opts.reinhard,
+    };
+    lightbake_solver::lightmap::files::write_image(out, opts.width, opts.height, &img, &tm)?;
     Ok(img)
 }

@@ -29,7 +29,7 @@ pub struct Vertex {
 }
 
 /// One light-map page: linear RGB values (irradiance / pi), row-major, top row first, and the
-/// texel mask written beside it (see [`lightbake_solver::output::MASK_VALID`]).
+/// texel mask written beside it (see [`lightbake_solver::lightmap::files::MASK_VALID`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct LightmapPage {
     /// Width, texels (> 0).
@@ -42,8 +42,8 @@ pub struct LightmapPage {
     /// debug views then treat every texel as valid.
     pub mask: Option<Vec<u8>>,
     /// The page's directional planes when the bake stored them (`extras.lightbake.directional`,
-    /// [`lightbake_solver::directional`]): the mode and `width x height` values per plane.
-    pub directional: Option<(lightbake_solver::directional::Directional, Vec<Vec<Vec3>>)>,
+    /// [`lightbake_solver::lightmap::directional`]): the mode and `width x height` values per plane.
+    pub directional: Option<(lightbake_solver::lightmap::directional::Directional, Vec<Vec<Vec3>>)>,
 }
 
 /// A run of the index list drawn with one material and one light-map page.
@@ -122,7 +122,7 @@ impl PreviewScene {
         // radiance (the light maps already hold the light it casts).
         if let Some(uri) = &scene.sky_map {
             let p = base.join(uri);
-            let map = lightbake_solver::sky::EnvMap::load(&p).map_err(|e| {
+            let map = lightbake_solver::trace::sky::EnvMap::load(&p).map_err(|e| {
                 PreviewError::Lightmap { path: p.clone(), message: format!("sky map: {e}") }
             })?;
             scene.sky = Some(map.mean());
@@ -154,7 +154,7 @@ impl PreviewScene {
             let base = vertices.len() as u32;
             let normal_mapped =
                 scene.materials.get(mesh.material.0).is_some_and(|m| m.normal_texture.is_some());
-            let (tangents, _) = lightbake_solver::surface::instance_tangents(
+            let (tangents, _) = lightbake_solver::trace::surface::instance_tangents(
                 inst,
                 mesh.uv0.as_deref(),
                 normal_mapped,
@@ -218,7 +218,7 @@ impl PreviewScene {
 }
 
 fn read_page(exr: &Path) -> Result<LightmapPage, PreviewError> {
-    let (width, height, values) = lightbake_solver::output::read_exr(exr)
+    let (width, height, values) = lightbake_solver::lightmap::files::read_exr(exr)
         .map_err(|e| PreviewError::Lightmap { path: exr.to_owned(), message: e.to_string() })?;
     let mask_path = mask_path(exr);
     let mask = if mask_path.exists() {

@@ -284,7 +284,7 @@ fn directional_pages_relight_the_normal_map_as_the_cpu_renderer_does() {
     let u = 0.3 / (4.0 * l.z);
     let planes = [
         (
-            lightbake_solver::directional::Directional::Sh,
+            lightbake_solver::lightmap::directional::Directional::Sh,
             vec![
                 vec![Vec3::splat(u); 16],
                 vec![Vec3::splat(2.0 * u * l.x); 16],
@@ -292,7 +292,7 @@ fn directional_pages_relight_the_normal_map_as_the_cpu_renderer_does() {
                 vec![Vec3::splat(2.0 * u * l.z); 16],
             ],
         ),
-        (lightbake_solver::directional::Directional::Dominant, vec![vec![l; 16]]),
+        (lightbake_solver::lightmap::directional::Directional::Dominant, vec![vec![l; 16]]),
     ];
     for (mode, pl) in planes {
         let p = vec![

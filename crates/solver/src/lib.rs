@@ -6,29 +6,14 @@
 //! radiance is `base_colour x light_map + emission`.
 
 pub mod bake;
-pub mod bvh;
-pub mod compare;
-pub mod correlation;
 pub mod denoise;
-pub mod dilate;
-pub mod direct;
-pub mod directional;
+pub mod estimate;
 pub mod integrator;
-pub mod output;
-pub mod page;
+pub mod lightmap;
 pub mod palette;
-pub mod plan;
-pub mod predict;
 pub mod progress;
 pub mod render;
-pub mod report;
-pub mod sampling;
-pub mod seams;
-pub mod sky;
-pub mod split;
-pub mod surface;
-pub mod texels;
-pub mod transparency;
+pub mod trace;
 
 use std::path::PathBuf;
 

@@ -3,13 +3,13 @@
 //! box filter, like Mitsuba's `box` reconstruction filter). Rays that leave the scene see the
 //! sky radiance. This is how bakes are measured against Mitsuba.
 
-use crate::bvh::BvhQuality;
-use crate::correlation::{combined_variance, TexelCorrelation};
-use crate::directional::{reconstruct, Directional};
-use crate::output::read_exr;
-use crate::page::{bilinear, bilinear_taps, luminance};
-use crate::sampling::Rng;
-use crate::surface::{BakeScene, InstanceLayout, SurfacePoint};
+use crate::estimate::correlation::{combined_variance, TexelCorrelation};
+use crate::lightmap::directional::{reconstruct, Directional};
+use crate::lightmap::files::read_exr;
+use crate::lightmap::page::{bilinear, bilinear_taps, luminance};
+use crate::trace::bvh::BvhQuality;
+use crate::trace::sampling::Rng;
+use crate::trace::surface::{BakeScene, InstanceLayout, SurfacePoint};
 use crate::SolverError;
 use glam::{Vec2, Vec3};
 use lightbake_scene::{Camera, Scene};
@@ -29,7 +29,7 @@ pub struct RenderOptions {
     /// Camera index in the scene.
     pub camera: usize,
     /// Radiance seen where rays escape (the sky), overriding the scene's.
-    pub sky: Option<crate::sky::Sky>,
+    pub sky: Option<crate::trace::sky::Sky>,
     /// Seed.
     pub seed: u64,
     /// Clamp every sample's radiance to [0, 1] before the pixel's samples are averaged: the
@@ -63,7 +63,7 @@ pub struct LitScene<'a> {
     /// Per triangle, its vertex light map (`COLOR_0`), used where it has no texture light map.
     pub vertex: Vec<Option<[Vec3; 3]>>,
     /// Per page, its directional light map when the bake wrote one (`extras.lightbake.directional`):
-    /// the mode and the stored planes ([`crate::directional::DirectionalPage::stored`]).
+    /// the mode and the stored planes ([`crate::lightmap::directional::DirectionalPage::stored`]).
     pub directional: Vec<Option<(Directional, Vec<Vec<Vec3>>)>>,
 }
 
@@ -185,8 +185,8 @@ pub fn render(lit: &LitScene, opts: &RenderOptions) -> Result<Vec<Vec3>, SolverE
     let sky = opts
         .sky
         .clone()
-        .or(s.scene.sky.map(crate::sky::Sky::Constant))
-        .unwrap_or(crate::sky::Sky::Constant(Vec3::ZERO));
+        .or(s.scene.sky.map(crate::trace::sky::Sky::Constant))
+        .unwrap_or(crate::trace::sky::Sky::Constant(Vec3::ZERO));
     let (w, h) = (opts.width.max(1), opts.height.max(1));
     let n = opts.spp.max(1);
     let img: Vec<Vec3> = (0..(w * h) as usize)
@@ -228,7 +228,7 @@ fn for_each_camera_sample(
 }
 
 /// The surface a camera ray sees (alpha-tested and blended surfaces stop it with their
-/// opacity's probability, see [`crate::transparency`]), with the hit's barycentrics of
+/// opacity's probability, see [`crate::trace::transparency`]), with the hit's barycentrics of
 /// vertices 1 and 2, and the tint of the surfaces the ray passed on its way.
 fn visible(
     s: &BakeScene,
@@ -246,7 +246,7 @@ fn lightmap_uv(s: &BakeScene, t: u32, b: [f32; 2]) -> Option<(u32, Vec2)> {
     Some((page, uv[0] * (1.0 - b[0] - b[1]) + uv[1] * b[0] + uv[2] * b[1]))
 }
 
-fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut Rng) -> Vec3 {
+fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::trace::sky::Sky, rng: &mut Rng) -> Vec3 {
     let s = &lit.bake;
     let (seen, tint) = visible(s, o, d, rng);
     let Some((sp, hb)) = seen else { return tint * sky.radiance(d) };
@@ -292,7 +292,7 @@ fn radiance(lit: &LitScene, o: Vec3, d: Vec3, sky: &crate::sky::Sky, rng: &mut R
 /// since they copy those values.
 ///
 /// Resolution: `detail[page][texel]` is the variance of the lighting inside each texel (see
-/// [`crate::page::PageResult::detail`]), which the texel's one value cannot follow: one
+/// [`crate::lightmap::page::PageResult::detail`]), which the texel's one value cannot follow: one
 /// error per texel cell (the texel nearest the sample), shared by every sample of the block
 /// that lies in it and independent between cells, so a block's resolution variance is
 /// `sum over cells (c_cell^2 d_cell)` with `c_cell` the cell's share of the block. Before,
@@ -329,10 +329,10 @@ pub fn render_noise(
         .iter()
         .zip(&s.pages)
         .map(|(v, &(pw, ph))| {
-            let mut p = crate::page::PageResult::empty(pw, ph);
+            let mut p = crate::lightmap::page::PageResult::empty(pw, ph);
             p.value = v.iter().map(|x| Vec3::splat(*x)).collect();
             p.covered = v.iter().map(|x| *x > 0.0).collect();
-            crate::dilate::dilated(&p, 2).iter().map(|x| x.x).collect()
+            crate::lightmap::dilate::dilated(&p, 2).iter().map(|x| x.x).collect()
         })
         .collect();
     let n = opts.spp.max(1);

@@ -38,7 +38,7 @@ fn opts_with(samples: u32, target: Option<f32>, denoise: DenoiseMode) -> BakeOpt
 /// Relative L1 of `a` against `r` over covered, valid texels (luminance), as
 /// `page_noise` predicts it.
 fn rel_l1(a: &BakeResult, r: &BakeResult) -> f64 {
-    let lum = |v: Vec3| lightbake_solver::page::luminance(v) as f64;
+    let lum = |v: Vec3| lightbake_solver::lightmap::page::luminance(v) as f64;
     let (mut num, mut den) = (0.0, 0.0);
     for (pa, pr) in a.pages.iter().zip(&r.pages) {
         for i in 0..pa.value.len() {
@@ -212,7 +212,7 @@ fn the_predicted_resolution_error_sees_detail_below_the_texel() {
         },
     );
     // The floor (instance 0), over the middle of the grille's shadow.
-    let lum = |v: Vec3| lightbake_solver::page::luminance(v) as f64;
+    let lum = |v: Vec3| lightbake_solver::lightmap::page::luminance(v) as f64;
     let (mut num, mut den) = (0.0f64, 0.0f64);
     let mut k = 0;
     for ix in 0..100 {

@@ -277,7 +277,7 @@ fn same_seed_gives_identical_light_maps_for_one_and_two_threads() {
 
 #[test]
 fn sky_map_upper_hemisphere_gives_pi_l_and_a_bright_side_lights_the_wall_facing_it() {
-    use lightbake_solver::sky::EnvMap;
+    use lightbake_solver::trace::sky::EnvMap;
     use std::sync::Arc;
     // Upper half radiance 1.5, lower half 0: an up-facing open plane sees E = pi * 1.5.
     let (w, h) = (64u32, 32u32);

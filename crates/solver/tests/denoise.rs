@@ -6,9 +6,9 @@ use glam::{Mat4, Vec3};
 use lightbake_geometry::unwrap::Density;
 use lightbake_scene::*;
 use lightbake_solver::bake::{BakeOptions, BakeResult, DenoiseMode};
-use lightbake_solver::directional::{reconstruct, Directional};
-use lightbake_solver::page::luminance;
-use lightbake_solver::sky::EnvMap;
+use lightbake_solver::lightmap::directional::{reconstruct, Directional};
+use lightbake_solver::lightmap::page::luminance;
+use lightbake_solver::trace::sky::EnvMap;
 use std::sync::Arc;
 
 mod common;
@@ -719,9 +719,9 @@ fn block_errors(
     r: &BakeResult,
     want: f32,
     b: u32,
-    corr: &lightbake_solver::correlation::TexelCorrelation,
+    corr: &lightbake_solver::estimate::correlation::TexelCorrelation,
 ) -> (f64, f64, f64) {
-    use lightbake_solver::correlation::{combined_variance, TexelCorrelation};
+    use lightbake_solver::estimate::correlation::{combined_variance, TexelCorrelation};
     let p = &r.pages[0];
     let (mut measured, mut predicted, mut full, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
     for by in 0..p.height / b {
@@ -759,7 +759,7 @@ fn the_residuals_correlation_predicts_the_denoised_errors_over_blocks() {
     // has no blur to lose, so the denoised map's error is its noise alone, and a block's mean
     // error has the variance its texels' correlation implies. The correlation is measured from
     // the residual half-difference only; here it is checked against the true error's.
-    use lightbake_solver::correlation::TexelCorrelation;
+    use lightbake_solver::estimate::correlation::TexelCorrelation;
     let mut b = Builder::new();
     let m = b.material(mat(0.5, Vec3::ZERO));
     b.floor(-4.0, 4.0, -4.0, 4.0, 0.0, m, true);

@@ -1,4 +1,4 @@
-//! Directional light maps ([`lightbake_solver::directional`]) against closed forms: a plane
+//! Directional light maps ([`lightbake_solver::lightmap::directional`]) against closed forms: a plane
 //! under one sun whose normal map tilts it by +-30 degrees in stripes much finer than a texel,
 //! the same under a constant sky, mirrored UVs, a flat map, and thread counts.
 //!
@@ -16,10 +16,10 @@ use lightbake_geometry::normalmap::encode_normal;
 use lightbake_geometry::unwrap::Density;
 use lightbake_scene::*;
 use lightbake_solver::bake::{instance_layouts, BakeOptions, BakeResult};
-use lightbake_solver::bvh::BvhQuality;
-use lightbake_solver::directional::Directional;
+use lightbake_solver::lightmap::directional::Directional;
 use lightbake_solver::render::{render, LitScene, RenderOptions};
-use lightbake_solver::surface::BakeScene;
+use lightbake_solver::trace::bvh::BvhQuality;
+use lightbake_solver::trace::surface::BakeScene;
 
 const SIZE: u32 = 64;
 /// Half the view's width on the plane, metres (the camera is 3 m above it, looking down).

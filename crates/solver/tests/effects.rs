@@ -12,8 +12,8 @@ use lightbake_scene::*;
 use lightbake_solver::bake::BakeOptions;
 
 /// The normal map baked in at the texels' sample points, which these tests are about.
-const NO_DIRECTIONAL: lightbake_solver::directional::Directional =
-    lightbake_solver::directional::Directional::None;
+const NO_DIRECTIONAL: lightbake_solver::lightmap::directional::Directional =
+    lightbake_solver::lightmap::directional::Directional::None;
 
 fn texture(scene: &mut Scene, w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 4]) -> TextureId {
     let rgba8 = (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).map(|(x, y)| f(x, y)).collect();
@@ -424,24 +424,24 @@ fn sky_probes_find_a_small_opening_by_area_not_by_triangle_index() {
     b.floor(2.85, 3.15, -0.15, 0.15, -1.0, m, true);
     assert_eq!(b.scene.triangle_count(), 58_802);
     let layouts = vec![None; b.scene.instances.len()];
-    let bs = lightbake_solver::surface::BakeScene::new(
+    let bs = lightbake_solver::trace::surface::BakeScene::new(
         &b.scene,
         &layouts,
         vec![],
-        lightbake_solver::bvh::BvhQuality::Medium,
+        lightbake_solver::trace::bvh::BvhQuality::Medium,
     )
     .unwrap();
-    let sky = lightbake_solver::sky::Sky::Constant(Vec3::ONE);
-    let plan = lightbake_solver::plan::derive(&bs, Some(&sky), 0.01, 2048);
+    let sky = lightbake_solver::trace::sky::Sky::Constant(Vec3::ONE);
+    let plan = lightbake_solver::integrator::plan::derive(&bs, Some(&sky), 0.01, 2048);
     assert!(plan.sky_visible, "{:?}", plan.reasons);
     // And the box alone is closed: no probe escapes.
     b.scene.instances.truncate(1);
-    let bs = lightbake_solver::surface::BakeScene::new(
+    let bs = lightbake_solver::trace::surface::BakeScene::new(
         &b.scene,
         &layouts[..1],
         vec![],
-        lightbake_solver::bvh::BvhQuality::Medium,
+        lightbake_solver::trace::bvh::BvhQuality::Medium,
     )
     .unwrap();
-    assert!(!lightbake_solver::plan::derive(&bs, Some(&sky), 0.01, 2048).sky_visible);
+    assert!(!lightbake_solver::integrator::plan::derive(&bs, Some(&sky), 0.01, 2048).sky_visible);
 }

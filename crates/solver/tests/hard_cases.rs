@@ -172,7 +172,8 @@ fn inverted_normals_face_away_from_the_sky() {
     let (w, h) = (16u32, 8u32);
     let texels: Vec<Vec3> =
         (0..w * h).map(|i| if i / w < h / 2 { Vec3::ONE } else { Vec3::ZERO }).collect();
-    let map = std::sync::Arc::new(lightbake_solver::sky::EnvMap { width: w, height: h, texels });
+    let map =
+        std::sync::Arc::new(lightbake_solver::trace::sky::EnvMap { width: w, height: h, texels });
     let r = run(&s, &BakeOptions { sky: None, sky_map: Some(map), ..opts.clone() });
     assert!(all_finite(&r));
     assert!(

@@ -5,9 +5,9 @@
 use glam::Vec3;
 use lightbake_geometry::unwrap::Density;
 use lightbake_solver::bake::{BakeOptions, BakeResult, DenoiseMode};
-use lightbake_solver::directional::{reconstruct, Directional};
-use lightbake_solver::page::luminance;
-use lightbake_solver::sky::EnvMap;
+use lightbake_solver::lightmap::directional::{reconstruct, Directional};
+use lightbake_solver::lightmap::page::luminance;
+use lightbake_solver::trace::sky::EnvMap;
 use std::sync::Arc;
 
 mod common;

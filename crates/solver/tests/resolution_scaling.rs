@@ -115,7 +115,7 @@ fn noise_alone_measures_no_exponent() {
     let mut b = Builder::new();
     let m = b.material(mat(0.0, Vec3::ZERO));
     b.floor(-1.0, 1.0, -1.0, 1.0, 0.0, m, true);
-    let sky = std::sync::Arc::new(lightbake_solver::sky::EnvMap {
+    let sky = std::sync::Arc::new(lightbake_solver::trace::sky::EnvMap {
         width: 2,
         height: 1,
         texels: vec![Vec3::splat(0.5), Vec3::splat(1.5)],
@@ -125,7 +125,10 @@ fn noise_alone_measures_no_exponent() {
     eprintln!("noise only: {:?}; probe {p:?}", r.resolution_exponent());
     assert!(p.texels >= 64, "the probe ran: {p:?}");
     let x = r.resolution_exponent();
-    assert!(!x.measured && x.exponent == lightbake_solver::predict::ASSUMED_EXPONENT, "{x:?}");
+    assert!(
+        !x.measured && x.exponent == lightbake_solver::estimate::predict::ASSUMED_EXPONENT,
+        "{x:?}"
+    );
 }
 
 #[test]
@@ -138,7 +141,7 @@ fn the_advised_density_brings_the_resolution_part_to_the_noise_part() {
     // probe's estimate of it at the new density by about as much again, and the noise part
     // moves too (it falls where denser texels hold less of the sky's variation). The linear
     // advice lands at about 1.8 here.
-    let sky = std::sync::Arc::new(lightbake_solver::sky::EnvMap {
+    let sky = std::sync::Arc::new(lightbake_solver::trace::sky::EnvMap {
         width: 2,
         height: 1,
         texels: vec![Vec3::splat(0.1), Vec3::splat(0.3)],

@@ -146,9 +146,9 @@ fn main() -> Result<()> {
                     oidn,
                     repeat,
                     normal_lobe: if normal_lobe == "fold" {
-                        lightbake_solver::surface::NormalLobe::Fold
+                        lightbake_solver::trace::surface::NormalLobe::Fold
                     } else {
-                        lightbake_solver::surface::NormalLobe::Clip
+                        lightbake_solver::trace::surface::NormalLobe::Clip
                     },
                 },
             )?;

@@ -6,11 +6,11 @@
 use anyhow::{bail, Context, Result};
 use lightbake_geometry::unwrap::Density;
 use lightbake_solver::bake::{bake, BakeOptions, DenoiseMode};
-use lightbake_solver::compare::{compare, truth_rel_rmse, TruthError};
-use lightbake_solver::correlation::TexelCorrelation;
+use lightbake_solver::estimate::compare::{compare, truth_rel_rmse, TruthError};
+use lightbake_solver::estimate::correlation::TexelCorrelation;
 use lightbake_solver::integrator::{Hooks, Solver};
 use lightbake_solver::render::{load_lit, render, render_noise, RenderOptions};
-use lightbake_solver::surface::NormalLobe;
+use lightbake_solver::trace::surface::NormalLobe;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -68,7 +68,7 @@ fn expected_rel_l1(
     bake: &[f32],
     ref_draw: &[glam::Vec3],
 ) -> f64 {
-    let lum = lightbake_solver::page::luminance;
+    let lum = lightbake_solver::lightmap::page::luminance;
     let (mut num, mut den) = (0.0f64, 0.0f64);
     for i in 0..img.len() {
         let l = lum(img[i]);
@@ -268,15 +268,17 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
             }
         }
         lightbake_scene::write_atomic(&key_path, key.as_bytes())?;
-        let (_, _, ref_a) = lightbake_solver::output::read_exr(&halves[0])?;
-        let (_, _, ref_b) = lightbake_solver::output::read_exr(&halves[1])?;
+        let (_, _, ref_a) = lightbake_solver::lightmap::files::read_exr(&halves[0])?;
+        let (_, _, ref_b) = lightbake_solver::lightmap::files::read_exr(&halves[1])?;
         let ref_img: Vec<glam::Vec3> =
             ref_a.iter().zip(&ref_b).map(|(a, b)| (*a + *b) * 0.5).collect();
         // One draw of the reference's own error, per pixel, and per 4x4 block.
         let ref_draw: Vec<glam::Vec3> =
             ref_a.iter().zip(&ref_b).map(|(a, b)| (*a - *b) * 0.5).collect();
-        let (_, _, ref_img4) = lightbake_solver::compare::downsample(o.size, o.size, &ref_img, 4);
-        let (_, _, ref_draw4) = lightbake_solver::compare::downsample(o.size, o.size, &ref_draw, 4);
+        let (_, _, ref_img4) =
+            lightbake_solver::estimate::compare::downsample(o.size, o.size, &ref_img, 4);
+        let (_, _, ref_draw4) =
+            lightbake_solver::estimate::compare::downsample(o.size, o.size, &ref_draw, 4);
         let samples: &[u32] = o.samples.as_deref().unwrap_or(if o.quick {
             &[4, 16, 64, 256]
         } else {
@@ -376,7 +378,8 @@ pub fn sweep(scenes: &[PathBuf], o: &SweepOptions) -> Result<String> {
                 r.pages.iter().map(|p| p.probe.map_or(1.0, |s| s.texel_share())).collect();
             let noise1 = render_noise(&lit, &variance, &detail, &shares, &ropts, 1, &correlation)?;
             let noise4 = render_noise(&lit, &variance, &detail, &shares, &ropts, 4, &correlation)?;
-            let (_, _, img4) = lightbake_solver::compare::downsample(o.size, o.size, &img, 4);
+            let (_, _, img4) =
+                lightbake_solver::estimate::compare::downsample(o.size, o.size, &img, 4);
             let predicted_render = expected_rel_l1(&img, &ref_img, &noise1, &ref_draw);
             let predicted_render_4x4 = expected_rel_l1(&img4, &ref_img4, &noise4, &ref_draw4);
             let noise = r.page_noise();

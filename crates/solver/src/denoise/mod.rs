@@ -40,9 +40,9 @@ pub use oidn::oidn_pages;
 pub use regression::FitOrder;
 use regression::{Kernel, Tap, MAX_TAPS};
 
-use crate::page::{luminance, PageResult};
-use crate::surface::BakeScene;
-use crate::texels::PageTexels;
+use crate::lightmap::page::{luminance, PageResult};
+use crate::lightmap::raster::PageTexels;
+use crate::trace::surface::BakeScene;
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 
@@ -193,8 +193,10 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // taking it for noise would blur the edge.
     let var0: Vec<f32> = (0..n)
         .map(|i| {
-            (2.0 * crate::page::square_saturating(luminance(r.half_difference[i] - kept_half[i])))
-                .min(f32::MAX)
+            (2.0 * crate::lightmap::page::square_saturating(luminance(
+                r.half_difference[i] - kept_half[i],
+            )))
+            .min(f32::MAX)
         })
         .collect();
     // But one texel's squared half-difference is a chi-square of one degree of freedom: where
@@ -502,7 +504,7 @@ pub fn denoise(r: &mut PageResult, f: &TexelFeatures, o: &DenoiseOptions) -> Den
     // would underestimate the noise by sqrt(2/pi) on average).
     let residual_variance = |diff: &[Vec3]| -> Vec<f32> {
         let d2: Vec<f32> =
-            diff.iter().map(|d| crate::page::square_saturating(luminance(*d))).collect();
+            diff.iter().map(|d| crate::lightmap::page::square_saturating(luminance(*d))).collect();
         prefilter(&nb, &d2)
     };
     let mut residual = residual_variance(&diff);

@@ -4,9 +4,9 @@
 //! there; mirrored where the surface ends), and the 3 x 3 surface neighbourhoods of the
 //! variance prefilter. See the rules in `super`'s docs.
 
-use crate::page::PageResult;
-use crate::surface::BakeScene;
-use crate::texels::PageTexels;
+use crate::lightmap::page::PageResult;
+use crate::lightmap::raster::PageTexels;
+use crate::trace::surface::BakeScene;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use rustc_hash::FxHashMap;
@@ -414,7 +414,7 @@ mod tests {
         // reads: every answer, early outs included (the occupancy and reach bitmaps), is the
         // nearest valid texel within the radius that faces the query's side, or none, as a
         // search over every texel says.
-        use crate::sampling::Rng;
+        use crate::trace::sampling::Rng;
         use glam::Vec3;
         let mut rng = Rng::new(11, 0, 0, 0);
         let mut position = Vec::new();

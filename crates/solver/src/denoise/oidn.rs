@@ -6,8 +6,8 @@
 //! `RTLightmap`'s directional mode, and the dominant direction's weight plane as a light map.
 
 use super::DenoiseStats;
-use crate::directional::Directional;
-use crate::page::{luminance, PageResult, PunctualPart};
+use crate::lightmap::directional::Directional;
+use crate::lightmap::page::{luminance, PageResult, PunctualPart};
 use glam::Vec3;
 
 fn oidn_error(e: lightbake_oidn::OidnError) -> crate::SolverError {
@@ -52,13 +52,11 @@ pub(crate) fn denoise_planes(
                 |i| if r.valid(i) { pl[i] - kp.map_or(Vec3::ZERO, |kp| kp[i]) } else { Vec3::ZERO },
             )
             .collect();
-        part.push(crate::dilate::dilated_values(r, &p, rings));
-        back.push(
-            kp.map_or_else(
-                || vec![Vec3::ZERO; n],
-                |kp| crate::dilate::dilated_values(r, kp, rings),
-            ),
-        );
+        part.push(crate::lightmap::dilate::dilated_values(r, &p, rings));
+        back.push(kp.map_or_else(
+            || vec![Vec3::ZERO; n],
+            |kp| crate::lightmap::dilate::dilated_values(r, kp, rings),
+        ));
     }
     match d.mode {
         Directional::Sh if part.len() == 4 => {
@@ -107,7 +105,7 @@ pub(crate) fn denoise_planes(
 
 /// `--denoise oidn`: Open Image Denoise's `RTLightmap` filter on each page, after dilation
 /// (it reads every texel), on what is left of each texel after its punctual part
-/// ([`crate::page::PunctualPart`], unfiltered and added back). Both half-buffers are dilated and filtered on their own, and the
+/// ([`crate::lightmap::page::PunctualPart`], unfiltered and added back). Both half-buffers are dilated and filtered on their own, and the
 /// page is their mean, so that, as for [`denoise`], half their difference measures the error
 /// that is left (its square averaged over the valid texels of the 3x3 atlas neighbourhood
 /// becomes the texel's variance). Errors from OIDN, or a build without the `oidn` feature, are
@@ -134,7 +132,7 @@ pub fn oidn_pages(
         // punctual half back (the padding the dilated punctual value).
         let punctual = r.punctual.take().filter(|p| p.value.len() == n);
         let kept_padding =
-            punctual.as_ref().map(|p| crate::dilate::dilated_values(r, &p.value, rings));
+            punctual.as_ref().map(|p| crate::lightmap::dilate::dilated_values(r, &p.value, rings));
         let mut halves: Vec<Vec<Vec3>> = Vec::with_capacity(2);
         for sign in [1.0f32, -1.0] {
             let kept = |i: usize| {
@@ -147,7 +145,7 @@ pub fn oidn_pages(
                         (r.value[i] + sign * r.half_difference[i] - kept(i)).max(Vec3::ZERO);
                 }
             }
-            let f = filter(r, &crate::dilate::dilated(&h, rings), false)?;
+            let f = filter(r, &crate::lightmap::dilate::dilated(&h, rings), false)?;
             halves.push(
                 f.into_iter()
                     .enumerate()
@@ -183,7 +181,7 @@ pub fn oidn_pages(
                 for xx in (x - 1).max(0)..=(x + 1).min(w - 1) {
                     let j = (yy * w + xx) as usize;
                     if r.valid(j) {
-                        s += crate::page::square_saturating(luminance(diff[j]));
+                        s += crate::lightmap::page::square_saturating(luminance(diff[j]));
                         k += 1;
                     }
                 }

@@ -9,7 +9,7 @@
 
 use super::luminance_stop;
 use super::neighbours::prefilter as smooth;
-use crate::page::{luminance, square_saturating};
+use crate::lightmap::page::{luminance, square_saturating};
 use glam::Vec3;
 use rayon::prelude::*;
 

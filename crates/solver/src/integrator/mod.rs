@@ -3,7 +3,7 @@
 //! A texel stores `E / pi` (irradiance over pi), so that a diffuse surface's outgoing radiance
 //! is `albedo x texel + emission`. Per sample, with a cosine-distributed hemisphere direction
 //! (pdf `cos / pi`, the shading normal's lobe folded above the geometric surface or clipped
-//! there: see [`crate::surface::NormalLobe`]), the estimate of `E / pi` is
+//! there: see [`crate::trace::surface::NormalLobe`]), the estimate of `E / pi` is
 //! `D / pi + L_in(w)`, where D is the direct irradiance from next-event estimation with the
 //! same cosine.
 //!
@@ -17,6 +17,8 @@
 //!   the light-map resolution (a texel's value is smeared over its footprint, and light leaks
 //!   through bilinear reads at chart borders are held off only by dilation).
 
+pub mod direct;
+pub mod plan;
 mod probe;
 mod radiosity;
 mod texel;
@@ -26,13 +28,13 @@ pub use probe::{ProbeStats, MAX_EXPONENT, MIN_EXPONENT, PROBE_EVERY, PROBE_SAMPL
 pub use texel::ADAPTIVE_PILOT;
 pub use vertex::solve_vertices;
 
-use crate::direct::{emissive, power_heuristic, punctual, EmitterTable};
-use crate::directional::{self, DirSums, Directional};
-use crate::page::PageResult;
-use crate::plan::EffectPlan;
-use crate::sampling::Rng;
-use crate::surface::{BakeScene, SurfacePoint};
-use crate::texels::PageTexels;
+use crate::integrator::direct::{emissive, power_heuristic, punctual, EmitterTable};
+use crate::integrator::plan::EffectPlan;
+use crate::lightmap::directional::{self, DirSums, Directional};
+use crate::lightmap::page::PageResult;
+use crate::lightmap::raster::PageTexels;
+use crate::trace::sampling::Rng;
+use crate::trace::surface::{BakeScene, SurfacePoint};
 use crate::SolverError;
 use glam::Vec3;
 use std::sync::atomic::AtomicBool;
@@ -60,7 +62,7 @@ pub struct SolveSettings {
     /// Radiosity: stop when a bounce's energy falls below this fraction of the direct energy.
     pub tolerance: f32,
     /// The sky, if any (used only where the plan found it visible).
-    pub sky: Option<crate::sky::Sky>,
+    pub sky: Option<crate::trace::sky::Sky>,
     /// Page shard `(I, N)`: solve only the pages `p` with `p % N == I` (the others stay empty),
     /// so N processes can share one huge scene. Path solver only.
     pub page_shard: Option<(usize, usize)>,
@@ -73,10 +75,10 @@ pub struct SolveSettings {
     /// The denoiser the bake will run, if any: under a target error, the target is then the
     /// denoised page's predicted error ([`crate::denoise`]).
     pub denoise: Option<crate::denoise::DenoiseOptions>,
-    /// Keep the punctual lights' part of each texel apart ([`crate::page::PunctualPart`]), for
+    /// Keep the punctual lights' part of each texel apart ([`crate::lightmap::page::PunctualPart`]), for
     /// a denoiser (built-in or OIDN) that leaves it unfiltered.
     pub keep_punctual: bool,
-    /// Directional data accumulated beside each texel's irradiance ([`crate::directional`];
+    /// Directional data accumulated beside each texel's irradiance ([`crate::lightmap::directional`];
     /// texture light maps and the path solver only). Texel samples then use the vertex
     /// normal, not the normal map.
     pub directional: Directional,
@@ -176,7 +178,7 @@ pub struct Hooks<'a> {
 
 /// Estimated variance of a mean of `n` samples, from the sum of their squared luminances and
 /// the mean luminance (the unbiased sample variance divided by `n`), saturated at `f32::MAX`
-/// (see [`crate::page::square_saturating`]).
+/// (see [`crate::lightmap::page::square_saturating`]).
 pub(crate) fn variance_of_mean(sum_sq: f64, mean: f64, n: u32) -> f32 {
     if n > 1 {
         ((sum_sq / n as f64 - mean * mean).max(0.0) / (n as f64 - 1.0)).min(f32::MAX as f64) as f32
@@ -185,7 +187,7 @@ pub(crate) fn variance_of_mean(sum_sq: f64, mean: f64, n: u32) -> f32 {
     }
 }
 
-/// What punctual lights give one sample at its own point ([`crate::page::PunctualPart`]):
+/// What punctual lights give one sample at its own point ([`crate::lightmap::page::PunctualPart`]):
 /// irradiance / pi, and its directional contributions (zero without directional data).
 #[derive(Clone, Copy, Default)]
 pub(crate) struct PunctualSums {
@@ -197,7 +199,7 @@ pub(crate) struct Ctx<'a, 'b> {
     s: &'a BakeScene<'b>,
     plan: &'a EffectPlan,
     emitters: &'a EmitterTable,
-    sky: Option<&'a crate::sky::Sky>,
+    sky: Option<&'a crate::trace::sky::Sky>,
     /// The directional data texel samples accumulate (path solver only).
     directional: Directional,
 }
@@ -280,7 +282,7 @@ impl Ctx<'_, '_> {
     }
 
     /// [`Ctx::path`], adding the sample's directional contributions to `dir` under
-    /// `self.directional` (see [`crate::directional`]): each light's at the texel, and the
+    /// `self.directional` (see [`crate::lightmap::directional`]): each light's at the texel, and the
     /// first hemisphere ray's, drawn from the cosine/uniform mixture in the SH mode. `delta`,
     /// when given, receives the part of the estimate that punctual lights (point, spot,
     /// directional) give at `sp` itself (the part the denoiser leaves unfiltered).
@@ -346,7 +348,7 @@ impl Ctx<'_, '_> {
                 let d = if rng.f32() < 0.5 {
                     cur.sample_lobe(rng.vec2(), lobe)
                 } else {
-                    crate::sampling::uniform_hemisphere(cur.ng, rng.vec2())
+                    crate::trace::sampling::uniform_hemisphere(cur.ng, rng.vec2())
                 };
                 if cur.ng.dot(d) <= 0.0 {
                     break;

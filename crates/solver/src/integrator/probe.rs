@@ -19,9 +19,9 @@
 //! the defaults: 8% of a 64-sample bake), reported as `probe_samples`.
 
 use super::{variance_of_mean, Ctx, RayCounts};
-use crate::page::{bilinear, bilinear_taps, luminance, PageResult};
-use crate::sampling::{mix64, Rng};
-use crate::texels::PageTexels;
+use crate::lightmap::page::{bilinear, bilinear_taps, luminance, PageResult};
+use crate::lightmap::raster::PageTexels;
+use crate::trace::sampling::{mix64, Rng};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 

@@ -1,9 +1,9 @@
 //! Radiosity gathering bounces over the light maps of the previous bounce.
 
 use super::{variance_of_mean, Ctx, Hooks, RayCounts, SolveSettings};
-use crate::page::{bilinear, luminance, PageResult};
-use crate::sampling::Rng;
-use crate::texels::PageTexels;
+use crate::lightmap::page::{bilinear, luminance, PageResult};
+use crate::lightmap::raster::PageTexels;
+use crate::trace::sampling::Rng;
 use crate::SolverError;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -21,7 +21,8 @@ pub(super) fn radiosity(
         ps.iter().flat_map(|p| p.value.iter()).map(|v| luminance(*v) as f64).sum()
     };
     let e0 = energy(pages).max(1e-30);
-    let mut prev: Vec<Vec<Vec3>> = pages.iter().map(|p| crate::dilate::dilated(p, 4)).collect();
+    let mut prev: Vec<Vec<Vec3>> =
+        pages.iter().map(|p| crate::lightmap::dilate::dilated(p, 4)).collect();
     let mut counts = RayCounts::default();
     let mut done = 0;
     let rows: u64 = texels.iter().map(|p| p.height as u64).sum();
@@ -126,7 +127,9 @@ pub(super) fn radiosity(
         prev = bounce
             .into_iter()
             .zip(pages.iter())
-            .map(|(b, p)| crate::dilate::dilated(&PageResult { value: b, ..p.clone() }, 4))
+            .map(|(b, p)| {
+                crate::lightmap::dilate::dilated(&PageResult { value: b, ..p.clone() }, 4)
+            })
             .collect();
         if ek / e0 < st.tolerance as f64 {
             break;

@@ -4,10 +4,10 @@
 
 use super::probe::read_noise;
 use super::{variance_of_mean, Ctx, Hooks, RayCounts, SolveSettings};
-use crate::directional::{DirSums, Directional};
-use crate::page::{bilinear, bilinear_taps, luminance, PageResult};
-use crate::sampling::Rng;
-use crate::texels::PageTexels;
+use crate::lightmap::directional::{DirSums, Directional};
+use crate::lightmap::page::{bilinear, bilinear_taps, luminance, PageResult};
+use crate::lightmap::raster::PageTexels;
+use crate::trace::sampling::Rng;
 use crate::SolverError;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -75,11 +75,11 @@ pub(crate) struct TexelSummary {
 /// One texel's running estimate: per sample point its sums; its random stream; samples taken.
 struct TexelState {
     acc: Vec<PointAcc>,
-    /// Per sample point, the sums of its directional contributions ([`crate::directional`]);
+    /// Per sample point, the sums of its directional contributions ([`crate::lightmap::directional`]);
     /// empty without directional light maps (so they cost nothing then).
     dir: Vec<DirSums>,
     /// Per sample point, the part of `dir` the punctual lights give at the point itself
-    /// ([`crate::page::PunctualPart::planes`]); empty unless both are kept.
+    /// ([`crate::lightmap::page::PunctualPart::planes`]); empty unless both are kept.
     dir_punctual: Vec<DirSums>,
     /// Per sample point, the sum of `dir - dir_punctual` over the samples of half 0 (see
     /// [`half_of`]; half 1's is the rest): the planes' half-buffers, for the denoiser's planes
@@ -178,7 +178,7 @@ impl TexelState {
     fn take(
         &mut self,
         ctx: &Ctx,
-        samples: &[crate::texels::TexelSample],
+        samples: &[crate::lightmap::raster::TexelSample],
         bounces: u32,
         n: u32,
         counts: &mut RayCounts,
@@ -309,10 +309,10 @@ fn snapshot(
 ) -> PageResult {
     let mut r = PageResult::empty(page.width, page.height);
     if punctual {
-        r.punctual = Some(crate::page::PunctualPart::zeros(r.value.len(), mode.planes()));
+        r.punctual = Some(crate::lightmap::page::PunctualPart::zeros(r.value.len(), mode.planes()));
     }
     if mode != Directional::None {
-        let mut d = crate::directional::DirectionalPage::zeros(mode, r.value.len());
+        let mut d = crate::lightmap::directional::DirectionalPage::zeros(mode, r.value.len());
         d.half_difference = vec![vec![Vec3::ZERO; r.value.len()]; mode.planes()];
         r.directional = Some(d);
     }
@@ -475,7 +475,7 @@ pub(super) fn solve_page(
     // Detail: how far the light map, read back bilinearly at each sample point as a render
     // reads it, misses that point's own mean, beyond what noise explains. Gradients across
     // texels are followed by the filter; what it misses is the resolution bias.
-    let lum_page: Vec<Vec3> = crate::dilate::dilated(&r, 4);
+    let lum_page: Vec<Vec3> = crate::lightmap::dilate::dilated(&r, 4);
     // The texels' variances, dilated as the values are: a point's read-back blends up to four
     // texels, so its noise is `sum w_k^2 var_k` over them (`read_noise`), which the detail and
     // the probe take off their squared misses. Before, 4/9 of the texel's own variance, right on
@@ -487,7 +487,7 @@ pub(super) fn solve_page(
     // 0.12 at 16 samples per texel.
     let var_page: Vec<f32> = {
         let v: Vec<Vec3> = r.variance.iter().map(|&x| Vec3::splat(x)).collect();
-        crate::dilate::dilated_values(&r, &v, 4).into_iter().map(|x| x.x).collect()
+        crate::lightmap::dilate::dilated_values(&r, &v, 4).into_iter().map(|x| x.x).collect()
     };
     // The punctual lights' part of each texel, read back alike (for the detail's shape below).
     // (The snapshot holds it where the path solver keeps it apart; only otherwise is each
@@ -500,13 +500,13 @@ pub(super) fn solve_page(
                 .map(|t| t.as_ref().map_or(Vec3::ZERO, |t| t.summary().punctual))
                 .collect(),
         };
-        crate::dilate::dilated_values(&r, &own, 4)
+        crate::lightmap::dilate::dilated_values(&r, &own, 4)
     };
-    let sample_uv = |smp: &crate::texels::TexelSample| -> Option<glam::Vec2> {
+    let sample_uv = |smp: &crate::lightmap::raster::TexelSample| -> Option<glam::Vec2> {
         let (_, uv) = ctx.s.tris[smp.triangle as usize].lm?;
         Some(uv[0] * (1.0 - smp.b[0] - smp.b[1]) + uv[1] * smp.b[0] + uv[2] * smp.b[1])
     };
-    let read_back = |smp: &crate::texels::TexelSample, map: &[Vec3]| -> Option<f64> {
+    let read_back = |smp: &crate::lightmap::raster::TexelSample, map: &[Vec3]| -> Option<f64> {
         Some(luminance(bilinear(map, page.width, page.height, sample_uv(smp)?)) as f64)
     };
     // Per texel, (detail, its shape where the strata could not measure it).
@@ -620,7 +620,7 @@ mod adaptive_tests {
 #[cfg(test)]
 mod summary_tests {
     use super::{PointAcc, TexelState};
-    use crate::sampling::Rng;
+    use crate::trace::sampling::Rng;
     use glam::Vec3;
 
     #[test]

@@ -1,10 +1,10 @@
 //! Vertex light maps: irradiance / pi per vertex, by the path solver.
 
 use super::{Ctx, Hooks, RayCounts, SolveSettings};
-use crate::direct::EmitterTable;
-use crate::plan::EffectPlan;
-use crate::sampling::Rng;
-use crate::surface::BakeScene;
+use crate::integrator::direct::EmitterTable;
+use crate::integrator::plan::EffectPlan;
+use crate::trace::sampling::Rng;
+use crate::trace::surface::BakeScene;
 use crate::SolverError;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -28,7 +28,7 @@ pub fn solve_vertices(
         plan,
         emitters: &emitters,
         sky: settings.sky.as_ref(),
-        directional: crate::directional::Directional::None,
+        directional: crate::lightmap::directional::Directional::None,
     };
     // Global triangle index of each instance's first triangle.
     let mut first = Vec::with_capacity(s.scene.instances.len());

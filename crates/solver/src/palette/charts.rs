@@ -13,7 +13,7 @@
 //! the same texels, and the symmetry is carried by `sigma` (a mirror) and by the packer's
 //! placement (the rotation).
 
-use crate::page::{bilinear, PageResult};
+use crate::lightmap::page::{bilinear, PageResult};
 use glam::{Vec2, Vec3};
 use lightbake_geometry::unwrap::InstanceUv;
 use lightbake_scene::Instance;
@@ -188,7 +188,11 @@ fn sample_std(c: &ChartBlock, iu: &InstanceUv, page: &PageResult) -> Vec<f32> {
     c.points
         .iter()
         .map(|&q| {
-            let taps = crate::page::bilinear_taps(page.width, page.height, point_uv(c, iu, q, 0));
+            let taps = crate::lightmap::page::bilinear_taps(
+                page.width,
+                page.height,
+                point_uv(c, iu, q, 0),
+            );
             taps.iter().map(|&(i, w)| page.variance[i as usize] * w).sum::<f32>().max(0.0).sqrt()
         })
         .collect()

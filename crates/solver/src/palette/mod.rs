@@ -36,7 +36,7 @@ mod charts;
 mod reduce;
 mod repack;
 
-use crate::page::PageResult;
+use crate::lightmap::page::PageResult;
 use crate::SolverError;
 use charts::{chart_blocks, congruent, SIGMAS};
 use glam::{UVec2, Vec2, Vec3};
@@ -91,11 +91,11 @@ pub struct DedupStats {
     /// Seam stitching run again on the repacked pages (the bake's, when stitching is on):
     /// the mismatch the palette left and what is left after. `max_error` and `mean_change`
     /// describe the pages before this.
-    pub seams: Option<crate::seams::SeamStats>,
+    pub seams: Option<crate::lightmap::seams::SeamStats>,
     /// Per page of the result, per texel: how much surface reads it, in texels of the bake's
     /// density (1 for a texel of one kept chart, about `f^2` for a chart stored at `1/f`,
     /// more where copies or constant cells share it; at least 1): the weights of the
-    /// re-stitch's soft constraint ([`crate::seams::stitch_weighted`]). Not in the report.
+    /// re-stitch's soft constraint ([`crate::lightmap::seams::stitch_weighted`]). Not in the report.
     #[serde(skip)]
     pub texel_weights: Vec<Vec<f32>>,
     /// Per page of the result, per texel: whether the palette changed what reads it (texels
@@ -453,7 +453,7 @@ pub fn dedup(
                 let t = cb.tris[k as usize] as usize;
                 let uv: Vec2 =
                     (0..3).map(|m| new_uv[cb.inst][iu.indices[3 * t + m] as usize] * bary[m]).sum();
-                crate::page::bilinear(&p.value, p.width, p.height, uv)
+                crate::lightmap::page::bilinear(&p.value, p.width, p.height, uv)
             })
             .collect();
         for (a, b) in after.iter().zip(&cb.values) {

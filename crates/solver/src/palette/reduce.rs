@@ -23,7 +23,7 @@
 
 use super::charts::ChartBlock;
 use super::repack::TexelSum;
-use crate::page::{bilinear, PageResult};
+use crate::lightmap::page::{bilinear, PageResult};
 use glam::{IVec2, Vec2, Vec3};
 use lightbake_geometry::metrics::touched_texels;
 use lightbake_geometry::unwrap::InstanceUv;
@@ -152,7 +152,7 @@ pub(super) fn reduce(c: &ChartBlock, iu: &InstanceUv, old: &PageResult, factor: 
             }
         }
     }
-    local.value = crate::dilate::dilated(&local, 2);
+    local.value = crate::lightmap::dilate::dilated(&local, 2);
     // Least squares: the texels (own and ring) whose bilinear reads at the old texels' centres
     // best reproduce the old texels (the box filter is the start; it is already exact for a
     // linear light inside the chart, not at its border, where a texel's box holds only the
@@ -171,7 +171,7 @@ pub(super) fn reduce(c: &ChartBlock, iu: &InstanceUv, old: &PageResult, factor: 
             if old.valid(j) {
                 let centre = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
                 let q = (centre - origin) / f + Vec2::splat(MARGIN as f32 + 0.5);
-                observations.push((crate::page::bilinear_taps(lw, lh, q), old.value[j]));
+                observations.push((crate::lightmap::page::bilinear_taps(lw, lh, q), old.value[j]));
             }
         }
     }

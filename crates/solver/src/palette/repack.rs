@@ -5,7 +5,7 @@
 
 use super::charts::ChartBlock;
 use super::reduce::Reduced;
-use crate::page::{bilinear, PageResult};
+use crate::lightmap::page::{bilinear, PageResult};
 use glam::{Vec2, Vec3};
 use lightbake_geometry::pack::{pack_charts, ChartShape, PackOptions, Placement};
 use lightbake_geometry::unwrap::InstanceUv;
@@ -216,10 +216,11 @@ pub(super) fn repack_page(
         }
     }
     if let Some(d) = &page.directional {
-        let planes = d.planes.iter().map(|v| crate::dilate::dilated_values(&page, v, 2)).collect();
+        let planes =
+            d.planes.iter().map(|v| crate::lightmap::dilate::dilated_values(&page, v, 2)).collect();
         page.directional.as_mut().unwrap().planes = planes;
     }
-    page.value = crate::dilate::dilated(&page, 2);
+    page.value = crate::lightmap::dilate::dilated(&page, 2);
     // Dilation refills invalid texels and the padding from the new neighbours; what a kept
     // chart reads must be what it read on the old page (after dilation and stitching), so its
     // texels' and its ring's values are put back.
@@ -339,7 +340,10 @@ impl TexelSum {
 fn resample(old: &PageResult, uv: Vec2) -> TexelSum {
     let (w, h) = (old.width, old.height);
     let splat = |a: &[f32]| -> f32 {
-        crate::page::bilinear_taps(w, h, uv).iter().map(|&(i, wt)| a[i as usize] * wt).sum()
+        crate::lightmap::page::bilinear_taps(w, h, uv)
+            .iter()
+            .map(|&(i, wt)| a[i as usize] * wt)
+            .sum()
     };
     let x = (uv.x.floor().max(0.0) as u32).min(w.saturating_sub(1));
     let y = (uv.y.floor().max(0.0) as u32).min(h.saturating_sub(1));
@@ -385,9 +389,13 @@ pub(super) fn summary(old: &PageResult, uvs: &[Vec2]) -> TexelSum {
 }
 
 /// `p` with zero directional planes of `mode`, when there is one.
-fn with_planes(mut p: PageResult, mode: Option<crate::directional::Directional>) -> PageResult {
+fn with_planes(
+    mut p: PageResult,
+    mode: Option<crate::lightmap::directional::Directional>,
+) -> PageResult {
     if let Some(m) = mode {
-        p.directional = Some(crate::directional::DirectionalPage::zeros(m, p.value.len()));
+        p.directional =
+            Some(crate::lightmap::directional::DirectionalPage::zeros(m, p.value.len()));
     }
     p
 }

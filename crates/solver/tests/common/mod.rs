@@ -225,7 +225,12 @@ fn lookup(scene: &Scene, r: &BakeResult, inst: usize, p: Vec3, bilinear: bool) -
     let (pi, uv) = lightmap_uv(scene, r, inst, p);
     let page = &r.pages[pi];
     if bilinear {
-        return lightbake_solver::page::bilinear(&page.value, page.width, page.height, uv);
+        return lightbake_solver::lightmap::page::bilinear(
+            &page.value,
+            page.width,
+            page.height,
+            uv,
+        );
     }
     let (x, y) = (uv.x.floor() as u32, uv.y.floor() as u32);
     page.value[(y * page.width + x) as usize]
@@ -282,7 +287,7 @@ pub fn floor_box_point_light() -> Scene {
 pub fn sun_through_slats() -> (Scene, BakeOptions) {
     // Slats facing down, so the sky does not light their tops into the floor (black anyway).
     let scene = slatted_grille(0.5, 10, 0.16, 0.08, false, 0.5);
-    let sky = std::sync::Arc::new(lightbake_solver::sky::EnvMap {
+    let sky = std::sync::Arc::new(lightbake_solver::trace::sky::EnvMap {
         width: 2,
         height: 1,
         texels: vec![Vec3::splat(0.5), Vec3::splat(1.5)],
@@ -350,7 +355,7 @@ pub fn stripe_stats(
     denoise: lightbake_solver::bake::DenoiseMode,
 ) -> StripeStats {
     use lightbake_solver::bake::DenoiseMode;
-    use lightbake_solver::page::luminance;
+    use lightbake_solver::lightmap::page::luminance;
     let reference =
         run(scene, &BakeOptions { samples: Some(2048), denoise: DenoiseMode::Off, ..base.clone() });
     let raw = run(scene, &BakeOptions { denoise: DenoiseMode::Off, ..base.clone() });

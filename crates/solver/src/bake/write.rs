@@ -3,9 +3,9 @@
 //! (every file atomically, the glTF last).
 
 use crate::bake::{BakeOptions, BakeResult, Mode, PngEncoding};
-use crate::directional::Directional;
-use crate::output::{write_exr, write_mask_png, write_png, ToneMap};
-use crate::page::PageResult;
+use crate::lightmap::directional::Directional;
+use crate::lightmap::files::{write_exr, write_mask_png, write_png, ToneMap};
+use crate::lightmap::page::PageResult;
 use crate::SolverError;
 use glam::Vec3;
 use lightbake_scene::{BakedOutput, InstanceLightmap, LightmapPage, Scene};
@@ -67,7 +67,7 @@ impl BakeResult {
     /// The light maps' resolution error over all pages: `sqrt(2/pi) sum sqrt(detail_i) /
     /// sum mu_i` over valid texels, the relative L1 by which the light maps, read back
     /// bilinearly, miss the lighting at their own sample points (see
-    /// [`crate::page::PageResult::detail`]).
+    /// [`crate::lightmap::page::PageResult::detail`]).
     pub fn resolution_error(&self) -> f64 {
         let (s, m) = self
             .pages
@@ -82,7 +82,7 @@ impl BakeResult {
     }
 
     /// Writes `dir/baked.gltf` (+ `.bin`), `dir/lightmaps/page<N>.exr`, `.png` and
-    /// `.mask.png` (texel validity, see [`crate::output::MASK_VALID`]), and
+    /// `.mask.png` (texel validity, see [`crate::lightmap::files::MASK_VALID`]), and
     /// `dir/report.json`. Every file is written under a temporary name and renamed; the glTF,
     /// which references the rest, last.
     pub fn write(
@@ -114,7 +114,7 @@ impl BakeResult {
                         Vec3::new(
                             p.variance[k],
                             p.detail.get(k).copied().unwrap_or(0.0),
-                            crate::page::luminance(p.half_difference[k]),
+                            crate::lightmap::page::luminance(p.half_difference[k]),
                         )
                     })
                     .collect();
@@ -311,7 +311,7 @@ pub fn write_page_value(
     write_exr(&dir.join(format!("lightmaps/page{i}.exr")), width, height, value)?;
     let png = dir.join(format!("lightmaps/page{i}.png"));
     if rgbm {
-        crate::output::write_png_rgbm(&png, width, height, value, scale)?;
+        crate::lightmap::files::write_png_rgbm(&png, width, height, value, scale)?;
     } else {
         let scaled: Vec<Vec3> = value.iter().map(|v| *v / scale).collect();
         write_png(&png, width, height, &scaled, &ToneMap::default())?;

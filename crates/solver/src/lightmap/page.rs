@@ -37,9 +37,9 @@ pub struct PageResult {
     pub half_difference: Vec<Vec3>,
     /// What the sub-texel probe saw on this page, when it ran ([`crate::integrator::ProbeStats`]).
     pub probe: Option<crate::integrator::ProbeStats>,
-    /// Directional data beside `value`, when the bake stores it ([`crate::directional`]):
+    /// Directional data beside `value`, when the bake stores it ([`crate::lightmap::directional`]):
     /// denoised, dilated and repacked with `value`.
-    pub directional: Option<crate::directional::DirectionalPage>,
+    pub directional: Option<crate::lightmap::directional::DirectionalPage>,
     /// The part of `value` that punctual lights (point, spot, directional) give at the texel's
     /// own sample points, when the path solver keeps it apart for the denoiser (which filters
     /// only the rest); the bake drops it after denoising, so later stages never see it.

@@ -12,9 +12,9 @@
 //! they should, and not `1 - o` as one shared draw per ray gives; and since the draw depends on
 //! the triangle, not on the order the BVH visits hits, results stay deterministic.
 
-use crate::bvh::Hit;
-use crate::sampling::{mix64, Rng};
-use crate::surface::BakeScene;
+use crate::trace::bvh::Hit;
+use crate::trace::sampling::{mix64, Rng};
+use crate::trace::surface::BakeScene;
 use glam::Vec3;
 use lightbake_scene::AlphaMode;
 

@@ -3,7 +3,7 @@
 //! clipped to it, or, where no stratum centre falls inside (slivers, corners), the point of the
 //! triangle closest to the texel centre.
 
-use crate::surface::BakeScene;
+use crate::trace::surface::BakeScene;
 use glam::Vec2;
 use lightbake_geometry::metrics::touched_texels;
 

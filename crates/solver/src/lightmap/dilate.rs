@@ -1,7 +1,7 @@
 //! Dilation: uncovered and invalid texels take the mean of their valid neighbours, ring by
 //! ring, so bilinear filtering never reads an empty texel.
 
-use crate::page::PageResult;
+use crate::lightmap::page::PageResult;
 use glam::Vec3;
 
 /// Returns the page values with `rings` rings of dilation; invalid texels are refilled first.

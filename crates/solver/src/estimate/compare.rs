@@ -4,7 +4,7 @@
 //! from a reference given as two independent halves ([`truth_rel_rmse`]), which no reference
 //! noise inflates.
 
-use crate::output::write_png;
+use crate::lightmap::files::write_png;
 use crate::SolverError;
 use glam::Vec3;
 use std::path::Path;
@@ -227,8 +227,8 @@ mod tests {
     #[test]
     fn the_error_against_the_truth_takes_the_reference_noise_out() {
         let (w, h) = (128u32, 128u32);
-        let mut rng = crate::sampling::Rng::new(7, 0, 0, 0);
-        let gauss = |rng: &mut crate::sampling::Rng| -> f32 {
+        let mut rng = crate::trace::sampling::Rng::new(7, 0, 0, 0);
+        let gauss = |rng: &mut crate::trace::sampling::Rng| -> f32 {
             // Box-Muller.
             let (u1, u2) = (rng.f32().max(1e-7), rng.f32());
             (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()

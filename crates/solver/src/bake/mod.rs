@@ -1,14 +1,17 @@
 //! A whole bake: light-map UVs, BVH, texels, the effect plan, the solve, dilation, and the
 //! output files (`baked.gltf`, `lightmaps/*.exr`, PNG previews, `report.json`).
 
-use crate::bvh::BvhQuality;
-use crate::directional::Directional;
+pub mod parts;
+pub mod write;
+
+use crate::integrator::plan::{derive, EffectPlan};
 use crate::integrator::{solve, Hooks, RayCounts, SolveSettings, Solver};
-use crate::page::PageResult;
-use crate::plan::{derive, EffectPlan};
+use crate::lightmap::directional::Directional;
+use crate::lightmap::page::PageResult;
+use crate::lightmap::raster::rasterize;
 use crate::progress::stage;
-use crate::surface::{BakeScene, InstanceLayout};
-use crate::texels::rasterize;
+use crate::trace::bvh::BvhQuality;
+use crate::trace::surface::{BakeScene, InstanceLayout};
 use crate::SolverError;
 use glam::{Vec2, Vec3};
 use lightbake_geometry::unwrap::{
@@ -98,7 +101,7 @@ pub struct BakeOptions {
     /// Constant sky radiance, overriding the scene's `extras.sky_radiance`.
     pub sky: Option<Vec3>,
     /// An equirectangular sky map, overriding both constant skies.
-    pub sky_map: Option<std::sync::Arc<crate::sky::EnvMap>>,
+    pub sky_map: Option<std::sync::Arc<crate::trace::sky::EnvMap>>,
     /// BVH build quality.
     pub bvh_quality: BvhQuality,
     /// Energy fraction under which further bounces are not simulated (default 0.01).
@@ -122,21 +125,21 @@ pub struct BakeOptions {
     pub dedup_tolerance: Option<f32>,
     /// Denoising of texture light maps (default auto: on).
     pub denoise: DenoiseMode,
-    /// Seam stitching after dilation (default true; [`crate::seams`]).
+    /// Seam stitching after dilation (default true; [`crate::lightmap::seams`]).
     pub stitch_seams: bool,
     /// How shading lobes meet the geometric surface (default fold: energy-conserving; see
-    /// [`crate::surface::NormalLobe`]).
-    pub normal_lobe: crate::surface::NormalLobe,
+    /// [`crate::trace::surface::NormalLobe`]).
+    pub normal_lobe: crate::trace::surface::NormalLobe,
     /// How the 8-bit `MOZ_lightmap` PNG pages are encoded (default sRGB over one intensity).
     pub png_encoding: PngEncoding,
-    /// Directional light maps ([`crate::directional`]); `None` (the default) is auto:
+    /// Directional light maps ([`crate::lightmap::directional`]); `None` (the default) is auto:
     /// [`Directional::Sh`] when a material the scene uses has a normal map and the bake makes
     /// texture light maps with the path solver, else [`Directional::None`]
     /// ([`BakeOptions::directional_mode`]).
     pub directional: Option<Directional>,
 }
 
-pub use crate::predict::PredictedError;
+pub use crate::estimate::predict::PredictedError;
 
 /// The encoding of the 8-bit light-map pages that engines load (the EXR pages are always
 /// written beside them).
@@ -147,7 +150,7 @@ pub enum PngEncoding {
     /// shadow 100x under the page's peak gets only a few codes.
     #[default]
     Srgb,
-    /// RGBM ([`crate::output::write_png_rgbm`]): relative precision at every magnitude, decoded
+    /// RGBM ([`crate::lightmap::files::write_png_rgbm`]): relative precision at every magnitude, decoded
     /// by a loader that reads `MOZ_lightmap.extras.lightbake_encoding` (the three.js viewer
     /// does, with one shader line).
     Rgbm,
@@ -176,7 +179,7 @@ impl Default for BakeOptions {
             adapt_density: true,
             denoise: DenoiseMode::Auto,
             stitch_seams: true,
-            normal_lobe: crate::surface::NormalLobe::Fold,
+            normal_lobe: crate::trace::surface::NormalLobe::Fold,
             png_encoding: PngEncoding::Srgb,
             directional: None,
         }
@@ -220,10 +223,10 @@ impl BakeOptions {
     }
 
     /// The sky the bake uses: the sky map, else the constant override, else the scene's.
-    pub fn effective_sky(&self, scene: &Scene) -> Option<crate::sky::Sky> {
+    pub fn effective_sky(&self, scene: &Scene) -> Option<crate::trace::sky::Sky> {
         match (&self.sky_map, self.sky.or(scene.sky)) {
-            (Some(m), _) => Some(crate::sky::Sky::Map(m.clone())),
-            (None, Some(c)) if c.max_element() > 0.0 => Some(crate::sky::Sky::Constant(c)),
+            (Some(m), _) => Some(crate::trace::sky::Sky::Map(m.clone())),
+            (None, Some(c)) if c.max_element() > 0.0 => Some(crate::trace::sky::Sky::Constant(c)),
             _ => None,
         }
     }
@@ -277,16 +280,16 @@ pub struct BakeResult {
     /// Per page, what the denoiser did, when it ran.
     pub denoise: Option<Vec<crate::denoise::DenoiseStats>>,
     /// What seam stitching did, when it ran.
-    pub seams: Option<crate::seams::SeamStats>,
+    pub seams: Option<crate::lightmap::seams::SeamStats>,
     /// A page shard's seam edges, when some cross pages: written beside its pages
-    /// (`seams.json`) for `lightbake merge` to stitch them ([`crate::seams::stitch_across_pages`]).
-    pub shard_seams: Option<Vec<crate::seams::SeamEdge>>,
+    /// (`seams.json`) for `lightbake merge` to stitch them ([`crate::lightmap::seams::stitch_across_pages`]).
+    pub shard_seams: Option<Vec<crate::lightmap::seams::SeamEdge>>,
     /// The scene the bake ran on when instances too large for a page were split into parts
-    /// ([`crate::split`]): the layout and pages index its instances, and [`BakeResult::write`]
+    /// ([`crate::bake::parts`]): the layout and pages index its instances, and [`BakeResult::write`]
     /// writes it. `None`: the scene given to [`bake`].
     pub scene: Option<std::sync::Arc<Scene>>,
     /// The instances split into parts, empty when none was.
-    pub splits: Vec<crate::split::InstanceSplit>,
+    pub splits: Vec<crate::bake::parts::InstanceSplit>,
 }
 
 /// The UV-layout options a bake uses.
@@ -463,9 +466,9 @@ fn bake_adapted(
 }
 
 /// One bake at one density: first splits instances too large for a page at that density
-/// ([`crate::split`]), so the density is kept.
+/// ([`crate::bake::parts`]), so the density is kept.
 fn bake_once(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeResult, SolverError> {
-    let Some((parts, splits)) = crate::split::split_for_pages(scene, opts) else {
+    let Some((parts, splits)) = crate::bake::parts::split_for_pages(scene, opts) else {
         return bake_scene(scene, opts, hooks);
     };
     let mut r = bake_scene(&parts, opts, hooks)?;
@@ -659,11 +662,14 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
         for p in pages.iter_mut() {
             let rings = opts.padding.max(1);
             if let Some(d) = &p.directional {
-                let planes =
-                    d.planes.iter().map(|v| crate::dilate::dilated_values(p, v, rings)).collect();
+                let planes = d
+                    .planes
+                    .iter()
+                    .map(|v| crate::lightmap::dilate::dilated_values(p, v, rings))
+                    .collect();
                 p.directional.as_mut().unwrap().planes = planes;
             }
-            p.value = crate::dilate::dilated(p, rings);
+            p.value = crate::lightmap::dilate::dilated(p, rings);
         }
     });
     times.dilate = t.elapsed().as_secs_f64();
@@ -682,13 +688,13 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
     let t = Instant::now();
     let mut shard_seams = None;
     let seams = if opts.stitch_seams && textures {
-        let o = crate::seams::SeamOptions::default();
+        let o = crate::lightmap::seams::SeamOptions::default();
         let st = stage(p, "seams", pages.len() as u64, "pages", || {
-            let found = crate::seams::find_seams(&bs, &o);
+            let found = crate::lightmap::seams::find_seams(&bs, &o);
             // A page shard has only its own pages: the seams that cross pages are stitched by
             // `lightbake merge`, from the edges the shard writes beside its pages.
             let across = opts.page_shard.is_none();
-            let st = crate::seams::stitch(&mut pages, &found, &o, across)?;
+            let st = crate::lightmap::seams::stitch(&mut pages, &found, &o, across)?;
             if !across && found.iter().any(|e| e.crosses_pages()) {
                 shard_seams = Some(found);
             }
@@ -750,10 +756,10 @@ fn bake_scene(scene: &Scene, opts: &BakeOptions, hooks: &Hooks) -> Result<BakeRe
                 &instance_layouts(&result.layout),
                 result.layout.pages.iter().map(|p| (p.x, p.y)).collect(),
             );
-            let o = crate::seams::SeamOptions::default();
-            let found = crate::seams::find_seams(&bs, &o);
+            let o = crate::lightmap::seams::SeamOptions::default();
+            let found = crate::lightmap::seams::find_seams(&bs, &o);
             let mut st = stage(p, "seams (palette)", result.pages.len() as u64, "pages", || {
-                crate::seams::stitch_weighted(
+                crate::lightmap::seams::stitch_weighted(
                     &mut result.pages,
                     &found,
                     &o,

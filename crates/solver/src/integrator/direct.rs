@@ -4,10 +4,10 @@
 //! power heuristic, Veach 1997).
 //!
 //! All estimators return irradiance E (W/m^2) at a point with a shading normal, and the unit
-//! direction the light came from (for directional light maps, [`crate::directional`]).
+//! direction the light came from (for directional light maps, [`crate::lightmap::directional`]).
 
-use crate::sampling::{uniform_cone, uniform_triangle, Rng};
-use crate::surface::{BakeScene, SurfacePoint};
+use crate::trace::sampling::{uniform_cone, uniform_triangle, Rng};
+use crate::trace::surface::{BakeScene, SurfacePoint};
 use glam::Vec3;
 use lightbake_scene::{Light, LightKind};
 
@@ -164,7 +164,7 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
 /// Irradiance from the emissive triangles by one light sample, and its direction; with `mis`,
 /// weighted by the power heuristic against hemisphere sampling (which then must also run): the
 /// cosine lobe, or with `uniform_mix` = m the mixture `(1 - m) cos / pi + m / 2pi` (the first
-/// ray of a [`crate::directional::Directional::Sh`] texel sample).
+/// ray of a [`crate::lightmap::directional::Directional::Sh`] texel sample).
 pub fn emissive(
     s: &BakeScene,
     table: &EmitterTable,

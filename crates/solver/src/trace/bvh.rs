@@ -398,7 +398,7 @@ mod tests {
         // 4 m box, and 2,000 rays from inside and outside it: the BVH's closest hit is the
         // lowest t over every triangle (ties to the lower index, as `closest` breaks them), and
         // a shadow ray is blocked exactly when some triangle is hit before its end.
-        let mut rng = crate::sampling::Rng::new(0x2545_F491, 0, 0, 0);
+        let mut rng = crate::trace::sampling::Rng::new(0x2545_F491, 0, 0, 0);
         let mut u = || rng.f32();
         let mut tris = Vec::new();
         for i in 0..400 {
@@ -543,7 +543,7 @@ mod tests {
         ] {
             let bvh = SceneBvh::build(cube(scale, offset), BvhQuality::Medium).unwrap();
             let mut misses = 0;
-            let mut rng = crate::sampling::Rng::new(1, 2, 3, 4);
+            let mut rng = crate::trace::sampling::Rng::new(1, 2, 3, 4);
             for _ in 0..20000 {
                 let o = offset + (rng.vec2().extend(rng.f32()) * 1.8 - Vec3::splat(0.9)) * scale;
                 let u = rng.vec2();
@@ -573,7 +573,7 @@ mod offset_tests {
         let tris =
             vec![[v(0.0, 0.0), v(1.0, 1.0), v(1.0, 0.0)], [v(0.0, 0.0), v(0.0, 1.0), v(1.0, 1.0)]];
         let bvh = SceneBvh::build(tris.clone(), BvhQuality::Medium).unwrap();
-        let mut rng = crate::sampling::Rng::new(1, 2, 3, 4);
+        let mut rng = crate::trace::sampling::Rng::new(1, 2, 3, 4);
         let mut hits = 0;
         for _ in 0..10000 {
             let b = rng.vec2();
@@ -586,7 +586,7 @@ mod offset_tests {
                 "the offset is micrometres, not millimetres: {}",
                 org.y - p.y
             );
-            let d = crate::sampling::cosine_hemisphere(Vec3::Y, rng.vec2());
+            let d = crate::trace::sampling::cosine_hemisphere(Vec3::Y, rng.vec2());
             hits += bvh.closest(org, d, f32::INFINITY, |_, _, _| true).is_some() as u32;
         }
         assert_eq!(hits, 0);

@@ -6,7 +6,7 @@
 //! not: each texel averages its neighbours' samples, so neighbours share error. How far that
 //! reaches depends on the page (wide on an evenly lit wall at few samples, narrow where the
 //! edge stops cut the filter short), so it is measured, not assumed: the residual
-//! half-difference the denoiser leaves ([`crate::page::PageResult::half_difference`], half
+//! half-difference the denoiser leaves ([`crate::lightmap::page::PageResult::half_difference`], half
 //! the difference of two filtered independent halves) has the covariance of the denoised
 //! map's error, up to a factor, whatever the filter did. Its autocorrelation over atlas
 //! offsets, pooled over the offsets of each rounded distance (isotropic: charts lie in the
@@ -122,9 +122,9 @@ impl TexelCorrelation {
 
     /// [`TexelCorrelation::measure`] on a page's variance and the luminance of its residual
     /// half-difference (after denoising: what the denoiser left).
-    pub fn of_page(p: &crate::page::PageResult) -> TexelCorrelation {
+    pub fn of_page(p: &crate::lightmap::page::PageResult) -> TexelCorrelation {
         let residual: Vec<f32> =
-            p.half_difference.iter().map(|d| crate::page::luminance(*d)).collect();
+            p.half_difference.iter().map(|d| crate::lightmap::page::luminance(*d)).collect();
         TexelCorrelation::measure(p.width, p.height, &p.variance, &residual)
     }
 
@@ -173,7 +173,7 @@ pub fn combined_variance(entries: &mut [(u32, u32, u32, f32)], corr: &[TexelCorr
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sampling::Rng;
+    use crate::trace::sampling::Rng;
 
     /// White noise, box-filtered over `(2k+1)^2` texels: its correlation at offset `(dx, dy)`
     /// is the overlap of two boxes, `(2k+1-|dx|)(2k+1-|dy|) / (2k+1)^2`.

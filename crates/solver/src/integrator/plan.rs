@@ -2,8 +2,8 @@
 //! so that code paths for absent effects never run (no hemisphere rays in a direct-only bake of
 //! a scene lit only by punctual lights; no alpha callback in an all-opaque scene).
 
-use crate::sampling::{cosine_hemisphere, Rng};
-use crate::surface::BakeScene;
+use crate::trace::sampling::{cosine_hemisphere, Rng};
+use crate::trace::surface::BakeScene;
 use glam::Vec3;
 use lightbake_scene::{AlphaMode, LightKind};
 
@@ -56,7 +56,7 @@ pub const BOUNCE_CAP: u32 = 256;
 /// simulating; `probe_rays` the number of rays cast to decide whether the sky is visible.
 pub fn derive(
     s: &BakeScene,
-    sky: Option<&crate::sky::Sky>,
+    sky: Option<&crate::trace::sky::Sky>,
     tolerance: f32,
     probe_rays: u32,
 ) -> EffectPlan {
@@ -80,7 +80,7 @@ pub fn derive(
         "no emissive surfaces: no emitter sampling".into()
     });
     let sky_radiance = sky.map_or(Vec3::ZERO, |k| k.mean()).max(Vec3::ZERO);
-    let sky_map = matches!(sky, Some(crate::sky::Sky::Map(_)));
+    let sky_map = matches!(sky, Some(crate::trace::sky::Sky::Map(_)));
     let mut sky_visible = false;
     if sky_radiance.max_element() > 0.0 {
         // Probe from texel-like points: first one on every instance (so a small object open
@@ -124,7 +124,7 @@ pub fn derive(
                 continue;
             };
             probes += 1;
-            let (b1, b2) = crate::sampling::uniform_triangle(rng.vec2());
+            let (b1, b2) = crate::trace::sampling::uniform_triangle(rng.vec2());
             let ng = s.tris[t as usize].ng;
             let mut sides = vec![ng];
             if s.material(t).double_sided {

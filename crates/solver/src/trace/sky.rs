@@ -4,7 +4,7 @@
 //! maps to `u = 0.5 + atan2(d.x, -d.z) / (2 pi)`, `v = acos(d.y) / pi`, so the top row is
 //! straight up and the image centre looks down -Z.
 
-use crate::output::read_exr;
+use crate::lightmap::files::read_exr;
 use crate::SolverError;
 use glam::Vec3;
 use std::path::Path;

@@ -80,7 +80,7 @@ pub struct DirectionalPage {
     pub planes: Vec<Vec<Vec3>>,
     /// Per plane, per texel: half the difference of the plane's two half-buffer means, less
     /// what punctual lights give at the texel's own points (the part the denoiser filters; as
-    /// [`crate::page::PageResult::half_difference`] is for the value). The path solver fills
+    /// [`crate::lightmap::page::PageResult::half_difference`] is for the value). The path solver fills
     /// it and the denoiser reads it (the planes' own edge stop) and empties it; empty
     /// everywhere else, where it is not known or no longer needed.
     pub half_difference: Vec<Vec<Vec3>>,
@@ -146,7 +146,7 @@ pub(crate) fn accumulate(
             sums[3] += g * dir.z;
         }
         Directional::Dominant => {
-            let w = crate::page::luminance(e_over_pi).max(0.0);
+            let w = crate::lightmap::page::luminance(e_over_pi).max(0.0);
             if punctual {
                 sums[0] += w * dir;
             }

@@ -1,7 +1,7 @@
 //! The solver's view of a scene: flat per-triangle arrays over all instances, and what a ray
 //! hit needs to know about the surface there (albedo, emission, alpha, normals, light-map UV).
 
-use crate::bvh::{BvhQuality, SceneBvh};
+use crate::trace::bvh::{BvhQuality, SceneBvh};
 use crate::SolverError;
 use glam::{Vec2, Vec3, Vec4};
 use lightbake_geometry::tangent::{compute_tangents, TangentMethod};
@@ -86,7 +86,7 @@ impl SurfacePoint {
     /// through the geometric plane when it points into the surface, under
     /// [`NormalLobe::Clip`] left there (its `lobe_cos` is zero: the sample counts as black).
     pub fn sample_lobe(&self, u: Vec2, lobe: NormalLobe) -> Vec3 {
-        let d = crate::sampling::cosine_hemisphere(self.ns, u);
+        let d = crate::trace::sampling::cosine_hemisphere(self.ns, u);
         let g = self.ng.dot(d);
         if g < 0.0 && lobe == NormalLobe::Fold {
             (d - 2.0 * g * self.ng).normalize_or(self.ng)
@@ -221,9 +221,9 @@ impl<'a> BakeScene<'a> {
     }
 
     /// A ray origin just off the surface at `p`, a point of triangle `t`, on the side of `n`
-    /// (see [`crate::bvh::offset_ray_origin`]: the offset follows the point's own magnitude).
+    /// (see [`crate::trace::bvh::offset_ray_origin`]: the offset follows the point's own magnitude).
     pub fn offset(&self, p: Vec3, n: Vec3, t: u32) -> Vec3 {
-        crate::bvh::offset_ray_origin(p, n, &self.bvh.triangles[t as usize])
+        crate::trace::bvh::offset_ray_origin(p, n, &self.bvh.triangles[t as usize])
     }
 
     /// The material of triangle `t`.
@@ -270,7 +270,7 @@ impl<'a> BakeScene<'a> {
 
     /// Probability that a ray stops at this hit: 1 for opaque surfaces, the alpha test for
     /// `MASK`, alpha times (1 - transmission) for `BLEND` and transmissive surfaces. Rays that
-    /// pass are tinted by [`BakeScene::pass_tint`] ([`crate::transparency`]).
+    /// pass are tinted by [`BakeScene::pass_tint`] ([`crate::trace::transparency`]).
     pub fn opacity(&self, t: u32, b1: f32, b2: f32) -> f32 {
         let m = self.material(t);
         match m.alpha_mode {

@@ -23,8 +23,8 @@
 //! from the first pass's values. `lightbake merge` runs that second pass on the shards' pages,
 //! read back from their (lossless, 32-bit) EXRs, with the edges the shards wrote.
 
-use crate::page::{bilinear, bilinear_taps, luminance, PageResult};
-use crate::surface::BakeScene;
+use crate::lightmap::page::{bilinear, bilinear_taps, luminance, PageResult};
+use crate::trace::surface::BakeScene;
 use crate::SolverError;
 use glam::{Vec2, Vec3};
 use rustc_hash::FxHashMap;

@@ -107,7 +107,7 @@ impl BakeResult {
                         s[0] += v.sqrt();
                         s[1] += d.sqrt();
                         s[2] += (v + d).sqrt();
-                        s[3] += crate::page::luminance(p.value[i]) as f64;
+                        s[3] += crate::lightmap::page::luminance(p.value[i]) as f64;
                     }
                 }
                 for j in 0..4 {

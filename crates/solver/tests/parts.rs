@@ -1,5 +1,5 @@
 //! Instances too large for one page at the density asked for are split into parts
-//! (`solver::split`), so the bake keeps the density: a box whose six faces together exceed a
+//! (`solver::bake::parts`), so the bake keeps the density: a box whose six faces together exceed a
 //! page, and one finely tessellated floor whose single chart does, under a constant sky that
 //! gives every texel the closed form.
 
