@@ -250,17 +250,44 @@ fn the_three_js_viewer_shows_the_bake_as_lightbake_render_does() {
         // jittered samples) and texture filtering (mipmaps against supersampling); a loader
         // that forgot the pi, or read the PNG as linear, is off by 3x or 40%.
         // With directional planes the normal map is shaded per pixel: the browser shades once
-        // per pixel (its multisampling resolves coverage, not shading) from a mipmapped normal
-        // map, the CPU render averages 16 shaded samples of the full-resolution map, and the
-        // bumps on `textured`'s wall are about two pixels wide here. That aliasing is held to
-        // 2.5 steps; a real error would also show after 4x4 averaging, held to 1.5%.
+        // per pixel (its multisampling resolves coverage, not shading), the CPU render
+        // averages 16 shaded samples, and the bumps on `textured`'s wall are about two pixels
+        // wide here. That aliasing is measured on the CPU alone, as the mean difference between
+        // a render of one sample per pixel and the 16-sample reference, and added to the bar; a
+        // real error would also show after 4x4 averaging, held to 1.5%.
         let directional_on = std::fs::read_to_string(out.join("report.json"))
             .unwrap()
             .contains("\"directional\": \"sh\"")
             || directional == "dominant";
-        let bar = if directional_on { 2.5 } else { 2.0 };
+        let aliasing = if directional_on {
+            let one = out.join("cpu1.png");
+            let o = lightbake(&[
+                "render",
+                out.join("baked.gltf").to_str().unwrap(),
+                "--out",
+                one.to_str().unwrap(),
+                "--width",
+                &w.to_string(),
+                "--height",
+                &h.to_string(),
+                "--spp",
+                "1",
+                "--clamp-samples",
+            ]);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let (_, _, single) = rgb8(&one);
+            single
+                .iter()
+                .zip(&reference)
+                .flat_map(|(a, b)| (0..3).map(move |k| (a[k] as f64 - b[k] as f64).abs()))
+                .sum::<f64>()
+                / n
+        } else {
+            0.0
+        };
+        let bar = 2.0 + aliasing;
         if mad > bar {
-            failures.push(format!("{scene} ({encoding}, {directional}): mean absolute difference {mad:.2} 8-bit steps"));
+            failures.push(format!("{scene} ({encoding}, {directional}): mean absolute difference {mad:.2} 8-bit steps, over 2 + the CPU's own aliasing {aliasing:.2}"));
         }
         if l1_down4 > 0.015 {
             failures.push(format!(

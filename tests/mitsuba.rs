@@ -39,7 +39,7 @@ const EXPECTED_COMMENT: &str =
 rendered at 128x128 with 64 spp and compared with a 512-spp Mitsuba `path` reference. The
 test fails where a row's rel_l1_4x4 exceeds 1.5x the figure here or the 5% bar, or its
 energy ratio leaves 1 by more than 1% (2.5% on textured). Written by
-LIGHTBAKE_WRITE_EXPECTED=1 cargo test --release --test mitsuba; scripts/results-tables.py
+LIGHTBAKE_WRITE_EXPECTED=1 cargo test --release --test mitsuba; scripts/expected.py to-md mitsuba
 renders docs/results/mitsuba.md from it.";
 
 mod common;

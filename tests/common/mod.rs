@@ -93,7 +93,7 @@ pub fn num(row: &toml::Table, key: &str) -> f64 {
 }
 
 /// Writes measured rows as `target/expected/NAME.toml`, and over `tests/expected/NAME.toml`
-/// when `LIGHTBAKE_WRITE_EXPECTED=1` (then `scripts/results-tables.py` renders docs/results/).
+/// when `LIGHTBAKE_WRITE_EXPECTED=1` (then `scripts/expected.py to-md NAME` renders docs/results/).
 /// `comment` heads the file (each line a `#` comment); `[source]` stamps the commit, the
 /// hardware and the command that measured them, and the table's column headers in order.
 pub fn write_expected(

@@ -33,9 +33,17 @@ fn main() {
         ("open_scan", 0.55, Some(21.6)),
         ("boundary_fan_over_2pi", 0.5, None),
     ];
+    // LAYOUT_MESHES=a,b picks meshes by name; LAYOUT_RESOLUTION=0 leaves out the second table.
+    let only: Option<Vec<String>> = std::env::var("LAYOUT_MESHES")
+        .ok()
+        .map(|v| v.split(',').map(|s| s.trim().to_string()).collect());
+    let picked = |name: &str| only.as_ref().is_none_or(|o| o.iter().any(|n| n == name));
     println!("| mesh | triangles | roughness (deg) | charts (conformal) | pages | coverage | xatlas coverage | L2 stretch | shared texels | overlaps (texel^2) | vertex-joined charts | time (s) | xatlas time (s) |");
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for (m, x) in meshes.iter().zip(xatlas) {
+        if !picked(m.name) {
+            continue;
+        }
         let mi = [MeshInput { positions: &m.positions, indices: &m.indices }];
         let ii = [InstanceInput {
             mesh: 0,
@@ -83,10 +91,16 @@ fn main() {
     }
     // What `lightbake unwrap --resolution 1024 --padding 2` runs: the densest layout that fits
     // one 1024 x 1024 page, coverage against that page (xatlas's `resolution` semantics).
+    if std::env::var("LAYOUT_RESOLUTION").is_ok_and(|v| v == "0") {
+        return;
+    }
     println!();
     println!("| mesh | coverage at --resolution 1024 | xatlas coverage | texels/m | time (s) |");
     println!("| --- | --- | --- | --- | --- |");
     for (m, x) in meshes.iter().zip(xatlas) {
+        if !picked(m.name) {
+            continue;
+        }
         let mi = [MeshInput { positions: &m.positions, indices: &m.indices }];
         let ii = [InstanceInput {
             mesh: 0,

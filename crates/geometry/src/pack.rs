@@ -123,6 +123,10 @@ struct Bitmap {
     bits: Vec<u64>,
     /// Longest run of free texels in each row (an upper bound, refreshed after placements).
     free_run: Vec<u32>,
+    /// Per row, the covers computed for it so far ([`cover`], by span length): a row changes
+    /// only when a chart is placed on it, so every later search reuses them. Cleared by
+    /// `set_span`.
+    covers: Vec<std::sync::Mutex<Vec<(u32, Box<[u64]>)>>>,
 }
 
 impl Bitmap {
@@ -134,6 +138,7 @@ impl Bitmap {
             words,
             bits: vec![0; words * height as usize],
             free_run: vec![width; height as usize],
+            covers: (0..height).map(|_| Default::default()).collect(),
         }
     }
     fn row(&self, y: u32) -> &[u64] {
@@ -156,6 +161,26 @@ impl Bitmap {
             }
         }
         self.free_run[y as usize] = best;
+        self.covers[y as usize].get_mut().unwrap_or_else(|e| e.into_inner()).clear();
+    }
+    /// `out |= cover(row y, len) >> a`: the columns x where a span [a, a + len) placed at x
+    /// would touch an occupied texel of row `y`.
+    fn or_blocked(&self, y: u32, a: u32, len: u32, out: &mut [u64]) {
+        let occ = self.row(y);
+        if occ.iter().all(|w| *w == 0) {
+            return;
+        }
+        let mut cache = self.covers[y as usize].lock().unwrap_or_else(|e| e.into_inner());
+        let k = match cache.iter().position(|(l, _)| *l == len) {
+            Some(k) => k,
+            None => {
+                let mut c = vec![0u64; occ.len()].into_boxed_slice();
+                cover(occ, len, &mut c);
+                cache.push((len, c));
+                cache.len() - 1
+            }
+        };
+        or_shifted(out, &cache[k].1, a);
     }
 }
 
@@ -187,31 +212,20 @@ fn or_shifted_in_place(v: &mut [u64], k: u32) {
     }
 }
 
-/// Columns x where a span [a, b) placed at x would touch an occupied bit of `occ`:
-/// the union of `occ >> k` for k in a..b.
-fn blocked(occ: &[u64], a: u32, b: u32, tmp: &mut [u64], out: &mut [u64]) {
-    if occ.iter().all(|w| *w == 0) {
-        return;
-    }
-    // Doubling: cover = occ | occ>>1 | ... | occ>>(len-1).
-    let len = b - a;
-    tmp.copy_from_slice(occ);
+/// `out = occ | occ >> 1 | ... | occ >> (len - 1)`: the columns x where a span of `len`
+/// texels starting at x would touch an occupied bit of `occ` (by doubling).
+fn cover(occ: &[u64], len: u32, out: &mut [u64]) {
+    out.copy_from_slice(occ);
     let mut covered = 1u32;
     while covered < len {
         let step = covered.min(len - covered);
-        or_shifted_in_place(tmp, step);
+        or_shifted_in_place(out, step);
         covered += step;
     }
-    or_shifted(out, tmp, a);
 }
 
 /// The leftmost feasible column of a footprint at row `y`, if any.
-fn feasible_at(
-    bm: &Bitmap,
-    fp: &Footprint,
-    y: u32,
-    bufs: &mut (Vec<u64>, Vec<u64>, Vec<u64>),
-) -> Option<u32> {
+fn feasible_at(bm: &Bitmap, fp: &Footprint, y: u32, bad: &mut [u64]) -> Option<u32> {
     let max_x = bm.width - fp.w;
     for (r, s) in fp.rows.iter().enumerate() {
         if let Some((a, b)) = s {
@@ -220,7 +234,6 @@ fn feasible_at(
             }
         }
     }
-    let (bad, tmp, _) = bufs;
     bad.iter_mut().for_each(|w| *w = 0);
     // Words wholly at or below max_x, and the mask of the last, partial one.
     let whole = ((max_x + 1) / 64) as usize;
@@ -228,7 +241,7 @@ fn feasible_at(
     let last_mask = if rem == 0 { 0 } else { (1u64 << rem) - 1 };
     for (r, s) in fp.rows.iter().enumerate() {
         let Some((a, b)) = *s else { continue };
-        blocked(bm.row(y + r as u32), a, b, tmp, bad);
+        bm.or_blocked(y + r as u32, a, b - a, bad);
         // Stop early when every column up to max_x is blocked.
         if bad[..whole].iter().all(|w| *w == u64::MAX)
             && (last_mask == 0 || bad[whole] & last_mask == last_mask)
@@ -257,10 +270,7 @@ fn find(bm: &Bitmap, fp: &Footprint, from: u32) -> Option<(u32, u32)> {
     (from..(bm.height - fp.h + 1))
         .into_par_iter()
         .with_min_len(16)
-        .map_init(
-            || (vec![0u64; words], vec![0u64; words], vec![0u64; words]),
-            |bufs, y| feasible_at(bm, fp, y, bufs).map(|x| (x, y)),
-        )
+        .map_init(|| vec![0u64; words], |bad, y| feasible_at(bm, fp, y, bad).map(|x| (x, y)))
         .find_first(Option::is_some)
         .flatten()
 }

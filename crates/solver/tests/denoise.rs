@@ -222,7 +222,7 @@ fn crossing(p: &[(f32, f32)], lo: f32, hi: f32, f: f32) -> f32 {
 }
 
 #[test]
-fn a_sun_shadow_edge_stays_where_it_is_and_as_sharp() {
+fn a_sun_shadow_edge_stays_at_its_closed_form_place_and_as_sharp_as_a_converged_bake() {
     // The shared shadow-edge scene (edge at x = 1 on the floor) with a grey floor and a noisy
     // striped sky added, so that both sides are noisy at 16 samples a texel.
     let (mut b, _) = shadow_edge_scene();
@@ -252,7 +252,10 @@ fn a_sun_shadow_edge_stays_where_it_is_and_as_sharp() {
     let width = |p: &[(f32, f32)]| crossing(p, lo, hi, 0.9) - crossing(p, lo, hi, 0.1);
     let (pd, praw) = (profile(&b, &den, 0.0, 2.0, tpu), profile(&b, &raw, 0.0, 2.0, tpu));
     eprintln!("edge: reference {:.3} (10-90% {:.3}), raw {:.3} ({:.3}), denoised {:.3} ({:.3}); texel {texel}", edge(&pr), width(&pr), edge(&praw), width(&praw), edge(&pd), width(&pd));
+    // The closed form: the wall's shadow edge lies at x = 1, for the converged bake and for the
+    // denoised one alike (within a texel: the light map reads the step bilinearly).
     assert!((edge(&pr) - 1.0).abs() <= texel, "the reference's edge is at x = 1: {}", edge(&pr));
+    assert!((edge(&pd) - 1.0).abs() <= texel, "the denoised edge is at x = 1: {}", edge(&pd));
     assert!((edge(&pd) - edge(&pr)).abs() <= texel, "edge moved: {} vs {}", edge(&pd), edge(&pr));
     assert!(width(&pd) <= width(&pr) + texel, "penumbra widened: {} vs {}", width(&pd), width(&pr));
     // And the noise fell on both sides (least next to the edge, where the stops cut every
@@ -282,7 +285,7 @@ fn a_sun_shadow_edge_stays_where_it_is_and_as_sharp() {
 }
 
 #[test]
-fn directional_planes_keep_a_sun_shadow_edge_through_denoising() {
+fn directional_planes_keep_a_sun_shadow_edge_through_denoising_against_a_converged_bake() {
     // The shadow-edge scene (sun from 45 degrees towards -x, edge at x = 1) under a noisy sky,
     // with L1 SH planes. Read back for a normal tilted 30 degrees towards the sun (what a bump
     // does at run time), a sunlit texel brightens by cos 15 / cos 45 = 1.37 and a shadowed
@@ -340,7 +343,7 @@ fn directional_planes_keep_a_sun_shadow_edge_through_denoising() {
 }
 
 #[test]
-fn a_box_lit_inside_only_stays_black_outside_and_is_not_darkened_at_its_seams() {
+fn a_box_lit_inside_only_stays_black_outside_and_its_border_matches_a_converged_bake() {
     let mut b = Builder::new();
     let m = b.material(mat(0.6, Vec3::ZERO));
     b.boxed(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 2.0, 1.0), m, false); // instances 0..6: outside
@@ -596,7 +599,7 @@ fn a_needle_the_unwrap_leaves_out_is_not_a_seam() {
 }
 
 #[test]
-fn sun_stripes_through_slats_survive_denoising_beside_a_noisy_sky() {
+fn sun_stripes_through_slats_keep_a_converged_bakes_contrast_beside_a_noisy_sky() {
     // The sun's part at a texel's fixed sample points has no noise, so the denoiser leaves it
     // as it is and filters the sky's part alone (`PunctualPart`); before, it filtered both
     // together and softened the stripes (`common::sun_through_slats`).
@@ -624,7 +627,7 @@ fn sun_stripes_through_slats_survive_denoising_beside_a_noisy_sky() {
 }
 
 #[test]
-fn twicing_gives_back_a_contact_shadows_light_and_the_planes_keep_their_turn() {
+fn twicing_gives_back_a_contact_shadows_light_against_a_converged_bake() {
     // A box on a floor under a uniform sky, at 512 samples per texel with L1 SH planes: little
     // noise is left, so what the à-trous passes get wrong is blur at the box's foot, and the
     // half-buffers must see it (a twicing gain above 0: measured 0.24).

@@ -44,6 +44,9 @@ fn l_mesh(at: Vec3, material: usize) -> Mesh {
     }
 }
 
+/// The palette's tolerance in the tests that share charts.
+const TOLERANCE: f32 = 0.05;
+
 fn opts(tol: Option<f32>) -> BakeOptions {
     // 20 texels per metre: the floor is 40 x 40 texels; 256 samples keep the texels' noise
     // near 1%, well under the tolerance, so matching is decided by the light, not the noise.
@@ -97,7 +100,7 @@ fn separate_meshes_of_the_same_geometry_and_a_mirrored_copy_share_their_charts()
     b.scene.instances.push(mirrored);
     let scene = b.scene;
     let plain = run(&scene, &opts(None));
-    let dedup = run(&scene, &opts(Some(0.05)));
+    let dedup = run(&scene, &opts(Some(TOLERANCE)));
     let s = dedup.dedup.as_ref().expect("dedup ran");
     eprintln!("{s:?}");
     // Each L is two charts (floor, wall): the second and the mirrored one read the first's.
@@ -142,7 +145,17 @@ fn separate_meshes_of_the_same_geometry_and_a_mirrored_copy_share_their_charts()
         eprintln!(
             "L {inst}: worst {worst:.4}, mean {mean:.4}; against the first L's reads {shared:.2e}"
         );
-        assert!(worst < 0.1 && mean < 0.05, "L {inst}: worst {worst}, mean {mean}");
+        // The palette's own rules are the bounds: a chart's mean within the tolerance, and a
+        // point within the tolerance plus the noise of the difference of two texels (3 of its
+        // standard deviations: the L's points are not the palette's own sample points). The
+        // texels' relative noise is the plain bake's, `page_noise` (a mean absolute error,
+        // sqrt(2/pi) of a standard deviation).
+        let sigma = plain.page_noise()[0] as f32 / (2.0 / std::f32::consts::PI).sqrt();
+        let point_bound = TOLERANCE + 3.0 * 2f32.sqrt() * sigma;
+        assert!(
+            worst <= point_bound && mean <= TOLERANCE,
+            "L {inst}: worst {worst} (bound {point_bound}), mean {mean} (bound {TOLERANCE})"
+        );
         assert!(
             shared < 1e-4,
             "L {inst} reads {shared} off the first L's light at the same points"

@@ -57,7 +57,7 @@ pub struct ResolutionExponent {
 /// little detail to say: a sharp edge's (the RMS miss that `detail` is falls as the square root
 /// of the texel size there), about the median of what the probe and the bakes' own resolution
 /// parts show on the bundled scenes and the breakfast room (0.26-0.54 where the probe measured;
-/// docs/exponent.md). Assuming linear, as before the probe measured it, advised too little
+/// docs/results/exponent.md). Assuming linear, as before the probe measured it, advised too little
 /// density wherever detail was not a smooth gradient.
 pub const ASSUMED_EXPONENT: f64 = 0.5;
 
