@@ -87,7 +87,7 @@ fn a_fan_past_two_pi_at_a_boundary_vertex_is_split_until_nothing_overlaps() {
 
 #[test]
 fn rough_open_meshes_have_no_fold_overs_nor_vertex_joined_pieces() {
-    // Before charts were split into edge-connected pieces, the layout bench counted 81
+    // Without splitting charts into edge-connected pieces, the layout bench counted 81
     // (noisy_terrain(128)) and 123 (open_scan(316)) charts of pieces joined at a vertex.
     for m in [noisy_terrain(48), open_scan(120)] {
         let met = check(&m, 32.0);
@@ -100,10 +100,10 @@ fn rough_open_meshes_have_no_fold_overs_nor_vertex_joined_pieces() {
 
 #[test]
 fn at_a_resolution_the_torus_fills_its_page_as_xatlas_does() {
-    // `lightbake unwrap --resolution 1024 --padding 2`: xatlas reaches 0.537 on this torus;
-    // the README states 0.537 (the layout bench). The bisection stops within 0.2% of the
-    // density, and the packer's result is not monotone in it, so coverage can sit a little
-    // under its optimum: assert 0.53.
+    // `lightbake unwrap --resolution 1024 --padding 2`: xatlas reaches 0.537 on this torus
+    // (docs/results/layout.md shows ours). The bisection stops within 0.2% of the density,
+    // and the packer's result is not monotone in it, so coverage can sit a little under its
+    // optimum: assert xatlas's figure less that slack, 0.53.
     let m = torus();
     let mi = [MeshInput { positions: &m.positions, indices: &m.indices }];
     let ii = [InstanceInput {
