@@ -2,10 +2,11 @@
 //! for job arrays, with a summary table and a non-zero exit when any scene failed while every
 //! other scene still completes.
 
+use crate::choices::*;
 use anyhow::{bail, Context, Result};
 use lightbake_geometry::unwrap::Density;
-use lightbake_solver::bake::{bake, BakeOptions, Quality};
-use lightbake_solver::integrator::{Hooks, Solver};
+use lightbake_solver::bake::{bake, BakeOptions};
+use lightbake_solver::integrator::Hooks;
 use lightbake_solver::progress::{stage, Progress};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -27,7 +28,7 @@ pub enum Bounces {
 #[serde(deny_unknown_fields)]
 pub struct Settings {
     /// draft, medium, high or reference.
-    pub quality: Option<String>,
+    pub quality: Option<QualityChoice>,
     /// Samples per texel.
     pub samples: Option<u32>,
     /// Adaptive target error.
@@ -43,7 +44,7 @@ pub struct Settings {
     /// Bounces.
     pub bounces: Option<Bounces>,
     /// path or radiosity.
-    pub solver: Option<String>,
+    pub solver: Option<SolverChoice>,
     /// Seed.
     pub seed: Option<u64>,
     /// Constant sky radiance.
@@ -51,28 +52,28 @@ pub struct Settings {
     /// Sky map (EXR).
     pub sky_map: Option<PathBuf>,
     /// texture, vertex or both.
-    pub mode: Option<String>,
+    pub mode: Option<ModeChoice>,
     /// Palette deduplication tolerance.
     pub dedup_tolerance: Option<f32>,
     /// Under a target error, keep the texel density as asked (do not raise it).
     pub fixed_density: Option<bool>,
     /// auto, on or off.
-    pub denoise: Option<String>,
+    pub denoise: Option<DenoiseChoice>,
     /// stitch or off.
-    pub seams: Option<String>,
+    pub seams: Option<SeamsChoice>,
     /// fold or clip.
-    pub normal_lobe: Option<String>,
+    pub normal_lobe: Option<NormalLobeChoice>,
     /// srgb or rgbm.
-    pub png_encoding: Option<String>,
+    pub png_encoding: Option<PngEncodingChoice>,
     /// auto, none, sh or dominant.
-    pub directional: Option<String>,
+    pub directional: Option<DirectionalChoice>,
 }
 
 impl Settings {
     /// `over`'s fields where set, else ours.
     pub fn merge(&self, over: &Settings) -> Settings {
         Settings {
-            quality: over.quality.clone().or(self.quality.clone()),
+            quality: over.quality.or(self.quality),
             samples: over.samples.or(self.samples),
             target_error: over.target_error.or(self.target_error),
             texels_per_unit: over.texels_per_unit.or(self.texels_per_unit),
@@ -80,32 +81,26 @@ impl Settings {
             max_atlas: over.max_atlas.or(self.max_atlas),
             padding: over.padding.or(self.padding),
             bounces: over.bounces.clone().or(self.bounces.clone()),
-            solver: over.solver.clone().or(self.solver.clone()),
+            solver: over.solver.or(self.solver),
             seed: over.seed.or(self.seed),
             sky: over.sky.or(self.sky),
             sky_map: over.sky_map.clone().or(self.sky_map.clone()),
-            mode: over.mode.clone().or(self.mode.clone()),
+            mode: over.mode.or(self.mode),
             dedup_tolerance: over.dedup_tolerance.or(self.dedup_tolerance),
             fixed_density: over.fixed_density.or(self.fixed_density),
-            denoise: over.denoise.clone().or(self.denoise.clone()),
-            seams: over.seams.clone().or(self.seams.clone()),
-            normal_lobe: over.normal_lobe.clone().or(self.normal_lobe.clone()),
-            png_encoding: over.png_encoding.clone().or(self.png_encoding.clone()),
-            directional: over.directional.clone().or(self.directional.clone()),
+            denoise: over.denoise.or(self.denoise),
+            seams: over.seams.or(self.seams),
+            normal_lobe: over.normal_lobe.or(self.normal_lobe),
+            png_encoding: over.png_encoding.or(self.png_encoding),
+            directional: over.directional.or(self.directional),
         }
     }
 
     /// Validated solver options.
     pub fn to_options(&self) -> Result<BakeOptions> {
         let mut o = BakeOptions::default();
-        if let Some(q) = &self.quality {
-            o.quality = match q.as_str() {
-                "draft" => Quality::Draft,
-                "medium" => Quality::Medium,
-                "high" => Quality::High,
-                "reference" => Quality::Reference,
-                other => bail!("quality must be draft, medium, high or reference, got {other:?}"),
-            };
+        if let Some(q) = self.quality {
+            o.quality = q.into();
         }
         o.samples = self.samples;
         if let Some(e) = self.target_error {
@@ -141,12 +136,8 @@ impl Settings {
                     .with_context(|| format!("bounces must be a number or `auto`, got {s:?}"))?,
             ),
         };
-        if let Some(s) = &self.solver {
-            o.solver = match s.as_str() {
-                "path" => Solver::Path,
-                "radiosity" => Solver::Radiosity,
-                other => bail!("solver must be path or radiosity, got {other:?}"),
-            };
+        if let Some(s) = self.solver {
+            o.solver = s.into();
         }
         if let Some(s) = self.seed {
             o.seed = s;
@@ -157,13 +148,8 @@ impl Settings {
             }
             o.sky = Some(glam::Vec3::from_array(c));
         }
-        if let Some(m) = &self.mode {
-            o.mode = match m.as_str() {
-                "texture" => lightbake_solver::bake::Mode::Texture,
-                "vertex" => lightbake_solver::bake::Mode::Vertex,
-                "both" => lightbake_solver::bake::Mode::Both,
-                other => bail!("mode must be texture, vertex or both, got {other:?}"),
-            };
+        if let Some(m) = self.mode {
+            o.mode = m.into();
         }
         if let Some(t) = self.dedup_tolerance {
             if !(t.is_finite() && (0.0..1.0).contains(&t)) {
@@ -177,45 +163,20 @@ impl Settings {
         if let Some(f) = self.fixed_density {
             o.adapt_density = !f;
         }
-        if let Some(d) = &self.denoise {
-            o.denoise = match d.as_str() {
-                "auto" => lightbake_solver::bake::DenoiseMode::Auto,
-                "on" => lightbake_solver::bake::DenoiseMode::On,
-                "off" => lightbake_solver::bake::DenoiseMode::Off,
-                "oidn" => lightbake_solver::bake::DenoiseMode::Oidn,
-                other => bail!("denoise must be auto, on, off or oidn, got {other:?}"),
-            };
+        if let Some(d) = self.denoise {
+            o.denoise = d.into();
         }
-        if let Some(d) = &self.seams {
-            o.stitch_seams = match d.as_str() {
-                "stitch" => true,
-                "off" => false,
-                other => bail!("seams must be stitch or off, got {other:?}"),
-            };
+        if let Some(d) = self.seams {
+            o.stitch_seams = d == SeamsChoice::Stitch;
         }
-        if let Some(d) = &self.normal_lobe {
-            o.normal_lobe = match d.as_str() {
-                "fold" => lightbake_solver::trace::surface::NormalLobe::Fold,
-                "clip" => lightbake_solver::trace::surface::NormalLobe::Clip,
-                other => bail!("normal-lobe must be fold or clip, got {other:?}"),
-            };
+        if let Some(d) = self.normal_lobe {
+            o.normal_lobe = d.into();
         }
-        if let Some(d) = &self.png_encoding {
-            o.png_encoding = match d.as_str() {
-                "srgb" => lightbake_solver::bake::PngEncoding::Srgb,
-                "rgbm" => lightbake_solver::bake::PngEncoding::Rgbm,
-                other => bail!("png-encoding must be srgb or rgbm, got {other:?}"),
-            };
+        if let Some(d) = self.png_encoding {
+            o.png_encoding = d.into();
         }
-        if let Some(d) = &self.directional {
-            use lightbake_solver::lightmap::directional::Directional;
-            o.directional = match d.as_str() {
-                "auto" => None,
-                "none" => Some(Directional::None),
-                "sh" => Some(Directional::Sh),
-                "dominant" => Some(Directional::Dominant),
-                other => bail!("directional must be auto, none, sh or dominant, got {other:?}"),
-            };
+        if let Some(d) = self.directional {
+            o.directional = d.mode();
         }
         Ok(o)
     }

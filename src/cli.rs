@@ -1,7 +1,8 @@
 //! The command line (clap): every subcommand and its options, with their units and defaults.
 //! `main.rs` runs them.
 
-use clap::{Parser, Subcommand, ValueEnum};
+use crate::choices::*;
+use clap::{Parser, Subcommand};
 use glam::Vec3;
 use std::path::PathBuf;
 
@@ -14,20 +15,6 @@ use std::path::PathBuf;
 pub(crate) struct Cli {
     #[command(subcommand)]
     pub(crate) command: Command,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-pub(crate) enum QualityArg {
-    Draft,
-    Medium,
-    High,
-    Reference,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-pub(crate) enum SolverArg {
-    Path,
-    Radiosity,
 }
 
 // One command is parsed per run: the size of the largest variant does not matter.
@@ -105,7 +92,7 @@ pub(crate) struct BakeArgs {
     pub(crate) out: PathBuf,
     /// Sample-count preset: draft 16, medium 64 (default), high 256, reference 1024 samples per texel.
     #[arg(long, value_enum)]
-    pub(crate) quality: Option<QualityArg>,
+    pub(crate) quality: Option<QualityChoice>,
     /// Samples per texel (overrides --quality; at least 2, fewer are raised to 2 with a
     /// warning: a noise estimate needs two); with --target-error, the cap.
     #[arg(long)]
@@ -137,7 +124,7 @@ pub(crate) struct BakeArgs {
     pub(crate) bounces: Option<String>,
     /// Global-illumination solver (default path).
     #[arg(long, value_enum)]
-    pub(crate) solver: Option<SolverArg>,
+    pub(crate) solver: Option<SolverChoice>,
     /// Seed of every random stream (default 0).
     #[arg(long)]
     pub(crate) seed: Option<u64>,
@@ -151,8 +138,8 @@ pub(crate) struct BakeArgs {
     #[arg(long)]
     pub(crate) sky_map: Option<PathBuf>,
     /// texture (light maps on TEXCOORD_1, default), vertex (COLOR_0, no charting) or both.
-    #[arg(long)]
-    pub(crate) mode: Option<String>,
+    #[arg(long, value_enum)]
+    pub(crate) mode: Option<ModeChoice>,
     /// Palette: a chart reads a congruent chart's texels (any mesh or instance, mirrored
     /// included, same page) where their light matches within this relative error (e.g.
     /// 0.05, noise allowed); uniform charts share constant cells; pages are repacked.
@@ -162,30 +149,30 @@ pub(crate) struct BakeArgs {
     /// on: an edge-avoiding, variance-guided filter over the surface; report.json's
     /// predicted error then describes the denoised maps, and --target-error aims at it.
     /// oidn: Open Image Denoise's RTLightmap (a build with `--features oidn`).
-    #[arg(long)]
-    pub(crate) denoise: Option<String>,
+    #[arg(long, value_enum)]
+    pub(crate) denoise: Option<DenoiseChoice>,
     /// Seam stitching after dilation: stitch (default) solves the texels along every smooth
     /// seam so that both sides read the same light; off leaves them.
-    #[arg(long)]
-    pub(crate) seams: Option<String>,
+    #[arg(long, value_enum)]
+    pub(crate) seams: Option<SeamsChoice>,
     /// How a normal-mapped (or smooth-shaded) surface's cosine lobe meets the geometric
     /// surface: fold (default) mirrors the part that points into the surface back above
     /// it, so energy is conserved (a furnace stays a furnace); clip drops it, as Mitsuba 3
     /// and most offline renderers do, to match their renders.
-    #[arg(long)]
-    pub(crate) normal_lobe: Option<String>,
+    #[arg(long, value_enum)]
+    pub(crate) normal_lobe: Option<NormalLobeChoice>,
     /// The 8-bit MOZ_lightmap pages: srgb (default: value / intensity, sRGB, what every
     /// engine reads) or rgbm (RGBA, value = rgb x a x intensity, flagged in
     /// MOZ_lightmap.extras.lightbake_encoding: precise in the shadows, for loaders that
     /// decode it, as examples/three does).
-    #[arg(long)]
-    pub(crate) png_encoding: Option<String>,
+    #[arg(long, value_enum)]
+    pub(crate) png_encoding: Option<PngEncodingChoice>,
     /// Directional light maps, so normal maps still change the baked light at run time:
     /// auto (default: sh when a material has a normal map, else none), none, sh (L1
     /// spherical harmonics, RGB: lightmaps/pageN.sh0..sh3.exr) or dominant (dominant
     /// direction x directionality: pageN.dominant.exr). Texture light maps, path solver.
-    #[arg(long)]
-    pub(crate) directional: Option<String>,
+    #[arg(long, value_enum)]
+    pub(crate) directional: Option<DirectionalChoice>,
     /// Rebake scenes whose inputs are unchanged since their last successful bake.
     #[arg(long)]
     pub(crate) force: bool,

@@ -1,6 +1,7 @@
 //! The `lightbake` command line.
 
 mod batch;
+mod choices;
 mod cli;
 mod cmd;
 mod merge;

@@ -371,3 +371,30 @@ fn an_interrupted_bake_leaves_the_previous_result_intact_and_no_temporary_file()
     assert!(after == before, "every file of the previous bake is intact");
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn a_manifest_value_outside_its_choices_names_the_file_and_the_choices() {
+    // The command line and the manifest share one set of named choices: a value that is not
+    // one of them fails before any scene is touched, naming the manifest, the value and the
+    // values it could be.
+    let dir = tmp("bad-choice");
+    std::fs::create_dir_all(&dir).unwrap();
+    let manifest = dir.join("bake.toml");
+    std::fs::write(
+        &manifest,
+        format!("[[scene]]\npath = {:?}\ndenoise = \"maybe\"\n", scene("cornell_box.gltf")),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = lightbake(
+        &["bake", "--manifest", manifest.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        &[],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "a bad manifest value must fail");
+    for want in ["bake.toml", "maybe", "`auto`, `on`, `off`, `oidn`"] {
+        assert!(err.contains(want), "the error names {want:?}: {err}");
+    }
+    assert!(!out.exists(), "nothing was written");
+    let _ = std::fs::remove_dir_all(&dir);
+}

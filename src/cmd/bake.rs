@@ -1,6 +1,5 @@
 //! `lightbake bake`.
 
-use crate::cli::{QualityArg, SolverArg};
 use anyhow::{bail, Result};
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -42,15 +41,7 @@ pub(crate) fn run(args: BakeArgs) -> Result<()> {
         quiet,
     } = args;
     let cli = batch::Settings {
-        quality: quality.map(|q| {
-            match q {
-                QualityArg::Draft => "draft",
-                QualityArg::Medium => "medium",
-                QualityArg::High => "high",
-                QualityArg::Reference => "reference",
-            }
-            .to_string()
-        }),
+        quality,
         samples,
         target_error,
         texels_per_unit,
@@ -58,13 +49,7 @@ pub(crate) fn run(args: BakeArgs) -> Result<()> {
         max_atlas,
         padding,
         bounces: bounces.map(batch::Bounces::Auto),
-        solver: solver.map(|s| {
-            match s {
-                SolverArg::Path => "path",
-                SolverArg::Radiosity => "radiosity",
-            }
-            .to_string()
-        }),
+        solver,
         seed,
         sky: sky.map(|s| s.to_array()),
         sky_map,
