@@ -489,11 +489,105 @@ fn textured(path: &Path) {
     b.write(path);
 }
 
+/// A sunlit yard with a cut-out fence (`MASK`, its bars an alpha texture) and a dark
+/// half-transparent awning (`BLEND`, alpha 0.5): the fence casts bars of shadow, the awning a
+/// half shadow, whatever its colour (glTF's over operator).
+fn cutouts(path: &Path) {
+    let mut b = B::new();
+    let v = Vec3::new;
+    let ground = b.material("ground", Vec3::splat(0.6), Vec3::ZERO);
+    let wall = b.material("wall", Vec3::new(0.7, 0.68, 0.62), Vec3::ZERO);
+    // Vertical bars, 8 texels of 16 opaque; the texture repeats every metre of the fence.
+    let bars = texture(&mut b, "fence bars", 64, 64, |x, _| {
+        if x % 16 < 8 {
+            [150, 100, 60, 255]
+        } else {
+            [150, 100, 60, 0]
+        }
+    });
+    b.s.materials.push(Material {
+        name: "fence".into(),
+        base_color_factor: Vec4::ONE,
+        base_color_texture: Some(TextureRef { texture: bars, tex_coord: 0 }),
+        alpha_mode: AlphaMode::Mask,
+        alpha_cutoff: 0.5,
+        double_sided: true,
+        ..Default::default()
+    });
+    let fence = b.s.materials.len() - 1;
+    b.s.materials.push(Material {
+        name: "awning".into(),
+        base_color_factor: Vec4::new(0.05, 0.1, 0.3, 0.5),
+        alpha_mode: AlphaMode::Blend,
+        double_sided: true,
+        ..Default::default()
+    });
+    let awning = b.s.materials.len() - 1;
+    let m = b.mesh(
+        "ground",
+        &[facing(
+            [v(-3.0, 0.0, -3.0), v(3.0, 0.0, -3.0), v(3.0, 0.0, 3.0), v(-3.0, 0.0, 3.0)],
+            v(0.0, 1.0, 0.0),
+        )],
+        ground,
+    );
+    b.place(m, "ground", Mat4::IDENTITY);
+    let m = b.mesh(
+        "wall",
+        &[facing(
+            [v(-3.0, 0.0, -3.0), v(3.0, 0.0, -3.0), v(3.0, 2.5, -3.0), v(-3.0, 2.5, -3.0)],
+            v(0.0, 1.0, 0.0),
+        )],
+        wall,
+    );
+    b.place(m, "wall", Mat4::IDENTITY);
+    let m = b.mesh(
+        "fence",
+        &[[v(-2.5, 0.0, -1.0), v(-0.5, 0.0, -1.0), v(-0.5, 1.2, -1.0), v(-2.5, 1.2, -1.0)]],
+        fence,
+    );
+    b.place(m, "fence", Mat4::IDENTITY);
+    let m = b.mesh(
+        "awning",
+        &[facing(
+            [v(0.5, 1.4, -1.5), v(2.5, 1.4, -1.5), v(2.5, 1.4, 0.0), v(0.5, 1.4, 0.0)],
+            // Facing up: the light map of a two-sided sheet holds its front side's light, and
+            // the camera looks at its top.
+            v(1.5, 10.0, -0.75),
+        )],
+        awning,
+    );
+    b.place(m, "awning", Mat4::IDENTITY);
+    b.s.lights.push(Light {
+        name: "sun".into(),
+        kind: LightKind::Directional { angular_diameter: 0.0 },
+        color: Vec3::new(1.0, 0.95, 0.85),
+        intensity: 3.0,
+        range: None,
+        position: Vec3::ZERO,
+        direction: Vec3::new(0.3, -1.0, 0.5).normalize(),
+        node: 0,
+    });
+    b.s.sky = Some(Vec3::new(0.2, 0.3, 0.5));
+    b.camera(v(0.0, 3.2, 4.2), v(0.0, 0.3, -0.8), 55.0);
+    b.write(path);
+}
+
+/// `generate_scenes [NAME...]`: the named scenes (default: all of them).
 fn main() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    cornell(&dir.join("cornell_box.gltf"));
-    sunroom(&dir.join("sunroom.gltf"));
-    instances(&dir.join("instances.gltf"));
-    textured(&dir.join("textured.gltf"));
-    palette(&dir.join("palette.gltf"));
+    let scenes: [(&str, fn(&Path)); 6] = [
+        ("cornell_box", cornell),
+        ("sunroom", sunroom),
+        ("instances", instances),
+        ("textured", textured),
+        ("palette", palette),
+        ("cutouts", cutouts),
+    ];
+    let asked: Vec<String> = std::env::args().skip(1).collect();
+    for (name, make) in scenes {
+        if asked.is_empty() || asked.iter().any(|a| a == name) {
+            make(&dir.join(format!("{name}.gltf")));
+        }
+    }
 }

@@ -12,7 +12,14 @@ fn tmp(name: &str) -> PathBuf {
 
 #[test]
 fn info_summarises_every_bundled_scene() {
-    for s in ["cornell_box.gltf", "sunroom.gltf", "instances.gltf", "textured.gltf"] {
+    for s in [
+        "cornell_box.gltf",
+        "sunroom.gltf",
+        "instances.gltf",
+        "textured.gltf",
+        "palette.gltf",
+        "cutouts.gltf",
+    ] {
         let o = lightbake(&["info", root().join("scenes").join(s).to_str().unwrap()]);
         assert!(o.status.success(), "{s}: {}", String::from_utf8_lossy(&o.stderr));
         let text = String::from_utf8_lossy(&o.stdout);
@@ -119,7 +126,14 @@ fn bad_input_gives_a_clear_error_and_no_output() {
 fn layout_invariants_hold_on_every_bundled_scene() {
     use lightbake_geometry::metrics::layout_metrics;
     use lightbake_geometry::unwrap::InstanceInput;
-    for s in ["cornell_box.gltf", "sunroom.gltf", "instances.gltf", "textured.gltf"] {
+    for s in [
+        "cornell_box.gltf",
+        "sunroom.gltf",
+        "instances.gltf",
+        "textured.gltf",
+        "palette.gltf",
+        "cutouts.gltf",
+    ] {
         let scene = lightbake_scene::load(&root().join("scenes").join(s)).unwrap().scene;
         let opts = lightbake_solver::bake::BakeOptions::default();
         let u = lightbake_solver::bake::layout(&scene, &opts).unwrap();

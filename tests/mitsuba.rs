@@ -178,7 +178,7 @@ fn bundled_scenes_match_mitsuba_references() {
     let mut failures = Vec::new();
     // Textured, path, denoised, clip: (light, directional, budget, rel L1, rel L1 4x4).
     let mut directional_rows: Vec<(&str, String, String, f64, f64)> = Vec::new();
-    for name in ["cornell_box", "sunroom", "instances", "textured", "palette"] {
+    for name in ["cornell_box", "sunroom", "instances", "textured", "palette", "cutouts"] {
         let scene = root().join("scenes").join(format!("{name}.gltf"));
         for (mode, bounces, depth) in [("direct", "0", 2), ("full GI", "auto", -1)] {
             let wdir = work.join(name).join(mode.replace(' ', "_"));

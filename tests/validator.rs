@@ -36,10 +36,11 @@ fn everything_lightbake_writes_passes_the_khronos_validator() {
     let module = validator();
     let work = std::env::temp_dir().join(format!("lb-validate-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&work);
-    let mut files: Vec<PathBuf> = ["cornell_box", "sunroom", "instances", "textured", "palette"]
-        .iter()
-        .map(|s| root().join("scenes").join(format!("{s}.gltf")))
-        .collect();
+    let mut files: Vec<PathBuf> =
+        ["cornell_box", "sunroom", "instances", "textured", "palette", "cutouts"]
+            .iter()
+            .map(|s| root().join("scenes").join(format!("{s}.gltf")))
+            .collect();
     let scene = root().join("scenes/textured.gltf");
     // `split`: the Cornell box at 200 texels/m on 256-texel pages, where walls and blocks are
     // too large for a page and are split into part instances (one node each).

@@ -5,6 +5,9 @@
 //! - materials become `diffuse` BSDFs (inside `twosided` when double-sided) with the base colour
 //!   factor, times a `bitmap` texture when there is one (glTF and Mitsuba both put uv (0,0) at
 //!   the image's top-left, so PLY texture coordinates are written as they are);
+//! - `MASK` and `BLEND` materials are wrapped in a `mask` BSDF whose opacity is their alpha
+//!   (factor x texture; thresholded at `alphaCutoff` for `MASK`), glTF's coverage;
+//!   `KHR_materials_transmission` is refused (no Mitsuba BSDF transmits diffusely, tinted);
 //! - emissive materials give an `area` emitter with `emissiveFactor x strength` as radiance;
 //!   an emissive texture is refused (Mitsuba's area emitter cannot multiply a bitmap by the
 //!   factor), as is a light's `range` (Mitsuba's lights have no range window): a reference
@@ -24,12 +27,14 @@
 //!   down +Z with +X to the left, glTF's down -Z with +X to the right, so `to_world` is
 //!   `world_from_camera x diag(-1, 1, -1)`;
 //! - the `path` integrator with `max_depth` -1 (unlimited; 2 for direct light only) and the
-//!   `box` reconstruction filter.
+//!   `box` reconstruction filter; `volpath` (no medium) where a material is `MASK` or `BLEND`,
+//!   since `path`'s shadow rays do not pass `mask` surfaces.
 
 use crate::error::{Result, SceneError};
 use crate::model::*;
 use crate::write::write_atomic;
 use glam::{Mat4, Vec3};
+use image::ImageEncoder;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -124,13 +129,21 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
         if m.emissive_texture.is_some() && m.is_emissive() {
             return Err(werr(format!("material {:?} has an emissive texture: Mitsuba's area emitter cannot multiply a bitmap by the emissive factor, so the reference would be wrong", m.name)));
         }
+        if m.transmission > 0.0 {
+            return Err(werr(format!("material {:?} has KHR_materials_transmission: Mitsuba has no BSDF that passes transmission x baseColor diffusely (its thindielectric refracts specularly and untinted), so the reference would be wrong", m.name)));
+        }
     }
+    // `path` tests shadow rays against `mask` surfaces as if they were opaque (a sun behind a
+    // half-transparent awning or a cut-out fence casts a full shadow); `volpath` (with no
+    // medium, the same estimator otherwise) passes them with the mask's null transmission.
+    let transparent = scene.materials.iter().any(|m| m.alpha_mode != AlphaMode::Opaque);
+    let integrator = if transparent { "volpath" } else { "path" };
     let mut x = String::new();
     let _ = writeln!(x, "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<!-- Exported by lightbake {} -->\n<scene version=\"3.0.0\">", env!("CARGO_PKG_VERSION"));
     let _ = writeln!(
         x,
-        "  <integrator type=\"path\"><integer name=\"max_depth\" value=\"{}\"/></integrator>",
-        opts.max_depth
+        "  <integrator type=\"{}\"><integer name=\"max_depth\" value=\"{}\"/></integrator>",
+        integrator, opts.max_depth
     );
     let to_world = cam.world_from_camera * Mat4::from_scale(Vec3::new(-1.0, 1.0, -1.0));
     let _ = writeln!(
@@ -183,6 +196,9 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, opts: &MitsubaOptions) -> Resul
         }
         if m.double_sided {
             bsdf = format!("<bsdf type=\"twosided\">{bsdf}</bsdf>");
+        }
+        if let Some(opacity) = opacity_xml(scene, m, mi, dir)? {
+            bsdf = format!("<bsdf type=\"mask\">{opacity}{bsdf}</bsdf>");
         }
         // Give the outermost BSDF the id.
         let bsdf = bsdf.replacen("<bsdf type=", &format!("<bsdf id=\"mat{mi}\" type="), 1);
@@ -316,6 +332,39 @@ fn grey_exr(size: usize, v: &[f32]) -> std::result::Result<Vec<u8>, String> {
         .to_buffered(&mut bytes)
         .map_err(|e| e.to_string())?;
     Ok(bytes.into_inner())
+}
+
+/// The `opacity` of a `mask` BSDF for a `MASK` or `BLEND` material (`None` where the surface
+/// is opaque): alpha, the base colour factor's times the texture's, is coverage (glTF's over
+/// operator, as the bake reads it). `MASK` thresholds it at `alphaCutoff`, texel by texel (the
+/// bake thresholds the bilinear read, so edges may differ by under a texel); a textured alpha
+/// is written as a linear grey PNG, `textures/alphaN.png`.
+fn opacity_xml(scene: &Scene, m: &Material, mi: usize, dir: &Path) -> Result<Option<String>> {
+    let factor = m.base_color_factor.w.clamp(0.0, 1.0);
+    let mask = match m.alpha_mode {
+        AlphaMode::Opaque => return Ok(None),
+        AlphaMode::Mask => true,
+        AlphaMode::Blend => false,
+    };
+    let texture = m.base_color_texture.and_then(|r| scene.textures.get(r.texture.0));
+    let alpha = |a: f32| if mask { (a >= m.alpha_cutoff) as u8 as f32 } else { a };
+    let Some(t) = texture.filter(|t| t.rgba8.iter().any(|p| p[3] < 255)) else {
+        let a = alpha(factor);
+        return Ok((a < 1.0).then(|| format!("<float name=\"opacity\" value=\"{a}\"/>")));
+    };
+    let grey: Vec<u8> = t
+        .rgba8
+        .iter()
+        .map(|p| (alpha(factor * p[3] as f32 / 255.0) * 255.0).round() as u8)
+        .collect();
+    let file = format!("textures/alpha{mi}.png");
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(&grey, t.width, t.height, image::ExtendedColorType::L8)
+        .map_err(|e| SceneError::Write { path: dir.join(&file), message: e.to_string() })?;
+    write_atomic(&dir.join(&file), &png)?;
+    let filter = if mask { "nearest" } else { "bilinear" };
+    Ok(Some(format!("<texture type=\"bitmap\" name=\"opacity\"><string name=\"filename\" value=\"{file}\"/><boolean name=\"raw\" value=\"true\"/><string name=\"filter_type\" value=\"{filter}\"/></texture>")))
 }
 
 #[cfg(test)]

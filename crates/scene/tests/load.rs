@@ -315,3 +315,43 @@ fn random_mutations_of_the_bundled_scenes_never_panic() {
     assert!(outcomes[0] > 0 && outcomes[1] > 0, "mutations both fail and succeed: {outcomes:?}");
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn the_mitsuba_export_writes_alpha_as_mask_opacity_and_refuses_transmission() {
+    // scenes/cutouts.gltf: a MASK fence whose alpha is a texture of bars, a BLEND awning of
+    // alpha 0.5, and opaque ground and wall.
+    let scene = load(&scenes_dir().join("cutouts.gltf")).unwrap().scene;
+    let dir = std::env::temp_dir().join(format!("lb-mitsuba-mask-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    export_mitsuba(&scene, &dir, &MitsubaOptions::default()).unwrap();
+    let xml = std::fs::read_to_string(dir.join("scene.xml")).unwrap();
+    // Shadow rays must pass the masks: `volpath`, not `path`.
+    assert!(xml.contains("<integrator type=\"volpath\">"), "{xml}");
+    let bsdf = |name: &str| {
+        let i = scene.materials.iter().position(|m| m.name == name).unwrap();
+        let line = xml.lines().find(|l| l.contains(&format!("id=\"mat{i}\""))).unwrap();
+        line.to_string()
+    };
+    assert!(bsdf("awning").contains("type=\"mask\"><float name=\"opacity\" value=\"0.5\"/>"));
+    assert!(bsdf("fence").contains("type=\"mask\"><texture type=\"bitmap\" name=\"opacity\""));
+    assert!(!bsdf("ground").contains("mask"), "opaque materials are not masked");
+    // The fence's opacity texture is its alpha thresholded at the cutoff: only 0 and 255,
+    // half of each (8 texels of 16 opaque).
+    let i = scene.materials.iter().position(|m| m.name == "fence").unwrap();
+    let grey = image::open(dir.join(format!("textures/alpha{i}.png"))).unwrap().to_luma8();
+    assert!(grey.pixels().all(|p| p[0] == 0 || p[0] == 255));
+    let opaque = grey.pixels().filter(|p| p[0] == 255).count();
+    assert_eq!(opaque * 2, grey.pixels().count());
+    // Transmission has no Mitsuba counterpart: refused, naming the material.
+    let mut glass = scene.clone();
+    glass.materials[i].transmission = 0.5;
+    let err = export_mitsuba(&glass, &dir, &MitsubaOptions::default()).unwrap_err().to_string();
+    assert!(err.contains("\"fence\"") && err.contains("KHR_materials_transmission"), "{err}");
+    // An opaque scene keeps `path`.
+    let opaque_scene = load(&scenes_dir().join("cornell_box.gltf")).unwrap().scene;
+    let dir2 = dir.join("opaque");
+    export_mitsuba(&opaque_scene, &dir2, &MitsubaOptions::default()).unwrap();
+    let xml2 = std::fs::read_to_string(dir2.join("scene.xml")).unwrap();
+    assert!(xml2.contains("<integrator type=\"path\">") && !xml2.contains("mask"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,5 +1,7 @@
 //! Stochastic transparency against closed forms: stacked blended layers between a sun and a
-//! floor pass the product of their transmittances, tinted by their base colours.
+//! floor pass the product of their transmittances. `BLEND` alpha is coverage (glTF's over
+//! operator: the uncovered part passes untinted, whatever the colour); only
+//! `KHR_materials_transmission` tints by the base colour.
 
 mod common;
 use common::*;
@@ -63,30 +65,37 @@ fn floor_under(layers: usize, m: Material) -> Vec3 {
 }
 
 #[test]
-fn stacked_half_transparent_layers_pass_half_a_quarter_an_eighth() {
-    // Each sheet: BLEND, alpha 0.5, white. One draw per hit: k sheets pass (1/2)^k of the sun,
-    // E / pi = 2 / pi (1/2)^k. The estimator is a Bernoulli mean over ~1000 texels x 256
-    // samples: at (1/2)^3 its relative standard error is sqrt(7 / 2.6e5) = 0.5%, so 2% is four
-    // standard errors. (One draw per ray, as before, passed 1/2 whatever k.)
-    let sheet = Material {
-        base_color_factor: Vec4::new(1.0, 1.0, 1.0, 0.5),
-        alpha_mode: AlphaMode::Blend,
-        double_sided: true,
-        ..Default::default()
-    };
+fn stacked_half_transparent_layers_pass_half_a_quarter_an_eighth_black_or_white() {
+    // Each sheet: BLEND, alpha 0.5. One draw per hit: k sheets pass (1/2)^k of the sun,
+    // E / pi = 2 / pi (1/2)^k, and the sheet's colour does not matter: black and white sheets
+    // cast the same shadow (a tinted rule passed nothing through black sheets). The estimator
+    // is a Bernoulli mean over ~1000 texels x 256 samples: at (1/2)^3 its relative standard
+    // error is sqrt(7 / 2.6e5) = 0.5%, so 2% is four standard errors. (One draw per ray
+    // passed 1/2 whatever k.)
     let open = 2.0 / std::f32::consts::PI;
-    for k in 1..=3 {
-        let got = floor_under(k, sheet.clone()).x;
-        let want = open * 0.5f32.powi(k as i32);
-        eprintln!("{k} layers: {got:.5} vs {want:.5}");
-        assert!((got / want - 1.0).abs() < 0.02, "{k} layers of alpha 0.5: {got} vs {want}");
+    for colour in [Vec3::ONE, Vec3::ZERO] {
+        let sheet = Material {
+            base_color_factor: colour.extend(0.5),
+            alpha_mode: AlphaMode::Blend,
+            double_sided: true,
+            ..Default::default()
+        };
+        for k in 1..=3 {
+            let got = floor_under(k, sheet.clone());
+            let want = open * 0.5f32.powi(k as i32);
+            eprintln!("{k} layers of colour {colour}: {got:.5} vs {want:.5}");
+            assert!(
+                ((got - want).abs() / want).max_element() < 0.02,
+                "{k} layers of alpha 0.5, colour {colour}: {got} vs {want}"
+            );
+        }
     }
 }
 
 #[test]
-fn transmitted_light_takes_the_colour_of_the_sheets() {
+fn transmitted_light_takes_the_colour_of_the_sheets_and_blended_light_does_not() {
     let open = 2.0 / std::f32::consts::PI;
-    // BLEND: (1 - alpha) x baseColor per sheet; two sheets square it.
+    // BLEND: the uncovered 1 - alpha passes untinted; two sheets square it.
     let c = Vec3::new(1.0, 0.5, 0.25);
     let blend = Material {
         base_color_factor: c.extend(0.5),
@@ -101,14 +110,29 @@ fn transmitted_light_takes_the_colour_of_the_sheets() {
         double_sided: true,
         ..Default::default()
     };
+    // Both: a blended transmissive sheet passes (1 - alpha) + alpha x transmission x baseColor.
+    let blended_glass = Material {
+        base_color_factor: Vec4::new(0.5, 1.0, 1.0, 0.5),
+        alpha_mode: AlphaMode::Blend,
+        transmission: 0.8,
+        double_sided: true,
+        ..Default::default()
+    };
     for (name, m, layers, want) in [
-        ("blend x1", blend.clone(), 1, c * 0.5 * open),
-        ("blend x2", blend, 2, c * c * 0.25 * open),
+        ("blend x1", blend.clone(), 1, Vec3::splat(0.5) * open),
+        ("blend x2", blend, 2, Vec3::splat(0.25) * open),
         ("transmission x1", glass, 1, Vec3::new(0.5, 1.0, 1.0) * 0.8 * open),
+        (
+            "blend + transmission x1",
+            blended_glass,
+            1,
+            (Vec3::splat(0.5) + 0.5 * 0.8 * Vec3::new(0.5, 1.0, 1.0)) * open,
+        ),
     ] {
         let got = floor_under(layers, m);
         eprintln!("{name}: {got:.5} vs {want:.5}");
-        // As above: at most a 1/16 pass rate here, relative standard error 0.8%: 3% is ~4 of them.
+        // As above: at most a 1/4 pass rate here, relative standard error under 0.4%: 3% is
+        // several of them.
         assert!(((got - want).abs() / want).max_element() < 0.03, "{name}: {got} vs {want}");
     }
 }

@@ -268,26 +268,32 @@ impl<'a> BakeScene<'a> {
         d.uv0[0] * (1.0 - b1 - b2) + d.uv0[1] * b1 + d.uv0[2] * b2
     }
 
-    /// Probability that a ray stops at this hit: 1 for opaque surfaces, the alpha test for
-    /// `MASK`, alpha times (1 - transmission) for `BLEND` and transmissive surfaces. Rays that
-    /// pass are tinted by [`BakeScene::pass_tint`] ([`crate::trace::transparency`]).
-    pub fn opacity(&self, t: u32, b1: f32, b2: f32) -> f32 {
+    /// The fraction of the surface that is there at this hit: alpha for `BLEND` (glTF's over
+    /// operator), the alpha test for `MASK` (0 or 1), 1 for opaque surfaces.
+    pub fn coverage(&self, t: u32, b1: f32, b2: f32) -> f32 {
         let m = self.material(t);
         match m.alpha_mode {
-            AlphaMode::Opaque if m.transmission <= 0.0 => 1.0,
-            AlphaMode::Opaque => 1.0 - m.transmission.clamp(0.0, 1.0),
+            AlphaMode::Opaque => 1.0,
             AlphaMode::Mask => {
-                let a = self.base_color(m, self.uv0_at(t, b1, b2)).w;
-                if a >= m.alpha_cutoff {
+                if self.base_color(m, self.uv0_at(t, b1, b2)).w >= m.alpha_cutoff {
                     1.0
                 } else {
                     0.0
                 }
             }
-            AlphaMode::Blend => {
-                self.base_color(m, self.uv0_at(t, b1, b2)).w.clamp(0.0, 1.0)
-                    * (1.0 - m.transmission.clamp(0.0, 1.0))
-            }
+            AlphaMode::Blend => self.base_color(m, self.uv0_at(t, b1, b2)).w.clamp(0.0, 1.0),
+        }
+    }
+
+    /// Probability that a ray stops at this hit: the coverage times (1 - transmission) (a
+    /// `MASK` cut-out where it is there stops the ray whatever its transmission). Rays that
+    /// pass are tinted by [`BakeScene::pass_tint`] ([`crate::trace::transparency`]).
+    pub fn opacity(&self, t: u32, b1: f32, b2: f32) -> f32 {
+        let m = self.material(t);
+        let coverage = self.coverage(t, b1, b2);
+        match m.alpha_mode {
+            AlphaMode::Mask => coverage,
+            _ => coverage * (1.0 - m.transmission.clamp(0.0, 1.0)),
         }
     }
 

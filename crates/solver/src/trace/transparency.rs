@@ -1,10 +1,14 @@
 //! Stochastic transparency along rays: alpha cut-outs (`MASK`), blended surfaces (`BLEND`)
 //! and thin transmissive ones (`KHR_materials_transmission`).
 //!
-//! A surface of opacity `o` stops a ray with probability `o` and otherwise lets it pass,
-//! tinted by its base colour, so the expected transmittance of one surface is `(1 - o) x
-//! baseColor`: `(1 - alpha) x baseColor` for `BLEND`, `transmission x baseColor` for
-//! transmission (a thin coloured sheet), 1 or 0 for a `MASK` cut-out, which is not tinted.
+//! glTF's `BLEND` is the *over* operator: alpha is the fraction of the surface that is there
+//! (its coverage), and the rest lets light through untinted. `KHR_materials_transmission`
+//! lets the covered part transmit `transmission x baseColor` (a thin coloured sheet). So one
+//! draw `u` per surface decides, for coverage `a` (alpha for `BLEND`, 1 otherwise) and
+//! transmission `t`: `u < a (1 - t)` stops the ray, `u < a` passes it tinted by the base
+//! colour, and the rest passes it untinted. One surface's expected transmittance is then
+//! `(1 - a) + a t baseColor`: `1 - alpha` for a `BLEND` sheet whatever its colour, `t x
+//! baseColor` for a transmissive one; a `MASK` cut-out passes (untinted) or stops.
 //!
 //! The decision at each surface is an independent draw: one random key per ray, hashed with
 //! the triangle hit (Wyman and McGuire's hashed alpha testing, 2017, keyed per ray rather than
@@ -16,7 +20,6 @@ use crate::trace::bvh::Hit;
 use crate::trace::sampling::{mix64, Rng};
 use crate::trace::surface::BakeScene;
 use glam::Vec3;
-use lightbake_scene::AlphaMode;
 
 /// One ray's transparency draws: a key from the ray's random stream, hashed with each hit.
 #[derive(Clone, Copy, Debug)]
@@ -34,10 +37,10 @@ impl RayKey {
     }
 }
 
-/// The surfaces a ray passed, for their tint (a triangle can be met twice where the BVH
-/// references it from two leaves: it counts once).
+/// The surfaces a ray passed, with the draw that let it through, for their tint (a triangle
+/// can be met twice where the BVH references it from two leaves: it counts once).
 #[derive(Default)]
-struct Passed(Vec<(u32, f32, f32)>);
+struct Passed(Vec<(u32, f32, f32, f32)>);
 
 impl Passed {
     /// Product of the tints of the passed surfaces that satisfy `keep(triangle, b1, b2)`.
@@ -47,16 +50,18 @@ impl Passed {
         self.0
             .iter()
             .filter(|p| keep(p.0, p.1, p.2))
-            .fold(Vec3::ONE, |acc, &(t, b1, b2)| acc * s.pass_tint(t, b1, b2))
+            .fold(Vec3::ONE, |acc, &(t, b1, b2, u)| acc * s.pass_tint(t, b1, b2, u))
     }
 }
 
 impl BakeScene<'_> {
-    /// The colour that light passing through triangle `t` at `(b1, b2)` is multiplied by:
-    /// the base colour for `BLEND` and transmissive materials, white for a `MASK` cut-out.
-    pub fn pass_tint(&self, t: u32, b1: f32, b2: f32) -> Vec3 {
+    /// The colour that light passing through triangle `t` at `(b1, b2)` with the draw `u`
+    /// (at least the surface's opacity) is multiplied by: the base colour where the draw fell
+    /// in the covered part of a transmissive surface, `opacity <= u < coverage`, else white
+    /// (the uncovered part of a `BLEND` surface, a `MASK` cut-out).
+    pub fn pass_tint(&self, t: u32, b1: f32, b2: f32, u: f32) -> Vec3 {
         let m = self.material(t);
-        if m.alpha_mode == AlphaMode::Blend || m.transmission > 0.0 {
+        if m.transmission > 0.0 && u < self.coverage(t, b1, b2) {
             self.base_color(m, self.uv0_at(t, b1, b2)).truncate().clamp(Vec3::ZERO, Vec3::ONE)
         } else {
             Vec3::ONE
@@ -72,9 +77,10 @@ impl BakeScene<'_> {
         let key = RayKey::draw(rng);
         let mut passed = Passed::default();
         let hit = self.bvh.closest(org, dir, f32::INFINITY, |t, b1, b2| {
-            let stops = self.opacity(t, b1, b2) > key.uniform(t);
+            let u = key.uniform(t);
+            let stops = self.opacity(t, b1, b2) > u;
             if !stops {
-                passed.0.push((t, b1, b2));
+                passed.0.push((t, b1, b2, u));
             }
             stops
         });
@@ -103,9 +109,10 @@ impl BakeScene<'_> {
         let key = RayKey::draw(rng);
         let mut passed = Passed::default();
         let blocked = self.bvh.occluded(org, dir, dist, |t, b1, b2| {
-            let stops = self.opacity(t, b1, b2) > key.uniform(t);
+            let u = key.uniform(t);
+            let stops = self.opacity(t, b1, b2) > u;
             if !stops {
-                passed.0.push((t, b1, b2));
+                passed.0.push((t, b1, b2, u));
             }
             stops
         });
