@@ -81,92 +81,9 @@ impl BakeResult {
         }
     }
 
-    /// Writes `dir/baked.gltf` (+ `.bin`), `dir/lightmaps/page<N>.exr`, `.png` and
-    /// `.mask.png` (texel validity, see [`crate::lightmap::files::MASK_VALID`]), and
-    /// `dir/report.json`. Every file is written under a temporary name and renamed; the glTF,
-    /// which references the rest, last.
-    pub fn write(
-        &self,
-        scene: &Scene,
-        opts: &BakeOptions,
-        dir: &Path,
-        extra_report: serde_json::Value,
-    ) -> Result<(), SolverError> {
-        // The scene the bake ran on (instances split for pages, when any were).
-        let scene = self.scene.as_deref().unwrap_or(scene);
-        let mut pages = Vec::new();
-        let mut owned = Vec::new();
-        for (i, p) in self.pages.iter().enumerate() {
-            let exr = format!("lightmaps/page{i}.exr");
-            let png = format!("lightmaps/page{i}.png");
-            let rgbm = opts.png_encoding == PngEncoding::Rgbm;
-            let scale = png_scale(&p.value, rgbm);
-            let mine = opts.page_shard.is_none_or(|(s, n)| i % n == s);
-            if mine {
-                write_page_value(dir, i, p.width, p.height, &p.value, rgbm)?;
-                // The error travels with the bake: per texel its variance (R) and detail (G),
-                // luminance of irradiance / pi squared, and the residual half-difference (B,
-                // luminance of irradiance / pi, signed: how the errors of a denoised map's
-                // neighbours are correlated, `correlation::TexelCorrelation::measure`), for
-                // `lightbake render --predict-error`.
-                let err: Vec<Vec3> = (0..p.value.len())
-                    .map(|k| {
-                        Vec3::new(
-                            p.variance[k],
-                            p.detail.get(k).copied().unwrap_or(0.0),
-                            crate::lightmap::page::luminance(p.half_difference[k]),
-                        )
-                    })
-                    .collect();
-                write_exr(
-                    &dir.join(format!("lightmaps/page{i}.error.exr")),
-                    p.width,
-                    p.height,
-                    &err,
-                )?;
-                write_mask_png(
-                    &dir.join(format!("lightmaps/page{i}.mask.png")),
-                    p.width,
-                    p.height,
-                    &p.covered,
-                    &p.invalid,
-                )?;
-                if let Some(d) = &p.directional {
-                    for (plane, suffix) in d.stored().iter().zip(d.mode.file_suffixes()) {
-                        write_exr(
-                            &dir.join(format!("lightmaps/page{i}.{suffix}.exr")),
-                            p.width,
-                            p.height,
-                            plane,
-                        )?;
-                    }
-                }
-                owned.push(json!({"page": i, "png_intensity": scale}));
-            }
-            let directional = p.directional.as_ref().map(|d| {
-                let mode = serde_json::to_value(d.mode)
-                    .ok()
-                    .and_then(|v| v.as_str().map(str::to_string))
-                    .unwrap_or_default();
-                (
-                    mode,
-                    d.mode
-                        .file_suffixes()
-                        .iter()
-                        .map(|s| format!("lightmaps/page{i}.{s}.exr"))
-                        .collect(),
-                )
-            });
-            pages.push(LightmapPage {
-                exr_uri: exr,
-                png_uri: png,
-                png_intensity: scale,
-                png_rgbm: rgbm,
-                width: p.width,
-                height: p.height,
-                directional,
-            });
-        }
+    /// A page shard's seams that cross pages (`seams.json`), for `lightbake merge`; a folder
+    /// that held another bake loses any stale list.
+    fn write_shard_seams(&self, dir: &Path) -> Result<(), SolverError> {
         // A page shard's seams that cross pages, for `lightbake merge`; a folder that held
         // another bake loses any stale list.
         let seams_path = dir.join("seams.json");
@@ -181,26 +98,22 @@ impl BakeResult {
                 let _ = std::fs::remove_file(&seams_path);
             }
         }
-        let instances = self
-            .layout
-            .instances
-            .iter()
-            .map(|iu| {
-                Some(InstanceLightmap {
-                    page: iu.page,
-                    vertex_xref: iu.vertex_xref.clone(),
-                    indices: iu.indices.clone(),
-                    uv1: iu.uv.clone(),
-                })
-            })
-            .collect();
-        let vertex_colors =
-            self.vertex.clone().map(|v| v.into_iter().map(Some).collect()).unwrap_or_default();
-        let baked = BakedOutput { pages, instances, vertex_colors, asset_extras: None };
+        Ok(())
+    }
+
+    /// `report.json`: settings, stage times, rays, texels, the predicted error, the denoiser's,
+    /// seams' and palette's statistics, the plan and the warnings.
+    fn report(
+        &self,
+        scene: &Scene,
+        opts: &BakeOptions,
+        owned: Vec<serde_json::Value>,
+        extra_report: serde_json::Value,
+    ) -> serde_json::Value {
         let (covered, invalid) = self.texel_stats();
         let predicted = self.predicted_error();
         let exponent = self.resolution_exponent();
-        let report = json!({
+        json!({
             "lightbake_version": env!("CARGO_PKG_VERSION"),
             "settings": {
                 "quality": opts.quality,
@@ -254,7 +167,77 @@ impl BakeResult {
             "charts": self.layout.chart_count,
             "warnings": self.warnings,
             "extra": extra_report,
-        });
+        })
+    }
+
+    /// Writes `dir/baked.gltf` (+ `.bin`), `dir/lightmaps/page<N>.exr`, `.png` and
+    /// `.mask.png` (texel validity, see [`crate::lightmap::files::MASK_VALID`]), and
+    /// `dir/report.json`. Every file is written under a temporary name and renamed; the glTF,
+    /// which references the rest, last.
+    pub fn write(
+        &self,
+        scene: &Scene,
+        opts: &BakeOptions,
+        dir: &Path,
+        extra_report: serde_json::Value,
+    ) -> Result<(), SolverError> {
+        // The scene the bake ran on (instances split for pages, when any were).
+        let scene = self.scene.as_deref().unwrap_or(scene);
+        let mut pages = Vec::new();
+        let mut owned = Vec::new();
+        for (i, p) in self.pages.iter().enumerate() {
+            let exr = format!("lightmaps/page{i}.exr");
+            let png = format!("lightmaps/page{i}.png");
+            let rgbm = opts.png_encoding == PngEncoding::Rgbm;
+            let scale = png_scale(&p.value, rgbm);
+            let mine = opts.page_shard.is_none_or(|(s, n)| i % n == s);
+            if mine {
+                write_page_value(dir, i, p.width, p.height, &p.value, rgbm)?;
+                write_page_extras(dir, i, p)?;
+                owned.push(json!({"page": i, "png_intensity": scale}));
+            }
+            let directional = p.directional.as_ref().map(|d| {
+                let mode = serde_json::to_value(d.mode)
+                    .ok()
+                    .and_then(|v| v.as_str().map(str::to_string))
+                    .unwrap_or_default();
+                (
+                    mode,
+                    d.mode
+                        .file_suffixes()
+                        .iter()
+                        .map(|s| format!("lightmaps/page{i}.{s}.exr"))
+                        .collect(),
+                )
+            });
+            pages.push(LightmapPage {
+                exr_uri: exr,
+                png_uri: png,
+                png_intensity: scale,
+                png_rgbm: rgbm,
+                width: p.width,
+                height: p.height,
+                directional,
+            });
+        }
+        self.write_shard_seams(dir)?;
+        let instances = self
+            .layout
+            .instances
+            .iter()
+            .map(|iu| {
+                Some(InstanceLightmap {
+                    page: iu.page,
+                    vertex_xref: iu.vertex_xref.clone(),
+                    indices: iu.indices.clone(),
+                    uv1: iu.uv.clone(),
+                })
+            })
+            .collect();
+        let vertex_colors =
+            self.vertex.clone().map(|v| v.into_iter().map(Some).collect()).unwrap_or_default();
+        let baked = BakedOutput { pages, instances, vertex_colors, asset_extras: None };
+        let report = self.report(scene, opts, owned, extra_report);
         let text = serde_json::to_string_pretty(&report).map_err(|e| SolverError::Output {
             path: dir.join("report.json"),
             message: e.to_string(),
@@ -282,6 +265,44 @@ impl BakeResult {
         lightbake_scene::write_gltf(scene, Some(&baked), &dir.join("baked.gltf"))?;
         Ok(())
     }
+}
+
+/// A page's files beside its value: `pageN.error.exr` (what `render --predict-error` reads),
+/// `pageN.mask.png` (texel validity) and the directional planes.
+fn write_page_extras(dir: &Path, i: usize, p: &PageResult) -> Result<(), SolverError> {
+    // The error travels with the bake: per texel its variance (R) and detail (G),
+    // luminance of irradiance / pi squared, and the residual half-difference (B,
+    // luminance of irradiance / pi, signed: how the errors of a denoised map's
+    // neighbours are correlated, `correlation::TexelCorrelation::measure`), for
+    // `lightbake render --predict-error`.
+    let err: Vec<Vec3> = (0..p.value.len())
+        .map(|k| {
+            Vec3::new(
+                p.variance[k],
+                p.detail.get(k).copied().unwrap_or(0.0),
+                crate::lightmap::page::luminance(p.half_difference[k]),
+            )
+        })
+        .collect();
+    write_exr(&dir.join(format!("lightmaps/page{i}.error.exr")), p.width, p.height, &err)?;
+    write_mask_png(
+        &dir.join(format!("lightmaps/page{i}.mask.png")),
+        p.width,
+        p.height,
+        &p.covered,
+        &p.invalid,
+    )?;
+    if let Some(d) = &p.directional {
+        for (plane, suffix) in d.stored().iter().zip(d.mode.file_suffixes()) {
+            write_exr(
+                &dir.join(format!("lightmaps/page{i}.{suffix}.exr")),
+                p.width,
+                p.height,
+                plane,
+            )?;
+        }
+    }
+    Ok(())
 }
 
 /// The `MOZ_lightmap` intensity of a page's PNG: the PNG holds value / scale so the brightest
