@@ -12,12 +12,16 @@ use lightbake_scene::*;
 
 /// The GPU, or `None` (the test skips, loudly and counted: `target/skipped-tests.log`, which
 /// `scripts/test.sh` prints) when there is no adapter and `LIGHTBAKE_SKIP_GPU` is set and not
-/// `0`. Without that, no adapter is a failure.
+/// `0`. Without that, no adapter is a failure, and so it is under `CI=true` (as every skip
+/// there that `tests/skip-allowed.toml` does not list, which names none of these).
 #[track_caller]
 fn gpu() -> Option<Gpu> {
     match Gpu::new() {
         Ok(g) => Some(g),
-        Err(e) if std::env::var("LIGHTBAKE_SKIP_GPU").is_ok_and(|v| v != "0") => {
+        Err(e)
+            if std::env::var("LIGHTBAKE_SKIP_GPU").is_ok_and(|v| v != "0")
+                && !std::env::var("CI").is_ok_and(|v| v == "true") =>
+        {
             let at = std::panic::Location::caller();
             eprintln!("SKIPPED headless test at {at}: {e}");
             let log = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
